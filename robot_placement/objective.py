@@ -1,31 +1,41 @@
 """Objective: the task time as a function of the base pose, and its gradient.
 
 For a base pose ``x_b`` each world tip pose is expressed in the base frame
-(eq. 4-5), solved by IK on one branch for all poses (eq. 3), and the moves are
-timed with the task's time model (eq. 1-2); the task time is the sum of the
-move times. The gradient follows the limiting joint of each move (eq. 9, 12).
+(eq. 4-5), solved by IK (eq. 3), and the moves are timed with the task's time
+model (eq. 1-2); the task time is the sum of the move times. The gradient
+follows the limiting joint of each move (eq. 9, 12).
 
-:func:`evaluate` is the entry point; :class:`Evaluator` keeps the IK warm
-starts between calls, which is what makes a descent loop cheap.
+One code path evaluates any number of base poses at once, in stages:
+
+1. targets: the tip poses in each base frame (eq. 4-5), as arrays;
+2. solve: every IK solution of every target (:mod:`robot_placement.ik`);
+3. candidates: each solution's in-limit 2-pi wraps (:mod:`robot_placement.wraps`);
+4. select: per option (a branch for every pose, or ``mixed``) the slots and wraps of
+   least time; singular poses settled next to their neighbours;
+5. result: the fastest option per base.
+
+:func:`evaluate_many` returns arrays for many bases, :func:`evaluate` one
+:class:`Evaluation` (the same code with one base, plus the gradient);
+:class:`Evaluator` keeps the damped IK's warm starts between calls.
 """
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import TaskError, UnreachableError
-from .ik import solve_branches, solve_ik
+from .ik import IKSolutions, solve_ik, solver_named
 from .poses import pose_from_vector, vector_from_pose
-from .sensitivity import is_singular, joint_sensitivity, move_time_gradient
+from .sensitivity import joint_sensitivity, move_time_gradient
 from .task import Task, check_planar_base
+from .wraps import Candidates, along_path, best_slots, candidates, lanes_of, select_wraps
 
 MIXED = "mixed"  # branch option: each pose on whichever branch makes the task fastest
-MAX_DP_CELLS = 2_000_000
-MAX_MIXED_CANDIDATES = 64  # per pose; beyond, auto skips the mixed-branch comparison
+MIXED_NOTE_GAIN = 1e-3  # auto notes a mixed solution faster by more than this fraction
+CHUNK = 2048  # bases per batch (bounds the memory of the mixed-branch Viterbi)
 
 
 @dataclass(frozen=True)
@@ -54,7 +64,7 @@ class Evaluation:
 
     Attributes:
         time: task time, the sum of the move times [s].
-        branch: the IK branch used for every pose.
+        branch: the IK branch used for every pose (``mixed`` when each pose has its own).
         base: base pose in the world frame.
         base_vector: (x, y, z, w, p, r) [m, rad], shape (6,).
         moves: the moves in order.
@@ -68,7 +78,9 @@ class Evaluation:
         singular_poses: poses (0-based) whose configuration is singular (manipulability
             below 1e-6 of the arm's largest): their solution is one of a continuum and
             the gradient there is not meaningful.
-        notes: warnings for the user (singular poses, a faster mixed-branch solution).
+        mixed_time: with ``branch: auto``, the time with each pose on its own branch when
+            that is faster by more than 0.1 % [s], else None.
+        ik: the IK solver used (``planar2r``, ``opw``, ``ur`` or ``damped``).
     """
 
     time: float
@@ -83,87 +95,321 @@ class Evaluation:
     branch_times: dict[str, float] = field(default_factory=dict)
     pose_branches: tuple[str, ...] = ()
     singular_poses: tuple[int, ...] = ()
-    notes: tuple[str, ...] = ()
+    mixed_time: float | None = None
+    ik: str = "damped"
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """Warnings for the user (singular poses, a faster mixed-branch solution), see :mod:`.report`."""
+        from .report import evaluation_notes
+
+        return evaluation_notes(self)
 
 
-def _select_wraps(task: Task, candidates: list[np.ndarray]) -> tuple[list[int], float]:
-    """Pick one 2-pi representation per pose minimizing the task time (dynamic programming).
+@dataclass(frozen=True)
+class Evaluations:
+    """The task at M base poses (:func:`evaluate_many`).
 
-    ``best[s, c]`` is the least time from candidate s of the first pose to
-    candidate c of the current pose; a cycle closes with the move back to s.
-    An open task needs no start state. A cycle with very many candidates
-    (more than ``MAX_DP_CELLS`` cells) is closed from the open chain's best
-    start only, which may miss a faster wrap of the first pose.
-
-    Args:
-        candidates: per pose, controller angles of its in-limit representations, shape (K_k, nv).
-
-    Returns:
-        chosen index per pose and the task time [s].
+    Attributes:
+        bases: (x, y, z, w, p, r) [m, rad], shape (M, 6).
+        time: task time [s], shape (M,); inf where unreachable.
+        reachable: every pose reached within the joint limits, shape (M,).
+        branch: the branch used, shape (M,) (``""`` where unreachable, ``mixed`` for mixed).
+        pose_branches: the branch of each pose, shape (M, N).
+        limiting_joint: slowest joint of each move (0-based), shape (M, n_moves); -1 where unreachable.
+        move_times: time of each move [s], shape (M, n_moves).
+        singular: a pose is at a singularity, shape (M,).
+        ik: the IK solver used.
     """
-    tm = task.time_model
 
-    def cost(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # (Ka, Kb) move times
-        return tm.joint_times(b[None, :, :] - a[:, None, :]).max(axis=2)
-
-    def chain(starts: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
-        best = starts  # (S, K0)
-        back = []
-        prev = first
-        for c in candidates[1:]:
-            total = best[:, :, None] + cost(prev, c)[None, :, :]  # (s, prev, cur)
-            back.append(np.argmin(total, axis=1))
-            best = total.min(axis=1)
-            prev = c
-        return best, back
-
-    k0 = len(candidates[0])
-    big = max(len(c) for c in candidates)
-    if not task.cycle or k0 * big * big > MAX_DP_CELLS:
-        best, back = chain(np.zeros((1, k0)), candidates[0])
-        if task.cycle:  # close from the open chain's best start
-            start = _trace(back, 0, int(np.argmin(best[0])))[0]
-            starts = np.full((1, k0), np.inf)
-            starts[0, start] = 0.0
-            best, back = chain(starts, candidates[0])
-            best = best + cost(candidates[-1], candidates[0][start : start + 1]).T
-    else:
-        starts = np.full((k0, k0), np.inf)
-        np.fill_diagonal(starts, 0.0)
-        best, back = chain(starts, candidates[0])
-        best = best + cost(candidates[-1], candidates[0]).T  # (s, last) + move last -> s
-    s_idx, c_idx = np.unravel_index(int(np.argmin(best)), best.shape)
-    return _trace(back, int(s_idx), int(c_idx)), float(best[s_idx, c_idx])
+    bases: np.ndarray
+    time: np.ndarray
+    reachable: np.ndarray
+    branch: np.ndarray
+    pose_branches: np.ndarray
+    limiting_joint: np.ndarray
+    move_times: np.ndarray
+    singular: np.ndarray
+    ik: str
 
 
-def _trace(back: list[np.ndarray], s_idx: int, c_idx: int) -> list[int]:
-    path = [c_idx]
-    for b in reversed(back):
-        path.append(int(b[s_idx, path[-1]]))
-    path.reverse()
-    return path
+@dataclass(frozen=True, eq=False)
+class _Option:
+    """One way of choosing the poses' solutions (a branch, or mixed), for M bases."""
+
+    time: np.ndarray  # (M,) [s]
+    q: np.ndarray  # (M, N, nv) URDF [rad]
+    labels: np.ndarray  # (M, N) branch index per pose
+    singular: np.ndarray  # (M, N) bool
+
+
+def base_rotations(X: np.ndarray) -> np.ndarray:
+    """R = Rz(r) Ry(p) Rx(w) of base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6) -> (M, 3, 3)."""
+    cw, sw = np.cos(X[:, 3]), np.sin(X[:, 3])
+    cp, sp = np.cos(X[:, 4]), np.sin(X[:, 4])
+    cr, sr = np.cos(X[:, 5]), np.sin(X[:, 5])
+    R = np.empty((len(X), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw
+    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -sp, cp * sw, cp * cw
+    return R
+
+
+def targets_in_base(task: Task, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 4-5 for M bases: ``bT = (wT_b)^-1 wT`` of every pose, rotations (M, N, 3, 3), positions (M, N, 3) [m]."""
+    Rb = base_rotations(X)
+    Rw = np.array([P.rotation for P in task.poses])
+    pw = np.array([P.translation for P in task.poses])
+    RbT = np.swapaxes(Rb, 1, 2)
+    R = RbT[:, None] @ Rw[None]
+    p = np.einsum("mji,mnj->mni", Rb, pw[None] - X[:, None, :3])
+    return R, p
+
+
+def check_bases(X) -> np.ndarray:
+    """Base vectors as an (M, 6) array of finite numbers, or a TaskError."""
+    if isinstance(X, pin.SE3):
+        X = [X]
+    if isinstance(X, (list, tuple)) and X and all(isinstance(b, pin.SE3) for b in X):
+        X = np.array([vector_from_pose(b) for b in X])
+    try:
+        X = np.array(X, dtype=float)
+    except (TypeError, ValueError):
+        raise TaskError("bases must be an array of shape (M, 6) (x, y, z, w, p, r) [m, rad] or a list of SE3") from None
+    if X.ndim == 1 and X.shape == (6,):
+        X = X[None]
+    if X.ndim != 2 or X.shape[1] != 6 or not np.all(np.isfinite(X)):
+        raise TaskError(f"the base poses must be finite (x, y, z, w, p, r) rows, shape (M, 6); got shape {X.shape}")
+    return X
 
 
 class Evaluator:
-    """Evaluates one task at many base poses, keeping IK warm starts (cached state).
+    """Evaluates one task at many base poses (cached state: IK solver, wrap lanes, damped warm starts).
 
-    Not thread safe: it shares the robot's Pinocchio data.
+    Args:
+        task: the task.
+        ik: None for the robot's own solver, ``"damped"`` to force the generic path.
+
+    Not thread safe: the damped IK uses the robot's Pinocchio data.
     """
 
-    def __init__(self, task: Task):
+    def __init__(self, task: Task, ik: str | None = None):
         self.task = task
         robot = task.robot
+        self.solver = solver_named(robot, ik)
+        self.lanes = lanes_of(robot)
         # a redundant arm's IK has a continuum of solutions: warm starts would make
         # the result depend on the history, so it is always solved from the fixed seeds
-        self._use_warm = robot.nv <= robot.task_dim
+        self._use_warm = robot.nv <= robot.task_dim and not self.solver.batched
         self._warm: list[dict[str, np.ndarray]] = [{} for _ in task.poses]
+        self._w_singular = 1e-6 * robot.reference_manipulability
         self.evaluations = 0
         self.gradient_evaluations = 0
+
+    # -- stages -------------------------------------------------------------
 
     def targets(self, x_b: np.ndarray) -> list[pin.SE3]:
         """Tip poses in the base frame, eq. 4-5: ``bT = (wT_b)^-1 wT``."""
         T_b = pose_from_vector(x_b)
         return [T_b.actInv(P) for P in self.task.poses]
+
+    def _solve(self, R: np.ndarray, p: np.ndarray, wanted) -> IKSolutions:
+        """Stage 2: every IK solution, shapes (M, N, S, ...)."""
+        M, N = p.shape[:2]
+        if self.solver.batched:
+            s = self.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3))
+            S = s.valid.shape[1]
+            return IKSolutions(s.u.reshape(M, N, S, -1), s.valid.reshape(M, N, S), s.branch.reshape(M, N, S))
+        rows = []
+        for m in range(M):
+            warm = self._warm if self._use_warm else None
+            s = self.solver.solve_many(R[m], p[m], warm=warm, wanted=wanted)
+            if self._use_warm:
+                names = self.task.robot.branch_names
+                for k in range(N):
+                    self._warm[k].update({names[b]: s.u[k, i] for i, b in enumerate(s.branch[k]) if b >= 0})
+            rows.append(s)
+        return IKSolutions(*(np.stack([getattr(s, f) for s in rows]) for f in ("u", "valid", "branch")))
+
+    def _singular(self, q: np.ndarray) -> np.ndarray:
+        """Manipulability below 1e-6 of the arm's reference, shape (M, N) for q (M, N, nv)."""
+        robot = self.task.robot
+        J = robot.chain.jacobians(robot.chain.frames(q))
+        if robot.task_space == "planar":
+            J = J[..., :2, :]
+        w = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, -1, -2)), 0.0))
+        return w < self._w_singular
+
+    def _fallback(self, c: Candidates, m: int, allowed: np.ndarray, extra=None):
+        """The full dynamic programme of one base over every allowed slot and wrap (exact, slower).
+
+        Args:
+            allowed: slots each pose may use, shape (N, S).
+            extra: per pose, further URDF solutions to consider (singular poses), or None.
+
+        Returns:
+            (time [s], q (N, nv) URDF [rad]) or None when a pose has no candidate.
+        """
+        robot, task = self.task.robot, self.task
+        cands = []
+        for k in range(len(task.poses)):
+            rows = [robot.wrap_candidates(c.u[m, k, s]) for s in np.nonzero(allowed[k] & c.ok[m, k])[0]]
+            if extra is not None and extra[k]:
+                rows += [robot.wrap_candidates(u) for u in extra[k]]
+            rows = [r for r in rows if len(r)]
+            if not rows:
+                return None
+            cands.append(np.vstack(rows))
+        path, total = select_wraps(task.time_model, task.cycle, [robot.to_controller(x) for x in cands])
+        return total, np.array([x[i] for x, i in zip(cands, path, strict=True)])
+
+    def _settle(self, q: np.ndarray, c: Candidates, m: int, allowed, label: int | None, targets):
+        """At a singular pose the IK's solution is one of a continuum: take the one next to its neighbours.
+
+        The damped IK started from a neighbouring pose's solution ends on a
+        point of the singular set near it; those solutions join the pose's
+        candidates and the dynamic programme chooses again, for the least time.
+
+        Returns:
+            (time [s], q (N, nv), singular (N,)) for base m.
+        """
+        robot, task = self.task.robot, self.task
+        singular = np.nonzero(self._singular(q[None])[0])[0]
+        neighbours = {k: set() for k in singular}
+        for i, j in task.moves:
+            if i in neighbours:
+                neighbours[i].add(j)
+            if j in neighbours:
+                neighbours[j].add(i)
+        extra = [[] for _ in task.poses]
+        for k in singular:
+            for n in sorted(neighbours[k]):
+                res = solve_ik(robot, targets[k], q[n])
+                if res.converged and (label is None or robot.branch_index(res.u) == label):
+                    extra[k].append(res.u)
+        total, q = self._fallback(c, m, allowed, extra)
+        return total, q, self._singular(q[None])[0]
+
+    def _option(self, c: Candidates, labels: np.ndarray, label: int | None, R, p) -> _Option:
+        """Stage 4 for one option: ``label`` a branch index, or None for mixed."""
+        task = self.task
+        M, N, S = c.ok.shape
+        allowed = c.ok if label is None else c.ok & (labels == label)
+        if label is None:
+            slots = best_slots(c, self.lanes, task.time_model, task.moves, allowed)
+            inexact = np.zeros(M, dtype=bool)
+        else:
+            count = allowed.sum(axis=2)
+            slots = np.argmax(allowed, axis=2)
+            inexact = np.any(count > 1, axis=1)  # two solutions on one branch (at a singularity)
+        sel = along_path(c, self.lanes, task.time_model, task.moves, slots)
+        time, q = sel.time.copy(), sel.q
+        pose_labels = np.take_along_axis(labels, slots[:, :, None], axis=2)[:, :, 0]
+        reach = np.all(allowed.any(axis=2), axis=1)
+        redo = reach & (inexact | ~sel.exact)
+        for m in np.nonzero(redo)[0]:
+            out = self._fallback(c, m, allowed[m])
+            time[m], q[m] = out if out is not None else (np.inf, q[m])
+        time[~reach] = np.inf
+        singular = np.zeros((M, N), dtype=bool)
+        ok = np.isfinite(time)
+        singular[ok] = self._singular(q[ok])
+        for m in np.nonzero(singular.any(axis=1))[0]:
+            targets = [pin.SE3(R[m, k], p[m, k]) for k in range(N)]
+            time[m], q[m], singular[m] = self._settle(q[m], c, m, allowed[m], label, targets)
+        if label is None or redo.any() or singular.any():
+            pose_labels = self.task.robot.branch_index(q) if label is None else np.full((M, N), label)
+        return _Option(time, q, pose_labels, singular)
+
+    def _options(self, X: np.ndarray, branch: str, compare_mixed: bool):
+        """Stages 1-4 for bases X (M, 6): the options by name, and the branches searched."""
+        robot = self.task.robot
+        names = robot.branch_names
+        if branch in ("auto", MIXED):
+            wanted = names
+        else:
+            wanted = (branch,)
+        R, p = targets_in_base(self.task, X)
+        sols = self._solve(R, p, None if branch in ("auto", MIXED) else wanted)
+        c = candidates(robot, self.lanes, sols.u, sols.valid)
+        options: dict[str, _Option] = {}
+        if branch != MIXED:
+            for b in wanted:
+                options[b] = self._option(c, sols.branch, names.index(b), R, p)
+        if branch == MIXED or (compare_mixed and len(wanted) > 1):
+            options[MIXED] = self._option(c, sols.branch, None, R, p)
+        return options, sols
+
+    @staticmethod
+    def _pick(options: dict[str, _Option], branch: str) -> tuple[np.ndarray, list[str]]:
+        """Stage 5: per base, the option used; the first branch (in branch order) within 1e-9 of the fastest.
+
+        Exact ties (the two wrist branches of a spherical wrist) must not be decided by rounding.
+        """
+        if branch == MIXED:
+            return options[MIXED].time, [MIXED]
+        singles = [b for b in options if b != MIXED]
+        T = np.array([options[b].time for b in singles])  # (B, M)
+        t_min = T.min(axis=0)
+        first = np.argmax(T <= t_min * (1 + 1e-9), axis=0)
+        return first, singles
+
+    # -- entry points --------------------------------------------------------
+
+    def evaluate_many(self, X, branch: str | None = None, chunk: int = CHUNK, progress=None) -> Evaluations:
+        """The task at base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6).
+
+        Args:
+            branch: overrides the task's branch (``"auto"`` tries all, ``"mixed"``).
+            chunk: bases per batch.
+            progress: a callable taking the number of bases done so far (e.g. a tqdm update), or None.
+        """
+        X = check_bases(X)
+        task, robot = self.task, self.task.robot
+        branch = task.branch if branch is None else branch
+        M, N = len(X), len(task.poses)
+        nm = len(task.moves)
+        time = np.full(M, np.inf)
+        chosen = np.full(M, "", dtype=object)
+        pose_branches = np.full((M, N), "", dtype=object)
+        limiting = np.full((M, nm), -1, dtype=int)
+        move_times = np.full((M, nm), np.inf)
+        singular = np.zeros(M, dtype=bool)
+        names = np.array(robot.branch_names, dtype=object)
+        starts = np.array([i for i, _ in task.moves])
+        ends = np.array([j for _, j in task.moves])
+        for a in range(0, M, chunk):
+            Xc = X[a : a + chunk]
+            self.evaluations += len(Xc)
+            options, _ = self._options(Xc, branch, compare_mixed=False)
+            if branch == MIXED:
+                opt = options[MIXED]
+                t, q, lab, sing = opt.time, opt.q, opt.labels, opt.singular
+                br = np.full(len(Xc), MIXED, dtype=object)
+            else:
+                first, singles = self._pick(options, branch)
+                stack = [options[b] for b in singles]
+                idx = np.arange(len(Xc))
+                t = np.array([o.time for o in stack])[first, idx]
+                q = np.array([o.q for o in stack])[first, idx]
+                lab = np.array([o.labels for o in stack])[first, idx]
+                sing = np.array([o.singular for o in stack])[first, idx]
+                br = np.array(singles, dtype=object)[first]
+            ok = np.isfinite(t)
+            sl = slice(a, a + len(Xc))
+            time[sl] = t
+            chosen[sl] = np.where(ok, br, "")
+            pose_branches[sl] = np.where(ok[:, None], names[lab], "")
+            qc = q @ robot.C.T
+            jt = task.time_model.joint_times(qc[:, ends] - qc[:, starts])  # (m, moves, nv)
+            limiting[sl] = np.where(ok[:, None], np.argmax(jt, axis=2), -1)
+            move_times[sl] = np.where(ok[:, None], jt.max(axis=2), np.inf)
+            singular[sl] = sing.any(axis=1) & ok
+            if progress is not None:
+                progress(min(a + chunk, M))
+        return Evaluations(
+            X, time, np.isfinite(time), chosen, pose_branches, limiting, move_times, singular, self.solver.name
+        )
 
     def evaluate(self, x_b: np.ndarray, gradient: bool = False, branch: str | None = None) -> Evaluation:
         """The task at base pose x_b = (x, y, z, w, p, r) [m, rad].
@@ -180,76 +426,39 @@ class Evaluator:
             raise TaskError(f"the base pose must be 6 finite numbers (x, y, z, w, p, r), got {x_b!r}")
         self.evaluations += 1
         branch = task.branch if branch is None else branch
-        wanted = robot.branch_names if branch in ("auto", MIXED) else (branch,)
-        targets = self.targets(x_b)
-        solutions = []
-        for k, target in enumerate(targets):
-            found = solve_branches(robot, target, self._warm[k] if self._use_warm else None, wanted)
-            self._warm[k].update(found)
-            solutions.append(found)
-
-        # per branch, then mixed: the in-limit candidates (URDF values) of every pose
-        options: dict[str, list[np.ndarray]] = {}
-        for b in wanted:
-            if all(b in s for s in solutions):
-                cands = [robot.wrap_candidates(s[b]) for s in solutions]
-                if all(len(c) for c in cands):
-                    options[b] = cands
-        if branch == MIXED or (branch == "auto" and len(wanted) > 1):
-            mixed = [
-                np.vstack([robot.wrap_candidates(u) for b, u in s.items() if b in wanted] or [np.empty((0, robot.nv))])
-                for s in solutions
-            ]
-            small = all(len(m) <= MAX_MIXED_CANDIDATES for m in mixed)
-            if all(len(m) for m in mixed) and (branch == MIXED or small):
-                options[MIXED] = mixed
-        results = {}
-        for b, cands in options.items():
-            path, total = _select_wraps(task, [robot.to_controller(c) for c in cands])
-            q = np.array([c[i] for c, i in zip(cands, path, strict=True)])
-            q, total, singular = self._settle_singular(q, total, targets, cands, b)
-            labels = [robot.branch_of(u) for u in q] if b == MIXED else [b] * len(q)
-            results[b] = (q, labels, singular, total)
-        branch_times = {b: r[3] for b, r in results.items() if b != MIXED}
-        notes = []
+        options, sols = self._options(x_b[None], branch, compare_mixed=branch == "auto")
+        branch_times = {b: float(o.time[0]) for b, o in options.items() if b != MIXED and np.isfinite(o.time[0])}
         if branch == MIXED:
-            pick = MIXED if MIXED in results else None
+            pick = MIXED if np.isfinite(options[MIXED].time[0]) else None
         else:
-            # the first branch (in branch order) within 1e-9 of the fastest: exact ties (the two wrist
-            # branches of a spherical wrist) must not be decided by rounding
-            t_min = min(branch_times.values(), default=None)
-            pick = next((b for b, t in branch_times.items() if t <= t_min * (1 + 1e-9)), None)
+            first, singles = self._pick(options, branch)
+            pick = singles[int(first[0])] if np.isfinite(options[singles[int(first[0])]].time[0]) else None
         if pick is None:
-            raise self._unreachable(solutions, wanted, x_b)
-        q, pose_branches, singular, total = results[pick]
-        if branch == "auto" and MIXED in results:
-            t_mixed = results[MIXED][3]
-            if t_mixed < total * (1 - 1e-3):
-                notes.append(
-                    f"poses on different branches would take {t_mixed:.4f} s instead of {total:.4f} s "
-                    f"(branch: {MIXED} allows it)"
-                )
+            raise self._unreachable(sols, branch, x_b)
+        opt = options[pick]
+        q, total = opt.q[0], float(opt.time[0])
+        mixed_time = None
+        if branch == "auto" and MIXED in options:
+            t_mixed = float(options[MIXED].time[0])
+            if t_mixed < total * (1 - MIXED_NOTE_GAIN):
+                mixed_time = t_mixed
         q_c = robot.to_controller(q)
         moves = []
         for i, j in task.moves:
             dq = q_c[j] - q_c[i]
             t, times, lim = task.time_model.move_time(dq)
             moves.append(Move(i, j, dq, times, lim, t))
-        if singular:
-            notes.append(
-                "pose(s) " + ", ".join(str(k + 1) for k in singular) + " are at a singularity: the joint solution "
-                "there is not unique (the one closest to the neighbouring poses is used) and the gradient is not "
-                "meaningful; move the base a little or relax the pose"
-            )
         grad = S = None
         if gradient:
             self.gradient_evaluations += 1
+            targets = self.targets(x_b)
             S = np.array([joint_sensitivity(robot, q[k], targets[k], x_b) for k in range(len(targets))])
             grad = np.zeros(6)
             for m in moves:
                 grad += move_time_gradient(task.time_model, m.dq, m.limiting_joint, S[m.start], S[m.end])
+        names = robot.branch_names
         return Evaluation(
-            time=float(sum(m.time for m in moves)),
+            time=total,
             branch=pick,
             base=pose_from_vector(x_b),
             base_vector=x_b.copy(),
@@ -259,61 +468,29 @@ class Evaluator:
             gradient=grad,
             joint_jacobians=S,
             branch_times=branch_times,
-            pose_branches=tuple(pose_branches),
-            singular_poses=singular,
-            notes=tuple(notes),
+            pose_branches=tuple(names[b] for b in opt.labels[0]),
+            singular_poses=tuple(int(k) for k in np.nonzero(opt.singular[0])[0]),
+            mixed_time=mixed_time,
+            ik=self.solver.name,
         )
 
-    def _settle_singular(self, q, total, targets, cands, branch) -> tuple[np.ndarray, float, tuple[int, ...]]:
-        """At a singular pose the IK's solution is one of a continuum: take the one next to its neighbours.
-
-        The damped IK started from a neighbouring pose's solution ends on a
-        point of the singular set near it; those solutions join the pose's
-        candidates and the dynamic programme chooses again, for the least time.
-
-        Args:
-            q, total: the configurations and their task time [s] from the first choice.
-
-        Returns:
-            the configurations, their task time [s], and the poses still singular in them.
-        """
-        robot, task = self.task.robot, self.task
-        singular = [k for k, u in enumerate(q) if is_singular(robot, u)]
-        if not singular:
-            return q, total, ()
-        cands = list(cands)
-        neighbours = {k: set() for k in singular}
-        for i, j in task.moves:
-            if i in neighbours:
-                neighbours[i].add(j)
-            if j in neighbours:
-                neighbours[j].add(i)
-        for k in singular:
-            for n in sorted(neighbours[k]):
-                res = solve_ik(robot, targets[k], q[n])
-                if not res.converged:
-                    continue
-                b = robot.branch_of(res.u)
-                if branch != MIXED and b != branch:
-                    continue
-                cands[k] = np.vstack([cands[k], robot.wrap_candidates(res.u)])
-        path, total = _select_wraps(task, [robot.to_controller(c) for c in cands])
-        q = np.array([c[i] for c, i in zip(cands, path, strict=True)])
-        return q, total, tuple(k for k in singular if is_singular(robot, q[k]))
-
-    def _unreachable(self, solutions, wanted, x_b) -> UnreachableError:
+    def _unreachable(self, sols: IKSolutions, branch: str, x_b) -> UnreachableError:
         robot = self.task.robot
-        on = "" if len(wanted) > 1 else f" on branch {wanted[0]}"
+        single = branch not in ("auto", MIXED)
+        on = f" on branch {branch}" if single else ""
         where = f"with the base at {np.round(x_b[:3] * 1000, 3).tolist()} mm"
-        for k, s in enumerate(solutions):
-            if not any(b in s for b in wanted):
+        valid, labels = sols.valid[0], sols.branch[0]
+        if single:
+            valid = valid & (labels == robot.branch_names.index(branch))
+        for k in range(valid.shape[0]):
+            if not valid[k].any():
                 return UnreachableError(
                     f"pose {k + 1} is out of reach{on} {where}; move the base closer or drop the pose",
                     pose_index=k,
                     reason="out of reach",
                 )
-        for k, s in enumerate(solutions):
-            if not any(b in s and len(robot.wrap_candidates(s[b])) for b in wanted):
+        for k in range(valid.shape[0]):
+            if not any(len(robot.wrap_candidates(sols.u[0, k, s])) for s in np.nonzero(valid[k])[0]):
                 return UnreachableError(
                     f"pose {k + 1} is reachable{on} only outside the joint limits {where}; "
                     "move the base or choose another branch",
@@ -327,24 +504,14 @@ class Evaluator:
         )
 
 
-_evaluators: weakref.WeakKeyDictionary[Task, Evaluator] = weakref.WeakKeyDictionary()
-
-
-def evaluator_for(task: Task) -> Evaluator:
-    """The cached :class:`Evaluator` of a task."""
-    ev = _evaluators.get(task)
-    if ev is None:
-        ev = _evaluators[task] = Evaluator(task)
-    return ev
-
-
-def evaluate(task: Task, base: pin.SE3 | None = None, gradient: bool = False) -> Evaluation:
+def evaluate(task: Task, base: pin.SE3 | None = None, gradient: bool = False, ik: str | None = None) -> Evaluation:
     """Move time of a task with the robot's base at ``base``.
 
     Args:
         task: the task (see :func:`robot_placement.load_task`).
         base: base pose in the world frame; None for the task's initial base.
         gradient: also compute d time / d (x, y, z, w, p, r) (eq. 9-14).
+        ik: None for the robot's own IK solver, ``"damped"`` to force the generic one.
 
     Returns:
         An :class:`Evaluation` (SI units).
@@ -358,4 +525,23 @@ def evaluate(task: Task, base: pin.SE3 | None = None, gradient: bool = False) ->
         raise TaskError(f"base must be a pinocchio.SE3, got {type(base).__name__}")
     if task.planar:
         check_planar_base(base)
-    return evaluator_for(task).evaluate(vector_from_pose(base), gradient=gradient)
+    return Evaluator(task, ik=ik).evaluate(vector_from_pose(base), gradient=gradient)
+
+
+def evaluate_many(task: Task, bases, *, branch: str | None = None, ik: str | None = None, progress=None) -> Evaluations:
+    """The task at many base poses at once (the batched form of :func:`evaluate`, same rules and numbers).
+
+    Args:
+        task: the task.
+        bases: base vectors (x, y, z, w, p, r) [m, rad], shape (M, 6), or a list of ``pin.SE3``.
+        branch: overrides the task's branch (``"auto"``, ``"mixed"`` or a branch name).
+        ik: None for the robot's own IK solver, ``"damped"`` to force the generic one.
+        progress: a callable taking the number of bases done, or None.
+
+    Returns:
+        :class:`Evaluations` (arrays; time inf where unreachable).
+    """
+    X = check_bases(bases)
+    if task.planar and np.any(np.abs(X[:, 2:5]) > 1e-12):
+        raise TaskError("a planar robot's base must have z = 0 and W = P = 0; give only x, y (and r)")
+    return Evaluator(task, ik=ik).evaluate_many(X, branch=branch, progress=progress)

@@ -22,12 +22,30 @@ def gradient_mm_deg(gradient: np.ndarray) -> np.ndarray:
     return np.asarray(gradient) * np.array([MM] * 3 + [DEG] * 3)
 
 
+def evaluation_notes(ev: Evaluation) -> tuple[str, ...]:
+    """The warnings of an evaluation, as sentences for the user."""
+    notes = []
+    if ev.mixed_time is not None:
+        notes.append(
+            f"poses on different branches would take {ev.mixed_time:.4f} s instead of {ev.time:.4f} s "
+            "(branch: mixed allows it)"
+        )
+    if ev.singular_poses:
+        notes.append(
+            "pose(s) " + ", ".join(str(k + 1) for k in ev.singular_poses) + " are at a singularity: the joint "
+            "solution there is not unique (the one closest to the neighbouring poses is used) and the gradient is "
+            "not meaningful; move the base a little or relax the pose"
+        )
+    return tuple(notes)
+
+
 def evaluation_to_dict(ev: Evaluation) -> dict:
     """The JSON object of ``robot-placement evaluate --json``.
 
     ``{"time": s, "branch": name, "base": {"xyz": mm, "wpr": deg}, "moves": [{"from": pose,
     "to": pose, "dq": deg, "joint_times": s, "limiting_joint": j, "time": s}], "gradient": {...}}``,
     poses and joints numbered from 1; ``gradient`` (s/mm, s/deg) only when computed;
+    ``ik`` names the IK solver (planar2r, opw, ur, damped);
     ``pose_branches`` for ``branch: mixed``; ``singular_poses`` (from 1) and ``notes``
     only when there is something to say.
     """
@@ -35,6 +53,7 @@ def evaluation_to_dict(ev: Evaluation) -> dict:
     out = {
         "time": round(ev.time, 9),
         "branch": ev.branch,
+        "ik": ev.ik,
         "base": {"xyz": _r(xyz), "wpr": _r(wpr)},
         "moves": [
             {

@@ -32,6 +32,7 @@ import pinocchio as pin
 import yaml
 
 from .exceptions import FrameNotFoundError, RobotNotFoundError, TaskError
+from .kinematics import Chain, Frames, joint_axis
 
 BUILTIN = {"planar2": "planar_2link.yaml", "s800": "fanuc_s800.yaml"}
 TASK_SPACES = ("pose", "planar")
@@ -138,13 +139,20 @@ class Robot:
         if lower is None and not np.allclose(self.C, np.eye(self.nv)):
             raise TaskError(f"robot {name!r}: a controller matrix needs controller limits lower_deg/upper_deg")
         self.default_accel = None if default_accel is None else np.asarray(default_accel, float)
-        self.revolute = np.array([_is_revolute(model.joints[j]) for j in range(1, model.njoints)])
-        self.axes = np.array([_joint_axis(model.joints[j]) for j in range(1, model.njoints)])
+        try:
+            self.chain = Chain(model, self.tip_id)
+        except ValueError as e:
+            raise RobotNotFoundError(f"robot {name!r}: {e}; only fixed-base serial arms are supported") from None
+        self.revolute = self.chain.revolute
+        self.axes = self.chain.axes
         self.branch_tests = default_branch_tests(model) if branch_tests is None else tuple(branch_tests)
         self.urdf_path = urdf_path
         self.package_dirs = package_dirs
         self.visual_model = visual_model
         self.task_dim = 2 if task_space == "planar" else 6
+        self._ik = None
+        self._seeds: dict[str, np.ndarray] | None = None
+        self._w_ref: float | None = None
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nv={self.nv}, tip={self.tip!r}, branches={len(self.branch_names)})"
@@ -185,26 +193,74 @@ class Robot:
 
     def branch_of(self, u: np.ndarray) -> str:
         """The branch name of configuration u [rad] (evaluates the sign tests)."""
-        if not self.branch_tests:
-            return "any"
-        pin.forwardKinematics(self.model, self.data, u)
-        labels = []
-        for t in self.branch_tests:
-            labels.append(t.pos if self._branch_value(t, u) >= 0 else t.neg)
-        return "-".join(labels)
+        return self.branch_names[int(self.branch_index(np.asarray(u, dtype=float)))]
 
-    def _branch_value(self, t: BranchTest, u: np.ndarray) -> float:
+    def branch_index(self, u: np.ndarray, frames: Frames | None = None) -> np.ndarray:
+        """Index into :attr:`branch_names` of configurations u [rad], shape (..., nv) -> (...).
+
+        Args:
+            frames: ``self.chain.frames(u)`` when the caller has it already.
+        """
+        u = np.asarray(u, dtype=float)
+        if not self.branch_tests:
+            return np.zeros(u.shape[:-1], dtype=int)
+        needs_frames = any(t.type != "joint_sign" for t in self.branch_tests)
+        f = self.chain.frames(u) if frames is None and needs_frames else frames
+        index = np.zeros(u.shape[:-1], dtype=int)
+        for t in self.branch_tests:
+            index = 2 * index + (self._branch_value(t, u, f) < 0)
+        return index
+
+    @staticmethod
+    def _branch_value(t: BranchTest, u: np.ndarray, f: Frames | None) -> np.ndarray:
         if t.type == "joint_sign":
-            return float(np.sin(u[t.joints[0] - 1]))
-        oMi = self.data.oMi
-        a, b = t.joints
-        c = oMi[t.point].translation
+            return np.sin(u[..., t.joints[0] - 1])
+        a, b = t.joints[0] - 1, t.joints[1] - 1
+        c = f.p[..., t.point - 1, :]
         if t.type == "shoulder":
-            za, zb = oMi[a].rotation @ self.axes[a - 1], oMi[b].rotation @ self.axes[b - 1]
-            return float(np.linalg.det(np.array([c - oMi[a].translation, za, zb])))
-        # elbow
-        oa, ob = oMi[a].translation, oMi[b].translation
-        return float(np.linalg.det(np.array([ob - oa, c - ob, oMi[a].rotation @ self.axes[a - 1]])))
+            v1, v2, v3 = c - f.p[..., a, :], f.z[..., a, :], f.z[..., b, :]
+        else:  # elbow
+            v1, v2, v3 = f.p[..., b, :] - f.p[..., a, :], c - f.p[..., b, :], f.z[..., a, :]
+        return np.einsum("...i,...i->...", np.cross(v1, v2), v3)
+
+    # -- cached solvers and scales ----------------------------------------
+
+    @property
+    def ik(self):
+        """The IK solver chosen for this robot (closed form when a family fits, else damped)."""
+        if self._ik is None:
+            from .ik import select_solver
+
+            self._ik = select_solver(self)
+        return self._ik
+
+    @property
+    def ik_name(self) -> str:
+        """``"planar2r"``, ``"opw"``, ``"ur"`` or ``"damped"``."""
+        return self.ik.name
+
+    @property
+    def ik_note(self) -> str:
+        """Why this solver was chosen (for damped: why no closed form fits)."""
+        return self.ik.note
+
+    @property
+    def seeds(self) -> dict[str, np.ndarray]:
+        """Multi-start seeds of the damped IK by branch (read-only arrays), see :func:`ik.damped.make_seeds`."""
+        if self._seeds is None:
+            from .ik.damped import make_seeds
+
+            self._seeds = make_seeds(self)
+        return self._seeds
+
+    @property
+    def reference_manipulability(self) -> float:
+        """The largest manipulability over the IK seeds: the scale that singularity tests are relative to."""
+        if self._w_ref is None:
+            from .sensitivity import manipulability_index
+
+            self._w_ref = max(manipulability_index(self, u) for g in self.seeds.values() for u in g)
+        return self._w_ref
 
     # -- joint wrapping -----------------------------------------------------
 
@@ -233,18 +289,6 @@ class Robot:
         return cand[ok]
 
 
-def _joint_axis(joint) -> np.ndarray:
-    """Unit axis of a 1-DOF joint in its own frame."""
-    kind = joint.shortname().removeprefix("JointModel")
-    if kind[-1] in "XYZ" and len(kind) <= 4:  # RX, PY, RUBZ, ...
-        return np.eye(3)["XYZ".index(kind[-1])]
-    return np.asarray(joint.extract().axis, dtype=float)
-
-
-def _is_revolute(joint) -> bool:
-    return joint.shortname().removeprefix("JointModel").startswith("R")
-
-
 def frame_names(model: pin.Model) -> list[str]:
     """Names of the frames a tip can be, in model order."""
     kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.FIXED_JOINT)
@@ -265,7 +309,7 @@ def default_branch_tests(model: pin.Model) -> tuple[BranchTest, ...]:
     # whose first three parallel axes form a planar 3R chain).
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
-    axes = [data.oMi[j].rotation @ _joint_axis(model.joints[j]) for j in (2, 4)]
+    axes = [data.oMi[j].rotation @ joint_axis(model.joints[j]) for j in (2, 4)]
     point = 4 if abs(abs(float(axes[0] @ axes[1])) - 1.0) < 1e-9 else 5
     return (
         BranchTest("shoulder", "shoulder", (1, 2), 5, "sp", "sn"),

@@ -24,8 +24,6 @@ with ``dq_c = C du``.
 
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 import pinocchio as pin
 
@@ -91,16 +89,11 @@ def manipulability_index(robot: Robot, u: np.ndarray) -> float:
 
 
 SINGULAR_RATIO = 1e-6  # manipulability below this fraction of the reference: a singular configuration
-_w_ref: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def reference_manipulability(robot: Robot) -> float:
     """The largest manipulability over the IK seeds: the scale singularity tests are relative to."""
-    if robot not in _w_ref:
-        from .ik import seeds
-
-        _w_ref[robot] = max(manipulability_index(robot, u) for g in seeds(robot).values() for u in g)
-    return _w_ref[robot]
+    return robot.reference_manipulability
 
 
 def is_singular(robot: Robot, u: np.ndarray) -> bool:

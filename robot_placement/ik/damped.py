@@ -16,21 +16,18 @@ the fallback.
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 from scipy.stats import qmc
 
-from .robots import Robot
+from ..robots import Robot
 
 POSITION_TOL = 1e-9  # [m]
 ROTATION_TOL = 1e-9  # [rad]
 SEEDS_PER_BRANCH = 6
 MAX_SEED_POINTS = 2048
-
-_seed_cache: weakref.WeakKeyDictionary[Robot, dict[str, np.ndarray]] = weakref.WeakKeyDictionary()
 
 
 @dataclass(frozen=True)
@@ -150,15 +147,18 @@ def solve_ik(
 
 
 def seeds(robot: Robot) -> dict[str, np.ndarray]:
+    """The robot's multi-start seeds (cached on the robot, see :func:`make_seeds`)."""
+    return robot.seeds
+
+
+def make_seeds(robot: Robot) -> dict[str, np.ndarray]:
     """Deterministic multi-start seeds [rad] by branch: ``SEEDS_PER_BRANCH`` Halton points each.
 
     Halton points over the joint ranges (revolute joints clipped to [-pi, pi])
     are sorted into the branches they belong to, so that a branch is searched
     from configurations of its own family first. The zero pose leads its branch.
+    The arrays are read-only: they are shared by every search.
     """
-    cached = _seed_cache.get(robot)
-    if cached is not None:
-        return cached
     lo = robot.urdf_lower.copy()
     hi = robot.urdf_upper.copy()
     lo[robot.revolute] = np.maximum(lo[robot.revolute], -np.pi)
@@ -166,14 +166,15 @@ def seeds(robot: Robot) -> dict[str, np.ndarray]:
     pts = qmc.Halton(d=robot.nv, scramble=False).random(MAX_SEED_POINTS + 1)[1:]
     candidates = np.vstack([np.clip(np.zeros(robot.nv), lo, hi), lo + pts * (hi - lo)])
     by_branch: dict[str, list[np.ndarray]] = {b: [] for b in robot.branch_names}
-    for u in candidates:
-        group = by_branch[robot.branch_of(u)]
+    for u, b in zip(candidates, robot.branch_index(candidates), strict=True):
+        group = by_branch[robot.branch_names[b]]
         if len(group) < SEEDS_PER_BRANCH:
             group.append(u)
         if all(len(g) == SEEDS_PER_BRANCH for g in by_branch.values()):
             break
     out = {b: np.array(g).reshape(-1, robot.nv) for b, g in by_branch.items()}
-    _seed_cache[robot] = out
+    for a in out.values():
+        a.flags.writeable = False
     return out
 
 

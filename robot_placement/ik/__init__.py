@@ -1,0 +1,267 @@
+"""Inverse kinematics: one interface, a solver chosen per robot.
+
+Every solver answers :meth:`IKSolver.solve_many`: N tip poses in the base
+frame in, every solution of every branch out (URDF joint values, branch
+labels from the robot's branch tests, a validity mask). Implementations, one
+module each:
+
+* :mod:`.planar2r`: closed form of a planar 2R arm;
+* :mod:`.opw`: closed form of 6R arms with an ortho-parallel basis and a spherical
+  wrist (Brandstötter, Angerer, Hofbaur 2014): FANUC, KUKA, ABB, Staubli, ...;
+* :mod:`.ur`: closed form of the Universal Robots family (Hawkins 2013);
+* :mod:`.damped`: damped least squares with a branch search, for every other arm.
+
+:func:`select_solver` detects a family from the Pinocchio model and accepts it
+only after forward kinematics of its solutions reproduces random targets to
+1e-9 m / 1e-9 rad; otherwise the robot falls back to the damped IK and the
+reason is kept (``robot.ik_name``, ``robot.ik_note``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics import pose_errors as batch_pose_errors
+from .damped import (
+    POSITION_TOL,
+    ROTATION_TOL,
+    IKResult,
+    flip_seeds,
+    pose_errors,
+    residual,
+    seeds,
+    solve_branches,
+    solve_ik,
+)
+
+IK_NAMES = ("planar2r", "opw", "ur", "damped")
+VERIFY_SAMPLES = 200
+
+
+@dataclass(frozen=True)
+class IKSolutions:
+    """Every IK solution of N targets.
+
+    Attributes:
+        u: URDF joint values [rad], shape (N, S, nv) (S solution slots per target).
+        valid: True where slot s is a solution reaching the target to 1e-9 m / 1e-9 rad, shape (N, S).
+        branch: index into ``robot.branch_names`` of each slot, shape (N, S) (-1 where not valid).
+    """
+
+    u: np.ndarray
+    valid: np.ndarray
+    branch: np.ndarray
+
+    @property
+    def reachable(self) -> np.ndarray:
+        """True where a target has at least one solution, shape (N,)."""
+        return self.valid.any(axis=1)
+
+
+class IKSolver:
+    """Interface of an IK solver bound to one robot (cached state).
+
+    Attributes:
+        name: one of ``IK_NAMES``.
+        note: why it was chosen.
+        batched: True when one call over many targets is faster than one call per target.
+    """
+
+    name = "damped"
+    batched = False
+
+    def __init__(self, robot, note: str = ""):
+        self.robot = robot
+        self.note = note
+
+    def solve_many(self, R: np.ndarray, p: np.ndarray, warm=None, wanted=None) -> IKSolutions:
+        """Solve N tip poses given in the base frame.
+
+        Args:
+            R: tip rotations, shape (N, 3, 3).
+            p: tip positions [m], shape (N, 3).
+            warm: damped only: per target, previous solutions by branch name (warm starts), or None.
+            wanted: damped only: branch names needed (None: all); closed forms return all anyway.
+        """
+        raise NotImplementedError
+
+
+class DampedSolver(IKSolver):
+    """The damped least-squares IK (:func:`.damped.solve_branches`), one target at a time.
+
+    Slot s holds the solution of branch ``robot.branch_names[s]``. A target farther from
+    joint 1 than the arm's reach is rejected without any IK.
+    """
+
+    name = "damped"
+
+    def solve_many(self, R, p, warm=None, wanted=None) -> IKSolutions:
+        import pinocchio as pin
+
+        robot = self.robot
+        names = robot.branch_names
+        n, S = len(p), len(names)
+        u = np.zeros((n, S, robot.nv))
+        valid = np.zeros((n, S), dtype=bool)
+        far = _beyond_reach(robot, p)
+        for i in range(n):
+            if far[i]:
+                continue
+            found = solve_branches(robot, pin.SE3(R[i], p[i]), None if warm is None else warm[i], wanted)
+            for b, sol in found.items():
+                s = names.index(b)
+                u[i, s], valid[i, s] = sol, True
+        branch = np.where(valid, np.arange(S)[None, :], -1)
+        return IKSolutions(u, valid, branch)
+
+
+class ClosedFormSolver(IKSolver):
+    """A closed form ``solve(params, R, p) -> (u (N, S, nv), valid (N, S))`` with FK verification.
+
+    Every solution is checked by forward kinematics (1e-9 m / 1e-9 rad) and labelled
+    with the robot's branch tests; one that misses by rounding only (within 1e-6 of the
+    reach) is polished by the damped IK from it.
+    """
+
+    batched = True
+
+    def __init__(self, robot, name: str, params, solve, note: str = ""):
+        super().__init__(robot, note)
+        self.name = name
+        self.params = params
+        self._solve = solve
+
+    def solve_many(self, R, p, warm=None, wanted=None) -> IKSolutions:
+        robot = self.robot
+        R, p = np.asarray(R, float), np.asarray(p, float)
+        u, valid = self._solve(self.params, R, p)
+        f = robot.chain.frames(u)
+        dp, dR = batch_pose_errors(f.tip_R, f.tip_p, R[:, None], p[:, None], robot.task_space == "planar")
+        ok = valid & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
+        near = valid & ~ok & (dp <= 1e-6 * robot.chain.reach) & (dR <= 1e-6)
+        if near.any():
+            import pinocchio as pin
+
+            u = u.copy()
+            for i, s in zip(*np.nonzero(near), strict=True):
+                res = solve_ik(robot, pin.SE3(R[i], p[i]), u[i, s], max_iterations=5)
+                if res.converged:
+                    u[i, s], ok[i, s] = res.u, True
+            f = robot.chain.frames(u)
+        branch = np.where(ok, robot.branch_index(u, f), -1)
+        return IKSolutions(u, ok, branch)
+
+
+def _beyond_reach(robot, p: np.ndarray) -> np.ndarray:
+    """True where a target is farther from joint 1's origin than the arm reaches, shape (N,)."""
+    d = p - robot.chain.place_p[0]
+    if robot.task_space == "planar":
+        d = d[:, :2]
+    return np.linalg.norm(d, axis=1) > robot.chain.reach * (1.0 + 1e-9)
+
+
+def _families(robot):
+    """(name, detect, solve) of the closed forms that could fit this robot's shape."""
+    if robot.task_space == "planar":
+        from .planar2r import detect_planar2r, solve_planar2r
+
+        return [("planar2r", detect_planar2r, solve_planar2r)]
+    if robot.nv != 6:
+        return []
+    out = []
+    try:
+        from .opw import detect_opw, solve_opw
+
+        out.append(("opw", detect_opw, solve_opw))
+    except ImportError:  # pragma: no cover - module under construction
+        pass
+    try:
+        from .ur import detect_ur, solve_ur
+
+        out.append(("ur", detect_ur, solve_ur))
+    except ImportError:  # pragma: no cover
+        pass
+    return out
+
+
+def verify(robot, solver: IKSolver, n: int = VERIFY_SAMPLES, seed: int = 0) -> str:
+    """Check a solver on the FK of n random configurations; "" when it passes, else the reason.
+
+    Passing means: every valid solution reaches its target (the solver checks this
+    itself), and each sampled configuration (modulo 2 pi) is among the solutions, except
+    near a singularity (manipulability below 1e-4 of the samples' largest).
+    """
+    rng = np.random.default_rng(seed)
+    lo = np.maximum(robot.urdf_lower, -np.pi)
+    hi = np.minimum(robot.urdf_upper, np.pi)
+    u = rng.uniform(lo, hi, (n, robot.nv))
+    f = robot.chain.frames(u)
+    J = robot.chain.jacobians(f)
+    if robot.task_space == "planar":
+        J = J[:, :2]
+    w = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, 1, 2)), 0.0))
+    regular = w > 1e-4 * w.max()
+    sols = solver.solve_many(f.tip_R, f.tip_p)
+    d = np.angle(np.exp(1j * (sols.u - u[:, None, :])))
+    d = np.where(robot.revolute, d, sols.u - u[:, None, :])
+    found = (np.all(np.abs(d) < 1e-7, axis=2) & sols.valid).any(axis=1)
+    missed = regular & ~found
+    if missed.any():
+        i = int(np.argmax(missed))
+        return (
+            f"{int(missed.sum())} of {int(regular.sum())} random configurations were not among its solutions "
+            f"(e.g. u = {np.round(np.rad2deg(u[i]), 3).tolist()} deg)"
+        )
+    return ""
+
+
+def select_solver(robot) -> IKSolver:
+    """The fastest solver that fits the robot: a verified closed form, else the damped IK."""
+    reasons = []
+    for name, detect, solve in _families(robot):
+        try:
+            params = detect(robot.model, robot.tip_id)
+        except ValueError as e:
+            reasons.append(f"{name}: {e}")
+            continue
+        solver = ClosedFormSolver(robot, name, params, solve, note=f"{name} closed form, verified by FK")
+        problem = verify(robot, solver)
+        if not problem:
+            return solver
+        reasons.append(f"{name}: detected but FK verification failed: {problem}")
+    note = "no closed form fits" + (": " + "; ".join(reasons) if reasons else f" a {robot.nv}-joint arm")
+    return DampedSolver(robot, note)
+
+
+def solver_named(robot, name: str | None) -> IKSolver:
+    """The robot's own solver for None, or a damped one for ``"damped"`` (to compare the paths)."""
+    from ..exceptions import TaskError
+
+    if name is None or name == robot.ik.name:
+        return robot.ik
+    if name == "damped":
+        return DampedSolver(robot, "forced by ik='damped'")
+    raise TaskError(
+        f"ik {name!r} is not available for robot {robot.name!r} (it uses {robot.ik.name}); use 'damped' or leave it out"
+    )
+
+
+__all__ = [
+    "IK_NAMES",
+    "ClosedFormSolver",
+    "DampedSolver",
+    "IKResult",
+    "IKSolutions",
+    "IKSolver",
+    "flip_seeds",
+    "pose_errors",
+    "residual",
+    "seeds",
+    "select_solver",
+    "solve_branches",
+    "solve_ik",
+    "solver_named",
+    "verify",
+]

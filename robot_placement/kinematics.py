@@ -1,0 +1,144 @@
+"""Kinematics of many configurations at once: joint frames, tip poses, Jacobians, branch tests.
+
+Pinocchio computes one configuration per call; the batched evaluation needs
+forward kinematics of thousands of IK solutions (to label their branches and
+to verify them). :class:`Chain` holds the serial chain of a Pinocchio model as
+arrays and evaluates
+
+    oMj(u) = oMj-1(u) * jMj(placement) * exp(axis_j u_j)
+
+for a stack of configurations with numpy. It is checked against Pinocchio in
+the tests (1e-12 m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+
+def joint_axis(joint) -> np.ndarray:
+    """Unit axis of a 1-DOF joint in its own frame."""
+    kind = joint.shortname().removeprefix("JointModel")
+    if kind[-1] in "XYZ" and len(kind) <= 4:  # RX, PY, RUBZ, ...
+        return np.eye(3)["XYZ".index(kind[-1])]
+    return np.asarray(joint.extract().axis, dtype=float)
+
+
+def is_revolute(joint) -> bool:
+    """True for a revolute joint (bounded or not), False for a prismatic one."""
+    return joint.shortname().removeprefix("JointModel").startswith("R")
+
+
+def rotations_about(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues: rotation matrices about a unit axis, shape (..., 3, 3) for angles [rad] of shape (...)."""
+    K = pin.skew(np.asarray(axis, float))
+    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+@dataclass(frozen=True, eq=False)
+class Frames:
+    """Joint frames of a stack of configurations, in the base frame.
+
+    Attributes:
+        R: joint frame rotations, shape (..., nv, 3, 3).
+        p: joint frame origins [m], shape (..., nv, 3).
+        z: joint axes in the base frame, shape (..., nv, 3).
+        tip_R: tip rotation, shape (..., 3, 3).
+        tip_p: tip position [m], shape (..., 3).
+    """
+
+    R: np.ndarray
+    p: np.ndarray
+    z: np.ndarray
+    tip_R: np.ndarray
+    tip_p: np.ndarray
+
+
+class Chain:
+    """A serial chain (joint ids 1..nv, each the child of the one before) as arrays (cached state).
+
+    Args:
+        model: a Pinocchio model whose joints form one chain of 1-DOF joints.
+        tip_id: the frame id of the tip.
+    """
+
+    def __init__(self, model: pin.Model, tip_id: int):
+        nv = model.njoints - 1
+        if any(model.parents[j] != j - 1 for j in range(1, model.njoints)):
+            raise ValueError("the joints do not form one serial chain")
+        self.nv = nv
+        self.axes = np.array([joint_axis(model.joints[j]) for j in range(1, model.njoints)])
+        self.revolute = np.array([is_revolute(model.joints[j]) for j in range(1, model.njoints)])
+        self.place_R = np.array([model.jointPlacements[j].rotation for j in range(1, model.njoints)])
+        self.place_p = np.array([model.jointPlacements[j].translation for j in range(1, model.njoints)])
+        frame = model.frames[tip_id]
+        self.tip_joint = int(frame.parentJoint)
+        self.tip_R = frame.placement.rotation.copy()
+        self.tip_p = frame.placement.translation.copy()
+        # the largest distance the tip can be from joint 1's origin (which no joint moves)
+        links = np.linalg.norm(self.place_p[1:], axis=1).sum() + np.linalg.norm(self.tip_p)
+        stroke = np.zeros(nv)
+        stroke[~self.revolute] = np.maximum(np.abs(model.lowerPositionLimit), np.abs(model.upperPositionLimit))[
+            ~self.revolute
+        ]
+        self.reach = float(links + stroke.sum())
+
+    def frames(self, u: np.ndarray) -> Frames:
+        """Forward kinematics of configurations u [rad or m], shape (..., nv)."""
+        u = np.asarray(u, dtype=float)
+        lead = u.shape[:-1]
+        R = np.broadcast_to(np.eye(3), (*lead, 3, 3))
+        p = np.zeros((*lead, 3))
+        Rs, ps, zs = [], [], []
+        for j in range(self.nv):
+            # placement in the parent joint frame, then the joint's own motion
+            p = p + R @ self.place_p[j]
+            R = R @ self.place_R[j]
+            z = R @ self.axes[j]
+            if self.revolute[j]:
+                R = R @ rotations_about(self.axes[j], u[..., j])
+            else:
+                p = p + z * u[..., j, None]
+            Rs.append(R)
+            ps.append(p)
+            zs.append(z)
+        Rs, ps, zs = np.stack(Rs, -3), np.stack(ps, -2), np.stack(zs, -2)
+        Rt, pt = Rs[..., self.tip_joint - 1, :, :], ps[..., self.tip_joint - 1, :]
+        return Frames(Rs, ps, zs, Rt @ self.tip_R, pt + Rt @ self.tip_p)
+
+    def jacobians(self, f: Frames) -> np.ndarray:
+        """Base-aligned tip Jacobians (Pinocchio's LOCAL_WORLD_ALIGNED), shape (..., 6, nv).
+
+        Column j is ``[z_j x (p_tip - o_j); z_j]`` for a revolute joint, ``[z_j; 0]`` for a prismatic one.
+        """
+        lin = np.cross(f.z, f.tip_p[..., None, :] - f.p)
+        lin = np.where(self.revolute[:, None], lin, f.z)
+        ang = np.where(self.revolute[:, None], f.z, 0.0)
+        J = np.concatenate([lin, ang], axis=-1)  # (..., nv, 6)
+        J[..., self.tip_joint :, :] = 0.0  # joints after the tip's parent do not move it
+        return np.swapaxes(J, -1, -2)
+
+
+def pose_errors(tip_R: np.ndarray, tip_p: np.ndarray, R: np.ndarray, p: np.ndarray, planar: bool):
+    """Position [m] and rotation [rad] errors between reached and target poses, shapes (...).
+
+    The rotation error is the angle of ``tip_R^T R`` (0 for a planar task, whose orientation is free).
+    """
+    if planar:
+        return np.linalg.norm((tip_p - p)[..., :2], axis=-1), np.zeros(tip_p.shape[:-1])
+    dp = np.linalg.norm(tip_p - p, axis=-1)
+    cos = (np.einsum("...ij,...ij->...", tip_R, R) - 1.0) / 2.0
+    # acos loses precision near 0: the skew part gives sin of the angle
+    E = np.swapaxes(tip_R, -1, -2) @ R
+    s = (
+        np.linalg.norm(
+            np.stack([E[..., 2, 1] - E[..., 1, 2], E[..., 0, 2] - E[..., 2, 0], E[..., 1, 0] - E[..., 0, 1]], -1),
+            axis=-1,
+        )
+        / 2
+    )
+    return dp, np.arctan2(s, np.clip(cos, -1.0, 1.0))

@@ -1,0 +1,337 @@
+"""Joint wraps and branch choice: which representation of each IK solution a task uses.
+
+A revolute joint shifted by 2 pi reaches the same pose; where a joint's range
+spans more than 2 pi (J4, J6 at +-360 deg, every UR joint) several
+representations are in the limits and the task time depends on the choice.
+The exact choice minimizes
+
+    sum over moves m of  max_i t_i(|dq_im|)            (eq. 2, summed over the task)
+
+over the solution slot of every pose (one per branch, or any for ``mixed``)
+and the wraps of every joint. Two facts make this cheap and still exact:
+
+* a joint whose URDF column of the controller map is a unit vector (every
+  joint of most arms; J4 and J6 of the S-800, whose J2/J3 coupling involves
+  joints with a single representation) can be wrapped on its own: its shifts
+  change only its own controller angle. Such a joint is a *lane*;
+* for a fixed sequence of slots, the task time is bounded below by
+  ``sum_m max_i t_i(d_im)`` with ``d_im`` the least |dq_im| over the lane's
+  shifts at the two ends of move m. When one sequence of shifts reaches that
+  least value in every move of every lane, the bound is the exact minimum.
+
+:func:`along_path` computes the bound and checks (and traces) such a sequence
+with a small dynamic programme per lane (at most a few shifts per pose). Where
+none exists (rare: a lane wound past its range over several moves), the caller
+falls back to the dynamic programme over every combination
+(:func:`select_wraps`), as for robots whose lanes are coupled by the
+controller map.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+TOL = 1e-9  # [rad] limit tolerance, as the IK's
+MAX_TURNS = 3  # shifts of at most 3 turns each way are considered for one joint
+MAX_DP_CELLS = 2_000_000
+
+
+@dataclass(frozen=True, eq=False)
+class Lanes:
+    """How the joints of a robot can be wrapped (cached per evaluator).
+
+    Attributes:
+        fixed_k: the one 2-pi shift of each non-lane joint (0 for lanes), shape (nv,).
+        joint: URDF index of each lane, shape (L,).
+        ctrl: controller index each lane moves, shape (L,).
+        sign: +-1, the controller map's entry, shape (L,).
+        k: shifts of each lane (padded), shape (L, K).
+        k_ok: which entries of ``k`` exist, shape (L, K).
+        separable: False when a multi-wrap joint's column of the controller map is not a unit
+            vector; then every selection takes the full dynamic programme.
+    """
+
+    fixed_k: np.ndarray
+    joint: np.ndarray
+    ctrl: np.ndarray
+    sign: np.ndarray
+    k: np.ndarray
+    k_ok: np.ndarray
+    separable: bool
+
+
+def lanes_of(robot) -> Lanes:
+    """The lanes of a robot from its URDF limits and controller map."""
+    nv = robot.nv
+    fixed_k = np.zeros(nv, dtype=int)
+    lanes: list[tuple[int, int, float, list[int]]] = []
+    separable = True
+    for j in range(nv):
+        if not robot.revolute[j]:
+            continue
+        lo, hi = robot.urdf_lower[j] - TOL, robot.urdf_upper[j] + TOL
+        # shifts k whose (-pi, pi] + 2 pi k meets [lo, hi]
+        k_lo = max(int(np.ceil((lo - np.pi) / (2 * np.pi))), -MAX_TURNS)
+        k_hi = min(int(np.floor((hi + np.pi) / (2 * np.pi))), MAX_TURNS)
+        ks = [k for k in range(k_lo, k_hi + 1) if -np.pi + 2 * np.pi * k < hi and np.pi + 2 * np.pi * k >= lo]
+        if len(ks) <= 1:
+            fixed_k[j] = ks[0] if ks else 0
+            continue
+        col = robot.C[:, j]
+        rows = np.nonzero(col)[0]
+        if len(rows) != 1 or abs(abs(col[rows[0]]) - 1.0) > 1e-12 or any(lane[1] == rows[0] for lane in lanes):
+            separable = False
+            rows = rows[:1] if len(rows) else np.array([j])
+        lanes.append((j, int(rows[0]), float(np.sign(col[rows[0]]) or 1.0), ks))
+    K = max((len(lane[3]) for lane in lanes), default=1)
+    k = np.zeros((len(lanes), K), dtype=int)
+    k_ok = np.zeros((len(lanes), K), dtype=bool)
+    for i, lane in enumerate(lanes):
+        k[i, : len(lane[3])] = lane[3]
+        k_ok[i, : len(lane[3])] = True
+    return Lanes(
+        fixed_k,
+        np.array([lane[0] for lane in lanes], dtype=int),
+        np.array([lane[1] for lane in lanes], dtype=int),
+        np.array([lane[2] for lane in lanes]),
+        k,
+        k_ok,
+        separable,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Candidates:
+    """The solution slots of M bases x N poses with their wrap options.
+
+    Attributes:
+        u: URDF values with the non-lane shifts applied [rad], shape (M, N, S, nv).
+        Q: controller angles of ``u`` (lanes unshifted) [rad], shape (M, N, S, nv).
+        V: controller angle of each lane under each shift [rad], shape (M, N, S, L, K).
+        V_ok: shift inside the URDF and controller limits, shape (M, N, S, L, K).
+        ok: slot is an IK solution with every joint inside its limits, shape (M, N, S).
+    """
+
+    u: np.ndarray
+    Q: np.ndarray
+    V: np.ndarray
+    V_ok: np.ndarray
+    ok: np.ndarray
+
+
+def candidates(robot, lanes: Lanes, u: np.ndarray, valid: np.ndarray) -> Candidates:
+    """Wrap options of IK solutions u [rad], shape (M, N, S, nv), valid shape (M, N, S)."""
+    u = np.asarray(u, dtype=float) + 2 * np.pi * lanes.fixed_k
+    Q = u @ robot.C.T
+    lo_u, hi_u = robot.urdf_lower - TOL, robot.urdf_upper + TOL
+    lo_c, hi_c = robot.lower - TOL, robot.upper + TOL
+    fixed = np.ones(robot.nv, dtype=bool)
+    fixed[lanes.joint] = False
+    rows = np.ones(robot.nv, dtype=bool)
+    rows[lanes.ctrl] = False
+    ok = valid & np.all((u >= lo_u) & (u <= hi_u) | ~fixed, axis=-1)
+    ok &= np.all((Q >= lo_c) & (Q <= hi_c) | ~rows, axis=-1)
+    shift = 2 * np.pi * lanes.k  # (L, K)
+    uj = u[..., lanes.joint][..., None] + shift  # (M, N, S, L, K)
+    V = Q[..., lanes.ctrl][..., None] + lanes.sign[:, None] * shift
+    V_ok = (
+        lanes.k_ok
+        & (uj >= lo_u[lanes.joint][:, None])
+        & (uj <= hi_u[lanes.joint][:, None])
+        & (V >= lo_c[lanes.ctrl][:, None])
+        & (V <= hi_c[lanes.ctrl][:, None])
+    )
+    ok &= np.all(V_ok.any(axis=-1), axis=-1)
+    return Candidates(u, Q, V, V_ok, ok)
+
+
+def _gather(a: np.ndarray, pose: int, slot: np.ndarray) -> np.ndarray:
+    """a[m, pose, slot[m, ...]] for an array a of shape (M, N, S, ...); slot shape (M, ...)."""
+    M = a.shape[0]
+    m = np.arange(M).reshape((M,) + (1,) * (slot.ndim - 1))
+    return a[m, pose, slot]
+
+
+def move_bound(c: Candidates, lanes: Lanes, pa: int, pb: int, sa: np.ndarray, sb: np.ndarray):
+    """Least |dq| per controller joint of the move pa -> pb over the lane shifts [rad].
+
+    Args:
+        sa, sb: slot indices at the two poses, shapes broadcastable to (M, ...).
+
+    Returns:
+        d: shape (M, ..., nv); inf where a lane has no pair of valid shifts.
+    """
+    sa, sb = np.broadcast_arrays(sa, sb)
+    d = np.abs(_gather(c.Q, pb, sb) - _gather(c.Q, pa, sa))
+    if lanes.joint.size:
+        Va, Vb = _gather(c.V, pa, sa), _gather(c.V, pb, sb)  # (M, ..., L, K)
+        oka, okb = _gather(c.V_ok, pa, sa), _gather(c.V_ok, pb, sb)
+        D = np.abs(Vb[..., None, :] - Va[..., :, None])
+        D = np.where(oka[..., :, None] & okb[..., None, :], D, np.inf)
+        d[..., lanes.ctrl] = D.min(axis=(-1, -2))
+    return d
+
+
+@dataclass(frozen=True, eq=False)
+class Selection:
+    """The chosen slots and wraps of M bases.
+
+    Attributes:
+        time: task time [s], shape (M,); inf where the slots cannot be used.
+        slots: slot of each pose, shape (M, N).
+        q: URDF joint values of each pose [rad], shape (M, N, nv).
+        exact: False where the per-lane choice found no sequence reaching the bound (then
+            ``time`` is only a lower bound and the caller runs :func:`select_wraps`), shape (M,).
+    """
+
+    time: np.ndarray
+    slots: np.ndarray
+    q: np.ndarray
+    exact: np.ndarray
+
+
+def along_path(c: Candidates, lanes: Lanes, time_model, moves, slots: np.ndarray) -> Selection:
+    """Bound, exactness and wraps of the task for given slots, shape (M, N) (moves: the task's chain)."""
+    M, N = slots.shape
+    n_moves = len(moves)
+    cycle = n_moves == N and N > 1 and moves[-1] == (N - 1, 0)
+    total = np.zeros(M)
+    caps = []
+    for pa, pb in moves:
+        d = move_bound(c, lanes, pa, pb, slots[:, pa], slots[:, pb])
+        total += time_model.joint_times(d).max(axis=-1)
+        caps.append(d[:, lanes.ctrl] * (1.0 + 1e-12) + 1e-300)
+    usable = np.take_along_axis(c.ok, slots[:, :, None], axis=2)[:, :, 0].all(axis=1)
+    total[~usable] = np.inf
+    q = np.take_along_axis(c.u, slots[:, :, None, None], axis=2)[:, :, 0, :].copy()
+    exact = np.isfinite(total) & lanes.separable
+    L, K = lanes.k.shape
+    for lane in range(L):
+        V = np.take_along_axis(c.V[..., lane, :], slots[:, :, None, None], axis=2)[:, :, 0, :]  # (M, N, K)
+        ok = np.take_along_axis(c.V_ok[..., lane, :], slots[:, :, None, None], axis=2)[:, :, 0, :]
+
+        def allowed(i, pa, pb, lane=lane, V=V, ok=ok):  # (M, K, K): shift a at pa -> a' at pb reaches the bound
+            D = np.abs(V[:, pb, None, :] - V[:, pa, :, None])
+            return ok[:, pa, :, None] & ok[:, pb, None, :] & (D <= caps[i][:, lane, None, None])
+
+        # reach[m, a0, a]: a shift sequence from a0 at pose 0 to a at the current pose reaches every bound
+        reach = np.zeros((M, K, K), dtype=bool)
+        reach[:, np.arange(K), np.arange(K)] = ok[:, 0, :]
+        back = []
+        chain = moves[:-1] if cycle else moves
+        for i, (pa, pb) in enumerate(chain):
+            A = allowed(i, pa, pb)  # (M, K, K')
+            R = reach[:, :, :, None] & A[:, None, :, :]  # (M, a0, a, a')
+            back.append(np.argmax(R, axis=2))  # (M, a0, a')
+            reach = R.any(axis=2)
+        if cycle:
+            A = allowed(n_moves - 1, N - 1, 0)  # (M, a_last, a0)
+            final = reach & np.swapaxes(A, 1, 2)
+        else:
+            final = reach
+        flat = final.reshape(M, -1)
+        feasible = flat.any(axis=1)
+        exact &= feasible
+        pick = np.argmax(flat, axis=1)
+        a0, a = np.divmod(pick, K)
+        shifts = np.zeros((M, N), dtype=int)
+        shifts[:, N - 1] = a
+        for p in range(N - 1, 0, -1):
+            a = back[p - 1][np.arange(M), a0, a]
+            shifts[:, p - 1] = a
+        q[:, :, lanes.joint[lane]] += 2 * np.pi * lanes.k[lane][shifts]
+    return Selection(total, slots, q, exact)
+
+
+def best_slots(c: Candidates, lanes: Lanes, time_model, moves, mask: np.ndarray) -> np.ndarray:
+    """Slot sequences minimizing the lane bound (a Viterbi over slots), mask shape (M, N, S) -> (M, N).
+
+    Used for ``mixed`` (each pose on any branch); with cycles the start slot is part of the state.
+    """
+    M, N, S = mask.shape
+    cycle = len(moves) == N and N > 1 and moves[-1] == (N - 1, 0)
+    s = np.arange(S)
+
+    def cost(pa, pb):  # (M, S, S)
+        d = move_bound(c, lanes, pa, pb, s[None, :, None], s[None, None, :])
+        t = time_model.joint_times(d).max(axis=-1)
+        return np.where(mask[:, pa, :, None] & mask[:, pb, None, :], t, np.inf)
+
+    best = np.where(np.eye(S, dtype=bool)[None], np.where(mask[:, 0, :, None], 0.0, np.inf), np.inf)  # (M, s0, s)
+    back = []
+    chain = moves[:-1] if cycle else moves
+    for pa, pb in chain:
+        tot = best[:, :, :, None] + cost(pa, pb)[:, None, :, :]  # (M, s0, s, s')
+        back.append(np.argmin(tot, axis=2))
+        best = tot.min(axis=2)
+    if cycle:
+        best = best + np.swapaxes(cost(N - 1, 0), 1, 2)
+    flat = best.reshape(M, -1)
+    pick = np.argmin(flat, axis=1)
+    s0, cur = np.divmod(pick, S)
+    out = np.zeros((M, N), dtype=int)
+    out[:, N - 1] = cur
+    for p in range(N - 1, 0, -1):
+        cur = back[p - 1][np.arange(M), s0, cur]
+        out[:, p - 1] = cur
+    return out
+
+
+def select_wraps(time_model, cycle: bool, candidates: list[np.ndarray]) -> tuple[list[int], float]:
+    """Pick one representation per pose minimizing the task time over every combination (dynamic programming).
+
+    ``best[s, c]`` is the least time from candidate s of the first pose to
+    candidate c of the current pose; a cycle closes with the move back to s.
+    An open task needs no start state. A cycle with very many candidates
+    (more than ``MAX_DP_CELLS`` cells) is closed from the open chain's best
+    start only, which may miss a faster wrap of the first pose.
+
+    Args:
+        candidates: per pose, controller angles of its in-limit representations, shape (K_k, nv).
+
+    Returns:
+        chosen index per pose and the task time [s].
+    """
+    tm = time_model
+
+    def cost(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # (Ka, Kb) move times
+        return tm.joint_times(b[None, :, :] - a[:, None, :]).max(axis=2)
+
+    def chain(starts: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+        best = starts  # (S, K0)
+        back = []
+        prev = first
+        for c in candidates[1:]:
+            total = best[:, :, None] + cost(prev, c)[None, :, :]  # (s, prev, cur)
+            back.append(np.argmin(total, axis=1))
+            best = total.min(axis=1)
+            prev = c
+        return best, back
+
+    k0 = len(candidates[0])
+    big = max(len(c) for c in candidates)
+    if not cycle or k0 * big * big > MAX_DP_CELLS:
+        best, back = chain(np.zeros((1, k0)), candidates[0])
+        if cycle:  # close from the open chain's best start
+            start = _trace(back, 0, int(np.argmin(best[0])))[0]
+            starts = np.full((1, k0), np.inf)
+            starts[0, start] = 0.0
+            best, back = chain(starts, candidates[0])
+            best = best + cost(candidates[-1], candidates[0][start : start + 1]).T
+    else:
+        starts = np.full((k0, k0), np.inf)
+        np.fill_diagonal(starts, 0.0)
+        best, back = chain(starts, candidates[0])
+        best = best + cost(candidates[-1], candidates[0]).T  # (s, last) + move last -> s
+    s_idx, c_idx = np.unravel_index(int(np.argmin(best)), best.shape)
+    return _trace(back, int(s_idx), int(c_idx)), float(best[s_idx, c_idx])
+
+
+def _trace(back: list[np.ndarray], s_idx: int, c_idx: int) -> list[int]:
+    path = [c_idx]
+    for b in reversed(back):
+        path.append(int(b[s_idx, path[-1]]))
+    path.reverse()
+    return path
