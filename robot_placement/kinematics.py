@@ -73,6 +73,8 @@ class Chain:
         self.nv = nv
         self.axes = np.array([joint_axis(model.joints[j]) for j in range(1, model.njoints)])
         self.revolute = np.array([is_revolute(model.joints[j]) for j in range(1, model.njoints)])
+        K = np.array([pin.skew(a) for a in self.axes])
+        self._K, self._K2 = K, K @ K
         self.place_R = np.array([model.jointPlacements[j].rotation for j in range(1, model.njoints)])
         self.place_p = np.array([model.jointPlacements[j].translation for j in range(1, model.njoints)])
         frame = model.frames[tip_id]
@@ -88,27 +90,46 @@ class Chain:
         self.reach = float(links + stroke.sum())
 
     def frames(self, u: np.ndarray) -> Frames:
-        """Forward kinematics of configurations u [rad or m], shape (..., nv)."""
+        """Forward kinematics of configurations u [rad or m], shape (..., nv).
+
+        Products with the constant placements and axes are written as one matrix
+        product over the whole stack (``(K*3, 3) @ (3, 3)``), and a joint's own
+        rotation as ``R Rot(u) = R + sin(u) R K + (1 - cos(u)) R K^2`` (Rodrigues),
+        so that no per-configuration 3x3 product is needed.
+        """
         u = np.asarray(u, dtype=float)
         lead = u.shape[:-1]
-        R = np.broadcast_to(np.eye(3), (*lead, 3, 3))
-        p = np.zeros((*lead, 3))
-        Rs, ps, zs = [], [], []
+        n = int(np.prod(lead, dtype=int))
+        U = u.reshape(n, self.nv)
+        R = np.broadcast_to(np.eye(3), (n, 3, 3))
+        p = np.zeros((n, 3))
+        Rs = np.empty((n, self.nv, 3, 3))
+        ps = np.empty((n, self.nv, 3))
+        zs = np.empty((n, self.nv, 3))
         for j in range(self.nv):
             # placement in the parent joint frame, then the joint's own motion
-            p = p + R @ self.place_p[j]
-            R = R @ self.place_R[j]
-            z = R @ self.axes[j]
+            R2 = R.reshape(-1, 3)
+            p = p + (R2 @ self.place_p[j]).reshape(n, 3)
+            R = (R2 @ self.place_R[j]).reshape(n, 3, 3)
+            z = (R.reshape(-1, 3) @ self.axes[j]).reshape(n, 3)
             if self.revolute[j]:
-                R = R @ rotations_about(self.axes[j], u[..., j])
+                RK = (R.reshape(-1, 3) @ self._K[j]).reshape(n, 3, 3)
+                RK2 = (R.reshape(-1, 3) @ self._K2[j]).reshape(n, 3, 3)
+                sj, cj = np.sin(U[:, j])[:, None, None], np.cos(U[:, j])[:, None, None]
+                R = R + sj * RK + (1.0 - cj) * RK2
             else:
-                p = p + z * u[..., j, None]
-            Rs.append(R)
-            ps.append(p)
-            zs.append(z)
-        Rs, ps, zs = np.stack(Rs, -3), np.stack(ps, -2), np.stack(zs, -2)
-        Rt, pt = Rs[..., self.tip_joint - 1, :, :], ps[..., self.tip_joint - 1, :]
-        return Frames(Rs, ps, zs, Rt @ self.tip_R, pt + Rt @ self.tip_p)
+                p = p + z * U[:, j, None]
+            Rs[:, j], ps[:, j], zs[:, j] = R, p, z
+        Rt, pt = Rs[:, self.tip_joint - 1], ps[:, self.tip_joint - 1]
+        tip_R = (Rt.reshape(-1, 3) @ self.tip_R).reshape(n, 3, 3)
+        tip_p = pt + (Rt.reshape(-1, 3) @ self.tip_p).reshape(n, 3)
+        return Frames(
+            Rs.reshape(*lead, self.nv, 3, 3),
+            ps.reshape(*lead, self.nv, 3),
+            zs.reshape(*lead, self.nv, 3),
+            tip_R.reshape(*lead, 3, 3),
+            tip_p.reshape(*lead, 3),
+        )
 
     def jacobians(self, f: Frames) -> np.ndarray:
         """Base-aligned tip Jacobians (Pinocchio's LOCAL_WORLD_ALIGNED), shape (..., 6, nv).

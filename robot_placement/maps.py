@@ -6,6 +6,8 @@ robot cannot reach every pose within its joint limits are marked unreachable.
 
 from __future__ import annotations
 
+import contextlib
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +17,8 @@ from .exceptions import TaskError, UnreachableError
 from .objective import Evaluator
 from .poses import BASE_DOFS, vector_from_pose
 from .task import Task
+
+MAX_N = 1001  # grid points per axis: a 1001 x 1001 map holds 1e6 cells (8 MB of times)
 
 
 @dataclass(frozen=True)
@@ -54,32 +58,37 @@ def time_map(
     limits: dict[str, tuple[float, float]] | None = None,
     base: pin.SE3 | None = None,
     branch: str | None = None,
+    ik: str | None = None,
+    progress: bool | None = None,
 ) -> TimeMap:
-    """Evaluate the task on an n x n grid of two base DOFs.
+    """Evaluate the task on an n x n grid of two base DOFs (one batched :func:`evaluate_many`).
 
     Args:
         axes: two of x y z w p r.
-        n: grid points per axis (>= 2).
+        n: grid points per axis (2 ... ``MAX_N``).
         limits: DOF -> (lower, upper) [m or rad]; default the task's bounds.
         base: pose of the DOFs not on the map; default the task's initial base.
         branch: IK branch; default the task's, and for ``auto`` the fastest
-            branch at ``base`` (one branch keeps the IK warm starts, and the map
-            continuous); pass ``"auto"`` explicitly for the fastest at every point.
+            branch at ``base`` (one branch keeps the map continuous); pass
+            ``"auto"`` explicitly for the fastest at every point.
+        ik: None for the robot's own IK solver, ``"damped"`` to force the generic one.
+        progress: show a progress bar (tqdm on stderr); None shows one when the map is
+            estimated to take more than 2 s.
 
     Raises:
-        TaskError: unknown axes, missing limits, n < 2.
+        TaskError: unknown axes, missing limits, n out of range.
     """
     if len(axes) != 2 or any(a not in BASE_DOFS for a in axes) or axes[0] == axes[1]:
         raise TaskError(f"a map needs two different axes from x y z w p r, got {axes}")
-    if n < 2:
-        raise TaskError(f"a map needs n >= 2 points per axis, got {n}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 2 <= n <= MAX_N:
+        raise TaskError(f"a map needs 2 <= n <= {MAX_N} points per axis, got {n!r}")
     limits = dict(task.bounds) | dict(limits or {})
     missing = [a for a in axes if a not in limits]
     if missing:
         raise TaskError(f"the map needs limits for {', '.join(missing)}: add base.bounds or pass limits")
     base = task.base if base is None else base
     x0 = vector_from_pose(base)
-    ev = Evaluator(task)
+    ev = Evaluator(task, ik=ik)
     if branch is None:
         branch = task.branch
         if branch == "auto":
@@ -90,14 +99,35 @@ def time_map(
     iu, iv = BASE_DOFS.index(axes[0]), BASE_DOFS.index(axes[1])
     u = np.linspace(*limits[axes[0]], n)
     v = np.linspace(*limits[axes[1]], n)
-    times = np.full((n, n), np.inf)
-    for j in range(n):
-        cols = range(n) if j % 2 == 0 else range(n - 1, -1, -1)  # serpentine: neighbours warm-start the IK
-        for i in cols:
-            x = x0.copy()
-            x[iu], x[iv] = u[i], v[j]
-            try:
-                times[j, i] = ev.evaluate(x, branch=branch).time
-            except UnreachableError:
-                pass
+    X = np.tile(x0, (n * n, 1))
+    X[:, iu] = np.tile(u, n)
+    X[:, iv] = np.repeat(v, n)
+    with progress_bar(ev, X, progress, "map") as update:
+        result = ev.evaluate_many(X, branch=branch, progress=update)
+    times = result.time.reshape(n, n)
     return TimeMap(tuple(axes), u, v, times, np.isfinite(times), branch, base)
+
+
+@contextlib.contextmanager
+def progress_bar(ev: Evaluator, X: np.ndarray, show: bool | None, what: str):
+    """A tqdm bar over the bases of X when ``show`` (None: when the run is estimated above 2 s).
+
+    The estimate times a small first batch; the bar then counts the bases done.
+    """
+    if show is None:
+        probe = X[: min(len(X), 64)]
+        t0 = time.perf_counter()
+        ev.evaluate_many(probe)
+        ev.evaluations -= len(probe)
+        show = (time.perf_counter() - t0) / len(probe) * len(X) > 2.0
+    if not show:
+        yield None
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=len(X), desc=what, unit="base", leave=False) as bar:
+
+        def update(done: int) -> None:
+            bar.update(done - bar.n)
+
+        yield update

@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import TaskError, UnreachableError
-from .ik import IKSolutions, solve_ik, solver_named
+from .ik import IKSolutions, manipulability, solve_ik, solver_named
 from .poses import pose_from_vector, vector_from_pose
 from .sensitivity import joint_sensitivity, move_time_gradient
 from .task import Task, check_planar_base
@@ -219,7 +219,8 @@ class Evaluator:
         if self.solver.batched:
             s = self.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3))
             S = s.valid.shape[1]
-            return IKSolutions(s.u.reshape(M, N, S, -1), s.valid.reshape(M, N, S), s.branch.reshape(M, N, S))
+            w = None if s.manipulability is None else s.manipulability.reshape(M, N, S)
+            return IKSolutions(s.u.reshape(M, N, S, -1), s.valid.reshape(M, N, S), s.branch.reshape(M, N, S), w)
         rows = []
         for m in range(M):
             warm = self._warm if self._use_warm else None
@@ -229,16 +230,12 @@ class Evaluator:
                 for k in range(N):
                     self._warm[k].update({names[b]: s.u[k, i] for i, b in enumerate(s.branch[k]) if b >= 0})
             rows.append(s)
-        return IKSolutions(*(np.stack([getattr(s, f) for s in rows]) for f in ("u", "valid", "branch")))
+        u, valid, branch = (np.stack([getattr(s, f) for s in rows]) for f in ("u", "valid", "branch"))
+        return IKSolutions(u, valid, branch, manipulability(self.task.robot, self.task.robot.chain.frames(u)))
 
     def _singular(self, q: np.ndarray) -> np.ndarray:
         """Manipulability below 1e-6 of the arm's reference, shape (M, N) for q (M, N, nv)."""
-        robot = self.task.robot
-        J = robot.chain.jacobians(robot.chain.frames(q))
-        if robot.task_space == "planar":
-            J = J[..., :2, :]
-        w = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, -1, -2)), 0.0))
-        return w < self._w_singular
+        return manipulability(self.task.robot, self.task.robot.chain.frames(q)) < self._w_singular
 
     def _fallback(self, c: Candidates, m: int, allowed: np.ndarray, extra=None):
         """The full dynamic programme of one base over every allowed slot and wrap (exact, slower).
@@ -290,10 +287,11 @@ class Evaluator:
         total, q = self._fallback(c, m, allowed, extra)
         return total, q, self._singular(q[None])[0]
 
-    def _option(self, c: Candidates, labels: np.ndarray, label: int | None, R, p) -> _Option:
+    def _option(self, c: Candidates, sols: IKSolutions, label: int | None, R, p) -> _Option:
         """Stage 4 for one option: ``label`` a branch index, or None for mixed."""
         task = self.task
         M, N, S = c.ok.shape
+        labels = sols.branch
         allowed = c.ok if label is None else c.ok & (labels == label)
         if label is None:
             slots = best_slots(c, self.lanes, task.time_model, task.moves, allowed)
@@ -311,9 +309,11 @@ class Evaluator:
             out = self._fallback(c, m, allowed[m])
             time[m], q[m] = out if out is not None else (np.inf, q[m])
         time[~reach] = np.inf
-        singular = np.zeros((M, N), dtype=bool)
-        ok = np.isfinite(time)
-        singular[ok] = self._singular(q[ok])
+        # manipulability does not change with 2-pi wraps: read it from the slots, except where re-chosen
+        singular = np.take_along_axis(sols.manipulability, slots[:, :, None], axis=2)[:, :, 0] < self._w_singular
+        if redo.any():
+            singular[redo] = self._singular(q[redo])
+        singular[~np.isfinite(time)] = False
         for m in np.nonzero(singular.any(axis=1))[0]:
             targets = [pin.SE3(R[m, k], p[m, k]) for k in range(N)]
             time[m], q[m], singular[m] = self._settle(q[m], c, m, allowed[m], label, targets)
@@ -335,9 +335,9 @@ class Evaluator:
         options: dict[str, _Option] = {}
         if branch != MIXED:
             for b in wanted:
-                options[b] = self._option(c, sols.branch, names.index(b), R, p)
+                options[b] = self._option(c, sols, names.index(b), R, p)
         if branch == MIXED or (compare_mixed and len(wanted) > 1):
-            options[MIXED] = self._option(c, sols.branch, None, R, p)
+            options[MIXED] = self._option(c, sols, None, R, p)
         return options, sols
 
     @staticmethod

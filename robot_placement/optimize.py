@@ -48,6 +48,10 @@ FULL_POLISHES = 4
 STALL_ITERATIONS = 5
 STALL_ITERATIONS_FULL_POLISH = 10  # global's final polishes: patience costs little there
 GUARD = 1e-2
+# minimax measures its time variables in units of TIME_UNIT x the initial time (scale-free). SLSQP's
+# path depends on this unit (its first steps are relative to it); 0.45-0.7 reach the S-800 optimum
+# 0.9877 s from every start tried, 1 stalls there at 1.085 s, and 0.5 is best on the shipped tasks.
+TIME_UNIT = 0.5
 
 
 @dataclass(frozen=True)
@@ -61,7 +65,8 @@ class OptimizationResult:
         optimal: the task evaluated at the optimal base (never slower than ``initial``
             when ``initial`` keeps the constraints).
         base: the optimal base pose in the world frame.
-        improvement_pct: 100 (t_initial - t_optimal) / t_initial; None without ``initial``.
+        improvement_pct: 100 (t_initial - t_optimal) / t_initial; 0.0 when the task takes
+            0 s at the initial base (all poses identical: nothing to gain); None without ``initial``.
         branch: IK branch of the optimum.
         iterations: accepted steps (paper) or SLSQP iterations (summed over polishes for global).
         evaluations: objective evaluations (each one IK of every pose).
@@ -89,6 +94,15 @@ class OptimizationResult:
     message: str
 
 
+def _improvement_pct(initial: Evaluation | None, optimal: Evaluation) -> float | None:
+    """100 (t_initial - t_optimal) / t_initial; 0 for a task of 0 s (identical poses), None without initial."""
+    if initial is None:
+        return None
+    if initial.time <= 0.0:
+        return 0.0
+    return 100.0 * (initial.time - optimal.time) / initial.time
+
+
 class _Problem:
     """A task restricted to its free DOFs, with memoized evaluations (cached state)."""
 
@@ -104,8 +118,19 @@ class _Problem:
             lo[BASE_DOFS.index(dof)], hi[BASE_DOFS.index(dof)] = a, b
         self.lo, self.hi = lo[self.free], hi[self.free]
         z0 = self.x0[self.free]
-        if np.any(z0 < self.lo - 1e-12) or np.any(z0 > self.hi + 1e-12):
-            raise TaskError("the initial base is outside base.bounds; move base.initial inside them")
+        outside = [i for i in range(z0.size) if not self.lo[i] - 1e-12 <= z0[i] <= self.hi[i] + 1e-12]
+        if outside:
+            # x0 is task.base unless optimize() was given a base (the command line's --base)
+            given = not np.array_equal(self.x0, vector_from_pose(task.base))
+            source = "--base (optimize's base argument)" if given else "base.initial of the task"
+            i = outside[0]
+            dof = task.free[i]
+            unit, name = (MM, "mm") if dof in "xyz" else (DEG, "deg")
+            raise TaskError(
+                f"the initial base from {source} has {dof} = {z0[i] / unit:g} {name}, outside "
+                f"base.bounds.{dof} [{self.lo[i] / unit:g}, {self.hi[i] / unit:g}] {name}; "
+                f"{'give a --base' if given else 'move base.initial'} inside the bounds"
+            )
         self.min_manipulability = min_manipulability
         # The optimum may lie on the workspace edge, where the arm is singular
         # and dq/dx_b unbounded (eq. 12). SLSQP's manipulability constraint uses
@@ -196,15 +221,27 @@ def _paper(prob: _Problem, branch: str, alpha0: float, dof_scale: np.ndarray, ma
 
 
 def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, stall: int = STALL_ITERATIONS):
-    """SLSQP on the epigraph form (see the module docstring); ``stall``: see the stall stop below."""
+    """SLSQP on the epigraph form (see the module docstring); ``stall``: see the stall stop below.
+
+    Times are normalized by the initial task time t0: the variables are
+    ``s_j = tau_j / u`` with ``u = TIME_UNIT t0``, the objective ``sum_j s_j``
+    and the time constraints ``(a_i u^2 / 4) s_j^2 -+ dq_ij >= 0`` (rad), so
+    that multiplying every acceleration by k (which divides every time by
+    sqrt(k)) gives the same iterates and base; ``ftol`` and the stall test
+    are relative to t0.
+    """
     task, robot = prob.task, prob.task.robot
     ev0 = prob.evaluate(z0, branch, gradient=True)
     if ev0 is None:
         return None
+    t0 = ev0.time
+    if not t0 > 0.0:  # every move is 0 s (identical poses): so it is at every base
+        return z0.copy(), ev0, 0, [z0.copy()], [t0], "the task takes 0 s (its poses are identical): nothing to optimize"
     k = prob.free.size
     moves = task.moves
     nm, nv, n = len(moves), robot.nv, len(task.poses)
-    a = task.time_model.accel
+    unit = TIME_UNIT * t0  # [s]: tau_j = unit * s_j
+    a_n = task.time_model.accel * unit * unit / 4.0  # [rad]: how far joint i gets in s_j = 1 (eq. 1)
     starts = np.array([i for i, _ in moves])
     ends = np.array([j for _, j in moves])
     finite_lo = np.isfinite(robot.lower)
@@ -214,7 +251,7 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
     last = {"c": None, "J": None}
 
     def constraints(zz):
-        z, tau = zz[:k], zz[k:]
+        z, s = zz[:k], zz[k:]
         ev = prob.evaluate(z, branch, gradient=True)
         if ev is None:  # unreachable trial point: violated, the line search backs off
             J = last["J"] if last["J"] is not None else np.zeros((n_con, k + nm))
@@ -222,10 +259,10 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
         S = ev.joint_jacobians[:, :, prob.free]  # (n, nv, k)
         dq = ev.q_controller[ends] - ev.q_controller[starts]  # (nm, nv)
         dS = S[ends] - S[starts]  # (nm, nv, k)
-        cap = a[None, :] * tau[:, None] ** 2 / 4.0  # (nm, nv)
+        cap = a_n[None, :] * s[:, None] ** 2  # (nm, nv) = a tau^2 / 4
         c_parts = [(cap - dq).ravel(), (cap + dq).ravel()]
         J_cap = np.zeros((nm, nv, nm))
-        J_cap[np.arange(nm), :, np.arange(nm)] = a[None, :] * tau[:, None] / 2.0
+        J_cap[np.arange(nm), :, np.arange(nm)] = 2.0 * a_n[None, :] * s[:, None]
         J_parts = [
             np.concatenate([-dS.reshape(nm * nv, k), J_cap.reshape(nm * nv, nm)], axis=1),
             np.concatenate([dS.reshape(nm * nv, k), J_cap.reshape(nm * nv, nm)], axis=1),
@@ -257,14 +294,14 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
             history.append(zz[:k].copy())
             times.append(ev.time)
         # SLSQP may crawl where the guard keeps the arm off a singularity: stop
-        # once `stall` iterations together gained less than 1e-7 s
-        if len(times) > stall and times[-stall - 1] - min(times[-stall:]) < 1e-7:
+        # once `stall` iterations together gained less than 1e-7 of the initial time
+        if len(times) > stall and times[-stall - 1] - min(times[-stall:]) < 1e-7 * t0:
             raise StopIteration
 
-    tau0 = np.array([m.time for m in ev0.moves]) * (1 + 1e-9) + 1e-9
+    s0 = np.array([m.time for m in ev0.moves]) / unit * (1 + 1e-9) + 1e-9
     res = minimize(
         lambda zz: float(np.sum(zz[k:])),
-        np.concatenate([z0, tau0]),
+        np.concatenate([z0, s0]),
         jac=lambda zz: np.concatenate([np.zeros(k), np.ones(nm)]),
         method="SLSQP",
         bounds=list(zip(prob.lo, prob.hi, strict=True)) + [(0.0, None)] * nm,
@@ -283,7 +320,7 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
         ev = prob.evaluate(z, branch, gradient=True)
     message = str(res.message)
     if "StopIteration" in message:
-        message = f"converged: {stall} iterations gained less than 1e-7 s"
+        message = f"converged: {stall} iterations gained less than 1e-7 of the initial time ({1e-7 * t0:.3g} s)"
     return z, ev, int(res.nit), history, times, message
 
 
@@ -459,7 +496,7 @@ def optimize(
         initial=initial,
         optimal=ev,
         base=pose_from_vector(prob.full(z)),
-        improvement_pct=None if initial is None else 100.0 * (initial.time - ev.time) / initial.time,
+        improvement_pct=_improvement_pct(initial, ev),
         branch=ev.branch,
         iterations=iterations,
         evaluations=prob.evaluator.evaluations,

@@ -37,6 +37,8 @@ from .kinematics import Chain, Frames, joint_axis
 BUILTIN = {"planar2": "planar_2link.yaml", "s800": "fanuc_s800.yaml"}
 TASK_SPACES = ("pose", "planar")
 DATA_KEYS = {"name", "urdf", "tip", "task_space", "controller", "accel_deg_s2", "branches"}
+WRAP_TURNS = 2  # wrap_candidates tries a joint at most 2 turns either side (covers +-720 deg ranges)
+MAX_WRAP_CANDIDATES = 729  # 3^6: above this product the window shrinks (see Robot.wrap_candidates)
 
 
 def data_dir() -> Path:
@@ -270,19 +272,33 @@ class Robot:
         Shifting a revolute joint by 2 pi gives the same physical pose; where a
         joint's range spans more than 2 pi (J4, J6 at +-360 deg) several
         representations are valid and the caller picks the fastest.
+
+        The search is capped: a joint is tried at most ``WRAP_TURNS`` (2) turns
+        either side of the equivalent of u nearest its principal value clipped
+        into the limits (a URDF limit of +-1e5 rad would give 31,831 values per
+        joint), and when the product over the joints exceeds
+        ``MAX_WRAP_CANDIDATES`` (729) the window shrinks to one turn, then to
+        that one angle. Ranges within +-720 deg are never capped.
         """
         tol = 1e-9
-        per_joint = []
-        for j in range(self.nv):
-            lo, hi = self.urdf_lower[j] - tol, self.urdf_upper[j] + tol
-            if self.revolute[j]:
-                k = np.arange(np.ceil((lo - u[j]) / (2 * np.pi)), np.floor((hi - u[j]) / (2 * np.pi)) + 1)
-                values = u[j] + 2 * np.pi * k
-            else:
-                values = np.array([u[j]]) if lo <= u[j] <= hi else np.array([])
-            if values.size == 0:
-                return np.empty((0, self.nv))
-            per_joint.append(values)
+        two_pi = 2 * np.pi
+        for turns in range(WRAP_TURNS, -1, -1):
+            per_joint = []
+            for j in range(self.nv):
+                lo, hi = self.urdf_lower[j] - tol, self.urdf_upper[j] + tol
+                if self.revolute[j]:
+                    k_lo, k_hi = np.ceil((lo - u[j]) / two_pi), np.floor((hi - u[j]) / two_pi)
+                    centre = np.clip(np.angle(np.exp(1j * u[j])), lo, hi)  # principal value, into the limits
+                    k0 = np.round((centre - u[j]) / two_pi)
+                    k = np.arange(max(k_lo, k0 - turns), min(k_hi, k0 + turns) + 1)
+                    values = u[j] + two_pi * k
+                else:
+                    values = np.array([u[j]]) if lo <= u[j] <= hi else np.array([])
+                if values.size == 0:
+                    return np.empty((0, self.nv))
+                per_joint.append(values)
+            if np.prod([v.size for v in per_joint], dtype=float) <= MAX_WRAP_CANDIDATES:
+                break
         cand = np.array(list(itertools.product(*per_joint)))
         q_c = cand @ self.C.T
         ok = np.all(q_c >= self.lower - tol, axis=1) & np.all(q_c <= self.upper + tol, axis=1)
@@ -318,24 +334,74 @@ def default_branch_tests(model: pin.Model) -> tuple[BranchTest, ...]:
     )
 
 
+_BRANCH_TEST_KEYS = {
+    "joint_sign": {"name", "type", "joint", "pos", "neg"},
+    "shoulder": {"name", "type", "joints", "point", "pos", "neg"},
+    "elbow": {"name", "type", "joints", "point", "pos", "neg"},
+}
+
+
 def _parse_branch_tests(raw, where: str) -> tuple[BranchTest, ...]:
-    try:
-        return tuple(_parse_branch_test(item, where) for item in raw or ())
-    except (KeyError, TypeError, ValueError, AttributeError) as e:
+    """The ``branches`` list of a robot data file; every problem is a RobotNotFoundError naming the test."""
+    if raw is None:
+        return ()
+    if not isinstance(raw, list):
+        raise RobotNotFoundError(f"{where}: branches must be a list of branch tests, got {str(raw)[:60]!r}")
+    tests = []
+    for i, item in enumerate(raw):
+        try:
+            tests.append(_parse_branch_test(item, where))
+        except (KeyError, TypeError, ValueError, AttributeError) as e:
+            raise RobotNotFoundError(
+                f"{where}: branch test {i + 1}: {e}; a test needs name, type, pos, neg and joint (joint_sign) "
+                "or joints: [a, b] and point (shoulder, elbow)"
+            ) from None
+    names = [t.name for t in tests]
+    if len(set(names)) != len(names):
+        raise RobotNotFoundError(f"{where}: two branch tests are named alike ({names}); give each its own name")
+    branch_names = ["-".join(c) for c in itertools.product(*[(t.pos, t.neg) for t in tests])] if tests else []
+    clash = sorted({b for b in branch_names if branch_names.count(b) > 1 or b in ("auto", "mixed")})
+    if clash:
         raise RobotNotFoundError(
-            f"{where}: a branch test needs name, type, pos, neg and joint (joint_sign) or joints "
-            f"and point (shoulder, elbow); problem: {e!r}"
-        ) from None
+            f"{where}: the branch labels give the branch name(s) {clash} twice or as a keyword (auto, mixed); "
+            "use other pos/neg labels"
+        )
+    return tuple(tests)
 
 
 def _parse_branch_test(item, where: str) -> BranchTest:
+    if not isinstance(item, dict):
+        raise ValueError(f"it must be a mapping, got {str(item)[:60]!r}")
     kind = item.get("type")
-    if kind == "joint_sign":
-        joints, point = (int(item["joint"]),), None
-    elif kind in ("shoulder", "elbow"):
-        joints, point = tuple(int(j) for j in item["joints"]), int(item["point"])
-    else:
+    if kind not in _BRANCH_TEST_KEYS:
         raise ValueError(f"type {kind!r} is not joint_sign, shoulder or elbow")
+    missing = _BRANCH_TEST_KEYS[kind] - set(item)
+    unknown = set(item) - _BRANCH_TEST_KEYS[kind]
+    if missing or unknown:
+        parts = [f"no {', '.join(sorted(missing))}"] if missing else []
+        parts += [f"unknown key(s) {sorted(map(str, unknown))}"] if unknown else []
+        raise ValueError(f"a {kind} test has {' and '.join(parts)}")
+
+    def joint_number(v, key: str) -> int:
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"{key} must be a joint number (1 for the first joint), got {v!r}")
+        return v
+
+    if kind == "joint_sign":
+        joints, point = (joint_number(item["joint"], "joint"),), None
+    else:
+        raw = item["joints"]
+        if not isinstance(raw, list) or len(raw) != 2:
+            raise ValueError(f"a {kind} test takes joints: [a, b], two joint numbers, got {str(raw)[:40]}")
+        joints = tuple(joint_number(j, "joints") for j in raw)
+        if joints[0] == joints[1]:
+            raise ValueError(f"a {kind} test needs two different joints, got {list(joints)}")
+        point = joint_number(item["point"], "point")
+    labels = [item[k] for k in ("name", "pos", "neg")]
+    if not all(isinstance(v, (str, int)) and not isinstance(v, bool) and str(v) for v in labels):
+        raise ValueError(f"name, pos and neg must be words, got {labels}")
+    if str(item["pos"]) == str(item["neg"]):
+        raise ValueError(f"pos and neg must differ, both are {str(item['pos'])!r}")
     return BranchTest(str(item["name"]), kind, joints, point, str(item["pos"]), str(item["neg"]))
 
 
@@ -367,15 +433,16 @@ def _chain_model(model: pin.Model, tip: str, q_ref: np.ndarray, name: str, geom=
 
 
 def _load_data_file(path: Path) -> dict:
-    try:
-        with open(path) as f:
-            data = yaml.safe_load(f)
-    except (OSError, yaml.YAMLError) as e:
-        first = str(e).splitlines()[0] if str(e) else type(e).__name__
-        raise RobotNotFoundError(f"cannot read robot data file {path}: {first}") from None
+    """A robot data file, read as strictly as a task file (size, aliases, depth, duplicate keys)."""
+    from .task import read_yaml  # task imports this module
+
+    data = read_yaml(path, "robot data file", RobotNotFoundError)
     data = {} if data is None else data
     if not isinstance(data, dict):
         raise RobotNotFoundError(f"robot data file {path} must be a YAML mapping (see urdf/fanuc_s800.yaml)")
+    for key in ("name", "urdf", "tip", "task_space"):
+        if key in data and not isinstance(data[key], str):
+            raise RobotNotFoundError(f"robot data file {path}: {key} must be a string, got {str(data[key])[:60]!r}")
     return data
 
 
@@ -401,16 +468,72 @@ def _degrees(data: dict, key: str, value, n: int, name: str) -> np.ndarray | Non
     if value is None:
         return None
     ok = isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-    if not ok or not np.all(np.isfinite(value)):
-        unit = "deg/s^2" if key.startswith("accel") else "deg"
+    unit = "deg/s^2" if key.startswith("accel") else "deg"
+    try:
+        values = np.array(value, dtype=float) if ok else None
+    except OverflowError:  # an integer beyond the float range
+        values = None
+    if values is None or not np.all(np.isfinite(values)):
         raise RobotNotFoundError(f"robot data file for {name!r}: {key} must be a list of finite numbers ({unit})")
     if len(value) != n:
         hint = " (a tip short of the arm's end leaves fewer joints: use the data file's tip)" if "tip" in data else ""
         raise RobotNotFoundError(f"robot data file for {name!r}: {key} has {len(value)} values for {n} joints{hint}")
-    return np.deg2rad(value)
+    if key.startswith("accel") and np.any(values <= 0):
+        j = int(np.argmax(values <= 0))
+        raise RobotNotFoundError(
+            f"robot data file for {name!r}: {key} must be > 0 (deg/s^2), joint {j + 1} has {value[j]}"
+        )
+    return np.deg2rad(values)
+
+
+def _check_urdf_xml(urdf: Path) -> dict[str, str]:
+    """What Pinocchio's URDF parser accepts silently: a link with two parents, a zero or
+    non-numeric joint axis, a joint name used twice. Returns {joint: the joint it mimics}."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError, ValueError):
+        return {}  # Pinocchio's parser reports it
+    parent_of: dict[str, str] = {}
+    mimics: dict[str, str] = {}
+    names: set[str] = set()
+    for joint in root.findall("joint"):
+        jname = joint.get("name", "")
+        if jname in names:
+            raise RobotNotFoundError(f"URDF {urdf}: two joints are named {jname!r}; give each joint its own name")
+        names.add(jname)
+        child = joint.find("child")
+        link = None if child is None else child.get("link")
+        if link is not None and link in parent_of:
+            raise RobotNotFoundError(
+                f"URDF {urdf}: link {link!r} is the child of two joints, {parent_of[link]!r} and {jname!r}; "
+                "a URDF is a tree (each link has one parent): give one of the joints another child link"
+            )
+        if link is not None:
+            parent_of[link] = jname
+        axis = joint.find("axis")
+        if axis is not None and joint.get("type") in ("revolute", "continuous", "prismatic"):
+            text = axis.get("xyz", "1 0 0")
+            try:
+                xyz = np.array([float(v) for v in text.split()])
+            except ValueError:
+                xyz = np.array([])
+            if xyz.shape != (3,) or not np.all(np.isfinite(xyz)):
+                raise RobotNotFoundError(f"URDF {urdf}: joint {jname!r} has axis xyz={text!r}; give three numbers")
+            if np.linalg.norm(xyz) < 1e-9:
+                raise RobotNotFoundError(
+                    f"URDF {urdf}: joint {jname!r} has a zero-length axis (xyz={text!r}), so it cannot move; "
+                    "give its direction, e.g. xyz='0 0 1'"
+                )
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            mimics[jname] = mimic.get("joint", "?")
+    return mimics
 
 
 def _robot_from_urdf(urdf: Path, tip: str | None, data: dict, name: str) -> Robot:
+    mimics = _check_urdf_xml(urdf)
     with _captured_stderr() as native:
         try:
             model, _, visual = pin.buildModelsFromUrdf(str(urdf), package_dirs=[str(urdf.parent)])
@@ -422,26 +545,65 @@ def _robot_from_urdf(urdf: Path, tip: str | None, data: dict, name: str) -> Robo
         raise RobotNotFoundError(f"cannot load URDF {urdf}: {detail}; check that the file is a valid URDF")
     tip = tip or data.get("tip") or _default_tip(model)
     model, visual = _chain_model(model, tip, pin.neutral(model), name, visual)
-    unknown = set(data) - DATA_KEYS
+    for j in range(1, model.njoints):
+        joint = model.names[j]
+        if joint in mimics:
+            raise RobotNotFoundError(
+                f"robot {name!r}: joint {joint!r} mimics joint {mimics[joint]!r} (a URDF <mimic>); coupled "
+                "joints are not supported (they would be solved as independent): remove the coupling or "
+                "choose a tip whose chain has none"
+            )
+        if not model.joints[j].shortname().removeprefix("JointModel").startswith("R"):
+            raise RobotNotFoundError(
+                f"robot {name!r}: joint {joint!r} is prismatic; only revolute joints are supported "
+                "(motions, limits and accelerations are in degrees): make it fixed or choose an earlier tip"
+            )
+        if model.lowerPositionLimit[j - 1] > model.upperPositionLimit[j - 1]:
+            raise RobotNotFoundError(
+                f"robot {name!r}: joint {joint!r} has lower limit {model.lowerPositionLimit[j - 1]:g} above its "
+                f"upper limit {model.upperPositionLimit[j - 1]:g} rad; swap them in the URDF"
+            )
+    unknown = set(map(str, data)) - DATA_KEYS
     ctrl = data.get("controller") or {}
     if not isinstance(ctrl, dict):
         raise RobotNotFoundError(f"robot data file for {name!r}: controller must be a mapping")
-    unknown |= {f"controller.{k}" for k in set(ctrl) - {"matrix", "lower_deg", "upper_deg"}}
+    unknown |= {f"controller.{k}" for k in set(map(str, ctrl)) - {"matrix", "lower_deg", "upper_deg"}}
     if unknown:
         raise RobotNotFoundError(f"robot data file for {name!r}: unknown key(s) {sorted(unknown)}")
     lower = _degrees(data, "controller.lower_deg", ctrl.get("lower_deg"), model.nv, name)
     upper = _degrees(data, "controller.upper_deg", ctrl.get("upper_deg"), model.nv, name)
+    if lower is not None and upper is not None and np.any(lower > upper):
+        j = int(np.argmax(lower > upper))
+        raise RobotNotFoundError(
+            f"robot data file for {name!r}: joint {j + 1} has controller.lower_deg {np.rad2deg(lower[j]):g} above "
+            f"upper_deg {np.rad2deg(upper[j]):g}; swap them"
+        )
     accel = _degrees(data, "accel_deg_s2", data.get("accel_deg_s2"), model.nv, name)
+    matrix = ctrl.get("matrix")
+    if matrix is not None:
+        ok = isinstance(matrix, list) and all(
+            isinstance(row, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in row)
+            for row in matrix
+        )
+        try:
+            matrix = np.array(matrix, dtype=float) if ok else None
+        except (OverflowError, ValueError):  # a huge integer, ragged rows
+            matrix = None
+        if matrix is None or matrix.shape != (model.nv, model.nv) or not np.all(np.isfinite(matrix)):
+            raise RobotNotFoundError(
+                f"robot data file for {name!r}: controller.matrix must be a {model.nv}x{model.nv} list of lists "
+                "of finite numbers"
+            )
     tests = _parse_branch_tests(data.get("branches"), str(urdf)) if "branches" in data else None
     for t in tests or ():
-        if max(t.joints + ((t.point,) if t.point else ())) > model.nv or min(t.joints) < 1:
+        if any(not 1 <= j <= model.nv for j in t.joints + ((t.point,) if t.point is not None else ())):
             raise RobotNotFoundError(f"{urdf}: branch test {t.name!r} names a joint outside 1..{model.nv}")
     return Robot(
         name,
         model,
         tip,
         task_space=data.get("task_space", "pose"),
-        controller_matrix=ctrl.get("matrix"),
+        controller_matrix=matrix,
         lower=lower,
         upper=upper,
         default_accel=accel,

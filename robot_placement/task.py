@@ -22,6 +22,7 @@ The planar arm takes ``{xy: [x, y]}`` poses and base, and ``free: [x, y]``
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -201,10 +202,16 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         raise TaskError("a task file must be a YAML mapping with at least robot and poses")
     unknown = set(spec) - TASK_KEYS
     if unknown:
-        raise TaskError(f"unknown task key(s) {sorted(unknown)}; valid keys: {', '.join(sorted(TASK_KEYS))}")
+        raise TaskError(
+            f"unknown task key(s) {sorted(map(str, unknown))}; valid keys: {', '.join(sorted(TASK_KEYS))}"
+        )
     for key in ("robot", "poses"):
         if key not in spec:
             raise TaskError(f"the task has no {key!r}; add it (see docs/task-format.md)")
+    for key in ("robot", "tip"):
+        if key in spec and not isinstance(spec[key], (str, os.PathLike) if key == "robot" else str):
+            what = "a robot name or a path to a .urdf file" if key == "robot" else "a frame name"
+            raise TaskError(f"{key} must be {what}, got {str(spec[key])[:80]!r}")
     robot_ref = str(spec["robot"])
     if base_dir is not None and robot_ref.lower().endswith(".urdf") and not Path(robot_ref).is_absolute():
         robot_ref = str(base_dir / robot_ref)
@@ -266,24 +273,140 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
     )
 
 
+MAX_YAML_BYTES = 10 * 2**20  # a task or robot data file is at most 10 MiB
+MAX_YAML_NODES = 100_000  # values a file may expand to, every alias counted in full (~7000 poses)
+MAX_YAML_DEPTH = 32  # nesting of lists and mappings (a task file needs 4)
+
+_YAML_BASE = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser when PyYAML has it
+
+
+class _YamlLimit(yaml.YAMLError):
+    """A YAML text beyond the bounds of :func:`read_yaml`."""
+
+
+class _StrictLoader(_YAML_BASE):
+    """The safe loader that refuses duplicate keys and reports the line of a value that fails to construct."""
+
+    def construct_object(self, node, deep=False):
+        try:
+            return super().construct_object(node, deep=deep)
+        except (ValueError, OverflowError) as e:  # e.g. the timestamp 2001-13-45, an int of 5000 digits
+            kind = node.tag.rsplit(":", 1)[-1]
+            raise yaml.constructor.ConstructorError(
+                None, None, f"{str(node.value)[:40]!r} is not a valid {kind} ({e})", node.start_mark
+            ) from None
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":  # `<<: *defaults` may be overridden
+                    continue
+                key = self.construct_object(key_node)
+                try:
+                    first = seen.get(key)
+                except TypeError:  # an unhashable key: the base class reports it
+                    continue
+                if first is not None:
+                    raise yaml.constructor.ConstructorError(
+                        None,
+                        None,
+                        f"duplicate key {key!r} (first at line {first}); a key may appear once, remove one",
+                        key_node.start_mark,
+                    )
+                seen[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep=deep)
+
+
+def _check_yaml_events(text: str) -> None:
+    """Bound what a YAML text expands to before it is composed (alias bombs, deep nesting).
+
+    Counts every scalar and collection, an alias as the full size of what it
+    refers to, and the nesting depth, from the parser's events (no tree is built).
+    """
+    sizes: dict[str, int] = {}  # anchor -> expanded size
+    stack: list[list] = []  # open collections: [anchor, size]
+    for event in yaml.parse(text, Loader=_YAML_BASE):
+        if isinstance(event, yaml.CollectionStartEvent):
+            stack.append([event.anchor, 1])
+            if len(stack) > MAX_YAML_DEPTH:
+                raise _YamlLimit(
+                    f"lists and mappings are nested more than {MAX_YAML_DEPTH} deep at line "
+                    f"{event.start_mark.line + 1}; a task file needs 4 levels"
+                )
+            continue
+        if isinstance(event, yaml.CollectionEndEvent):
+            anchor, size = stack.pop()
+        elif isinstance(event, yaml.ScalarEvent):
+            anchor, size = event.anchor, 1
+        elif isinstance(event, yaml.AliasEvent):
+            if any(open_anchor == event.anchor for open_anchor, _ in stack):
+                raise _YamlLimit(
+                    f"the alias *{event.anchor} at line {event.start_mark.line + 1} refers to a list or mapping "
+                    "that contains it (a recursive structure); write the values out"
+                )
+            anchor, size = None, sizes.get(event.anchor, 1)
+        else:  # stream and document start and end
+            continue
+        if anchor is not None:
+            sizes[anchor] = size
+        total = stack[-1][1] + size if stack else size
+        if total > MAX_YAML_NODES:
+            raise _YamlLimit(
+                f"it expands to more than {MAX_YAML_NODES} values (by line {event.start_mark.line + 1}; "
+                "aliases count in full, e.g. a 'billion laughs' bomb); split the task or write fewer values"
+            )
+        if stack:
+            stack[-1][1] = total
+
+
+def read_yaml(path: str | Path, what: str = "task file", error: type[RobotPlacementError] = TaskError):
+    """The YAML file at ``path``, bounded and strict: at most 10 MiB of UTF-8, at most
+    100,000 values after alias expansion, at most 32 levels deep, no duplicate keys.
+
+    Args:
+        what: how messages name the file (``"task file"``, ``"robot data file"``).
+        error: the exception raised for every problem.
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(MAX_YAML_BYTES + 1)
+    except OSError as e:
+        raise error(f"cannot read {what} {path}: {e.strerror or e}; check the path") from None
+    if len(raw) > MAX_YAML_BYTES:
+        raise error(f"{what} {path} is larger than {MAX_YAML_BYTES // 2**20} MiB; a {what} is a short YAML text")
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = raw[: e.start].count(b"\n") + 1
+        raise error(
+            f"{what} {path} is not UTF-8 text (byte 0x{raw[e.start]:02x} at line {line}); save it as UTF-8"
+        ) from None
+    try:
+        _check_yaml_events(text)
+        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a safe loader
+    except _YamlLimit as e:
+        raise error(f"{what} {path} is refused: {e}") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        at = f" at line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e)
+        raise error(f"{what} {path} is not valid YAML{at}: {problem}") from None
+
+
 def load_task(path: str | Path) -> Task:
     """Read a YAML task file (see the module docstring for the format).
+
+    The file is read by :func:`read_yaml` (at most 10 MiB of UTF-8, 100,000 values
+    after alias expansion, 32 levels deep; a duplicate key is an error).
 
     Raises:
         TaskError: unreadable file, YAML syntax error, unknown key, bad value.
         RobotNotFoundError, FrameNotFoundError: unknown robot, tip or branch.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise TaskError(f"cannot read task file {path}: {e.strerror}; check the path") from None
-    try:
-        spec = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        at = f" at line {mark.line + 1}" if mark is not None else ""
-        raise TaskError(f"task file {path} is not valid YAML{at}: {getattr(e, 'problem', e)}") from None
+    spec = read_yaml(path, "task file", TaskError)
     try:
         return task_from_dict(spec, base_dir=path.parent, name=path.stem)
     except RobotPlacementError as e:

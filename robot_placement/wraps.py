@@ -123,7 +123,9 @@ class Candidates:
 
 def candidates(robot, lanes: Lanes, u: np.ndarray, valid: np.ndarray) -> Candidates:
     """Wrap options of IK solutions u [rad], shape (M, N, S, nv), valid shape (M, N, S)."""
-    u = np.asarray(u, dtype=float) + 2 * np.pi * lanes.fixed_k
+    u = np.asarray(u, dtype=float)
+    # the shifts are counted from (-pi, pi]; solvers may return any 2-pi representation
+    u = np.where(robot.revolute, np.pi - np.mod(np.pi - u, 2 * np.pi), u) + 2 * np.pi * lanes.fixed_k
     Q = u @ robot.C.T
     lo_u, hi_u = robot.urdf_lower - TOL, robot.urdf_upper + TOL
     lo_c, hi_c = robot.lower - TOL, robot.upper + TOL

@@ -48,11 +48,14 @@ class IKSolutions:
         u: URDF joint values [rad], shape (N, S, nv) (S solution slots per target).
         valid: True where slot s is a solution reaching the target to 1e-9 m / 1e-9 rad, shape (N, S).
         branch: index into ``robot.branch_names`` of each slot, shape (N, S) (-1 where not valid).
+        manipulability: Yoshikawa's sqrt(det(J J^T)) of the task Jacobian at each slot, shape (N, S),
+            or None when the solver did not compute it.
     """
 
     u: np.ndarray
     valid: np.ndarray
     branch: np.ndarray
+    manipulability: np.ndarray | None = None
 
     @property
     def reachable(self) -> np.ndarray:
@@ -137,6 +140,7 @@ class ClosedFormSolver(IKSolver):
         robot = self.robot
         R, p = np.asarray(R, float), np.asarray(p, float)
         u, valid = self._solve(self.params, R, p)
+        u = np.where(valid[..., None], u, 0.0)  # closed forms may leave NaN in solutions that do not exist
         f = robot.chain.frames(u)
         dp, dR = batch_pose_errors(f.tip_R, f.tip_p, R[:, None], p[:, None], robot.task_space == "planar")
         ok = valid & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
@@ -151,7 +155,17 @@ class ClosedFormSolver(IKSolver):
                     u[i, s], ok[i, s] = res.u, True
             f = robot.chain.frames(u)
         branch = np.where(ok, robot.branch_index(u, f), -1)
-        return IKSolutions(u, ok, branch)
+        return IKSolutions(u, ok, branch, manipulability(robot, f))
+
+
+def manipulability(robot, frames) -> np.ndarray:
+    """Yoshikawa's sqrt(det(J J^T)) of the task rows of the tip Jacobian, for batched frames, shape (...)."""
+    J = robot.chain.jacobians(frames)
+    if robot.task_space == "planar":
+        J = J[..., :2, :]
+    if J.shape[-1] == J.shape[-2]:
+        return np.abs(np.linalg.det(J))
+    return np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, -1, -2)), 0.0))
 
 
 def _beyond_reach(robot, p: np.ndarray) -> np.ndarray:
@@ -198,10 +212,7 @@ def verify(robot, solver: IKSolver, n: int = VERIFY_SAMPLES, seed: int = 0) -> s
     hi = np.minimum(robot.urdf_upper, np.pi)
     u = rng.uniform(lo, hi, (n, robot.nv))
     f = robot.chain.frames(u)
-    J = robot.chain.jacobians(f)
-    if robot.task_space == "planar":
-        J = J[:, :2]
-    w = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, 1, 2)), 0.0))
+    w = manipulability(robot, f)
     regular = w > 1e-4 * w.max()
     sols = solver.solve_many(f.tip_R, f.tip_p)
     d = np.angle(np.exp(1j * (sols.u - u[:, None, :])))
