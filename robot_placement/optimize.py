@@ -293,9 +293,10 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
         if ev is not None:
             history.append(zz[:k].copy())
             times.append(ev.time)
-        # SLSQP may crawl where the guard keeps the arm off a singularity: stop
-        # once `stall` iterations together gained less than 1e-7 of the initial time
-        if len(times) > stall and times[-stall - 1] - min(times[-stall:]) < 1e-7 * t0:
+        # SLSQP may crawl where the guard keeps the arm off a singularity: stop once the
+        # last `stall` iterations all stayed within 1e-7 of the initial time (a band: an
+        # iterate above an earlier one that is still descending is not a stall)
+        if len(times) > stall and max(times[-stall - 1 :]) - min(times[-stall - 1 :]) < 1e-7 * t0:
             raise StopIteration
 
     s0 = np.array([m.time for m in ev0.moves]) / unit * (1 + 1e-9) + 1e-9
@@ -320,7 +321,7 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
         ev = prob.evaluate(z, branch, gradient=True)
     message = str(res.message)
     if "StopIteration" in message:
-        message = f"converged: {stall} iterations gained less than 1e-7 of the initial time ({1e-7 * t0:.3g} s)"
+        message = f"converged: {stall} iterations changed the time by less than 1e-7 of the initial {t0:.6g} s"
     return z, ev, int(res.nit), history, times, message
 
 
