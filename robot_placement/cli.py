@@ -1,15 +1,19 @@
 """Command line: ``robot-placement evaluate|optimize|map|reproduce``.
 
 Input and output are in mm and degrees. Bad input prints one line on stderr
-naming the problem and the fix, and exits with status 2.
+naming the problem and the fix, and exits with status 2. Anything else (a bug)
+prints one line saying so and exits with status 1; ``robot-placement --debug``
+or ``ROBOT_PLACEMENT_DEBUG=1`` shows its traceback instead.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import os
 import sys
+import traceback
 import warnings
 
 import numpy as np
@@ -18,6 +22,9 @@ from .exceptions import RobotPlacementError, TaskError
 from .poses import dof_unit, pose_from_mm_deg
 
 EXIT_BAD_INPUT = 2
+EXIT_BUG = 1
+MAX_MAP_N = 1001  # map --n: grid points per axis (1e6 cells); the same cap as maps.MAX_N
+MAX_MESSAGE = 1500  # characters of an error line; a longer one (a huge value quoted) is shortened
 
 
 class _Parser(argparse.ArgumentParser):
@@ -42,6 +49,16 @@ def parse_base(text: str, planar: bool = False) -> np.ndarray:
         values = values[:2] + [0.0, 0.0, 0.0, values[2]]
     if len(values) != 6:
         raise TaskError(f"--base takes 6 values X,Y,Z,W,P,R (mm, deg) or 2 values X,Y; got {len(values)}")
+    from .task import MAX_MAGNITUDE
+
+    for dof, v in zip("xyzwpr", values, strict=True):
+        if abs(v) > MAX_MAGNITUDE:
+            what = "puts the base out of reach of any pose" if dof in "xyz" else "is about 28,000 turns or more"
+            unit = "mm" if dof in "xyz" else "deg"
+            raise TaskError(
+                f"--base {text!r}: {dof} = {v:g} {unit} {what}; values must be within +-{MAX_MAGNITUDE:g} "
+                "(mm, deg), as in a task file"
+            )
     return np.array(values)
 
 
@@ -82,6 +99,32 @@ def _cmd_optimize(args) -> int:
     return 0
 
 
+def _map_out_path(out: str) -> tuple[str, str]:
+    """The file ``map --out`` writes and its format; checked before the map is computed.
+
+    A name without a suffix is a PNG and gets ``.png``, as matplotlib names it, unless it
+    names an existing file that is not a regular file (``/dev/stdout``, a pipe).
+    """
+    import stat
+
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    suffix = os.path.splitext(out)[1]
+    fmt = suffix[1:].lower() if suffix else "png"
+    try:
+        special = not stat.S_ISREG(os.stat(out).st_mode) and not os.path.isdir(out)
+    except OSError:
+        special = False
+    path = out if suffix or special else out + ".png"
+    supported = FigureCanvasBase.get_supported_filetypes()
+    if fmt not in supported:
+        raise TaskError(f"cannot write {out}: unknown image format {fmt!r}; use a .png, .pdf or .svg file name")
+    folder = os.path.dirname(path) or "."
+    if not os.path.isdir(folder):
+        raise TaskError(f"cannot write {path}: the folder {folder} does not exist; give a writable --out path")
+    return path, fmt
+
+
 def _cmd_map(args) -> int:
     import matplotlib
 
@@ -90,6 +133,9 @@ def _cmd_map(args) -> int:
     from .optimize import optimize
     from .plots import plot_time_map
 
+    if isinstance(args.n, bool) or not 2 <= args.n <= MAX_MAP_N:
+        raise TaskError(f"--n {args.n} is outside 2..{MAX_MAP_N} grid points per axis; give a smaller --n")
+    out, fmt = _map_out_path(args.out)
     task, base = _task_and_base(args)
     axes = tuple(a.strip() for a in args.axes.split(","))
     result = None
@@ -98,15 +144,18 @@ def _cmd_map(args) -> int:
         base = result.base  # slice the map through the optimum
     tmap = time_map(task, axes, n=args.n, base=base)
     fig = plot_time_map(tmap, result)
-    try:
-        fig.savefig(args.out, dpi=110, bbox_inches="tight")
+    image = io.BytesIO()
+    fig.savefig(image, format=fmt, dpi=110, bbox_inches="tight")
+    try:  # written here, so that a full disk (or /dev/full) is an error, not a silent success
+        with open(out, "wb") as f:
+            f.write(image.getvalue())
+            f.flush()
+            os.fsync(f.fileno())
     except OSError as e:
-        raise TaskError(f"cannot write {args.out}: {e.strerror}; give a writable --out path") from None
-    except ValueError as e:  # an unknown image format
-        raise TaskError(f"cannot write {args.out}: {e}; use a .png, .pdf or .svg file name") from None
+        raise TaskError(f"cannot write {out}: {e.strerror or e}; give a writable --out path") from None
     t, u, v = tmap.best
     print(
-        f"wrote {args.out}: {args.n}x{args.n} grid over {axes[0]}-{axes[1]}, branch {tmap.branch}, "
+        f"wrote {out}: {args.n}x{args.n} grid over {axes[0]}-{axes[1]}, branch {tmap.branch}, "
         f"{100 * tmap.reachable.mean():.0f} % reachable, best grid point {t:.4f} s at "
         f"{axes[0]} = {u / dof_unit(axes[0]):.1f}, {axes[1]} = {v / dof_unit(axes[1]):.1f}"
     )
@@ -179,6 +228,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="robot-placement", description="Where to mount a robot so that its moves take the least time."
     )
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an error (also ROBOT_PLACEMENT_DEBUG=1)"
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("evaluate", help="move time, joint motion and gradient at one base pose")
     p.add_argument("task", help="task file (YAML, mm and deg)")
@@ -227,11 +279,31 @@ def _join_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+def _one_line(text: str) -> str:
+    """A message on one line, its middle cut when it is longer than MAX_MESSAGE characters."""
+    text = " ".join(text.split())
+    if len(text) > MAX_MESSAGE:
+        cut = len(text) - MAX_MESSAGE
+        text = f"{text[: MAX_MESSAGE * 2 // 3]} ...[{cut} characters cut]... {text[-MAX_MESSAGE // 3 :]}"
+    return text
+
+
+def _debug_env() -> bool:
+    return os.environ.get("ROBOT_PLACEMENT_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0 ok, 2 bad input, 1 a bug, 130 interrupted).
+
+    With ``--debug`` or ``ROBOT_PLACEMENT_DEBUG=1`` an error of the input also prints
+    its traceback, and an unexpected error is raised (Python prints its traceback).
+    """
+    debug = _debug_env()
     try:
         args = build_parser().parse_args(_join_negative_values(list(sys.argv[1:] if argv is None else argv)))
     except SystemExit as e:  # argparse has printed its one line (or --help)
-        return int(e.code or 0)
+        return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
+    debug = debug or args.debug
     try:
         with warnings.catch_warnings():
             # inputs are validated; numerical warnings (e.g. from a singular pose) must not
@@ -239,11 +311,26 @@ def main(argv: list[str] | None = None) -> int:
             warnings.simplefilter("ignore")
             return args.func(args)
     except RobotPlacementError as e:
-        print(f"robot-placement: error: {' '.join(str(e).split())}", file=sys.stderr)
+        if debug:
+            traceback.print_exc()
+        print(f"robot-placement: error: {_one_line(str(e))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # the reader (e.g. `head`) left early
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - keeps the interpreter's final flush quiet
         return 0
+    except KeyboardInterrupt:
+        print("robot-placement: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # a bug: one line, and how to see the traceback
+        if debug:
+            raise
+        what = _one_line(f"{type(e).__name__}: {e}")
+        print(
+            f"robot-placement: error: internal error ({what}); this is a bug, please report it with the "
+            "traceback that `robot-placement --debug ...` or ROBOT_PLACEMENT_DEBUG=1 shows",
+            file=sys.stderr,
+        )
+        return EXIT_BUG
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -27,7 +27,8 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import TaskError, UnreachableError
-from .ik import IKSolutions, manipulability, solve_ik, solver_named
+from .ik import POSITION_TOL, ROTATION_TOL, IKSolutions, manipulability, solve_ik, solver_named
+from .kinematics import pose_errors as batch_pose_errors
 from .poses import pose_from_vector, vector_from_pose
 from .sensitivity import joint_sensitivity, move_time_gradient
 from .task import Task, check_planar_base
@@ -141,6 +142,7 @@ class _Option:
     q: np.ndarray  # (M, N, nv) URDF [rad]
     labels: np.ndarray  # (M, N) branch index per pose
     singular: np.ndarray  # (M, N) bool
+    suspect: np.ndarray  # (M,) bool: unchecked solutions that need the checked path
 
 
 def base_rotations(X: np.ndarray) -> np.ndarray:
@@ -203,6 +205,7 @@ class Evaluator:
         self._use_warm = robot.nv <= robot.task_dim and not self.solver.batched
         self._warm: list[dict[str, np.ndarray]] = [{} for _ in task.poses]
         self._w_singular = 1e-6 * robot.reference_manipulability
+        self._fast_off = False
         self.evaluations = 0
         self.gradient_evaluations = 0
 
@@ -213,14 +216,15 @@ class Evaluator:
         T_b = pose_from_vector(x_b)
         return [T_b.actInv(P) for P in self.task.poses]
 
-    def _solve(self, R: np.ndarray, p: np.ndarray, wanted) -> IKSolutions:
+    def _solve(self, R: np.ndarray, p: np.ndarray, wanted, checked: bool = True) -> IKSolutions:
         """Stage 2: every IK solution, shapes (M, N, S, ...)."""
         M, N = p.shape[:2]
         if self.solver.batched:
-            s = self.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3))
+            s = self.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3), checked=checked)
             S = s.valid.shape[1]
             w = None if s.manipulability is None else s.manipulability.reshape(M, N, S)
-            return IKSolutions(s.u.reshape(M, N, S, -1), s.valid.reshape(M, N, S), s.branch.reshape(M, N, S), w)
+            u, valid, branch = s.u.reshape(M, N, S, -1), s.valid.reshape(M, N, S), s.branch.reshape(M, N, S)
+            return IKSolutions(u, valid, branch, w, s.checked)
         rows = []
         for m in range(M):
             warm = self._warm if self._use_warm else None
@@ -309,17 +313,40 @@ class Evaluator:
             out = self._fallback(c, m, allowed[m])
             time[m], q[m] = out if out is not None else (np.inf, q[m])
         time[~reach] = np.inf
-        # manipulability does not change with 2-pi wraps: read it from the slots, except where re-chosen
-        singular = np.take_along_axis(sols.manipulability, slots[:, :, None], axis=2)[:, :, 0] < self._w_singular
-        if redo.any():
-            singular[redo] = self._singular(q[redo])
+        if sols.checked:
+            # manipulability does not change with 2-pi wraps: read it from the slots, except where re-chosen
+            singular = np.take_along_axis(sols.manipulability, slots[:, :, None], axis=2)[:, :, 0] < self._w_singular
+            if redo.any():
+                singular[redo] = self._singular(q[redo])
+            suspect = np.zeros(M, dtype=bool)
+        else:
+            singular, suspect = self._check(q, label, R, p)
         singular[~np.isfinite(time)] = False
+        suspect &= np.isfinite(time)
+        singular[suspect] = False
         for m in np.nonzero(singular.any(axis=1))[0]:
             targets = [pin.SE3(R[m, k], p[m, k]) for k in range(N)]
             time[m], q[m], singular[m] = self._settle(q[m], c, m, allowed[m], label, targets)
         if label is None or redo.any() or singular.any():
             pose_labels = self.task.robot.branch_index(q) if label is None else np.full((M, N), label)
-        return _Option(time, q, pose_labels, singular)
+        return _Option(time, q, pose_labels, singular, suspect)
+
+    def _check(self, q: np.ndarray, label: int | None, R, p) -> tuple[np.ndarray, np.ndarray]:
+        """For unchecked (fast-mode) solutions: FK of the configurations used, (M, N, nv).
+
+        Returns:
+            singular (M, N), and suspect (M,): a configuration off its target by more than 1e-9 m /
+            1e-9 rad, on another branch than its slot's map says, or singular (branch labels are
+            conventions there): such bases are evaluated again with every solution checked.
+        """
+        robot = self.task.robot
+        f = robot.chain.frames(q)
+        singular = manipulability(robot, f) < self._w_singular
+        dp, dR = batch_pose_errors(f.tip_R, f.tip_p, R, p, robot.task_space == "planar")
+        suspect = np.any((dp > POSITION_TOL) | (dR > ROTATION_TOL) | singular, axis=1)
+        if label is not None and robot.branch_tests:
+            suspect |= np.any(robot.branch_index(q, f) != label, axis=1)
+        return singular, suspect
 
     def _options(self, X: np.ndarray, branch: str, compare_mixed: bool):
         """Stages 1-4 for bases X (M, 6): the options by name, and the branches searched."""
@@ -330,7 +357,14 @@ class Evaluator:
         else:
             wanted = (branch,)
         R, p = targets_in_base(self.task, X)
-        sols = self._solve(R, p, None if branch in ("auto", MIXED) else wanted)
+        # one branch: the closed form's fast mode (no FK of the slots not used), checked afterwards
+        fast = (
+            len(wanted) == 1
+            and branch != MIXED
+            and getattr(self.solver, "label_map", None) is not None
+            and not self._fast_off
+        )
+        sols = self._solve(R, p, None if branch in ("auto", MIXED) else wanted, checked=not fast)
         c = candidates(robot, self.lanes, sols.u, sols.valid)
         options: dict[str, _Option] = {}
         if branch != MIXED:
@@ -338,6 +372,19 @@ class Evaluator:
                 options[b] = self._option(c, sols, names.index(b), R, p)
         if branch == MIXED or (compare_mixed and len(wanted) > 1):
             options[MIXED] = self._option(c, sols, None, R, p)
+        redo = np.zeros(len(X), dtype=bool)
+        for o in options.values():
+            redo |= o.suspect
+        if redo.any():
+            idx = np.nonzero(redo)[0]
+            self._fast_off = True
+            try:
+                again, _ = self._options(X[idx], branch, compare_mixed)
+            finally:
+                self._fast_off = False
+            for b, o in options.items():
+                for name in ("time", "q", "labels", "singular", "suspect"):
+                    getattr(o, name)[idx] = getattr(again[b], name)
         return options, sols
 
     @staticmethod

@@ -48,10 +48,11 @@ FULL_POLISHES = 4
 STALL_ITERATIONS = 5
 STALL_ITERATIONS_FULL_POLISH = 10  # global's final polishes: patience costs little there
 GUARD = 1e-2
-# minimax measures its time variables in units of TIME_UNIT x the initial time (scale-free). SLSQP's
-# path depends on this unit (its first steps are relative to it); 0.45-0.7 reach the S-800 optimum
-# 0.9877 s from every start tried, 1 stalls there at 1.085 s, and 0.5 is best on the shipped tasks.
-TIME_UNIT = 0.5
+# minimax measures its time variables in units of TIME_UNIT x the initial time, which makes it
+# scale-free. SLSQP's path depends on the unit (its first steps are relative to it); over random
+# starts in the shipped tasks' bounds 0.7 did best (within 1 % of the optimum: S-800 38 of 44
+# feasible starts, planar 26 of 33, where the former fixed 1 s unit got 31 and 21).
+TIME_UNIT = 0.7
 
 
 @dataclass(frozen=True)
@@ -228,22 +229,29 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
     and the time constraints ``(a_i u^2 / 4) s_j^2 -+ dq_ij >= 0`` (rad), so
     that multiplying every acceleration by k (which divides every time by
     sqrt(k)) gives the same iterates and base; ``ftol`` and the stall test
-    are relative to t0.
+    are relative to t0. ``a_i u^2`` is computed from the joint motions and the
+    ratios ``a_i / max(a)`` only (``t0 sqrt(max a)`` is geometry), so that
+    SLSQP sees the same numbers, not numbers that differ in their last bits:
+    the S-800 optimum lies in a valley so flat that a 1e-16 difference moves
+    the base found by 0.03 mm.
     """
     task, robot = prob.task, prob.task.robot
     ev0 = prob.evaluate(z0, branch, gradient=True)
     if ev0 is None:
         return None
     t0 = ev0.time
-    if not t0 > 0.0:  # every move is 0 s (identical poses): so it is at every base
-        return z0.copy(), ev0, 0, [z0.copy()], [t0], "the task takes 0 s (its poses are identical): nothing to optimize"
     k = prob.free.size
     moves = task.moves
     nm, nv, n = len(moves), robot.nv, len(task.poses)
-    unit = TIME_UNIT * t0  # [s]: tau_j = unit * s_j
-    a_n = task.time_model.accel * unit * unit / 4.0  # [rad]: how far joint i gets in s_j = 1 (eq. 1)
     starts = np.array([i for i, _ in moves])
     ends = np.array([j for _, j in moves])
+    rel = task.time_model.accel / np.max(task.time_model.accel)  # exactly 1 for equal accelerations
+    dq0 = np.abs(ev0.q_controller[ends] - ev0.q_controller[starts])  # (nm, nv) [rad]
+    theta = np.max(2.0 * np.sqrt(dq0 / rel), axis=1)  # move times x sqrt(max a) [sqrt(rad)]
+    if not t0 > 0.0 or not np.sum(theta) > 0.0:  # every move takes 0 s (identical poses), at every base
+        return z0.copy(), ev0, 0, [z0.copy()], [t0], "the task takes 0 s (its poses are identical): nothing to optimize"
+    theta_u = TIME_UNIT * float(np.sum(theta))  # u sqrt(max a), u = TIME_UNIT t0: tau_j = u s_j
+    a_n = rel * theta_u * theta_u / 4.0  # = a_i u^2 / 4 [rad]: how far joint i gets in s_j = 1 (eq. 1)
     finite_lo = np.isfinite(robot.lower)
     finite_hi = np.isfinite(robot.upper)
     margin = prob.guard
@@ -299,7 +307,7 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
         if len(times) > stall and max(times[-stall - 1 :]) - min(times[-stall - 1 :]) < 1e-7 * t0:
             raise StopIteration
 
-    s0 = np.array([m.time for m in ev0.moves]) / unit * (1 + 1e-9) + 1e-9
+    s0 = theta / theta_u * (1 + 1e-9) + 1e-9  # the move times / u
     res = minimize(
         lambda zz: float(np.sum(zz[k:])),
         np.concatenate([z0, s0]),

@@ -29,7 +29,6 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-import yaml
 
 from .exceptions import FrameNotFoundError, RobotNotFoundError, TaskError
 from .kinematics import Chain, Frames, joint_axis
@@ -326,9 +325,13 @@ def default_branch_tests(model: pin.Model) -> tuple[BranchTest, ...]:
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
     axes = [data.oMi[j].rotation @ joint_axis(model.joints[j]) for j in (2, 4)]
-    point = 4 if abs(abs(float(axes[0] @ axes[1])) - 1.0) < 1e-9 else 5
+    ur_like = abs(abs(float(axes[0] @ axes[1])) - 1.0) < 1e-9
+    point = 4 if ur_like else 5
+    # the shoulder test needs a point whose side of axis 1 tells the two J1 solutions apart: the
+    # wrist centre (joint 5) of a spherical wrist; joint 6 of a UR-like arm (joint 5's origin there
+    # gave both shoulder solutions of 132 in 1000 random UR5 targets one label)
     return (
-        BranchTest("shoulder", "shoulder", (1, 2), 5, "sp", "sn"),
+        BranchTest("shoulder", "shoulder", (1, 2), 6 if ur_like else 5, "sp", "sn"),
         BranchTest("elbow", "elbow", (2, 3), point, "ep", "en"),
         BranchTest("wrist", "joint_sign", (5,), None, "wp", "wn"),
     )

@@ -202,9 +202,7 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         raise TaskError("a task file must be a YAML mapping with at least robot and poses")
     unknown = set(spec) - TASK_KEYS
     if unknown:
-        raise TaskError(
-            f"unknown task key(s) {sorted(map(str, unknown))}; valid keys: {', '.join(sorted(TASK_KEYS))}"
-        )
+        raise TaskError(f"unknown task key(s) {sorted(map(str, unknown))}; valid keys: {', '.join(sorted(TASK_KEYS))}")
     for key in ("robot", "poses"):
         if key not in spec:
             raise TaskError(f"the task has no {key!r}; add it (see docs/task-format.md)")

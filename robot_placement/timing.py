@@ -46,6 +46,14 @@ class PaperTimeModel:
         """t_i of eq. 1 [s] for joint motions dq [rad], shape (..., nv)."""
         return 2.0 * np.sqrt(np.abs(dq) / self.accel)
 
+    def joint_motion(self, t: np.ndarray) -> np.ndarray:
+        """The inverse of eq. 1: the motion [rad] joint i covers in time t [s], ``amax_i t^2 / 4``.
+
+        Args:
+            t: times [s], shape (...); returns shape (..., nv).
+        """
+        return self.accel * np.asarray(t, dtype=float)[..., None] ** 2 / 4.0
+
     def joint_time_slopes(self, dq: np.ndarray) -> np.ndarray:
         """d t_i / d dq_i = sign(dq_i) / sqrt(amax_i |dq_i|) [s/rad], shape (nv,).
 

@@ -112,6 +112,7 @@ class Candidates:
         V: controller angle of each lane under each shift [rad], shape (M, N, S, L, K).
         V_ok: shift inside the URDF and controller limits, shape (M, N, S, L, K).
         ok: slot is an IK solution with every joint inside its limits, shape (M, N, S).
+        C: the controller map ``q_c = C u``, shape (nv, nv).
     """
 
     u: np.ndarray
@@ -119,6 +120,7 @@ class Candidates:
     V: np.ndarray
     V_ok: np.ndarray
     ok: np.ndarray
+    C: np.ndarray
 
 
 def candidates(robot, lanes: Lanes, u: np.ndarray, valid: np.ndarray) -> Candidates:
@@ -146,7 +148,7 @@ def candidates(robot, lanes: Lanes, u: np.ndarray, valid: np.ndarray) -> Candida
         & (V <= hi_c[lanes.ctrl][:, None])
     )
     ok &= np.all(V_ok.any(axis=-1), axis=-1)
-    return Candidates(u, Q, V, V_ok, ok)
+    return Candidates(u, Q, V, V_ok, ok, robot.C)
 
 
 def _gather(a: np.ndarray, pose: int, slot: np.ndarray) -> np.ndarray:
@@ -181,11 +183,11 @@ class Selection:
     """The chosen slots and wraps of M bases.
 
     Attributes:
-        time: task time [s], shape (M,); inf where the slots cannot be used.
+        time: task time of the configurations ``q`` [s], shape (M,); inf where the slots cannot be used.
         slots: slot of each pose, shape (M, N).
         q: URDF joint values of each pose [rad], shape (M, N, nv).
         exact: False where the per-lane choice found no sequence reaching the bound (then
-            ``time`` is only a lower bound and the caller runs :func:`select_wraps`), shape (M,).
+            ``time`` may exceed the least and the caller runs :func:`select_wraps`), shape (M,).
     """
 
     time: np.ndarray
@@ -195,56 +197,136 @@ class Selection:
 
 
 def along_path(c: Candidates, lanes: Lanes, time_model, moves, slots: np.ndarray) -> Selection:
-    """Bound, exactness and wraps of the task for given slots, shape (M, N) (moves: the task's chain)."""
+    """Bound, exactness and wraps of the task for given slots, shape (M, N) (moves: the task's chain).
+
+    Each lane first looks for shifts reaching its least motion in every move (the
+    natural choice, and exact when every lane finds one). Where one lane cannot (a
+    joint that would wind a full turn over a cycle), the other lanes keep their least
+    motions, which is optimal whatever that lane does (the task time grows with every
+    |dq|), and that lane's shifts are chosen by a dynamic programme on the true cost
+    ``sum_m max(T_m, t_lane(|dq_m|))``, with T_m the slowest other joint of move m.
+    Two or more such lanes at one base are left to :func:`select_wraps` (not exact).
+    The time returned is computed from the chosen configurations.
+    """
     M, N = slots.shape
-    n_moves = len(moves)
-    cycle = n_moves == N and N > 1 and moves[-1] == (N - 1, 0)
-    total = np.zeros(M)
-    caps = []
-    for pa, pb in moves:
-        d = move_bound(c, lanes, pa, pb, slots[:, pa], slots[:, pb])
-        total += time_model.joint_times(d).max(axis=-1)
-        caps.append(d[:, lanes.ctrl] * (1.0 + 1e-12) + 1e-300)
+    cycle = len(moves) == N and N > 1 and moves[-1] == (N - 1, 0)
+    ds = [move_bound(c, lanes, pa, pb, slots[:, pa], slots[:, pb]) for pa, pb in moves]  # (M, nv) each
     usable = np.take_along_axis(c.ok, slots[:, :, None], axis=2)[:, :, 0].all(axis=1)
-    total[~usable] = np.inf
     q = np.take_along_axis(c.u, slots[:, :, None, None], axis=2)[:, :, 0, :].copy()
-    exact = np.isfinite(total) & lanes.separable
-    L, K = lanes.k.shape
+    base_ok = usable & np.all([np.all(np.isfinite(d), axis=1) for d in ds], axis=0) & lanes.separable
+    L = lanes.k.shape[0]
+    failed = np.zeros((M, L), dtype=bool)
+    views = []
     for lane in range(L):
         V = np.take_along_axis(c.V[..., lane, :], slots[:, :, None, None], axis=2)[:, :, 0, :]  # (M, N, K)
         ok = np.take_along_axis(c.V_ok[..., lane, :], slots[:, :, None, None], axis=2)[:, :, 0, :]
-
-        def allowed(i, pa, pb, lane=lane, V=V, ok=ok):  # (M, K, K): shift a at pa -> a' at pb reaches the bound
-            D = np.abs(V[:, pb, None, :] - V[:, pa, :, None])
-            return ok[:, pa, :, None] & ok[:, pb, None, :] & (D <= caps[i][:, lane, None, None])
-
-        # reach[m, a0, a]: a shift sequence from a0 at pose 0 to a at the current pose reaches every bound
-        reach = np.zeros((M, K, K), dtype=bool)
-        reach[:, np.arange(K), np.arange(K)] = ok[:, 0, :]
-        back = []
-        chain = moves[:-1] if cycle else moves
-        for i, (pa, pb) in enumerate(chain):
-            A = allowed(i, pa, pb)  # (M, K, K')
-            R = reach[:, :, :, None] & A[:, None, :, :]  # (M, a0, a, a')
-            back.append(np.argmax(R, axis=2))  # (M, a0, a')
-            reach = R.any(axis=2)
-        if cycle:
-            A = allowed(n_moves - 1, N - 1, 0)  # (M, a_last, a0)
-            final = reach & np.swapaxes(A, 1, 2)
-        else:
-            final = reach
-        flat = final.reshape(M, -1)
-        feasible = flat.any(axis=1)
-        exact &= feasible
-        pick = np.argmax(flat, axis=1)
-        a0, a = np.divmod(pick, K)
-        shifts = np.zeros((M, N), dtype=int)
-        shifts[:, N - 1] = a
-        for p in range(N - 1, 0, -1):
-            a = back[p - 1][np.arange(M), a0, a]
-            shifts[:, p - 1] = a
+        views.append((V, ok))
+        strict = [d[:, lanes.ctrl[lane]] * (1.0 + 1e-12) + 1e-300 for d in ds]
+        feasible, shifts = _lane_dp(V, ok, strict, moves, cycle)
+        failed[:, lane] = base_ok & ~feasible
         q[:, :, lanes.joint[lane]] += 2 * np.pi * lanes.k[lane][shifts]
+    exact = base_ok & (failed.sum(axis=1) <= 1)
+    for lane in range(L):
+        rows = np.nonzero(failed[:, lane] & exact)[0]
+        if not rows.size:
+            continue
+        i = lanes.ctrl[lane]
+        V, ok = views[lane][0][rows], views[lane][1][rows]
+        others = []
+        for d in ds:
+            t = time_model.joint_times(d[rows])
+            t[:, i] = 0.0
+            others.append(t.max(axis=1))
+        shifts = _lane_min_dp(V, ok, others, lambda D, i=i: _joint_time(time_model, i, D), moves, cycle)
+        j = lanes.joint[lane]
+        q[rows, :, j] = np.take_along_axis(c.u[rows], slots[rows, :, None, None], axis=2)[:, :, 0, j]
+        q[rows, :, j] += 2 * np.pi * lanes.k[lane][shifts]
+    qc = q @ c.C.T
+    starts = [a for a, _ in moves]
+    ends = [b for _, b in moves]
+    total = time_model.joint_times(qc[:, ends] - qc[:, starts]).max(axis=-1).sum(axis=-1)
+    total[~usable] = np.inf
     return Selection(total, slots, q, exact)
+
+
+def _joint_time(time_model, i: int, dq: np.ndarray) -> np.ndarray:
+    """t_i of joint i alone for motions dq [rad], any shape."""
+    full = np.zeros(dq.shape + (time_model.accel.size,))
+    full[..., i] = dq
+    return time_model.joint_times(full)[..., i]
+
+
+def _lane_min_dp(V: np.ndarray, ok: np.ndarray, others: list[np.ndarray], lane_time, moves, cycle: bool):
+    """Shifts of one lane minimizing ``sum_m max(others_m, lane_time(|dq_m|))`` (the other joints fixed).
+
+    Args:
+        V, ok: the lane's angle under each shift [rad] and its validity, shape (M, N, K).
+        others: per move, the time of the slowest other joint [s], shape (M,).
+        lane_time: |dq| [rad] -> the lane's joint time [s].
+
+    Returns:
+        the shift index of each pose, shape (M, N).
+    """
+    M, N, K = V.shape
+
+    def cost(i, pa, pb):  # (M, K, K)
+        D = np.abs(V[:, pb, None, :] - V[:, pa, :, None])
+        t = np.maximum(others[i][:, None, None], lane_time(D))
+        return np.where(ok[:, pa, :, None] & ok[:, pb, None, :], t, np.inf)
+
+    best = np.where(np.eye(K, dtype=bool)[None] & ok[:, 0, :, None], 0.0, np.inf)  # (M, a0, a)
+    back = []
+    chain = moves[:-1] if cycle else moves
+    for i, (pa, pb) in enumerate(chain):
+        tot = best[:, :, :, None] + cost(i, pa, pb)[:, None, :, :]
+        back.append(np.argmin(tot, axis=2))
+        best = tot.min(axis=2)
+    if cycle:
+        best = best + np.swapaxes(cost(len(moves) - 1, N - 1, 0), 1, 2)
+    a0, a = np.divmod(np.argmin(best.reshape(M, -1), axis=1), K)
+    shifts = np.zeros((M, N), dtype=int)
+    shifts[:, N - 1] = a
+    for p in range(N - 1, 0, -1):
+        a = back[p - 1][np.arange(M), a0, a]
+        shifts[:, p - 1] = a
+    return shifts
+
+
+def _lane_dp(V: np.ndarray, ok: np.ndarray, caps: list[np.ndarray], moves, cycle: bool):
+    """Shifts of one lane with |dq| within ``caps`` in every move (a dynamic programme over shifts).
+
+    Args:
+        V: the lane's controller angle under each shift [rad], shape (M, N, K).
+        ok: shift inside the limits, shape (M, N, K).
+        caps: per move, the largest |dq| allowed [rad], shape (M,).
+
+    Returns:
+        feasible (M,) and the shift index of each pose (M, N).
+    """
+    M, N, K = V.shape
+
+    def allowed(i, pa, pb):  # (M, K, K): shift a at pa -> a' at pb within the cap
+        D = np.abs(V[:, pb, None, :] - V[:, pa, :, None])
+        return ok[:, pa, :, None] & ok[:, pb, None, :] & (D <= caps[i][:, None, None])
+
+    # reach[m, a0, a]: a shift sequence from a0 at pose 0 to a at the current pose keeps every cap
+    reach = np.zeros((M, K, K), dtype=bool)
+    reach[:, np.arange(K), np.arange(K)] = ok[:, 0, :]
+    back = []
+    chain = moves[:-1] if cycle else moves
+    for i, (pa, pb) in enumerate(chain):
+        R = reach[:, :, :, None] & allowed(i, pa, pb)[:, None, :, :]  # (M, a0, a, a')
+        back.append(np.argmax(R, axis=2))  # (M, a0, a')
+        reach = R.any(axis=2)
+    final = reach & np.swapaxes(allowed(len(moves) - 1, N - 1, 0), 1, 2) if cycle else reach
+    flat = final.reshape(M, -1)
+    a0, a = np.divmod(np.argmax(flat, axis=1), K)
+    shifts = np.zeros((M, N), dtype=int)
+    shifts[:, N - 1] = a
+    for p in range(N - 1, 0, -1):
+        a = back[p - 1][np.arange(M), a0, a]
+        shifts[:, p - 1] = a
+    return flat.any(axis=1), shifts
 
 
 def best_slots(c: Candidates, lanes: Lanes, time_model, moves, mask: np.ndarray) -> np.ndarray:

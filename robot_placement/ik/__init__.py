@@ -50,12 +50,16 @@ class IKSolutions:
         branch: index into ``robot.branch_names`` of each slot, shape (N, S) (-1 where not valid).
         manipulability: Yoshikawa's sqrt(det(J J^T)) of the task Jacobian at each slot, shape (N, S),
             or None when the solver did not compute it.
+        checked: False when the solutions were neither verified by FK nor labelled by the branch
+            tests (a closed form's fast mode: labels from its learned slot -> branch map); the
+            caller then checks the solutions it uses.
     """
 
     u: np.ndarray
     valid: np.ndarray
     branch: np.ndarray
     manipulability: np.ndarray | None = None
+    checked: bool = True
 
     @property
     def reachable(self) -> np.ndarray:
@@ -135,12 +139,16 @@ class ClosedFormSolver(IKSolver):
         self.name = name
         self.params = params
         self._solve = solve
+        self.label_map: np.ndarray | None = None  # branch index of each slot, where it is constant
 
-    def solve_many(self, R, p, warm=None, wanted=None) -> IKSolutions:
+    def solve_many(self, R, p, warm=None, wanted=None, checked: bool = True) -> IKSolutions:
+        """See :meth:`IKSolver.solve_many`; ``checked=False`` skips the FK check and labels slots by the map."""
         robot = self.robot
         R, p = np.asarray(R, float), np.asarray(p, float)
         u, valid = self._solve(self.params, R, p)
         u = np.where(valid[..., None], u, 0.0)  # closed forms may leave NaN in solutions that do not exist
+        if not checked and self.label_map is not None:
+            return IKSolutions(u, valid, np.where(valid, self.label_map, -1), None, checked=False)
         f = robot.chain.frames(u)
         dp, dR = batch_pose_errors(f.tip_R, f.tip_p, R[:, None], p[:, None], robot.task_space == "planar")
         ok = valid & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
@@ -228,6 +236,27 @@ def verify(robot, solver: IKSolver, n: int = VERIFY_SAMPLES, seed: int = 0) -> s
     return ""
 
 
+def learn_label_map(robot, solver: ClosedFormSolver, n: int = VERIFY_SAMPLES, seed: int = 1) -> np.ndarray | None:
+    """The branch of each solution slot, when the branch tests give every slot one branch on n random targets.
+
+    Slots and branches are the same families away from singularities (where a branch test's
+    value crosses 0); the caller still checks the solutions it uses (label, FK, singularity).
+    """
+    rng = np.random.default_rng(seed)
+    lo = np.maximum(robot.urdf_lower, -np.pi)
+    hi = np.minimum(robot.urdf_upper, np.pi)
+    f = robot.chain.frames(rng.uniform(lo, hi, (n, robot.nv)))
+    sols = solver.solve_many(f.tip_R, f.tip_p)
+    regular = sols.valid & (sols.manipulability > 1e-4 * sols.manipulability.max())
+    out = np.full(sols.valid.shape[1], -1)
+    for s in range(len(out)):
+        labels = np.unique(sols.branch[regular[:, s], s])
+        if len(labels) != 1:
+            return None
+        out[s] = labels[0]
+    return out
+
+
 def select_solver(robot) -> IKSolver:
     """The fastest solver that fits the robot: a verified closed form, else the damped IK."""
     reasons = []
@@ -240,6 +269,7 @@ def select_solver(robot) -> IKSolver:
         solver = ClosedFormSolver(robot, name, params, solve, note=f"{name} closed form, verified by FK")
         problem = verify(robot, solver)
         if not problem:
+            solver.label_map = learn_label_map(robot, solver)
             return solver
         reasons.append(f"{name}: detected but FK verification failed: {problem}")
     note = "no closed form fits" + (": " + "; ".join(reasons) if reasons else f" a {robot.nv}-joint arm")
