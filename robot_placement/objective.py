@@ -298,13 +298,13 @@ class Evaluator:
         labels = sols.branch
         allowed = c.ok if label is None else c.ok & (labels == label)
         if label is None:
-            slots = best_slots(c, self.lanes, task.time_model, task.moves, allowed)
+            slots = best_slots(c, task.time_model, task.moves, allowed)
             inexact = np.zeros(M, dtype=bool)
         else:
             count = allowed.sum(axis=2)
             slots = np.argmax(allowed, axis=2)
             inexact = np.any(count > 1, axis=1)  # two solutions on one branch (at a singularity)
-        sel = along_path(c, self.lanes, task.time_model, task.moves, slots)
+        sel = along_path(c, task.time_model, task.moves, slots)
         time, q = sel.time.copy(), sel.q
         pose_labels = np.take_along_axis(labels, slots[:, :, None], axis=2)[:, :, 0]
         reach = np.all(allowed.any(axis=2), axis=1)
@@ -365,6 +365,10 @@ class Evaluator:
             and not self._fast_off
         )
         sols = self._solve(R, p, None if branch in ("auto", MIXED) else wanted, checked=not fast)
+        if fast:
+            # the slot map names the one slot of this branch: the others need no wrap candidates
+            keep = np.nonzero(self.solver.label_map == names.index(wanted[0]))[0]
+            sols = IKSolutions(sols.u[:, :, keep], sols.valid[:, :, keep], sols.branch[:, :, keep], None, False)
         c = candidates(robot, self.lanes, sols.u, sols.valid)
         options: dict[str, _Option] = {}
         if branch != MIXED:

@@ -113,6 +113,8 @@ class Candidates:
         V_ok: shift inside the URDF and controller limits, shape (M, N, S, L, K).
         ok: slot is an IK solution with every joint inside its limits, shape (M, N, S).
         C: the controller map ``q_c = C u``, shape (nv, nv).
+        lanes: the lanes with more than one shift in use in this batch (the others are folded
+            into ``u`` and ``Q``).
     """
 
     u: np.ndarray
@@ -121,6 +123,7 @@ class Candidates:
     V_ok: np.ndarray
     ok: np.ndarray
     C: np.ndarray
+    lanes: Lanes
 
 
 def candidates(robot, lanes: Lanes, u: np.ndarray, valid: np.ndarray) -> Candidates:
@@ -148,7 +151,33 @@ def candidates(robot, lanes: Lanes, u: np.ndarray, valid: np.ndarray) -> Candida
         & (V <= hi_c[lanes.ctrl][:, None])
     )
     ok &= np.all(V_ok.any(axis=-1), axis=-1)
-    return Candidates(u, Q, V, V_ok, ok, robot.C)
+    # a lane with one shift in use in this batch (a +-180 deg joint is a lane only at the
+    # very limit) is fixed here: fewer lanes, less work
+    used = (V_ok & ok[..., None, None]).any(axis=(0, 1, 2))  # (L, K)
+    keep = used.sum(axis=1) >= 2
+    for lane in np.nonzero(~keep)[0]:
+        a = int(np.argmax(used[lane]))
+        u[..., lanes.joint[lane]] += shift[lane, a]
+        Q[..., lanes.ctrl[lane]] += lanes.sign[lane] * shift[lane, a]
+    K = max(int(used[keep].sum(axis=1).max(initial=1)), 1)
+    idx = np.zeros((int(keep.sum()), K), dtype=int)
+    k_ok = np.zeros((int(keep.sum()), K), dtype=bool)
+    for r, lane in enumerate(np.nonzero(keep)[0]):
+        cols = np.nonzero(used[lane])[0]
+        idx[r, : len(cols)], k_ok[r, : len(cols)] = cols, True
+    rows_kept = np.nonzero(keep)[0][:, None]
+    batch = Lanes(
+        lanes.fixed_k,
+        lanes.joint[keep],
+        lanes.ctrl[keep],
+        lanes.sign[keep],
+        lanes.k[rows_kept, idx] if keep.any() else np.zeros((0, 1), dtype=int),
+        k_ok,
+        lanes.separable,
+    )
+    V = V[..., rows_kept, idx] if keep.any() else V[..., :0, :1]
+    V_ok = (V_ok[..., rows_kept, idx] & k_ok) if keep.any() else V_ok[..., :0, :1]
+    return Candidates(u, Q, V, V_ok, ok, robot.C, batch)
 
 
 def _gather(a: np.ndarray, pose: int, slot: np.ndarray) -> np.ndarray:
@@ -158,7 +187,7 @@ def _gather(a: np.ndarray, pose: int, slot: np.ndarray) -> np.ndarray:
     return a[m, pose, slot]
 
 
-def move_bound(c: Candidates, lanes: Lanes, pa: int, pb: int, sa: np.ndarray, sb: np.ndarray):
+def move_bound(c: Candidates, pa: int, pb: int, sa: np.ndarray, sb: np.ndarray):
     """Least |dq| per controller joint of the move pa -> pb over the lane shifts [rad].
 
     Args:
@@ -167,6 +196,7 @@ def move_bound(c: Candidates, lanes: Lanes, pa: int, pb: int, sa: np.ndarray, sb
     Returns:
         d: shape (M, ..., nv); inf where a lane has no pair of valid shifts.
     """
+    lanes = c.lanes
     sa, sb = np.broadcast_arrays(sa, sb)
     d = np.abs(_gather(c.Q, pb, sb) - _gather(c.Q, pa, sa))
     if lanes.joint.size:
@@ -196,7 +226,7 @@ class Selection:
     exact: np.ndarray
 
 
-def along_path(c: Candidates, lanes: Lanes, time_model, moves, slots: np.ndarray) -> Selection:
+def along_path(c: Candidates, time_model, moves, slots: np.ndarray) -> Selection:
     """Bound, exactness and wraps of the task for given slots, shape (M, N) (moves: the task's chain).
 
     Each lane first looks for shifts reaching its least motion in every move (the
@@ -208,9 +238,10 @@ def along_path(c: Candidates, lanes: Lanes, time_model, moves, slots: np.ndarray
     Two or more such lanes at one base are left to :func:`select_wraps` (not exact).
     The time returned is computed from the chosen configurations.
     """
+    lanes = c.lanes
     M, N = slots.shape
     cycle = len(moves) == N and N > 1 and moves[-1] == (N - 1, 0)
-    ds = [move_bound(c, lanes, pa, pb, slots[:, pa], slots[:, pb]) for pa, pb in moves]  # (M, nv) each
+    ds = [move_bound(c, pa, pb, slots[:, pa], slots[:, pb]) for pa, pb in moves]  # (M, nv) each
     usable = np.take_along_axis(c.ok, slots[:, :, None], axis=2)[:, :, 0].all(axis=1)
     q = np.take_along_axis(c.u, slots[:, :, None, None], axis=2)[:, :, 0, :].copy()
     base_ok = usable & np.all([np.all(np.isfinite(d), axis=1) for d in ds], axis=0) & lanes.separable
@@ -329,7 +360,7 @@ def _lane_dp(V: np.ndarray, ok: np.ndarray, caps: list[np.ndarray], moves, cycle
     return flat.any(axis=1), shifts
 
 
-def best_slots(c: Candidates, lanes: Lanes, time_model, moves, mask: np.ndarray) -> np.ndarray:
+def best_slots(c: Candidates, time_model, moves, mask: np.ndarray) -> np.ndarray:
     """Slot sequences minimizing the lane bound (a Viterbi over slots), mask shape (M, N, S) -> (M, N).
 
     Used for ``mixed`` (each pose on any branch); with cycles the start slot is part of the state.
@@ -339,7 +370,7 @@ def best_slots(c: Candidates, lanes: Lanes, time_model, moves, mask: np.ndarray)
     s = np.arange(S)
 
     def cost(pa, pb):  # (M, S, S)
-        d = move_bound(c, lanes, pa, pb, s[None, :, None], s[None, None, :])
+        d = move_bound(c, pa, pb, s[None, :, None], s[None, None, :])
         t = time_model.joint_times(d).max(axis=-1)
         return np.where(mask[:, pa, :, None] & mask[:, pb, None, :], t, np.inf)
 
