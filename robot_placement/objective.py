@@ -121,6 +121,9 @@ class Evaluations:
         move_times: time of each move [s], shape (M, n_moves).
         singular: a pose is at a singularity, shape (M,).
         ik: the IK solver used.
+        branch_names: the branches of ``branch_times``' columns.
+        branch_times: task time on each single branch [s], shape (M, B) (inf where that branch
+            does not reach every pose); for ``mixed``, shape (M, 0).
     """
 
     bases: np.ndarray
@@ -132,6 +135,8 @@ class Evaluations:
     move_times: np.ndarray
     singular: np.ndarray
     ik: str
+    branch_names: tuple[str, ...] = ()
+    branch_times: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -427,6 +432,8 @@ class Evaluator:
         move_times = np.full((M, nm), np.inf)
         singular = np.zeros(M, dtype=bool)
         names = np.array(robot.branch_names, dtype=object)
+        searched = () if branch == MIXED else (robot.branch_names if branch == "auto" else (branch,))
+        branch_times = np.full((M, len(searched)), np.inf)
         starts = np.array([i for i, _ in task.moves])
         ends = np.array([j for _, j in task.moves])
         for a in range(0, M, chunk):
@@ -448,6 +455,8 @@ class Evaluator:
                 br = np.array(singles, dtype=object)[first]
             ok = np.isfinite(t)
             sl = slice(a, a + len(Xc))
+            for col, b in enumerate(searched):
+                branch_times[sl, col] = options[b].time
             time[sl] = t
             chosen[sl] = np.where(ok, br, "")
             pose_branches[sl] = np.where(ok[:, None], names[lab], "")
@@ -459,7 +468,17 @@ class Evaluator:
             if progress is not None:
                 progress(min(a + chunk, M))
         return Evaluations(
-            X, time, np.isfinite(time), chosen, pose_branches, limiting, move_times, singular, self.solver.name
+            X,
+            time,
+            np.isfinite(time),
+            chosen,
+            pose_branches,
+            limiting,
+            move_times,
+            singular,
+            self.solver.name,
+            tuple(searched),
+            branch_times,
         )
 
     def evaluate(self, x_b: np.ndarray, gradient: bool = False, branch: str | None = None) -> Evaluation:

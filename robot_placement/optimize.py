@@ -48,6 +48,8 @@ FULL_POLISHES = 4
 STALL_ITERATIONS = 5
 STALL_ITERATIONS_FULL_POLISH = 10  # global's final polishes: patience costs little there
 GUARD = 1e-2
+NEIGHBOURS = 6  # global: a seed faster than this many nearest feasible seeds stands for a basin
+MAX_POLISHES = 12  # global: basin seeds polished (besides the best of every branch)
 # minimax measures its time variables in units of TIME_UNIT x the initial time, which makes it
 # scale-free. SLSQP's path depends on the unit (its first steps are relative to it); over random
 # starts in the shipped tasks' bounds 0.7 did best (within 1 % of the optimum: S-800 38 of 44
@@ -341,6 +343,56 @@ def _respects_margin(prob: _Problem, ev: Evaluation | None) -> bool:
     return m is None or min(manipulability_index(prob.task.robot, u) for u in ev.q) >= m * (1 - 1e-6)
 
 
+def _polish_starts(prob: _Problem, seeds: np.ndarray, branches, polish_per_branch: int):
+    """The seeds worth polishing, as (time [s], seed index, branch), from one batched evaluation.
+
+    Every seed is scored on every branch (:func:`evaluate_many`). A seed starts a polish on a
+    branch when it is the fastest of its ``NEIGHBOURS`` nearest feasible seeds there (it stands
+    for a basin; a seed's time alone is a poor predictor of its basin's optimum), at most
+    ``MAX_POLISHES`` of them, fastest first, plus the best ``polish_per_branch`` seeds of every
+    branch. A branch whose time at a seed equals another's (the wrist flip of a spherical wrist
+    does not change |dq|) is the same problem there and is polished once.
+    """
+    ev = prob.evaluator
+    X = np.tile(prob.x0, (len(seeds), 1))
+    X[:, prob.free] = seeds
+    before = ev.evaluations
+    if branches == (MIXED,):
+        res = ev.evaluate_many(X, branch=MIXED)
+        T, names = res.time[:, None], (MIXED,)
+    else:
+        res = ev.evaluate_many(X, branch="auto" if len(branches) > 1 else branches[0])
+        T, names = res.branch_times, res.branch_names
+    ev.evaluations = before + len(seeds)  # one evaluation per seed, all its branches at once
+    scale = np.where(prob.hi > prob.lo, prob.hi - prob.lo, 1.0)
+    Z = (seeds - prob.lo) / scale
+    D = np.sum((Z[:, None, :] - Z[None, :, :]) ** 2, axis=2)
+    candidates: list[tuple[float, int, str]] = []
+    for col, b in enumerate(names):
+        t = T[:, col]
+        feasible = np.nonzero(np.isfinite(t))[0]
+        if not feasible.size:
+            continue
+        Df = D[np.ix_(feasible, feasible)]
+        near = np.argsort(Df, axis=1)[:, 1 : NEIGHBOURS + 1]
+        basin = np.all(t[feasible][:, None] <= t[feasible][near], axis=1)
+        order = feasible[np.argsort(t[feasible], kind="stable")]
+        best = set(order[:polish_per_branch].tolist())
+        for i in order:
+            if i in best or basin[np.searchsorted(feasible, i)]:
+                candidates.append((float(t[i]), int(i), b))
+    candidates.sort(key=lambda c: c[0])
+    starts: list[tuple[float, int, str]] = []
+    per_branch = dict.fromkeys(names, 0)
+    for t, i, b in candidates:
+        if any(j == i and abs(t - u) <= 1e-9 * t for u, j, _ in starts):
+            continue
+        if len(starts) < MAX_POLISHES or per_branch[b] < polish_per_branch:
+            starts.append((t, i, b))
+            per_branch[b] += 1
+    return starts
+
+
 def _global(prob: _Problem, seed: int, n_seeds: int, polish_per_branch: int, max_iterations: int):
     """Sobol seeds over the bounds on every branch, then minimax from the best of each branch."""
     if not (np.all(np.isfinite(prob.lo)) and np.all(np.isfinite(prob.hi))):
@@ -354,44 +406,7 @@ def _global(prob: _Problem, seed: int, n_seeds: int, polish_per_branch: int, max
     k = prob.free.size
     pts = qmc.Sobol(d=k, scramble=True, seed=seed).random(n_seeds)
     seeds = np.vstack([prob.x0[prob.free], prob.lo + pts * (prob.hi - prob.lo)])
-    # visit seeds in a nearest-neighbour order so that IK warm starts carry over
-    order = [0]
-    left = set(range(1, len(seeds)))
-    while left:
-        cur = seeds[order[-1]]
-        nxt = min(left, key=lambda i: float(np.sum((seeds[i] - cur) ** 2)))
-        order.append(nxt)
-        left.remove(nxt)
-    scored: dict[str, list[tuple[float, int]]] = {b: [] for b in branches}
-    for i in order:
-        ev = prob.evaluate(seeds[i], "auto" if len(branches) > 1 else branches[0])
-        if ev is None:
-            continue
-        # a mixed evaluation scores as itself; auto as every single branch it tried
-        for b, t in ({ev.branch: ev.time} if ev.branch == MIXED else (ev.branch_times or {ev.branch: ev.time})).items():
-            if b in scored:
-                scored[b].append((t, i))
-    # Every feasible seed is polished on its fastest branch (a seed's time is a
-    # poor predictor of its basin's), and the best `polish_per_branch` seeds of
-    # every other branch too. A branch whose time at a seed equals another's
-    # (the wrist flip of a spherical wrist does not change |dq|) is the same
-    # problem and is polished once.
-    best_at: dict[int, tuple[float, str]] = {}
-    for b, lst in scored.items():
-        for t, i in lst:
-            if i not in best_at or t < best_at[i][0] * (1 - 1e-9):
-                best_at[i] = (t, b)
-    starts: list[tuple[float, int, str]] = [(t, i, b) for i, (t, b) in best_at.items()]
-    for b, lst in scored.items():
-        lst.sort()
-        kept = 0
-        for t, i in lst:
-            if kept == polish_per_branch:
-                break
-            if any(j == i and abs(t - u) <= 1e-9 * t for u, j, _ in starts):
-                continue
-            starts.append((t, i, b))
-            kept += 1
+    starts = _polish_starts(prob, seeds, branches, polish_per_branch)
     if not starts:
         raise InfeasibleError(
             f"no base pose among {len(seeds)} seeds inside base.bounds reaches every pose within the joint "
@@ -434,7 +449,7 @@ def optimize(
     min_manipulability: float | None = None,
     alpha: float = 1e4,
     dof_alpha_scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3),
-    n_seeds: int = 32,
+    n_seeds: int = 256,
     polish_per_branch: int = 2,
     max_iterations: int | None = None,
 ) -> OptimizationResult:

@@ -390,6 +390,8 @@ def read_yaml(path: str | Path, what: str = "task file", error: type[RobotPlacem
         mark = getattr(e, "problem_mark", None)
         at = f" at line {mark.line + 1}" if mark is not None else ""
         problem = getattr(e, "problem", None) or str(e)
+        context = getattr(e, "context", None)  # e.g. "expected a single document in the stream"
+        problem = f"{context}, {problem}" if context else problem
         raise error(f"{what} {path} is not valid YAML{at}: {problem}") from None
 
 
