@@ -1,8 +1,10 @@
 """robot_placement: where to mount a robot so that its moves take the least time.
 
 Implements the method of "Kinematically Optimal Robot Placement for Minimum
-Time Coordinated Motion" on Pinocchio models. Visualization (meshcat) is
-imported only when used.
+Time Coordinated Motion" on Pinocchio models. One entry per job:
+:func:`evaluate` (one base), :func:`evaluate_many` (many bases at once),
+:func:`optimize` and :func:`time_map`. Visualization (meshcat) and plots
+(matplotlib) are imported only when used.
 """
 
 from .exceptions import (
@@ -13,7 +15,9 @@ from .exceptions import (
     TaskError,
     UnreachableError,
 )
-from .objective import Evaluation, Evaluator, Move, evaluate
+from .maps import TimeMap, time_map
+from .objective import Evaluation, Evaluations, Evaluator, Move, evaluate, evaluate_many
+from .optimize import OptimizationResult, optimize
 from .poses import pose_from_mm_deg, pose_to_mm_deg
 from .robots import Robot, load_robot
 from .task import Task, load_task, task_from_dict
@@ -23,21 +27,27 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Evaluation",
+    "Evaluations",
     "Evaluator",
     "FrameNotFoundError",
     "InfeasibleError",
     "Move",
+    "OptimizationResult",
     "PaperTimeModel",
     "Robot",
     "RobotNotFoundError",
     "RobotPlacementError",
     "Task",
     "TaskError",
+    "TimeMap",
     "UnreachableError",
     "evaluate",
+    "evaluate_many",
     "load_robot",
     "load_task",
+    "optimize",
     "pose_from_mm_deg",
     "pose_to_mm_deg",
     "task_from_dict",
+    "time_map",
 ]

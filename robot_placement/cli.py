@@ -78,7 +78,7 @@ def _cmd_evaluate(args) -> int:
     from .report import evaluation_to_dict, format_evaluation
 
     task, base = _task_and_base(args)
-    ev = evaluate(task, base, gradient=args.gradient)
+    ev = evaluate(task, base, gradient=args.gradient, ik=args.ik)
     if args.json:
         print(json.dumps(evaluation_to_dict(ev)))
     else:
@@ -142,7 +142,7 @@ def _cmd_map(args) -> int:
     if args.optimize:
         result = optimize(task, args.optimize, base=base, seed=args.seed)
         base = result.base  # slice the map through the optimum
-    tmap = time_map(task, axes, n=args.n, base=base)
+    tmap = time_map(task, axes, n=args.n, base=base, ik=args.ik)
     fig = plot_time_map(tmap, result)
     image = io.BytesIO()
     fig.savefig(image, format=fmt, dpi=110, bbox_inches="tight")
@@ -237,6 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--base", help="base pose X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's initial base")
     p.add_argument("--gradient", action="store_true", help="also print d time / d base (s/mm, s/deg)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--ik", choices=("damped",), help="force the damped IK instead of the robot's closed form")
     p.set_defaults(func=_cmd_evaluate)
     p = sub.add_parser("optimize", help="find the base pose with the least task time")
     p.add_argument("task", help="task file (YAML, mm and deg)")
@@ -254,7 +255,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("task", help="task file (YAML, mm and deg); base.bounds give the map's extent")
     p.add_argument("--out", default="time_map.png", help="image file to write (default time_map.png)")
     p.add_argument("--axes", default="x,y", help="two base DOFs, e.g. x,y or y,z (default x,y)")
-    p.add_argument("--n", type=int, default=41, help="grid points per axis (default 41)")
+    p.add_argument("--n", type=int, default=41, help=f"grid points per axis, 2..{MAX_MAP_N} (default 41)")
+    p.add_argument("--ik", choices=("damped",), help="force the damped IK (to compare with the closed form)")
     p.add_argument("--base", help="pose of the other DOFs X,Y,Z,W,P,R (mm, deg); default: the task's")
     p.add_argument("--optimize", choices=("paper", "minimax", "global"), help="also optimize and draw the path")
     p.add_argument("--seed", type=int, default=0, help="seed of the global method")

@@ -7,6 +7,7 @@ robot cannot reach every pose within its joint limits are marked unreachable.
 from __future__ import annotations
 
 import contextlib
+import sys
 import time
 from dataclasses import dataclass
 
@@ -110,16 +111,18 @@ def time_map(
 
 @contextlib.contextmanager
 def progress_bar(ev: Evaluator, X: np.ndarray, show: bool | None, what: str):
-    """A tqdm bar over the bases of X when ``show`` (None: when the run is estimated above 2 s).
+    """A tqdm bar over the bases of X when ``show`` (None: on a terminal, when the run is estimated above 2 s).
 
     The estimate times a small first batch; the bar then counts the bases done.
     """
     if show is None:
-        probe = X[: min(len(X), 64)]
-        t0 = time.perf_counter()
-        ev.evaluate_many(probe)
-        ev.evaluations -= len(probe)
-        show = (time.perf_counter() - t0) / len(probe) * len(X) > 2.0
+        show = sys.stderr.isatty() and len(X) > 1024
+        if show:  # time a first batch: small runs stay quiet
+            probe = X[:1024]
+            t0 = time.perf_counter()
+            ev.evaluate_many(probe)
+            ev.evaluations -= len(probe)
+            show = (time.perf_counter() - t0) / len(probe) * len(X) > 2.0
     if not show:
         yield None
         return
