@@ -136,12 +136,21 @@ class Chain:
 
         Column j is ``[z_j x (p_tip - o_j); z_j]`` for a revolute joint, ``[z_j; 0]`` for a prismatic one.
         """
-        lin = np.cross(f.z, f.tip_p[..., None, :] - f.p)
+        lin = cross(f.z, f.tip_p[..., None, :] - f.p)
         lin = np.where(self.revolute[:, None], lin, f.z)
         ang = np.where(self.revolute[:, None], f.z, 0.0)
         J = np.concatenate([lin, ang], axis=-1)  # (..., nv, 6)
         J[..., self.tip_joint :, :] = 0.0  # joints after the tip's parent do not move it
         return np.swapaxes(J, -1, -2)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (3), written out: np.cross's generality costs more than the product here."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def pose_errors(tip_R: np.ndarray, tip_p: np.ndarray, R: np.ndarray, p: np.ndarray, planar: bool):

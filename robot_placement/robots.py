@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import FrameNotFoundError, RobotNotFoundError, TaskError
-from .kinematics import Chain, Frames, joint_axis
+from .kinematics import Chain, Frames, cross, joint_axis
 
 BUILTIN = {"planar2": "planar_2link.yaml", "s800": "fanuc_s800.yaml"}
 TASK_SPACES = ("pose", "planar")
@@ -222,7 +222,7 @@ class Robot:
             v1, v2, v3 = c - f.p[..., a, :], f.z[..., a, :], f.z[..., b, :]
         else:  # elbow
             v1, v2, v3 = f.p[..., b, :] - f.p[..., a, :], c - f.p[..., b, :], f.z[..., a, :]
-        return np.einsum("...i,...i->...", np.cross(v1, v2), v3)
+        return np.einsum("...i,...i->...", cross(v1, v2), v3)
 
     # -- cached solvers and scales ----------------------------------------
 
