@@ -38,22 +38,19 @@ def test_round_trip(name):
         checked += 1
 
 
-def planar_closed_form(x, y, l1=0.1, l2=0.1, elbow=+1):
-    c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)
-    q2 = elbow * np.arccos(np.clip(c2, -1, 1))
-    q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-    return np.array([q1, q2])
-
-
 def test_planar_damped_ik_agrees_with_closed_form(planar2):
+    """The package's planar 2R closed form (robot.ik) and the damped IK find the same two elbows."""
+    assert planar2.ik_name == "planar2r"
     rng = np.random.default_rng(4)
-    for _ in range(100):
-        r, phi = rng.uniform(0.01, 0.199), rng.uniform(-np.pi, np.pi)
-        target = pin.SE3(np.eye(3), np.array([r * np.cos(phi), r * np.sin(phi), 0.0]))
-        sols = ik.solve_branches(planar2, target)
-        for branch, elbow in (("down", +1), ("up", -1)):
-            expected = planar_closed_form(*target.translation[:2], elbow=elbow)
-            assert wrapped_equal(sols[branch], expected, 1e-8), (branch, sols[branch], expected)
+    r, phi = rng.uniform(0.01, 0.199, 100), rng.uniform(-np.pi, np.pi, 100)
+    p = np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros(100)], axis=1)
+    closed = planar2.ik.solve_many(np.broadcast_to(np.eye(3), (100, 3, 3)), p)
+    assert closed.valid.all()
+    for i in range(100):
+        sols = ik.solve_branches(planar2, pin.SE3(np.eye(3), p[i]))
+        for s in range(2):
+            branch = planar2.branch_names[closed.branch[i, s]]
+            assert wrapped_equal(sols[branch], closed.u[i, s], 1e-8), (branch, sols[branch], closed.u[i, s])
 
 
 def test_warm_start_keeps_branch(s800):
