@@ -28,7 +28,6 @@ import pinocchio as pin
 
 from .exceptions import TaskError, UnreachableError
 from .ik import POSITION_TOL, ROTATION_TOL, IKSolutions, manipulability, solve_ik, solver_named
-from .kinematics import pose_errors as batch_pose_errors
 from .poses import pose_from_vector, vector_from_pose
 from .sensitivity import joint_sensitivity, move_time_gradient
 from .task import Task, check_planar_base
@@ -347,7 +346,7 @@ class Evaluator:
         robot = self.task.robot
         f = robot.chain.frames(q)
         singular = manipulability(robot, f) < self._w_singular
-        dp, dR = batch_pose_errors(f.tip_R, f.tip_p, R, p, robot.task_space == "planar")
+        dp, dR = robot.space.errors(f.tip_R, f.tip_p, R, p)
         suspect = np.any((dp > POSITION_TOL) | (dR > ROTATION_TOL) | singular, axis=1)
         if label is not None and robot.branch_tests:
             suspect |= np.any(robot.branch_index(q, f) != label, axis=1)

@@ -32,6 +32,7 @@ import pinocchio as pin
 
 from .exceptions import FrameNotFoundError, RobotNotFoundError, TaskError
 from .kinematics import Chain, Frames, cross, joint_axis
+from .task_space import SPACES
 
 BUILTIN = {"planar2": "planar_2link.yaml", "s800": "fanuc_s800.yaml"}
 TASK_SPACES = ("pose", "planar")
@@ -150,7 +151,8 @@ class Robot:
         self.urdf_path = urdf_path
         self.package_dirs = package_dirs
         self.visual_model = visual_model
-        self.task_dim = 2 if task_space == "planar" else 6
+        self.space = SPACES[task_space]
+        self.task_dim = self.space.dim
         self._ik = None
         self._seeds: dict[str, np.ndarray] | None = None
         self._w_ref: float | None = None

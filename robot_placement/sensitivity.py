@@ -49,8 +49,7 @@ def joint_sensitivity(robot: Robot, u: np.ndarray, tip_in_base: pin.SE3, x_b: np
     A = np.eye(6)
     A[:3, 3:] = -pin.skew(p)
     rhs = A @ base_twist_jacobian(x_b)
-    if robot.task_space == "planar":
-        J, rhs = J[:2], rhs[:2]
+    J, rhs = J[robot.space.rows], rhs[robot.space.rows]
     if J.shape[0] == J.shape[1] and not is_singular(robot, u):
         du = -np.linalg.solve(J, rhs)
     else:  # redundant, or singular (the evaluation flags the pose: the result is not meaningful there)
@@ -79,7 +78,7 @@ def task_jacobian(robot: Robot, u: np.ndarray) -> np.ndarray:
     model, data = robot.model, robot.data
     pin.computeJointJacobians(model, data, u)
     J = pin.getFrameJacobian(model, data, robot.tip_id, pin.LOCAL_WORLD_ALIGNED)
-    return J[:2] if robot.task_space == "planar" else J
+    return J[robot.space.rows]
 
 
 def manipulability_index(robot: Robot, u: np.ndarray) -> float:
@@ -122,7 +121,7 @@ def manipulability(robot: Robot, u: np.ndarray) -> tuple[float, np.ndarray]:
         return w, np.zeros(robot.nv)
     AiJ = np.linalg.solve(A, J)
     grad = np.zeros(robot.nv)
-    rows = slice(0, 2) if robot.task_space == "planar" else slice(0, 6)
+    rows = robot.space.rows
     for j in range(robot.nv):
         v = np.zeros(robot.nv)
         v[j] = 1.0

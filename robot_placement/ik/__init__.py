@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kinematics import pose_errors as batch_pose_errors
 from .damped import (
     POSITION_TOL,
     ROTATION_TOL,
@@ -150,7 +149,7 @@ class ClosedFormSolver(IKSolver):
         if not checked and self.label_map is not None:
             return IKSolutions(u, valid, np.where(valid, self.label_map, -1), None, checked=False)
         f = robot.chain.frames(u)
-        dp, dR = batch_pose_errors(f.tip_R, f.tip_p, R[:, None], p[:, None], robot.task_space == "planar")
+        dp, dR = robot.space.errors(f.tip_R, f.tip_p, R[:, None], p[:, None])
         ok = valid & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
         near = valid & ~ok & (dp <= 1e-6 * robot.chain.reach) & (dR <= 1e-6)
         if near.any():
@@ -168,9 +167,7 @@ class ClosedFormSolver(IKSolver):
 
 def manipulability(robot, frames) -> np.ndarray:
     """Yoshikawa's sqrt(det(J J^T)) of the task rows of the tip Jacobian, for batched frames, shape (...)."""
-    J = robot.chain.jacobians(frames)
-    if robot.task_space == "planar":
-        J = J[..., :2, :]
+    J = robot.chain.jacobians(frames)[..., robot.space.rows, :]
     if J.shape[-1] == J.shape[-2]:
         return np.abs(np.linalg.det(J))
     return np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, -1, -2)), 0.0))
@@ -178,10 +175,7 @@ def manipulability(robot, frames) -> np.ndarray:
 
 def _beyond_reach(robot, p: np.ndarray) -> np.ndarray:
     """True where a target is farther from joint 1's origin than the arm reaches, shape (N,)."""
-    d = p - robot.chain.place_p[0]
-    if robot.task_space == "planar":
-        d = d[:, :2]
-    return np.linalg.norm(d, axis=1) > robot.chain.reach * (1.0 + 1e-9)
+    return robot.space.distance(p - robot.chain.place_p[0]) > robot.chain.reach * (1.0 + 1e-9)
 
 
 def _families(robot):
