@@ -70,7 +70,15 @@ def _task_and_base(args):
     if args.base is None:
         return task, None
     b = parse_base(args.base, task.planar)
-    return task, pose_from_mm_deg(b[:3], b[3:])
+    base = pose_from_mm_deg(b[:3], b[3:])
+    if task.planar:
+        from .task import check_planar_base
+
+        try:
+            check_planar_base(base)
+        except TaskError as e:
+            raise TaskError(f"--base {args.base!r}: {e}") from None
+    return task, base
 
 
 def _cmd_evaluate(args) -> int:

@@ -2,7 +2,9 @@
 
 Every error a user can cause derives from :class:`RobotPlacementError`; its
 message names what was wrong and how to fix it. The command line prints it on
-one line and exits with status 2.
+one line and exits with status 2. Any other exception is a bug: the command line
+prints one line saying so and exits with status 1 (``--debug`` or
+``ROBOT_PLACEMENT_DEBUG=1`` shows its traceback).
 """
 
 from __future__ import annotations

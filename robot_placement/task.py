@@ -73,7 +73,7 @@ class Task:
 
     def __post_init__(self):
         if self.free is None:
-            object.__setattr__(self, "free", ("x", "y") if self.robot.task_space == "planar" else ("x", "y", "z"))
+            object.__setattr__(self, "free", self.robot.space.default_free)
         object.__setattr__(self, "free", tuple(self.free))
         if len(self.poses) < 2:
             raise TaskError(f"a task needs at least 2 poses, got {len(self.poses)}")
@@ -109,7 +109,7 @@ class Task:
 
     @property
     def planar(self) -> bool:
-        return self.robot.task_space == "planar"
+        return self.robot.space.name == "planar"
 
 
 def check_planar_base(base: pin.SE3) -> None:
