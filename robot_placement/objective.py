@@ -276,7 +276,7 @@ class Evaluator:
         candidates and the dynamic programme chooses again, for the least time.
 
         Returns:
-            (time [s], q (N, nv), singular (N,)) for base m.
+            (time [s], q (N, nv), singular (N,)) for base m; a pose singular before settling stays flagged.
         """
         robot, task = self.task.robot, self.task
         singular = np.nonzero(self._singular(q[None])[0])[0]
@@ -293,7 +293,12 @@ class Evaluator:
                 if res.converged and (label is None or robot.branch_index(res.u) == label):
                     extra[k].append(res.u)
         total, q = self._fallback(c, m, allowed, extra)
-        return total, q, self._singular(q[None])[0]
+        # a pose stays flagged: the settled solution lies within the IK's tolerance of the
+        # singular set (at full stretch that is |q2| ~ 1e-5 rad, manipulability above the test),
+        # and the gradient there is not meaningful either
+        flagged = np.zeros(len(task.poses), dtype=bool)
+        flagged[singular] = True
+        return total, q, self._singular(q[None])[0] | flagged
 
     def _option(self, c: Candidates, sols: IKSolutions, label: int | None, R, p) -> _Option:
         """Stage 4 for one option: ``label`` a branch index, or None for mixed."""
