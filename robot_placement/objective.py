@@ -45,9 +45,9 @@ class Move:
     Attributes:
         start, end: pose indices (0-based).
         dq: controller joint motion q_end - q_start [rad], shape (nv,).
-        joint_times: t_i of eq. 1 [s], shape (nv,).
+        joint_times: t_i of eq. 1 (or of the task's time model) [s], shape (nv,).
         limiting_joint: index of the slowest joint (0-based; J1 is 0).
-        time: move time, eq. 2 [s].
+        time: move time, eq. 2: ``max_i t_i + time_model.move_overhead_s`` [s].
     """
 
     start: int
@@ -81,6 +81,7 @@ class Evaluation:
         mixed_time: with ``branch: auto``, the time with each pose on its own branch when
             that is faster by more than 0.1 % [s], else None.
         ik: the IK solver used (``planar2r``, ``opw``, ``ur`` or ``damped``).
+        time_model: the task's time model (:mod:`robot_placement.timing`), or None.
     """
 
     time: float
@@ -97,6 +98,7 @@ class Evaluation:
     singular_poses: tuple[int, ...] = ()
     mixed_time: float | None = None
     ik: str = "damped"
+    time_model: object = None
 
     @property
     def notes(self) -> tuple[str, ...]:
@@ -307,7 +309,7 @@ class Evaluator:
         labels = sols.branch
         allowed = c.ok if label is None else c.ok & (labels == label)
         if label is None:
-            slots = best_slots(c, task.time_model, task.moves, allowed)
+            slots = best_slots(c, task.time_model, task.moves, allowed, labels)
             inexact = np.zeros(M, dtype=bool)
         else:
             count = allowed.sum(axis=2)
@@ -467,7 +469,7 @@ class Evaluator:
             qc = q @ robot.C.T
             jt = task.time_model.joint_times(qc[:, ends] - qc[:, starts])  # (m, moves, nv)
             limiting[sl] = np.where(ok[:, None], np.argmax(jt, axis=2), -1)
-            move_times[sl] = np.where(ok[:, None], jt.max(axis=2), np.inf)
+            move_times[sl] = np.where(ok[:, None], jt.max(axis=2) + task.time_model.move_overhead_s, np.inf)
             singular[sl] = sing.any(axis=1) & ok
             if progress is not None:
                 progress(min(a + chunk, M))
@@ -546,6 +548,7 @@ class Evaluator:
             singular_poses=tuple(int(k) for k in np.nonzero(opt.singular[0])[0]),
             mixed_time=mixed_time,
             ik=self.solver.name,
+            time_model=task.time_model,
         )
 
     def _unreachable(self, sols: IKSolutions, branch: str, x_b) -> UnreachableError:

@@ -5,7 +5,7 @@ spans more than 2 pi (J4, J6 at +-360 deg, every UR joint) several
 representations are in the limits and the task time depends on the choice.
 The exact choice minimizes
 
-    sum over moves m of  max_i t_i(|dq_im|)            (eq. 2, summed over the task)
+    sum over moves m of  max_i t_i(|dq_im|) + overhead   (eq. 2, summed over the task)
 
 over the solution slot of every pose (one per branch, or any for ``mixed``)
 and the wraps of every joint. Two facts make this cheap and still exact:
@@ -276,13 +276,14 @@ def along_path(c: Candidates, time_model, moves, slots: np.ndarray) -> Selection
     starts = [a for a, _ in moves]
     ends = [b for _, b in moves]
     total = time_model.joint_times(qc[:, ends] - qc[:, starts]).max(axis=-1).sum(axis=-1)
+    total += len(moves) * time_model.move_overhead_s  # a constant per move (the fanuc filter), 0 for paper
     total[~usable] = np.inf
     return Selection(total, slots, q, exact)
 
 
 def _joint_time(time_model, i: int, dq: np.ndarray) -> np.ndarray:
     """t_i of joint i alone for motions dq [rad], any shape."""
-    full = np.zeros(dq.shape + (time_model.accel.size,))
+    full = np.zeros(dq.shape + (time_model.nv,))
     full[..., i] = dq
     return time_model.joint_times(full)[..., i]
 
@@ -360,31 +361,42 @@ def _lane_dp(V: np.ndarray, ok: np.ndarray, caps: list[np.ndarray], moves, cycle
     return flat.any(axis=1), shifts
 
 
-def best_slots(c: Candidates, time_model, moves, mask: np.ndarray) -> np.ndarray:
+def best_slots(c: Candidates, time_model, moves, mask: np.ndarray, labels: np.ndarray) -> np.ndarray:
     """Slot sequences minimizing the lane bound (a Viterbi over slots), mask shape (M, N, S) -> (M, N).
 
     Used for ``mixed`` (each pose on any branch); with cycles the start slot is part of the state.
+    Ties within 1e-9 of the least time (the two wrist branches of a spherical wrist take exactly
+    as long) are decided by branch order, ``labels`` (M, N, S), not by rounding or slot order.
     """
     M, N, S = mask.shape
     cycle = len(moves) == N and N > 1 and moves[-1] == (N - 1, 0)
     s = np.arange(S)
+    big = int(labels.max(initial=0)) + 1
+    key = np.where(mask, labels, big)
 
     def cost(pa, pb):  # (M, S, S)
         d = move_bound(c, pa, pb, s[None, :, None], s[None, None, :])
         t = time_model.joint_times(d).max(axis=-1)
         return np.where(mask[:, pa, :, None] & mask[:, pb, None, :], t, np.inf)
 
+    def first(values: np.ndarray, keys: np.ndarray, axis: int) -> np.ndarray:
+        """Index along axis of the smallest key among the values within 1e-9 of their least."""
+        least = values.min(axis=axis, keepdims=True)
+        near = values <= least * (1 + 1e-9) + 1e-300
+        return np.argmin(np.where(near, keys, big * big + 1), axis=axis)
+
     best = np.where(np.eye(S, dtype=bool)[None], np.where(mask[:, 0, :, None], 0.0, np.inf), np.inf)  # (M, s0, s)
     back = []
     chain = moves[:-1] if cycle else moves
     for pa, pb in chain:
         tot = best[:, :, :, None] + cost(pa, pb)[:, None, :, :]  # (M, s0, s, s')
-        back.append(np.argmin(tot, axis=2))
-        best = tot.min(axis=2)
+        b = first(tot, np.broadcast_to(key[:, pa, None, :, None], tot.shape), axis=2)
+        back.append(b)
+        best = np.take_along_axis(tot, b[:, :, None, :], axis=2)[:, :, 0, :]
     if cycle:
         best = best + np.swapaxes(cost(N - 1, 0), 1, 2)
-    flat = best.reshape(M, -1)
-    pick = np.argmin(flat, axis=1)
+    final_key = key[:, 0, :, None] * big + key[:, N - 1, None, :]  # (M, s0, s): branch order of both ends
+    pick = first(best.reshape(M, -1), final_key.reshape(M, -1), axis=1)
     s0, cur = np.divmod(pick, S)
     out = np.zeros((M, N), dtype=int)
     out[:, N - 1] = cur
@@ -441,7 +453,8 @@ def select_wraps(time_model, cycle: bool, candidates: list[np.ndarray]) -> tuple
         best, back = chain(starts, candidates[0])
         best = best + cost(candidates[-1], candidates[0]).T  # (s, last) + move last -> s
     s_idx, c_idx = np.unravel_index(int(np.argmin(best)), best.shape)
-    return _trace(back, int(s_idx), int(c_idx)), float(best[s_idx, c_idx])
+    n_moves = len(candidates) - 1 + int(cycle)  # the constant per move does not change the choice
+    return _trace(back, int(s_idx), int(c_idx)), float(best[s_idx, c_idx]) + n_moves * tm.move_overhead_s
 
 
 def _trace(back: list[np.ndarray], s_idx: int, c_idx: int) -> list[int]:

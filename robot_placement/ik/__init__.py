@@ -162,7 +162,19 @@ class ClosedFormSolver(IKSolver):
                     u[i, s], ok[i, s] = res.u, True
             f = robot.chain.frames(u)
         branch = np.where(ok, robot.branch_index(u, f), -1)
+        if self.label_map is not None:
+            # two solutions with one label: a branch test is 0 there (a singularity, e.g. J5 = 0 gives both
+            # wrist solutions sin(u5) = +-0); both lie on the boundary of the two families, so each takes
+            # its slot's branch, as a damped search from either side would label it
+            dup = _duplicated(branch)
+            branch = np.where(dup, np.where(ok, self.label_map, -1), branch)
         return IKSolutions(u, ok, branch, manipulability(robot, f))
+
+
+def _duplicated(branch: np.ndarray) -> np.ndarray:
+    """True where a valid slot's label (>= 0) appears again in its row, shape (N, S)."""
+    same = (branch[:, :, None] == branch[:, None, :]) & (branch[:, :, None] >= 0)
+    return (same.sum(axis=2) > 1) & (branch >= 0)
 
 
 def manipulability(robot, frames) -> np.ndarray:
