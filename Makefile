@@ -4,16 +4,19 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint urdf browser clean
+.PHONY: demo test lint docs urdf browser screenshots clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --upgrade pip
-	$(BIN)/python -m pip install -e '.[test]'
+	$(BIN)/python -m pip install -e '.[test,docs]'
 	touch $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/robot-placement reproduce
+	$(BIN)/robot-placement report robot_placement/tasks/s800_paper.yaml --out out/s800_paper
+	$(BIN)/robot-placement report robot_placement/tasks/planar2_paper.yaml --out out/planar2_paper
+	@echo "open out/s800_paper/index.html and out/planar2_paper/index.html in a browser"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -22,12 +25,21 @@ lint: $(STAMP)
 test: lint
 	$(BIN)/python -m pytest
 
+# The documentation site (mkdocs.yml), built strictly into site/; tests/test_docs.py builds it in `make test`
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+	@echo "open $(CURDIR)/site/index.html"
+
 # Debian's Chromium, for the headless-browser test of the meshcat view (root; optional)
 browser:
 	command -v chromium >/dev/null || (apt-get update && apt-get install -y chromium)
+
+# docs/images/view.png and map.png for the README (needs chromium, see `browser`)
+screenshots: $(STAMP)
+	$(BIN)/python scripts/make_screenshots.py
 
 urdf: $(STAMP)
 	$(BIN)/python scripts/generate_urdf.py
 
 clean:
-	rm -rf $(VENV) build dist .pytest_cache .ruff_cache
+	rm -rf $(VENV) build dist site docs/generated .pytest_cache .ruff_cache

@@ -1,4 +1,4 @@
-"""Command line: ``robot-placement evaluate|optimize|map|reproduce``.
+"""Command line: ``robot-placement evaluate|optimize|map|reproduce|show|report``.
 
 Input and output are in mm and degrees. Bad input prints one line on stderr
 naming the problem and the fix, and exits with status 2. Anything else (a bug)
@@ -150,7 +150,16 @@ def _cmd_map(args) -> int:
     if args.optimize:
         result = optimize(task, args.optimize, base=base, seed=args.seed)
         base = result.base  # slice the map through the optimum
-    tmap = time_map(task, axes, n=args.n, base=base, ik=args.ik)
+    if args.workers is not None and args.workers < 1:
+        raise TaskError(f"--workers {args.workers} must be >= 1 worker processes; leave it out for this process")
+    if len(axes) == 3:  # a 3-D map: .npz beside the image of its slices (robot_placement.maps3d)
+        from .maps3d import cli_map_3d
+
+        return cli_map_3d(task, axes, args.n, base, args.ik, args.workers, out, fmt)
+    from .parallel import local_client
+
+    with local_client(args.workers) as client:  # None: in this process
+        tmap = time_map(task, axes, n=args.n, base=base, ik=args.ik, client=client)
     fig = plot_time_map(tmap, result)
     image = io.BytesIO()
     fig.savefig(image, format=fmt, dpi=110, bbox_inches="tight")
@@ -172,7 +181,7 @@ def _cmd_map(args) -> int:
 
 def _cmd_reproduce(args) -> int:
     from .optimize import optimize
-    from .paper import CASES, OPTIMIZATIONS, evaluate_case, optimization_task
+    from .paper import CASES, OPTIMIZATIONS, evaluate_case, measured_predictions, optimization_task
     from .poses import pose_to_mm_deg
 
     rows = []
@@ -201,8 +210,19 @@ def _cmd_reproduce(args) -> int:
                 "wall_time_s": round(r.wall_time_s, 3),
             }
         opt_rows.append(row)
+    measured = [
+        {
+            "case": m["case"],
+            "measured": m["measured"],
+            "paper_model": round(m["paper_model"], 5),
+            "model": round(m["model"], 5),
+            "model_kind": m["model_kind"],
+            "model_error_pct": round(m["model_error_pct"], 3),
+        }
+        for m in measured_predictions()
+    ]
     if args.json:
-        print(json.dumps({"evaluations": rows, "optimizations": opt_rows}))
+        print(json.dumps({"evaluations": rows, "optimizations": opt_rows, "measured": measured}))
         return 0
     print("The paper's examples: its figures and ours (paper time model, eq. 1-2)\n")
 
@@ -229,7 +249,92 @@ def _cmd_reproduce(args) -> int:
                 f"{'':<24}{method:<9}{m['time']:>9.4f}{m['improvement_pct']:>8.1f}  {'(' + base + ')':<26}"
                 f"{m['evaluations']:>6}{m['wall_time_s']:>9.3f}"
             )
+    print(
+        "\nMeasured on the S-800 (the paper) and predicted: eq. 1-2 and the fanuc model of "
+        "tasks/s800_fanuc.yaml (assumed velocities, 0.1 s filter)\n"
+    )
+    print(f"{'case':<32}{'measured':>9}{'eq. 1-2':>9}{'fanuc':>9}{'error %':>9}")
+    for m in measured:
+        print(
+            f"{m['case']:<32}{m['measured']:>9.3f}{m['paper_model']:>9.3f}{m['model']:>9.3f}"
+            f"{m['model_error_pct']:>+9.1f}"
+        )
     return 0
+
+
+def _command_line(args) -> str:
+    """The command as typed (for a report's footer)."""
+    import shlex
+
+    return "robot-placement " + " ".join(shlex.quote(str(a)) for a in getattr(args, "argv", sys.argv[1:]))
+
+
+def _cmd_show(args) -> int:
+    from .optimize import optimize
+    from .viz import PlacementViewer
+
+    task, base = _task_and_base(args)
+    result = optimize(task, args.method, base=base, seed=args.seed)
+    print(f"{result.method}: {result.initial.time:.4f} s -> {result.optimal.time:.4f} s" if result.initial else
+          f"{result.method}: the initial base reaches no solution -> {result.optimal.time:.4f} s")  # fmt: skip
+    if args.html:
+        folder = os.path.dirname(args.html) or "."
+        if not os.path.isdir(folder):
+            raise TaskError(
+                f"cannot write {args.html}: the folder {folder} does not exist; give a writable --html path"
+            )
+    with PlacementViewer(task) as viewer:  # the meshcat server stops on leaving, also on Ctrl-C
+        viewer.animate(result)
+        if args.html:
+            try:
+                viewer.export_html(args.html)
+            except OSError as e:
+                raise TaskError(f"cannot write {args.html}: {e.strerror or e}; give a writable --html path") from None
+            print(f"wrote {args.html}")
+            if args.open:
+                import webbrowser
+
+                webbrowser.open("file://" + os.path.abspath(args.html))
+            return 0
+        print(f"open {viewer.url} (Ctrl-C to stop)", flush=True)
+        if args.open:
+            import webbrowser
+
+            webbrowser.open(viewer.url)
+        try:
+            import time
+
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            print("stopped", file=sys.stderr)
+    return 0
+
+
+def _cmd_report(args) -> int:
+    from .html_report import write_report
+    from .optimize import optimize
+
+    if isinstance(args.n, bool) or not 2 <= args.n <= 201:
+        raise TaskError(f"--n {args.n} is outside 2..201 grid points per axis of the report's maps")
+    task, base = _task_and_base(args)
+    result = optimize(task, args.method, base=base, seed=args.seed)
+    try:
+        path = write_report(task, result, args.out, command=_command_line(args), n=args.n)
+    except OSError as e:
+        raise TaskError(f"cannot write the report into {args.out}: {e.strerror or e}; give a writable --out") from None
+    if result.initial is None:
+        change = f"the initial base reaches no solution -> {result.optimal.time:.4f} s"
+    else:
+        change = f"{result.initial.time:.4f} s -> {result.optimal.time:.4f} s ({result.improvement_pct:.1f} % faster)"
+    print(f"wrote {path}: {task.name or args.task} ({task.robot.name}), {result.method}: {change}")
+    return 0
+
+
+def _cmd_study(args) -> int:
+    from .study import run_cli
+
+    return run_cli(args.study, args.out, workers=args.workers, scheduler=args.scheduler)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -262,17 +367,40 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("map", help="plot the task time over a grid of base positions (PNG)")
     p.add_argument("task", help="task file (YAML, mm and deg); base.bounds give the map's extent")
     p.add_argument("--out", default="time_map.png", help="image file to write (default time_map.png)")
-    p.add_argument("--axes", default="x,y", help="two base DOFs, e.g. x,y or y,z (default x,y)")
+    p.add_argument("--axes", default="x,y", help="two base DOFs, e.g. x,y or y,z, or three (x,y,z: a 3-D map)")
     p.add_argument("--n", type=int, default=41, help=f"grid points per axis, 2..{MAX_MAP_N} (default 41)")
     p.add_argument("--ik", choices=("damped",), help="force the damped IK (to compare with the closed form)")
     p.add_argument("--base", help="pose of the other DOFs X,Y,Z,W,P,R (mm, deg); default: the task's")
     p.add_argument("--optimize", choices=("paper", "minimax", "global"), help="also optimize and draw the path")
     p.add_argument("--seed", type=int, default=0, help="seed of the global method")
+    p.add_argument("--workers", type=int, help="evaluate the grid on a local Dask cluster of N worker processes")
     p.set_defaults(func=_cmd_map)
+    p = sub.add_parser("study", help="many tasks x robots x mounts x methods on Dask: DIR/results.csv, index.html")
+    p.add_argument("study", help="study file (YAML, see docs/study.md)")
+    p.add_argument("--out", required=True, help="output folder; a re-run computes only the items not yet in it")
+    p.add_argument("--workers", type=int, help="worker processes of the local Dask cluster (default: the cores)")
+    p.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://host:8786) instead")
+    p.set_defaults(func=_cmd_study)
     p = sub.add_parser("reproduce", help="the paper's examples and optimizations: its figures beside ours")
     p.add_argument("--seed", type=int, default=0, help="seed of the global method")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_reproduce)
+    p = sub.add_parser("show", help="optimize, then the 3D view: a self-contained HTML file or a live meshcat page")
+    p.add_argument("task", help="task file (YAML, mm and deg)")
+    p.add_argument("--method", choices=("paper", "minimax", "global"), default="minimax")
+    p.add_argument("--seed", type=int, default=0, help="seed of the global method")
+    p.add_argument("--base", help="initial base X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's")
+    p.add_argument("--html", help="write the animated view to this HTML file (plays offline) instead of serving it")
+    p.add_argument("--open", action="store_true", help="open the view in a web browser")
+    p.set_defaults(func=_cmd_show)
+    p = sub.add_parser("report", help="optimize, then write an HTML report (DIR/index.html, self-contained)")
+    p.add_argument("task", help="task file (YAML, mm and deg)")
+    p.add_argument("--out", required=True, help="folder to write index.html into (created if missing)")
+    p.add_argument("--method", choices=("paper", "minimax", "global"), default="minimax")
+    p.add_argument("--seed", type=int, default=0, help="seed of the global method")
+    p.add_argument("--base", help="initial base X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's")
+    p.add_argument("--n", type=int, default=61, help="grid points per axis of the maps, 2..201 (default 61)")
+    p.set_defaults(func=_cmd_report)
     return parser
 
 
@@ -298,6 +426,11 @@ def _one_line(text: str) -> str:
     return text
 
 
+def _warning_line(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning the command line lets through (a URDF's meshes not found), as one stderr line."""
+    print(f"robot-placement: warning: {_one_line(str(message))}", file=sys.stderr)
+
+
 def _debug_env() -> bool:
     return os.environ.get("ROBOT_PLACEMENT_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
 
@@ -310,7 +443,9 @@ def main(argv: list[str] | None = None) -> int:
     """
     debug = _debug_env()
     try:
-        args = build_parser().parse_args(_join_negative_values(list(sys.argv[1:] if argv is None else argv)))
+        argv = list(sys.argv[1:] if argv is None else argv)
+        args = build_parser().parse_args(_join_negative_values(argv))
+        args.argv = argv  # as typed, for a report's footer
     except SystemExit as e:  # argparse has printed its one line (or --help)
         return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
     debug = debug or args.debug
@@ -319,6 +454,10 @@ def main(argv: list[str] | None = None) -> int:
             # inputs are validated; numerical warnings (e.g. from a singular pose) must not
             # break the one-line error contract of the command line
             warnings.simplefilter("ignore")
+            from .robots import MeshNotFoundWarning  # a URDF without its meshes: one stderr line, then on
+
+            warnings.simplefilter("once", MeshNotFoundWarning)
+            warnings.showwarning = _warning_line
             return args.func(args)
     except RobotPlacementError as e:
         if debug:

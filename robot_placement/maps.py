@@ -61,6 +61,7 @@ def time_map(
     branch: str | None = None,
     ik: str | None = None,
     progress: bool | None = None,
+    client=None,
 ) -> TimeMap:
     """Evaluate the task on an n x n grid of two base DOFs (one batched :func:`evaluate_many`).
 
@@ -75,6 +76,9 @@ def time_map(
         ik: None for the robot's own IK solver, ``"damped"`` to force the generic one.
         progress: show a progress bar (tqdm on stderr); None shows one when the map is
             estimated to take more than 2 s.
+        client: a ``distributed.Client``: the grid is evaluated on its workers in pieces of
+            whole batches (:func:`robot_placement.parallel.evaluate_times`); the times equal the
+            single-process map's exactly (closed-form IK). None: in this process.
 
     Raises:
         TaskError: unknown axes, missing limits, n out of range.
@@ -103,9 +107,15 @@ def time_map(
     X = np.tile(x0, (n * n, 1))
     X[:, iu] = np.tile(u, n)
     X[:, iv] = np.repeat(v, n)
-    with progress_bar(ev, X, progress, "map") as update:
-        result = ev.evaluate_many(X, branch=branch, progress=update)
-    times = result.time.reshape(n, n)
+    if client is not None:
+        from .parallel import evaluate_times
+
+        [flat] = evaluate_times(client, task, [X], branch=branch, ik=ik, progress=progress)
+        times = flat.reshape(n, n)
+    else:
+        with progress_bar(ev, X, progress, "map") as update:
+            result = ev.evaluate_many(X, branch=branch, progress=update)
+        times = result.time.reshape(n, n)
     return TimeMap(tuple(axes), u, v, times, np.isfinite(times), branch, base)
 
 

@@ -11,10 +11,12 @@ Three methods:
 * ``minimax`` (default): the epigraph form of the task time,
 
       minimize  sum_j tau_j   over (x_b, tau)
-      s.t.      |dq_ij(x_b)| <= amax_i tau_j^2 / 4   for every joint i of move j,
+      s.t.      |dq_ij(x_b)| <= d_i(tau_j)   for every joint i of move j,
 
-  i.e. ``t_ij <= tau_j`` squared so that the constraints stay smooth where a
-  joint does not move (``d sqrt|dq| / d dq`` is unbounded at dq = 0). It is
+  with ``d_i`` the time model's ``joint_motion`` (the inverse of t_i; for
+  eq. 1 ``amax_i tau_j^2 / 4``), i.e. ``t_ij <= tau_j`` written so that the
+  constraints stay smooth where a joint does not move (``d sqrt|dq| / d dq``
+  is unbounded at dq = 0). It is
   solved by SLSQP with the analytic Jacobians of eq. 12, with the controller
   joint limits at every pose, the base bounds and an optional minimum
   manipulability as further constraints.
@@ -228,14 +230,20 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
 
     Times are normalized by the initial task time t0: the variables are
     ``s_j = tau_j / u`` with ``u = TIME_UNIT t0``, the objective ``sum_j s_j``
-    and the time constraints ``(a_i u^2 / 4) s_j^2 -+ dq_ij >= 0`` (rad), so
-    that multiplying every acceleration by k (which divides every time by
-    sqrt(k)) gives the same iterates and base; ``ftol`` and the stall test
-    are relative to t0. ``a_i u^2`` is computed from the joint motions and the
-    ratios ``a_i / max(a)`` only (``t0 sqrt(max a)`` is geometry), so that
-    SLSQP sees the same numbers, not numbers that differ in their last bits:
-    the S-800 optimum lies in a valley so flat that a 1e-16 difference moves
-    the base found by 0.03 mm.
+    and the time constraints ``d_i(u s_j) -+ dq_ij >= 0`` (rad), with ``d_i``
+    the time model's ``joint_motion`` (the inverse of t_i: ``t_ij <= tau_j``
+    written so that it stays smooth where a joint does not move), for the
+    paper model ``(a_i u^2 / 4) s_j^2``. Multiplying every acceleration by k
+    (and every velocity by sqrt(k), jerk by k^1.5, time constant by 1/sqrt(k)),
+    which divides every time by sqrt(k), gives the same iterates and base;
+    ``ftol`` and the stall test are relative to t0. The caps are computed
+    from the joint motions and the model's ``normalized()`` form only (times
+    x sqrt(max a), for the paper model accelerations ``a_i / max(a)``:
+    ``t0 sqrt(max a)`` is geometry), so that SLSQP sees the same numbers, not
+    numbers that differ in their last bits: the S-800 optimum lies in a valley
+    so flat that a 1e-16 difference moves the base found by 0.03 mm. A constant
+    per move (``move_overhead_s``, the fanuc filter) is left out of ``tau_j``:
+    it does not depend on the base (t0 and the stall test include it).
     """
     task, robot = prob.task, prob.task.robot
     ev0 = prob.evaluate(z0, branch, gradient=True)
@@ -247,13 +255,12 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
     nm, nv, n = len(moves), robot.nv, len(task.poses)
     starts = np.array([i for i, _ in moves])
     ends = np.array([j for _, j in moves])
-    rel = task.time_model.accel / np.max(task.time_model.accel)  # exactly 1 for equal accelerations
+    unit_model = task.time_model.normalized()  # paper: accelerations a / max(a), exactly 1 for equal ones
     dq0 = np.abs(ev0.q_controller[ends] - ev0.q_controller[starts])  # (nm, nv) [rad]
-    theta = np.max(2.0 * np.sqrt(dq0 / rel), axis=1)  # move times x sqrt(max a) [sqrt(rad)]
+    theta = np.max(unit_model.joint_times(dq0), axis=1)  # move times x sqrt(max a) [sqrt(rad)]
     if not t0 > 0.0 or not np.sum(theta) > 0.0:  # every move takes 0 s (identical poses), at every base
         return z0.copy(), ev0, 0, [z0.copy()], [t0], "the task takes 0 s (its poses are identical): nothing to optimize"
     theta_u = TIME_UNIT * float(np.sum(theta))  # u sqrt(max a), u = TIME_UNIT t0: tau_j = u s_j
-    a_n = rel * theta_u * theta_u / 4.0  # = a_i u^2 / 4 [rad]: how far joint i gets in s_j = 1 (eq. 1)
     finite_lo = np.isfinite(robot.lower)
     finite_hi = np.isfinite(robot.upper)
     margin = prob.guard
@@ -269,10 +276,10 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
         S = ev.joint_jacobians[:, :, prob.free]  # (n, nv, k)
         dq = ev.q_controller[ends] - ev.q_controller[starts]  # (nm, nv)
         dS = S[ends] - S[starts]  # (nm, nv, k)
-        cap = a_n[None, :] * s[:, None] ** 2  # (nm, nv) = a tau^2 / 4
+        cap, dcap = unit_model.motion_caps(theta_u, s)  # (nm, nv): joint_motion(tau_j), paper a tau^2 / 4
         c_parts = [(cap - dq).ravel(), (cap + dq).ravel()]
         J_cap = np.zeros((nm, nv, nm))
-        J_cap[np.arange(nm), :, np.arange(nm)] = 2.0 * a_n[None, :] * s[:, None]
+        J_cap[np.arange(nm), :, np.arange(nm)] = dcap
         J_parts = [
             np.concatenate([-dS.reshape(nm * nv, k), J_cap.reshape(nm * nv, nm)], axis=1),
             np.concatenate([dS.reshape(nm * nv, k), J_cap.reshape(nm * nv, nm)], axis=1),
@@ -322,9 +329,10 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
     )
     z = np.clip(res.x[:k], prob.lo, prob.hi)
     ev = prob.evaluate(z, branch, gradient=True)
-    if ev is None or not _respects_margin(prob, ev):
-        # SLSQP ended on an infeasible point: fall back to the best feasible iterate
-        feasible = [(t, i) for i, t in enumerate(times) if _respects_margin(prob, prob.evaluate(history[i], branch))]
+    # SLSQP's iterates are not monotone in the task time (its merit function also weighs the
+    # constraints), and it may end on an infeasible point: keep the best feasible point it visited
+    feasible = [(t, i) for i, t in enumerate(times) if _respects_margin(prob, prob.evaluate(history[i], branch))]
+    if ev is None or not _respects_margin(prob, ev) or (feasible and min(feasible)[0] < ev.time):
         if not feasible:
             return None
         z = history[min(feasible)[1]]

@@ -110,3 +110,51 @@ OPTIMIZATIONS = (
 def optimization_task(case: PaperOptimization) -> Task:
     """The task of a paper optimization, with its accelerations applied."""
     return case_task(PaperCase(case.label, case.task, (0,) * 6, case.accel_deg_s2, None, (), 0.0))
+
+
+@dataclass(frozen=True)
+class MeasuredCase:
+    """A move the paper timed on the FANUC S-800 itself.
+
+    Attributes:
+        label: the paper case (a label of ``CASES``) at whose base the move was run.
+        measured_s: the time measured on the robot [s].
+    """
+
+    label: str
+    measured_s: float
+
+
+MEASURED = (
+    MeasuredCase("S-800, base at origin", 1.456),
+    MeasuredCase("S-800, optimum (poses in base)", 1.176),
+)
+FANUC_TASK = "s800_fanuc"  # the paper task timed like the FANUC controller (assumed limits in the file)
+
+
+def measured_predictions(model_task: str = FANUC_TASK) -> list[dict]:
+    """What the paper model and the task ``model_task``'s model predict at the bases the paper measured.
+
+    Returns:
+        one dict per :data:`MEASURED` case: ``case``, ``measured`` [s], ``paper_model`` [s]
+        (eq. 1-2), ``model`` [s] and ``model_kind``, ``model_error_pct`` against the measurement.
+    """
+    timed = load_task(task_path(model_task))
+    out = []
+    for m in MEASURED:
+        case = next(c for c in CASES if c.label == m.label)
+        paper_ev = evaluate_case(case)
+        task = dataclasses.replace(case_task(case), time_model=timed.time_model)
+        b = case.base_mm_deg
+        ev = evaluate(task, pose_from_mm_deg(b[:3], b[3:]))
+        out.append(
+            {
+                "case": m.label,
+                "measured": m.measured_s,
+                "paper_model": paper_ev.time,
+                "model": ev.time,
+                "model_kind": timed.time_model.kind,
+                "model_error_pct": 100.0 * (ev.time - m.measured_s) / m.measured_s,
+            }
+        )
+    return out

@@ -11,9 +11,13 @@ the Pinocchio model it carries:
 * default joint accelerations ``[rad/s^2]``, shape (nv,), when known;
 * the branch tests that split the inverse kinematics into discrete families;
 * the task space: ``"pose"`` (6-D tip pose) or ``"planar"`` (tip x, y in the
-  base plane, orientation free).
+  base plane, orientation free);
+* joint velocity limits ``[rad/s]`` from the URDF's ``<limit velocity=...>``.
 
-Per-robot data lives in a YAML file beside its URDF (``urdf/*.yaml``).
+Per-robot data lives in an optional YAML file beside its URDF (``urdf/*.yaml``).
+A URDF whose meshes cannot be found still loads (one :class:`MeshNotFoundWarning`,
+no visual model); ``package://NAME/...`` and relative mesh paths are looked up in
+the ``package_dirs`` given, then in ``ROS_PACKAGE_PATH``, then beside the URDF.
 """
 
 from __future__ import annotations
@@ -23,6 +27,8 @@ import itertools
 import os
 import sys
 import tempfile
+import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -34,9 +40,11 @@ from .exceptions import FrameNotFoundError, RobotNotFoundError, TaskError
 from .kinematics import Chain, Frames, cross, joint_axis
 from .task_space import SPACES
 
-BUILTIN = {"planar2": "planar_2link.yaml", "s800": "fanuc_s800.yaml"}
+# shipped robots: a data file naming its URDF, or a URDF alone (its data, if any, in a .yaml beside it)
+BUILTIN = {"planar2": "planar_2link.yaml", "s800": "fanuc_s800.yaml", "abb_irb2400": "abb_irb2400.urdf"}
 TASK_SPACES = ("pose", "planar")
-DATA_KEYS = {"name", "urdf", "tip", "task_space", "controller", "accel_deg_s2", "branches"}
+DATA_KEYS = {"name", "urdf", "tip", "task_space", "controller", "accel_deg_s2", "velocity_deg_s", "branches"}
+CONTROLLER_KEYS = {"matrix", "lower_deg", "upper_deg", "j2_j3_interaction"}
 WRAP_TURNS = 2  # wrap_candidates tries a joint at most 2 turns either side (covers +-720 deg ranges)
 MAX_WRAP_CANDIDATES = 729  # 3^6: above this product the window shrinks (see Robot.wrap_candidates)
 
@@ -75,6 +83,14 @@ class BranchTest:
     neg: str
 
 
+class MeshNotFoundWarning(UserWarning):
+    """A URDF's visual meshes could not be found: the robot is loaded for kinematics and timing only."""
+
+
+class RobotDataMissingError(TaskError):
+    """A robot lacks data a task needs (accelerations, velocity limits); the message names the key and unit."""
+
+
 class Robot:
     """A fixed-base serial arm with its tip frame (cached Pinocchio state).
 
@@ -91,6 +107,10 @@ class Robot:
         branch_tests: sign tests defining the IK branches.
         urdf_path: the URDF the model came from (for visualization), or None.
         package_dirs: mesh search folders for that URDF.
+        visual_model: Pinocchio geometry of the visual meshes, or None when they could not be found.
+        velocity_limit: joint velocity limits [rad/s], shape (nv,), from the URDF's ``<limit velocity=...>``
+            or ``velocity_deg_s`` of the data file; 0 where neither gives one.
+        data_file: the robot data file it was read with (or where one would be read), or None.
     """
 
     def __init__(
@@ -108,6 +128,8 @@ class Robot:
         urdf_path: Path | None = None,
         package_dirs: tuple[str, ...] = (),
         visual_model: pin.GeometryModel | None = None,
+        velocity_limit: np.ndarray | None = None,
+        data_file: Path | None = None,
     ):
         if model.nq != model.nv:
             raise RobotNotFoundError(
@@ -151,6 +173,9 @@ class Robot:
         self.urdf_path = urdf_path
         self.package_dirs = package_dirs
         self.visual_model = visual_model
+        v = model.velocityLimit.copy() if velocity_limit is None else np.asarray(velocity_limit, float)
+        self.velocity_limit = np.where(np.isfinite(v) & (v > 0), v, 0.0)
+        self.data_file = data_file
         self.space = SPACES[task_space]
         self.task_dim = self.space.dim
         self._ik = None
@@ -159,6 +184,49 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nv={self.nv}, tip={self.tip!r}, branches={len(self.branch_names)})"
+
+    # -- data a time model needs ---------------------------------------------
+
+    def missing_data(self, what: str, task_key: str | None = None) -> RobotDataMissingError:
+        """The error for data this robot lacks, naming the key to add and its unit.
+
+        Args:
+            what: ``"accel"`` (default accelerations) or ``"velocity"`` (velocity limits).
+            task_key: the task-file key that would give it (default ``time_model.accel`` for accelerations,
+                none for velocities).
+
+        Returns:
+            a :class:`RobotDataMissingError` to raise.
+        """
+        side = self.data_file or (self.urdf_path.with_suffix(".yaml") if self.urdf_path else None)
+        if what == "accel":
+            task_key = task_key or "time_model.accel"
+            where = f" or accel_deg_s2 (one per joint) in a data file beside the URDF ({side})" if side else ""
+            return RobotDataMissingError(
+                f"robot {self.name!r} has no default accelerations; give {task_key} (deg/s^2) in the task{where}"
+            )
+        if what == "velocity":
+            names = [self.model.names[int(j) + 1] for j in np.flatnonzero(self.velocity_limit <= 0)] or ["(none)"]
+            task = f"{task_key} (deg/s) in the task, " if task_key else ""
+            where = f"velocity_deg_s (deg/s, one per joint) in a data file beside the URDF ({side}), or "
+            where = where if side else ""
+            return RobotDataMissingError(
+                f"robot {self.name!r} has no velocity limit for joint(s) {', '.join(names)} (the URDF's "
+                f"<limit velocity=...> is 0 or missing); give {task}{where}velocity= (rad/s) in the URDF's <limit>"
+            )
+        raise ValueError(f"unknown robot data {what!r}; use 'accel' or 'velocity'")
+
+    def require_accel(self) -> np.ndarray:
+        """The default joint accelerations [rad/s^2], shape (nv,); :meth:`missing_data` raised when there are none."""
+        if self.default_accel is None:
+            raise self.missing_data("accel")
+        return self.default_accel
+
+    def require_velocity(self, task_key: str | None = None) -> np.ndarray:
+        """The joint velocity limits [rad/s], shape (nv,); :meth:`missing_data` raised when one is missing."""
+        if np.any(self.velocity_limit <= 0):
+            raise self.missing_data("velocity", task_key)
+        return self.velocity_limit
 
     # -- kinematics ---------------------------------------------------------
 
@@ -537,17 +605,193 @@ def _check_urdf_xml(urdf: Path) -> dict[str, str]:
     return mimics
 
 
-def _robot_from_urdf(urdf: Path, tip: str | None, data: dict, name: str) -> Robot:
+def package_search_dirs(urdf: Path | None, package_dirs: Sequence[str | Path] = ()) -> tuple[str, ...]:
+    """The folders that ``package://NAME/...`` and relative mesh paths are looked up in, in order.
+
+    Args:
+        urdf: the URDF file (its folder is searched last), or None.
+        package_dirs: folders given by the caller (a task's ``robot_package_dirs``), searched first.
+
+    Returns:
+        the given folders, then the entries of ``ROS_PACKAGE_PATH``, then the URDF's folder; each once.
+    """
+    dirs = [str(Path(d).expanduser()) for d in package_dirs]
+    dirs += [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    if urdf is not None:
+        dirs.append(str(Path(urdf).resolve().parent))
+    return tuple(dict.fromkeys(dirs))
+
+
+def resolve_mesh(filename: str, urdf: Path, dirs: Sequence[str]) -> Path | None:
+    """The file a URDF mesh reference names, or None when it is not found.
+
+    ``package://NAME/rest`` is ``D/NAME/rest`` for the first folder D of ``dirs`` that has it (or ``D/rest``
+    when D is the package folder NAME itself, or the URDF lies inside a folder NAME); ``file://path`` and
+    plain paths are taken as they are when absolute, else relative to the URDF's folder, then to each of ``dirs``.
+    """
+    urdf_dir = Path(urdf).resolve().parent
+    if filename.startswith("package://"):
+        package, _, rest = filename[len("package://") :].partition("/")
+        candidates = [Path(d) / package / rest for d in dirs]
+        candidates += [Path(d) / rest for d in dirs if Path(d).name == package]  # D is the package folder
+        candidates += [a / rest for a in (urdf_dir, *urdf_dir.parents) if a.name == package]  # URDF inside it
+    else:
+        path = Path(filename.removeprefix("file://"))
+        candidates = [path] if path.is_absolute() else [urdf_dir / path] + [Path(d) / path for d in dirs]
+    return next((c for c in candidates if c.is_file()), None)
+
+
+def _visual_model(model: pin.Model, urdf: Path, dirs: tuple[str, ...], name: str) -> pin.GeometryModel | None:
+    """The URDF's visual geometry with every mesh resolved by :func:`resolve_mesh`, or None (one warning).
+
+    A URDF whose meshes are not all found is still a valid robot for kinematics and timing, so this warns
+    once (:class:`MeshNotFoundWarning`, naming the first missing mesh and how to point at it) instead of failing.
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError, ValueError):
+        return None  # Pinocchio has read it; nothing more to show
+    missing = []
+    for mesh in (m for visual in root.iter("visual") for m in visual.iter("mesh")):  # collision meshes are not used
+        ref = mesh.get("filename", "")
+        found = resolve_mesh(ref, urdf, dirs)
+        if found is None:
+            missing.append(ref)
+        else:
+            mesh.set("filename", str(found.resolve()))
+    problem = None
+    if missing:
+        packages = sorted({m[len("package://") :].split("/")[0] for m in missing if m.startswith("package://")})
+        hint = f" (folders that hold the package folder {', '.join(map(repr, packages))})" if packages else ""
+        problem = (
+            f"{len(missing)} mesh file(s) not found, e.g. {missing[0]!r}; give robot_package_dirs in the task "
+            f"file{hint} or set ROS_PACKAGE_PATH"
+        )
+    else:
+        with _captured_stderr() as native:
+            try:
+                text = ET.tostring(root, encoding="unicode")
+                return pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL, package_dirs=list(dirs))
+            except Exception as e:  # a mesh that the mesh loader cannot read
+                detail = " ".join((str(e) + " " + (native[0] if native else "")).split())[:200]
+                problem = f"its visual meshes could not be read ({detail})"
+    warnings.warn(
+        f"robot {name!r} (URDF {Path(urdf).resolve()}): {problem}; loaded for kinematics and timing without a "
+        "visual model (the 3D view draws simple shapes)",
+        MeshNotFoundWarning,
+        stacklevel=4,
+    )
+    return None
+
+
+def j2_j3_matrix(model: pin.Model, name: str = "robot") -> np.ndarray:
+    """The controller map of the J2/J3 interaction: ``q3 = u3 + s u2``, the other joints unchanged.
+
+    The controller's J3 is then the forearm's angle from the horizontal (FANUC; ABB arms with a parallel
+    linkage, abb_driver's ``J23_coupled``), while the URDF's joint 3 turns relative to link 2 (as in
+    ROS-Industrial URDFs). ``s`` is +1 when joints 2 and 3 turn about the same direction at u = 0 and -1 when
+    about opposite ones (ROS-Industrial FANUC URDFs: ``0 1 0`` and ``0 -1 0``), so that moving J2 alone
+    keeps the forearm level.
+
+    Raises:
+        RobotNotFoundError: fewer than 3 joints, or joints 2 and 3 not revolute about parallel axes.
+    """
+    if model.nv < 3:
+        raise RobotNotFoundError(f"robot {name!r}: j2_j3_interaction needs at least 3 joints, it has {model.nv}")
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    axes = [data.oMi[j].rotation @ joint_axis(model.joints[j]) for j in (2, 3)]
+    axes = [a / np.linalg.norm(a) for a in axes]
+    c = float(axes[0] @ axes[1])
+    revolute = all(model.joints[j].shortname().removeprefix("JointModel").startswith("R") for j in (2, 3))
+    if not revolute or abs(abs(c) - 1.0) > 1e-6:
+        angle = np.rad2deg(np.arccos(np.clip(abs(c), -1.0, 1.0)))
+        raise RobotNotFoundError(
+            f"robot {name!r}: j2_j3_interaction couples two parallel revolute joints 2 and 3, but joints "
+            f"{model.names[2]!r} and {model.names[3]!r} are {angle:.3g} deg apart; give controller.matrix instead"
+        )
+    C = np.eye(model.nv)
+    C[2, 1] = np.sign(c)
+    return C
+
+
+def _controller(ctrl, model: pin.Model, name: str, where: str, data: dict):
+    """(matrix or None, lower [rad] or None, upper [rad] or None) of a ``controller`` mapping.
+
+    ``j2_j3_interaction: true`` gives :func:`j2_j3_matrix`; without ``lower_deg``/``upper_deg`` its
+    controller limits are then the range of ``C u`` over the URDF's limit box (no limit beyond the URDF's).
+    """
+    if not isinstance(ctrl, Mapping):
+        raise RobotNotFoundError(f"{where} for {name!r}: controller must be a mapping")
+    unknown = {f"controller.{k}" for k in set(map(str, ctrl)) - CONTROLLER_KEYS}
+    if unknown:
+        raise RobotNotFoundError(
+            f"{where} for {name!r}: unknown key(s) {sorted(unknown)}; valid: {', '.join(sorted(CONTROLLER_KEYS))}"
+        )
+    lower = _degrees(data, "controller.lower_deg", ctrl.get("lower_deg"), model.nv, name)
+    upper = _degrees(data, "controller.upper_deg", ctrl.get("upper_deg"), model.nv, name)
+    if (lower is None) != (upper is None):
+        raise RobotNotFoundError(f"{where} for {name!r}: give both controller.lower_deg and upper_deg, or neither")
+    if lower is not None and np.any(lower > upper):
+        j = int(np.argmax(lower > upper))
+        raise RobotNotFoundError(
+            f"{where} for {name!r}: joint {j + 1} has controller.lower_deg {np.rad2deg(lower[j]):g} above "
+            f"upper_deg {np.rad2deg(upper[j]):g}; swap them"
+        )
+    coupled = ctrl.get("j2_j3_interaction", False)
+    if not isinstance(coupled, bool):
+        raise RobotNotFoundError(f"{where} for {name!r}: controller.j2_j3_interaction must be true or false")
+    matrix = ctrl.get("matrix")
+    if coupled and matrix is not None:
+        raise RobotNotFoundError(
+            f"{where} for {name!r}: give controller.matrix or controller.j2_j3_interaction, not both"
+        )
+    if matrix is not None:
+        ok = isinstance(matrix, list) and all(
+            isinstance(row, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in row)
+            for row in matrix
+        )
+        try:
+            matrix = np.array(matrix, dtype=float) if ok else None
+        except (OverflowError, ValueError):  # a huge integer, ragged rows
+            matrix = None
+        if matrix is None or matrix.shape != (model.nv, model.nv) or not np.all(np.isfinite(matrix)):
+            raise RobotNotFoundError(
+                f"{where} for {name!r}: controller.matrix must be a {model.nv}x{model.nv} list of lists "
+                "of finite numbers"
+            )
+    if coupled:
+        matrix = j2_j3_matrix(model, name)
+        if lower is None:  # the interval hull of C times the URDF's box
+            lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+            lower = np.minimum(matrix * lo, matrix * hi).sum(axis=1)
+            upper = np.maximum(matrix * lo, matrix * hi).sum(axis=1)
+    return matrix, lower, upper
+
+
+def _robot_from_urdf(
+    urdf: Path,
+    tip: str | None,
+    data: dict,
+    name: str,
+    package_dirs: Sequence[str | Path] = (),
+    controller: Mapping | None = None,
+    data_file: Path | None = None,
+) -> Robot:
     mimics = _check_urdf_xml(urdf)
     with _captured_stderr() as native:
         try:
-            model, _, visual = pin.buildModelsFromUrdf(str(urdf), package_dirs=[str(urdf.parent)])
+            model = pin.buildModelFromUrdf(str(urdf))
             error = None
         except Exception as e:  # pinocchio raises plain ValueError/RuntimeError on malformed URDF
             error = e
     if error is not None:
         detail = " ".join((str(error) + " " + (native[0] if native else "")).split())[:300]
         raise RobotNotFoundError(f"cannot load URDF {urdf}: {detail}; check that the file is a valid URDF")
+    dirs = package_search_dirs(urdf, package_dirs)
+    visual = _visual_model(model, urdf, dirs, name)
     tip = tip or data.get("tip") or _default_tip(model)
     model, visual = _chain_model(model, tip, pin.neutral(model), name, visual)
     for j in range(1, model.njoints):
@@ -569,36 +813,14 @@ def _robot_from_urdf(urdf: Path, tip: str | None, data: dict, name: str) -> Robo
                 f"upper limit {model.upperPositionLimit[j - 1]:g} rad; swap them in the URDF"
             )
     unknown = set(map(str, data)) - DATA_KEYS
-    ctrl = data.get("controller") or {}
-    if not isinstance(ctrl, dict):
-        raise RobotNotFoundError(f"robot data file for {name!r}: controller must be a mapping")
-    unknown |= {f"controller.{k}" for k in set(map(str, ctrl)) - {"matrix", "lower_deg", "upper_deg"}}
     if unknown:
         raise RobotNotFoundError(f"robot data file for {name!r}: unknown key(s) {sorted(unknown)}")
-    lower = _degrees(data, "controller.lower_deg", ctrl.get("lower_deg"), model.nv, name)
-    upper = _degrees(data, "controller.upper_deg", ctrl.get("upper_deg"), model.nv, name)
-    if lower is not None and upper is not None and np.any(lower > upper):
-        j = int(np.argmax(lower > upper))
-        raise RobotNotFoundError(
-            f"robot data file for {name!r}: joint {j + 1} has controller.lower_deg {np.rad2deg(lower[j]):g} above "
-            f"upper_deg {np.rad2deg(upper[j]):g}; swap them"
-        )
+    ctrl = data.get("controller") or {}
+    if controller:
+        ctrl = _merge_controller(ctrl, controller)
+    matrix, lower, upper = _controller(ctrl, model, name, "controller" if controller else "robot data file", data)
     accel = _degrees(data, "accel_deg_s2", data.get("accel_deg_s2"), model.nv, name)
-    matrix = ctrl.get("matrix")
-    if matrix is not None:
-        ok = isinstance(matrix, list) and all(
-            isinstance(row, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in row)
-            for row in matrix
-        )
-        try:
-            matrix = np.array(matrix, dtype=float) if ok else None
-        except (OverflowError, ValueError):  # a huge integer, ragged rows
-            matrix = None
-        if matrix is None or matrix.shape != (model.nv, model.nv) or not np.all(np.isfinite(matrix)):
-            raise RobotNotFoundError(
-                f"robot data file for {name!r}: controller.matrix must be a {model.nv}x{model.nv} list of lists "
-                "of finite numbers"
-            )
+    velocity = _degrees(data, "velocity_deg_s", data.get("velocity_deg_s"), model.nv, name)
     tests = _parse_branch_tests(data.get("branches"), str(urdf)) if "branches" in data else None
     for t in tests or ():
         if any(not 1 <= j <= model.nv for j in t.joints + ((t.point,) if t.point is not None else ())):
@@ -614,16 +836,34 @@ def _robot_from_urdf(urdf: Path, tip: str | None, data: dict, name: str) -> Robo
         default_accel=accel,
         branch_tests=tests,
         urdf_path=urdf,
-        package_dirs=(str(urdf.parent),),
+        package_dirs=dirs,
         visual_model=visual,
+        velocity_limit=velocity,
+        data_file=data_file,
     )
 
 
+def _merge_controller(data_ctrl, task_ctrl: Mapping) -> dict:
+    """A task's ``controller`` over the data file's: per key, and a task's matrix or j2_j3_interaction replaces both."""
+    if not isinstance(data_ctrl, Mapping):
+        return dict(task_ctrl)  # reported by _controller
+    merged = dict(data_ctrl)
+    if "matrix" in task_ctrl or "j2_j3_interaction" in task_ctrl:
+        merged.pop("matrix", None)
+        merged.pop("j2_j3_interaction", None)
+    merged.update(task_ctrl)
+    return merged
+
+
 def _default_tip(model: pin.Model) -> str:
+    """``tool0`` (the ROS-Industrial flange frame) when the model has it, else the last frame a joint moves."""
     names = frame_names(model)
     if not names:
         raise FrameNotFoundError("the URDF has no frames that could be a tip")
-    return names[-1]
+    if "tool0" in names:
+        return "tool0"
+    moved = [n for n in names if model.frames[model.getFrameId(n)].parentJoint > 0]
+    return moved[-1] if moved else names[-1]
 
 
 def _erd_names() -> list[str]:
@@ -634,43 +874,56 @@ def _erd_names() -> list[str]:
     return sorted(ROBOTS)
 
 
-def load_robot(name_or_path: str | Path, tip: str | None = None) -> Robot:
+def load_robot(
+    name_or_path: str | Path,
+    tip: str | None = None,
+    *,
+    package_dirs: Sequence[str | Path] = (),
+    controller: Mapping | None = None,
+) -> Robot:
     """Load a robot by name or from a URDF file.
 
     Args:
-        name_or_path: ``"planar2"``, ``"s800"``, a name that
+        name_or_path: ``"planar2"``, ``"s800"``, ``"abb_irb2400"`` (:data:`BUILTIN`), a name that
             ``example_robot_data.load`` knows (``"ur5"``, ``"panda"``, ...), or a
             path to a ``.urdf`` file (a ``.yaml`` data file with the same stem
-            beside it is read too).
-        tip: tip frame name; defaults to the robot's own (``tool0`` for the
-            S-800 and UR arms, the last frame of the URDF otherwise).
+            beside it is read too, if there is one).
+        tip: tip frame name; defaults to the robot's own (the data file's, else
+            ``tool0`` when the model has it, else the last frame a joint moves).
+        package_dirs: folders to find ``package://NAME/...`` and relative meshes in
+            (before ``ROS_PACKAGE_PATH`` and the URDF's folder). Meshes that are not
+            found give one :class:`MeshNotFoundWarning` and no visual model.
+        controller: controller options over the data file's (``j2_j3_interaction``,
+            ``matrix``, ``lower_deg``, ``upper_deg``; see docs/task-format.md).
 
     Raises:
         RobotNotFoundError: unknown name or unreadable file (lists valid names).
         FrameNotFoundError: unknown tip frame (lists valid frames).
     """
     key = str(name_or_path)
-    if key in BUILTIN:
+    if key in BUILTIN and BUILTIN[key].endswith(".urdf"):
+        key = str(data_dir() / BUILTIN[key])  # then loaded as a URDF path
+    elif key in BUILTIN:
         data_file = data_dir() / BUILTIN[key]
         data = _load_data_file(data_file)
-        return _robot_from_urdf(data_dir() / data["urdf"], tip, data, key)
+        return _robot_from_urdf(data_dir() / data["urdf"], tip, data, key, package_dirs, controller, data_file)
     path = Path(key).expanduser()
     if path.suffix.lower() == ".urdf" or path.is_file():
         if not path.is_file():
             raise RobotNotFoundError(f"URDF file {key!r} does not exist; give a path to a .urdf file")
         side = path.with_suffix(".yaml")
         data = _load_data_file(side) if side.is_file() else {}
-        return _robot_from_urdf(path, tip, data, data.get("name", path.stem))
+        return _robot_from_urdf(path, tip, data, data.get("name", path.stem), package_dirs, controller, side)
     names = _erd_names()
     if key in names:
-        return _robot_from_erd(key, tip)
+        return _robot_from_erd(key, tip, controller)
     raise RobotNotFoundError(
-        f"unknown robot {key!r}; use planar2, s800, a path to a .urdf file, or an example-robot-data "
+        f"unknown robot {key!r}; use {', '.join(BUILTIN)}, a path to a .urdf file, or an example-robot-data "
         f"name: {', '.join(names)}"
     )
 
 
-def _robot_from_erd(name: str, tip: str | None) -> Robot:
+def _robot_from_erd(name: str, tip: str | None, controller: Mapping | None = None) -> Robot:
     import example_robot_data
 
     try:
@@ -683,4 +936,7 @@ def _robot_from_erd(name: str, tip: str | None) -> Robot:
     q_ref = pin.neutral(model) if q_ref is None else q_ref
     model, visual = _chain_model(model, tip, q_ref, name, wrapper.visual_model)
     urdf = Path(wrapper.urdf) if hasattr(wrapper, "urdf") and wrapper.urdf else None
-    return Robot(name, model, tip, visual_model=visual, urdf_path=urdf)
+    matrix, lower, upper = _controller(controller or {}, model, name, "controller", {})
+    return Robot(
+        name, model, tip, visual_model=visual, urdf_path=urdf, controller_matrix=matrix, lower=lower, upper=upper
+    )

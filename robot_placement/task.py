@@ -8,7 +8,7 @@ A task file is YAML in vendor units (mm, deg, W/P/R)::
       - {xyz: [1040, 0, 634], wpr: [160, -90, 19]}
       - {xyz: [1616, 0, 789], wpr: [160, -90, 19]}
     cycle: false           # true adds the move from the last pose back to the first
-    time_model: {kind: paper, accel: 80}   # deg/s^2: one number or one per joint
+    time_model: {kind: paper, accel: 80}   # deg/s^2: one number or one per joint (docs/time-models.md)
     branch: auto           # or a named branch of that robot
     base:
       initial: {xyz: [0, 0, 0], wpr: [0, 0, 0]}
@@ -16,7 +16,11 @@ A task file is YAML in vendor units (mm, deg, W/P/R)::
       bounds: {x: [-1000, 1000], y: [-1000, 1000], z: [0, 1000]}
 
 The planar arm takes ``{xy: [x, y]}`` poses and base, and ``free: [x, y]``
-(``r`` for its yaw). Inside, a :class:`Task` holds everything in SI units.
+(``r`` for its yaw). ``base.mount`` (floor, wall, ceiling, free) is a preset of
+:mod:`robot_placement.mounts`; ``robot_package_dirs`` (folders, relative to the
+task file) find a URDF's ``package://`` meshes; ``controller`` (e.g.
+``{j2_j3_interaction: true}``) sets controller options over the robot's data file.
+Inside, a :class:`Task` holds everything in SI units.
 """
 
 from __future__ import annotations
@@ -32,12 +36,26 @@ import pinocchio as pin
 import yaml
 
 from .exceptions import FrameNotFoundError, RobotPlacementError, TaskError
+from .mounts import apply_mount
 from .poses import BASE_DOFS, dof_unit, pose_from_mm_deg, vector_from_pose
 from .robots import Robot, load_robot
-from .timing import PaperTimeModel, make_time_model
+from .timing import KIND_PARAMETERS, TIME_MODEL_KINDS, TimeModel, make_time_model
 
-TASK_KEYS = {"robot", "tip", "poses", "cycle", "time_model", "branch", "base", "name", "description"}
-BASE_KEYS = {"initial", "free", "bounds"}
+TASK_KEYS = {
+    "robot",
+    "tip",
+    "poses",
+    "cycle",
+    "time_model",
+    "branch",
+    "base",
+    "name",
+    "description",
+    "robot_package_dirs",
+    "controller",
+}
+BASE_KEYS = {"initial", "free", "bounds", "mount"}
+TIME_MODEL_KEYS = {"kind", "accel", "velocity", "jerk", "filter_s", "min_accel_time_s"}
 PLANAR_DOFS = ("x", "y", "r")
 
 
@@ -49,7 +67,7 @@ class Task:
         robot: the robot model.
         poses: tip poses in the world frame [m], visited in order (N >= 2). For a
             planar robot only the x, y of each translation matter.
-        time_model: joint-time model (eq. 1-2).
+        time_model: joint-time model (eq. 1-2 or another kind, :mod:`robot_placement.timing`).
         cycle: when True the last pose moves back to the first.
         branch: ``"auto"`` (the fastest single branch for all poses), ``"mixed"``
             (each pose on whichever branch makes the task fastest) or one of
@@ -63,7 +81,7 @@ class Task:
 
     robot: Robot
     poses: tuple[pin.SE3, ...]
-    time_model: PaperTimeModel
+    time_model: TimeModel
     cycle: bool = False
     branch: str = "auto"
     base: pin.SE3 = field(default_factory=pin.SE3.Identity)
@@ -82,10 +100,8 @@ class Task:
                 f"robot {self.robot.name!r} has no branch {self.branch!r}; "
                 f"use auto, mixed or one of: {', '.join(self.robot.branch_names)}"
             )
-        if self.time_model.accel.shape != (self.robot.nv,):
-            raise TaskError(
-                f"the time model has {self.time_model.accel.size} accelerations, the robot {self.robot.nv} joints"
-            )
+        if self.time_model.nv != self.robot.nv:
+            raise TaskError(f"the time model has {self.time_model.nv} joints, the robot {self.robot.nv}")
         bad = [d for d in self.free if d not in BASE_DOFS]
         if bad:
             raise TaskError(f"base.free has unknown DOF(s) {bad}; use a subset of {' '.join(BASE_DOFS)}")
@@ -190,6 +206,52 @@ def parse_pose(entry, planar: bool, where: str, yaw: bool = False) -> pin.SE3:
     return pose_from_mm_deg(xyz, wpr)
 
 
+def _parse_time_model(tm: Mapping, robot: Robot) -> TimeModel:
+    """The ``time_model`` mapping (deg/s^2, deg/s, deg/s^3, s; one number or one per joint) as a model (SI).
+
+    ``accel`` defaults to the robot data file's ``accel_deg_s2``; ``velocity`` (trapezoid,
+    fanuc, ruckig) to the URDF's velocity limits (``robot.model.velocityLimit``, rad/s),
+    used as the controller joints' limits. See docs/time-models.md.
+    """
+    kind = tm.get("kind", "paper")
+    if not isinstance(kind, str):
+        raise TaskError(f"time_model.kind must be one of {', '.join(TIME_MODEL_KINDS)}, got {kind!r}")
+
+    def values(key: str):
+        if key not in tm:
+            return None
+        v = tm[key]
+        return _number_list(v if isinstance(v, list) else [v], None, f"time_model.{key}")
+
+    if "accel" in tm:
+        accel_rad = np.deg2rad(values("accel"))
+    elif robot.default_accel is not None:
+        accel_rad = robot.default_accel
+    else:
+        raise robot.missing_data("accel")  # names time_model.accel (deg/s^2) and the data file's accel_deg_s2
+    velocity = values("velocity")
+    velocity = None if velocity is None else np.deg2rad(velocity)
+    if velocity is None and kind in TIME_MODEL_KINDS and "velocity" in KIND_PARAMETERS[kind]:
+        urdf_v = np.asarray(robot.model.velocityLimit, dtype=float)[: robot.nv]
+        if urdf_v.size != robot.nv or not np.all(np.isfinite(urdf_v) & (urdf_v > 0)):
+            shown = np.round(np.rad2deg(urdf_v), 3).tolist()
+            raise TaskError(
+                f"robot {robot.name!r} has no usable URDF velocity limits ({shown} deg/s); "
+                "give time_model.velocity (deg/s)"
+            )
+        velocity = urdf_v
+    jerk = values("jerk")
+    return make_time_model(
+        kind,
+        accel_rad,
+        robot.nv,
+        velocity=velocity,
+        jerk=None if jerk is None else np.deg2rad(jerk),
+        filter_s=values("filter_s"),
+        min_accel_time_s=values("min_accel_time_s"),
+    )
+
+
 def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") -> Task:
     """Build a :class:`Task` from the parsed task file (mm, deg).
 
@@ -214,7 +276,20 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
     if base_dir is not None and robot_ref.lower().endswith(".urdf") and not Path(robot_ref).is_absolute():
         robot_ref = str(base_dir / robot_ref)
     tip = spec.get("tip")
-    robot = load_robot(robot_ref, tip=None if tip is None else str(tip))
+    package_dirs = spec.get("robot_package_dirs") or []
+    if isinstance(package_dirs, (str, os.PathLike)):
+        package_dirs = [package_dirs]
+    if not isinstance(package_dirs, list) or not all(isinstance(d, (str, os.PathLike)) for d in package_dirs):
+        raise TaskError(f"robot_package_dirs must be a list of folders, got {str(package_dirs)[:80]!r}")
+    package_dirs = [Path(d).expanduser() for d in package_dirs]
+    if base_dir is not None:  # relative to the task file
+        package_dirs = [d if d.is_absolute() else base_dir / d for d in package_dirs]
+    controller = spec.get("controller")
+    if controller is not None and not isinstance(controller, Mapping):
+        raise TaskError(f"controller must be a mapping such as {{j2_j3_interaction: true}}, got {controller!r}")
+    robot = load_robot(
+        robot_ref, tip=None if tip is None else str(tip), package_dirs=package_dirs, controller=controller
+    )
     planar = robot.task_space == "planar"
 
     raw_poses = spec["poses"]
@@ -226,18 +301,9 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
     if not isinstance(cycle, bool):
         raise TaskError(f"cycle must be true or false, got {cycle!r}")
 
-    tm = _mapping(spec, "time_model", {"kind", "accel"}, "time_model")
-    if "accel" in tm:
-        accel = tm["accel"]
-        accel = _number_list(accel if isinstance(accel, list) else [accel], None, "time_model.accel")
-        accel_rad = np.deg2rad(accel)
-    elif robot.default_accel is not None:
-        accel_rad = robot.default_accel
-    else:
-        raise TaskError(f"robot {robot.name!r} has no default accelerations; give time_model.accel (deg/s^2)")
-    time_model = make_time_model(str(tm.get("kind", "paper")), accel_rad, robot.nv)
+    time_model = _parse_time_model(_mapping(spec, "time_model", TIME_MODEL_KEYS, "time_model"), robot)
 
-    base_spec = _mapping(spec, "base", BASE_KEYS, "base")
+    base_spec = apply_mount(_mapping(spec, "base", BASE_KEYS, "base"), planar)
     initial = base_spec.get("initial")
     base = pin.SE3.Identity() if initial is None else parse_pose(initial, planar, "base.initial", yaw=True)
     default_free = ["x", "y"] if planar else ["x", "y", "z"]

@@ -80,7 +80,7 @@ time_model: {kind: paper, accel: 80}
         (GOOD.replace("1616, 0, 789", "4000, 0, 789"), "out of reach"),
         (GOOD + "branch: sideways\n", "no branch 'sideways'"),
         (GOOD.replace("accel: 80", "accel: -80"), "> 0"),
-        (GOOD.replace("kind: paper", "kind: ruckig"), "kind 'ruckig' is unknown"),
+        (GOOD.replace("kind: paper", "kind: bogus"), "kind 'bogus' is unknown"),
         ("robot: s800\nposes:\n  - {xyz: [1040, 0, 634], wpr: [160, -90, 19]}\n", "at least 2 poses"),
         ("robot: planar2\nposes: [{xy: [70, 100]}, {xyz: [20, 50, 0]}]\n", "planar pose"),
     ],

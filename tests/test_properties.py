@@ -139,8 +139,15 @@ def test_optimizers_never_end_above_the_start_and_report_true_times(robots, args
 
 
 @settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
-@given(method_args, st.sampled_from((1e-2, 7.3, 1e4)), st.sampled_from(("minimax", "global")))
+@given(method_args, st.sampled_from((1 / 16, 4.0, 1024.0)), st.sampled_from(("minimax", "global")))
 def test_scaling_the_accelerations_scales_the_times_and_keeps_the_base(robots, args, k, method):
+    """Exact invariance: with k a power of 4, a k and sqrt(k) are exact, so the normalized problem is the same bits.
+
+    For other k the scaled problem equals the original up to the rounding of a k; a local solver in a
+    landscape of many kinks can then take another path (a 1e-13 m change of the start does that too),
+    which this test does not hide behind a tolerance. The catalogue checks k = 1e-2, 12.5, 1e4 on the
+    paper's S-800 task.
+    """
     name, seed, n = args
     task = random_task(robots[name], seed, n, cycle=False)
     scaled = dataclasses.replace(task, time_model=rp.PaperTimeModel(task.time_model.accel * k))

@@ -26,12 +26,14 @@ import numpy as np
 from .damped import (
     POSITION_TOL,
     ROTATION_TOL,
+    SCALAR_BELOW,
     IKResult,
     flip_seeds,
     pose_errors,
     residual,
     seeds,
     solve_branches,
+    solve_branches_many,
     solve_ik,
 )
 
@@ -95,32 +97,54 @@ class IKSolver:
 
 
 class DampedSolver(IKSolver):
-    """The damped least-squares IK (:func:`.damped.solve_branches`), one target at a time.
+    """The damped least-squares IK: :func:`.damped.solve_branches` for many targets at once.
 
     Slot s holds the solution of branch ``robot.branch_names[s]``. A target farther from
-    joint 1 than the arm's reach is rejected without any IK.
+    joint 1 than the arm's reach is rejected without any IK. The others are solved together
+    (:func:`.damped.solve_branches_many`, bitwise the scalar search target by target, so a
+    target's solutions do not depend on the other targets of the call); a call with fewer
+    than ``SCALAR_BELOW`` of them runs the scalar search.
     """
 
     name = "damped"
 
-    def solve_many(self, R, p, warm=None, wanted=None) -> IKSolutions:
+    @property
+    def batched(self) -> bool:
+        """True for a redundant arm with one branch: the evaluation then passes all its bases' targets at once.
+
+        The evaluation's batched call carries neither warm starts nor ``wanted``: a redundant arm is solved
+        from the fixed seeds anyway (no warm starts), and with one branch ``wanted`` does not change the
+        search. Other arms keep the per-base calls (warm starts from the previous base).
+        """
+        robot = self.robot
+        return robot.nv > robot.task_dim and len(robot.branch_names) == 1
+
+    def solve_many(self, R, p, warm=None, wanted=None, checked: bool = True) -> IKSolutions:
+        """See :meth:`IKSolver.solve_many`; ``checked`` is accepted for the batched call (always checked)."""
         import pinocchio as pin
 
         robot = self.robot
         names = robot.branch_names
+        R, p = np.asarray(R, dtype=float), np.asarray(p, dtype=float)
         n, S = len(p), len(names)
         u = np.zeros((n, S, robot.nv))
         valid = np.zeros((n, S), dtype=bool)
-        far = _beyond_reach(robot, p)
-        for i in range(n):
-            if far[i]:
-                continue
-            found = solve_branches(robot, pin.SE3(R[i], p[i]), None if warm is None else warm[i], wanted)
-            for b, sol in found.items():
+        near = np.nonzero(~_beyond_reach(robot, p))[0]
+        if len(near) < SCALAR_BELOW:
+            found = [
+                solve_branches(robot, pin.SE3(R[i], p[i]), None if warm is None else warm[i], wanted) for i in near
+            ]
+        else:
+            w = None if warm is None else [warm[i] for i in near]
+            found = solve_branches_many(robot, R[near], p[near], w, wanted)
+        for i, sols in zip(near.tolist(), found, strict=True):
+            for b, sol in sols.items():
                 s = names.index(b)
                 u[i, s], valid[i, s] = sol, True
         branch = np.where(valid, np.arange(S)[None, :], -1)
-        return IKSolutions(u, valid, branch)
+        # the evaluation's batched path reads the manipulability from the solutions (its per-base path computes it)
+        w = manipulability(robot, robot.chain.frames(u)) if self.batched else None
+        return IKSolutions(u, valid, branch, w)
 
 
 class ClosedFormSolver(IKSolver):

@@ -1,0 +1,238 @@
+"""Parallel evaluation on Dask (``dask.distributed``): a local cluster, and many bases on its workers.
+
+``import robot_placement`` does not import Dask: this module imports it inside its functions,
+and :mod:`robot_placement.maps` and :mod:`robot_placement.study` import this module only when a
+client is used.
+
+A :class:`~robot_placement.task.Task` pickles (Pinocchio models pickle exactly), but a robot from
+example-robot-data carries its visual meshes (176 MB for the UR5); :func:`portable_task` drops
+them, which leaves about 200 kB. The task is scattered once to every worker and the bases are
+sent in pieces of whole evaluation batches (``objective.CHUNK`` bases), so that every worker sees
+exactly the batches the single-process evaluation sees: the times are bit for bit the same.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import os
+import pickle
+import sys
+import weakref
+
+import numpy as np
+
+from .exceptions import TaskError
+from .objective import CHUNK, Evaluator
+from .task import Task
+
+PIECES_PER_WORKER = 4  # pieces of a grid per worker: enough to balance, few enough to keep overhead small
+
+
+def default_workers() -> int:
+    """Worker processes of a local cluster by default: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@contextlib.contextmanager
+def local_client(workers: int | None, scheduler: str | None = None):
+    """A ``distributed.Client``: on a new ``LocalCluster`` of ``workers`` processes, or on ``scheduler``.
+
+    Yields None when neither is given (single-process work). The local cluster has one thread per
+    worker process (the evaluation holds the GIL) and no dashboard; it is closed on exit, also on
+    an error or an interrupt. Its nannies restart a worker process that dies.
+
+    Args:
+        workers: worker processes of a local cluster (>= 1); 0 for the cores; None for no cluster.
+        scheduler: address of a running scheduler (``tcp://host:8786``); its workers are used.
+
+    Raises:
+        TaskError: both given, a bad number of workers, or no scheduler at the address.
+    """
+    if scheduler is not None and workers is not None:
+        raise TaskError("give --workers (a local cluster) or --scheduler (a running cluster and its workers), not both")
+    if scheduler is None and workers is None:
+        yield None
+        return
+    from distributed import Client
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as e:
+            raise TaskError(
+                f"cannot connect to the Dask scheduler at {scheduler!r} ({type(e).__name__}: {e}); check the "
+                "address (tcp://host:8786) and that `dask scheduler` runs there"
+            ) from None
+        with client:
+            yield client
+        return
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        raise TaskError(f"--workers must be a whole number of worker processes >= 1, got {workers!r}")
+    with new_local_cluster(workers or default_workers()) as cluster, Client(cluster) as client:
+        yield client
+
+
+def new_local_cluster(workers: int):
+    """A ``distributed.LocalCluster`` of ``workers`` processes, one thread each, for this package's work.
+
+    No dashboard (a free port for the scheduler's HTTP server), logs below errors silenced, and
+    the workers spawned without Dask's ``MALLOC_TRIM_THRESHOLD_=65536``: that setting turns off
+    glibc's dynamic mmap threshold, so every large numpy temporary of an evaluation is mapped and
+    unmapped again (measured: 3-4 times the system time of one process on a 3-D map). BLAS stays
+    on one thread per worker.
+    """
+    import dask
+    from distributed import LocalCluster
+
+    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {})
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):  # read when the nannies start
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            silence_logs=logging.ERROR,
+        )
+
+
+def portable_task(task: Task) -> Task:
+    """A copy of the task without its robot's visual meshes, for sending to workers.
+
+    The evaluation never uses the meshes. The robot's IK solver is set up first, so that the
+    workers receive it ready; the copy is made by pickling with the meshes left out, so every
+    reference inside (the solver's robot) points to the light robot.
+    """
+    robot = task.robot
+    _ = robot.ik  # the solver choice (and its checks) travels with the robot
+    heavy = getattr(robot, "visual_model", None)
+    if heavy is None:
+        return task
+
+    class _Pickler(pickle.Pickler):
+        def persistent_id(self, obj):
+            return "dropped" if obj is heavy else None
+
+    class _Unpickler(pickle.Unpickler):
+        def persistent_load(self, pid):
+            return None
+
+    buf = io.BytesIO()
+    _Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL).dump(task)
+    buf.seek(0)
+    return _Unpickler(buf).load()
+
+
+_EVALUATORS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # per worker: task -> {ik: Evaluator}
+
+
+def _times(task: Task, segments: list[np.ndarray], branch: str | None, ik: str | None) -> list[np.ndarray]:
+    """On a worker: the task times [s] of each segment of bases (M_s, 6), one :meth:`Evaluator.evaluate_many` each.
+
+    The evaluator is cached per worker for the scattered task (setting one up takes ~50 ms, a
+    slice of a map ~100 ms); a closed-form evaluation keeps no state between calls, so the cache
+    does not change a number.
+    """
+    import warnings
+
+    per_task = _EVALUATORS.setdefault(task, {})
+    if ik not in per_task:
+        per_task[ik] = Evaluator(task, ik=ik)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return [per_task[ik].evaluate_many(X, branch=branch).time for X in segments]
+
+
+def piece_size(n_bases: int, n_workers: int) -> int:
+    """Bases per piece: whole batches of ``CHUNK``, about ``PIECES_PER_WORKER`` pieces per worker."""
+    batches = -(-n_bases // CHUNK)
+    per_piece = max(1, -(-batches // max(1, n_workers * PIECES_PER_WORKER)))
+    return per_piece * CHUNK
+
+
+def pieces(sizes: list[int], size: int) -> list[list[tuple[int, int, int]]]:
+    """Work pieces of about ``size`` bases over blocks of ``sizes`` bases, as (block, start, stop) segments.
+
+    A block larger than ``size`` is cut at multiples of ``size`` (whole ``CHUNK`` batches from its
+    start); smaller blocks (the slices of a 3-D map) are grouped, each kept whole.
+    """
+    out: list[list[tuple[int, int, int]]] = []
+    current: list[tuple[int, int, int]] = []
+    filled = 0
+    for k, m in enumerate(sizes):
+        for a in range(0, m, size):
+            b = min(a + size, m)
+            if current and filled + (b - a) > size:
+                out.append(current)
+                current, filled = [], 0
+            current.append((k, a, b))
+            filled += b - a
+    if current:
+        out.append(current)
+    return out
+
+
+def evaluate_times(
+    client,
+    task: Task,
+    blocks: list[np.ndarray],
+    branch: str | None = None,
+    ik: str | None = None,
+    progress: bool | None = None,
+    what: str = "map",
+) -> list[np.ndarray]:
+    """Task times at blocks of bases, evaluated on the workers of ``client``.
+
+    A block is evaluated whole, or cut into segments of whole ``CHUNK`` batches from its start
+    (:func:`pieces`), so each block's times equal ``evaluate_many(task, block)`` in one process
+    exactly (the same batches). With the
+    damped IK the warm starts restart at each piece, so the times agree to the IK's tolerance only.
+
+    Args:
+        client: a ``distributed.Client``.
+        task: the task (sent once to every worker, without visual meshes).
+        blocks: base vectors (x, y, z, w, p, r) [m, rad], each of shape (M_k, 6).
+        branch: as for :meth:`Evaluator.evaluate_many`.
+        ik: None for the robot's own IK solver, ``"damped"`` for the generic one.
+        progress: a tqdm bar on stderr over the pieces; None shows one on a terminal.
+        what: the bar's label.
+
+    Returns:
+        the times [s] of each block, shape (M_k,), inf where unreachable.
+    """
+    from distributed import as_completed
+
+    n_workers = max(1, len(client.nthreads()))  # every worker (scheduler_info lists only a few)
+    total = sum(len(b) for b in blocks)
+    work = pieces([len(X) for X in blocks], piece_size(total, n_workers))
+    [remote] = client.scatter([portable_task(task)], broadcast=True, hash=False)
+    futures, where = [], {}
+    for piece in work:
+        f = client.submit(_times, remote, [blocks[k][a:b] for k, a, b in piece], branch, ik, pure=False)
+        futures.append(f)
+        where[f.key] = piece
+    out = [np.empty(len(X)) for X in blocks]
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = None
+    if show:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, desc=what, unit="base", leave=False)
+    try:
+        for f in as_completed(futures):
+            for (k, a, b), t in zip(where[f.key], f.result(), strict=True):
+                out[k][a:b] = t
+                if bar is not None:
+                    bar.update(b - a)
+            f.release()
+    finally:
+        if bar is not None:
+            bar.close()
+        client.cancel(futures)
+        remote.release()
+    return out
