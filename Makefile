@@ -26,8 +26,9 @@ test: lint
 	$(BIN)/python -m pytest
 
 # The documentation site (mkdocs.yml), built strictly into site/; tests/test_docs.py builds it in `make test`
+# the site with the notebooks executed (their outputs are stripped in git); the tests build it without
 docs: $(STAMP)
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+	DOCS_EXECUTE_NOTEBOOKS=true NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 	@echo "open $(CURDIR)/site/index.html"
 
 # Debian's Chromium, for the headless-browser test of the meshcat view (root; optional)

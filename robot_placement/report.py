@@ -98,6 +98,9 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
         ts = "".join(f"{v:9.4f}" for v in m.joint_times)
         lines.append("        t_i " + ts)
     lines.append(f"task time {ev.time:.4f} s")
+    overhead = getattr(ev.time_model, "move_overhead_s", 0.0) if ev.time_model is not None else 0.0
+    if overhead:
+        lines.append(f"(each move time is the slowest t_i plus the {ev.time_model.kind} filter's {overhead:.3f} s)")
     if ev.branch == "mixed":
         lines.append("pose branches: " + ", ".join(f"{k + 1}: {b}" for k, b in enumerate(ev.pose_branches)))
     lines += [f"note: {n}" for n in ev.notes]

@@ -210,7 +210,8 @@ def _parse_time_model(tm: Mapping, robot: Robot) -> TimeModel:
     """The ``time_model`` mapping (deg/s^2, deg/s, deg/s^3, s; one number or one per joint) as a model (SI).
 
     ``accel`` defaults to the robot data file's ``accel_deg_s2``; ``velocity`` (trapezoid,
-    fanuc, ruckig) to the URDF's velocity limits (``robot.model.velocityLimit``, rad/s),
+    fanuc, ruckig) to the robot's velocity limits (``robot.velocity_limit``: the data file's
+    ``velocity_deg_s``, else the URDF's ``<limit velocity=...>``),
     used as the controller joints' limits. See docs/time-models.md.
     """
     kind = tm.get("kind", "paper")
@@ -232,14 +233,8 @@ def _parse_time_model(tm: Mapping, robot: Robot) -> TimeModel:
     velocity = values("velocity")
     velocity = None if velocity is None else np.deg2rad(velocity)
     if velocity is None and kind in TIME_MODEL_KINDS and "velocity" in KIND_PARAMETERS[kind]:
-        urdf_v = np.asarray(robot.model.velocityLimit, dtype=float)[: robot.nv]
-        if urdf_v.size != robot.nv or not np.all(np.isfinite(urdf_v) & (urdf_v > 0)):
-            shown = np.round(np.rad2deg(urdf_v), 3).tolist()
-            raise TaskError(
-                f"robot {robot.name!r} has no usable URDF velocity limits ({shown} deg/s); "
-                "give time_model.velocity (deg/s)"
-            )
-        velocity = urdf_v
+        # the URDF's <limit velocity=...>, or the data file's velocity_deg_s; the error names both
+        velocity = robot.require_velocity("time_model.velocity")
     jerk = values("jerk")
     return make_time_model(
         kind,

@@ -130,7 +130,8 @@ class TimeModel:
         limits (see each model). Before 0 the positions are q0, after the move q1.
 
         Args:
-            q0, q1: controller angles [rad], shape (nv,).
+            q0: controller angles at the start [rad], shape (nv,).
+            q1: controller angles at the end [rad], shape (nv,).
             t: times [s], shape (K,) (or a number).
 
         Returns:
