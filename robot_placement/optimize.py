@@ -29,6 +29,7 @@ The optimizer never returns a time worse than the initial base's.
 
 from __future__ import annotations
 
+import sys
 import time as _time
 from dataclasses import dataclass
 
@@ -305,7 +306,10 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
     history = [z0.copy()]
     times = [ev0.time]
 
+    bar = _IterationProgress(max_iterations, f"minimax, {nm} moves")
+
     def callback(zz, *args):
+        bar.step()
         ev = prob.evaluate(zz[:k], branch)
         if ev is not None:
             history.append(zz[:k].copy())
@@ -327,6 +331,7 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
         callback=callback,
         options={"maxiter": max_iterations, "ftol": 1e-10},
     )
+    bar.close()
     z = np.clip(res.x[:k], prob.lo, prob.hi)
     ev = prob.evaluate(z, branch, gradient=True)
     # SLSQP's iterates are not monotone in the task time (its merit function also weighs the
@@ -341,6 +346,37 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
     if "StopIteration" in message:
         message = f"converged: {stall} iterations changed the time by less than 1e-7 of the initial {t0:.6g} s"
     return z, ev, int(res.nit), history, times, message
+
+
+class _IterationProgress:
+    """A tqdm bar over a solver's iterations, on a terminal, once the run is estimated above 2 s.
+
+    SLSQP's cost per iteration grows with the number of moves (its subproblem is dense in the
+    move times): 100 moves take about 0.1 s per iteration on 2 cores, 200 about 0.5 s. The bar
+    shows the estimate of the worst case (every iteration used) as it goes.
+    """
+
+    def __init__(self, total: int, what: str):
+        self.total, self.what = total, what
+        self.n = 0
+        self.bar = None
+        self.start = _time.perf_counter()
+
+    def step(self) -> None:
+        self.n += 1
+        if self.bar is not None:
+            self.bar.update(1)
+            return
+        per = (_time.perf_counter() - self.start) / self.n
+        if self.n >= 2 and per * self.total > 2.0 and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, initial=self.n, desc=self.what, unit="it", leave=False)
+            self.bar.set_postfix_str(f"at most {per * self.total:.0f} s")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _respects_margin(prob: _Problem, ev: Evaluation | None) -> bool:

@@ -36,6 +36,7 @@ import numpy as np
 TOL = 1e-9  # [rad] limit tolerance, as the IK's
 MAX_TURNS = 3  # shifts of at most 3 turns each way are considered for one joint
 MAX_DP_CELLS = 2_000_000
+MAX_JOINT_LANES = 3  # lanes that wind at one base, chosen together by one product-state DP
 
 
 @dataclass(frozen=True, eq=False)
@@ -234,8 +235,9 @@ def along_path(c: Candidates, time_model, moves, slots: np.ndarray) -> Selection
     joint that would wind a full turn over a cycle), the other lanes keep their least
     motions, which is optimal whatever that lane does (the task time grows with every
     |dq|), and that lane's shifts are chosen by a dynamic programme on the true cost
-    ``sum_m max(T_m, t_lane(|dq_m|))``, with T_m the slowest other joint of move m.
-    Two or more such lanes at one base are left to :func:`select_wraps` (not exact).
+    ``sum_m max(T_m, t_lane(|dq_m|))``, with T_m the slowest other joint of move m; up to
+    ``MAX_JOINT_LANES`` such lanes at one base are chosen together (their shifts as one state).
+    More are left to :func:`select_wraps` (not exact).
     The time returned is computed from the chosen configurations.
     """
     lanes = c.lanes
@@ -256,22 +258,30 @@ def along_path(c: Candidates, time_model, moves, slots: np.ndarray) -> Selection
         feasible, shifts = _lane_dp(V, ok, strict, moves, cycle)
         failed[:, lane] = base_ok & ~feasible
         q[:, :, lanes.joint[lane]] += 2 * np.pi * lanes.k[lane][shifts]
-    exact = base_ok & (failed.sum(axis=1) <= 1)
-    for lane in range(L):
-        rows = np.nonzero(failed[:, lane] & exact)[0]
-        if not rows.size:
-            continue
-        i = lanes.ctrl[lane]
-        V, ok = views[lane][0][rows], views[lane][1][rows]
+    exact = base_ok & (failed.sum(axis=1) <= MAX_JOINT_LANES)
+    groups: dict[tuple[int, ...], list[int]] = {}
+    for m in np.nonzero(exact & failed.any(axis=1))[0]:
+        groups.setdefault(tuple(np.nonzero(failed[m])[0]), []).append(int(m))
+    for group, members in groups.items():
+        rows = np.array(members)
+        ctrl = [lanes.ctrl[lane] for lane in group]
         others = []
         for d in ds:
             t = time_model.joint_times(d[rows])
-            t[:, i] = 0.0
+            t[:, ctrl] = 0.0
             others.append(t.max(axis=1))
-        shifts = _lane_min_dp(V, ok, others, lambda D, i=i: _joint_time(time_model, i, D), moves, cycle)
-        j = lanes.joint[lane]
-        q[rows, :, j] = np.take_along_axis(c.u[rows], slots[rows, :, None, None], axis=2)[:, :, 0, j]
-        q[rows, :, j] += 2 * np.pi * lanes.k[lane][shifts]
+        shifts = _lanes_min_dp(
+            [views[lane][0][rows] for lane in group],
+            [views[lane][1][rows] for lane in group],
+            others,
+            [lambda D, i=i: _joint_time(time_model, i, D) for i in ctrl],
+            moves,
+            cycle,
+        )
+        for lane, sh in zip(group, shifts, strict=True):
+            j = lanes.joint[lane]
+            q[rows, :, j] = np.take_along_axis(c.u[rows], slots[rows, :, None, None], axis=2)[:, :, 0, j]
+            q[rows, :, j] += 2 * np.pi * lanes.k[lane][sh]
     qc = q @ c.C.T
     starts = [a for a, _ in moves]
     ends = [b for _, b in moves]
@@ -288,25 +298,38 @@ def _joint_time(time_model, i: int, dq: np.ndarray) -> np.ndarray:
     return time_model.joint_times(full)[..., i]
 
 
-def _lane_min_dp(V: np.ndarray, ok: np.ndarray, others: list[np.ndarray], lane_time, moves, cycle: bool):
-    """Shifts of one lane minimizing ``sum_m max(others_m, lane_time(|dq_m|))`` (the other joints fixed).
+def _lanes_min_dp(Vs, oks, others: list[np.ndarray], lane_times, moves, cycle: bool) -> list[np.ndarray]:
+    """Shifts of a few lanes minimizing ``sum_m max(others_m, max_l t_l(|dq_lm|))`` (the other joints fixed).
+
+    The lanes' shifts are one product state (at most ``K ** MAX_JOINT_LANES`` of them), so lanes
+    that each wind over the task are chosen together, exactly.
 
     Args:
-        V, ok: the lane's angle under each shift [rad] and its validity, shape (M, N, K).
-        others: per move, the time of the slowest other joint [s], shape (M,).
-        lane_time: |dq| [rad] -> the lane's joint time [s].
+        Vs, oks: per lane, its angle under each shift [rad] and its validity, shape (M, N, K).
+        others: per move, the time of the slowest joint outside these lanes [s], shape (M,).
+        lane_times: per lane, |dq| [rad] -> its joint time [s].
 
     Returns:
-        the shift index of each pose, shape (M, N).
+        per lane, the shift index of each pose, shape (M, N).
     """
-    M, N, K = V.shape
+    M, N, _ = Vs[0].shape
+    Ks = [V.shape[2] for V in Vs]
+    index = np.unravel_index(np.arange(int(np.prod(Ks))), Ks)  # per lane, its shift in each product state
+    V = [Vl[:, :, a] for Vl, a in zip(Vs, index, strict=True)]  # (M, N, P) each
+    ok = np.all([okl[:, :, a] for okl, a in zip(oks, index, strict=True)], axis=0)
+    P = ok.shape[2]
 
-    def cost(i, pa, pb):  # (M, K, K)
-        D = np.abs(V[:, pb, None, :] - V[:, pa, :, None])
-        t = np.maximum(others[i][:, None, None], lane_time(D))
+    def cost(i, pa, pb):  # (M, P, P)
+        t = np.broadcast_to(others[i][:, None, None], (M, P, P))
+        for Vl, lane_time in zip(V, lane_times, strict=True):
+            t = np.maximum(t, lane_time(np.abs(Vl[:, pb, None, :] - Vl[:, pa, :, None])))
         return np.where(ok[:, pa, :, None] & ok[:, pb, None, :], t, np.inf)
 
-    best = np.where(np.eye(K, dtype=bool)[None] & ok[:, 0, :, None], 0.0, np.inf)  # (M, a0, a)
+    # best[m, a0, a]: least time from state a0 at pose 0 to a at the current pose (a0 kept for cycles only)
+    if cycle:
+        best = np.where(np.eye(P, dtype=bool)[None] & ok[:, 0, :, None], 0.0, np.inf)
+    else:
+        best = np.where(ok[:, 0, None, :], 0.0, np.inf)
     back = []
     chain = moves[:-1] if cycle else moves
     for i, (pa, pb) in enumerate(chain):
@@ -315,13 +338,13 @@ def _lane_min_dp(V: np.ndarray, ok: np.ndarray, others: list[np.ndarray], lane_t
         best = tot.min(axis=2)
     if cycle:
         best = best + np.swapaxes(cost(len(moves) - 1, N - 1, 0), 1, 2)
-    a0, a = np.divmod(np.argmin(best.reshape(M, -1), axis=1), K)
-    shifts = np.zeros((M, N), dtype=int)
-    shifts[:, N - 1] = a
+    a0, a = np.divmod(np.argmin(best.reshape(M, -1), axis=1), best.shape[2])
+    states = np.zeros((M, N), dtype=int)
+    states[:, N - 1] = a
     for p in range(N - 1, 0, -1):
         a = back[p - 1][np.arange(M), a0, a]
-        shifts[:, p - 1] = a
-    return shifts
+        states[:, p - 1] = a
+    return [ia[states] for ia in index]
 
 
 def _lane_dp(V: np.ndarray, ok: np.ndarray, caps: list[np.ndarray], moves, cycle: bool):

@@ -486,14 +486,14 @@ def lane_dp_calls(monkeypatch):
     """Counts the bases that went through along_path's per-lane true-cost DP (a lane that cannot keep its least
     motion in every move): the cases that make the wrap choice non-trivial."""
     calls = [0]
-    inner = getattr(wraps, "_lane_min_dp", None)
+    inner = getattr(wraps, "_lanes_min_dp", None)
     if inner is not None:
 
-        def counting(V, *args, **kwargs):
-            calls[0] += V.shape[0]
-            return inner(V, *args, **kwargs)
+        def counting(Vs, *args, **kwargs):  # Vs: per lane, shape (M, N, K)
+            calls[0] += Vs[0].shape[0]
+            return inner(Vs, *args, **kwargs)
 
-        monkeypatch.setattr(wraps, "_lane_min_dp", counting)
+        monkeypatch.setattr(wraps, "_lanes_min_dp", counting)
     return calls
 
 
