@@ -101,6 +101,22 @@ def new_local_cluster(workers: int):
         )
 
 
+def single_blas_thread():
+    """A context in which BLAS (OpenBLAS, MKL) runs on one thread (threadpoolctl; a no-op without it).
+
+    A study item is optimized inside it in every process: SLSQP's iterates depend in their last
+    bits on BLAS's thread count, and where the optimum is degenerate (a free yaw that changes no
+    joint time) that picks another point of equal time. Dask's workers run BLAS on one thread
+    anyway (``OMP_NUM_THREADS=1``); so run :func:`robot_placement.optimize.optimize` inside this
+    context to reproduce an item exactly in another process.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - a dependency of the package
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def portable_task(task: Task) -> Task:
     """A copy of the task without its robot's visual meshes, for sending to workers.
 
@@ -191,7 +207,8 @@ def evaluate_times(
     A block is evaluated whole, or cut into segments of whole ``CHUNK`` batches from its start
     (:func:`pieces`), so each block's times equal ``evaluate_many(task, block)`` in one process
     exactly (the same batches). With the
-    damped IK the warm starts restart at each piece, so the times agree to the IK's tolerance only.
+    damped IK the warm starts depend on the order a worker meets the bases, so the times agree to the
+    IK's tolerance only.
 
     Args:
         client: a ``distributed.Client``.

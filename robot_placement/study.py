@@ -577,11 +577,12 @@ def run_item(item: Item) -> tuple[dict, str | None]:
         item's HTML report or None.
     """
     from .optimize import optimize
+    from .parallel import single_blas_thread
     from .poses import pose_to_mm_deg
 
     t0 = time.perf_counter()
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), single_blas_thread():  # the same numbers in any process
             warnings.simplefilter("ignore")
             task = item_task(item)
             result = optimize(task, item.method, seed=item.seed, n_seeds=item.n_seeds)
@@ -685,8 +686,9 @@ def index_html(rows: Sequence[Mapping], title: str = "placement study") -> str:
         f"<title>{html.escape(title)}</title><style>",
         "body{font-family:system-ui,sans-serif;margin:2em;color:#222}table{border-collapse:collapse;margin:0 0 2em}"
         "th,td{padding:3px 8px;border-bottom:1px solid #ddd;text-align:right;font-variant-numeric:tabular-nums}"
-        "th{background:#f4f4f4}td.l,th.l{text-align:left}tr.best td{background:#e3f4e1;font-weight:600}"
-        "tr.error td{color:#999}td.err{color:#a00;text-align:left;max-width:40em}.muted{color:#777}",
+        "th{background:#f4f4f4}td.l,th.l{text-align:left}td{white-space:nowrap}tr.best td{background:#e3f4e1;"
+        "font-weight:600}tr.error td{color:#999}td.err{color:#a00;text-align:left;white-space:normal;min-width:30em}"
+        ".muted{color:#777}",
         "</style></head><body>",
         f"<h1>{html.escape(title)}</h1>",
         f"<p class='muted'>{len(rows)} items over {len(tasks)} tasks: {n_ok} ok, {len(rows) - n_ok} error. "
