@@ -115,6 +115,8 @@ nav:
       - Optimizing the base pose: optimize.md
       - Maps, plots and the meshcat view: visualization.md
       - Robots as users have them, and mounts: robots.md
+      - Time models: time-models.md
+      - Placement studies on Dask: study.md
   - Reference:
       - Task and data files: task-format.md
       - Command line: generated/cli.md
