@@ -51,6 +51,7 @@ FULL_POLISHES = 4
 STALL_ITERATIONS = 5
 STALL_ITERATIONS_FULL_POLISH = 10  # global's final polishes: patience costs little there
 GUARD = 1e-2
+PAPER_TIME_UNIT_S = 1.0  # the paper's alpha is per second of task time: eq. 7 runs on t / t0 at this unit
 NEIGHBOURS = 6  # global: a seed faster than this many nearest feasible seeds stands for a basin
 MAX_POLISHES = 12  # global: basin seeds polished (besides the best of every branch)
 # minimax measures its time variables in units of TIME_UNIT x the initial time, which makes it
@@ -184,7 +185,8 @@ def _paper(prob: _Problem, branch: str, alpha0: float, dof_scale: np.ndarray, ma
 
     First each step follows the gradient of the joint that takes longest
     (eq. 8: the slowest joint is re-ranked at every step). Alpha starts at
-    ``alpha0`` (mm^2/s, the paper's mm and s) and is halved whenever the time
+    ``alpha0`` (mm^2/s, the paper's mm and s, applied to the relative time t / t0 times
+    1 s, which makes the method scale-free) and is halved whenever the time
     goes up; after 30 halvings the local minimum along that joint is reached.
     Then, as the paper does, the next joints in the ranking are followed in
     turn, each from ``alpha0``, a step being kept only if the task time drops.
@@ -198,6 +200,13 @@ def _paper(prob: _Problem, branch: str, alpha0: float, dof_scale: np.ndarray, ma
     unit = UNIT[prob.free]
     scale = dof_scale[prob.free]
     iterations = 0
+    t0 = ev.time
+    if t0 <= 0.0:
+        return z, ev, 0, history, times, "the task takes 0 s (its poses are identical): nothing to optimize"
+    # the descent is on the time relative to the initial one, t / t0, with alpha in mm^2 per unit of
+    # relative time per second: at t0 = 1 s these are the paper's mm and s; scaling every acceleration
+    # by k scales t and its gradient by 1/sqrt(k) alike, so the steps do not change (scale-free)
+    relative = PAPER_TIME_UNIT_S / t0
 
     def descend(direction) -> None:
         nonlocal z, ev, iterations
@@ -206,9 +215,9 @@ def _paper(prob: _Problem, branch: str, alpha0: float, dof_scale: np.ndarray, ma
             g = direction(ev)[prob.free] * unit  # [s/mm, s/deg]
             if not np.any(g):
                 return
-            z_new = np.clip(z - alpha * scale * g * unit, prob.lo, prob.hi)  # alpha g is in mm, deg
+            z_new = np.clip(z - alpha * relative * scale * g * unit, prob.lo, prob.hi)  # alpha g is in mm, deg
             ev_new = prob.evaluate(z_new, branch, gradient=True)
-            if ev_new is not None and ev_new.time < ev.time - 1e-12 and _respects_margin(prob, ev_new):
+            if ev_new is not None and ev_new.time < ev.time - 1e-12 * t0 and _respects_margin(prob, ev_new):
                 z, ev = z_new, ev_new
                 iterations += 1
                 history.append(z.copy())

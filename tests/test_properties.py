@@ -138,8 +138,8 @@ def test_optimizers_never_end_above_the_start_and_report_true_times(robots, args
     assert again.time == pytest.approx(r.optimal.time, rel=1e-9)
 
 
-@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
-@given(method_args, st.sampled_from((1 / 16, 4.0, 1024.0)), st.sampled_from(("minimax", "global")))
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+@given(method_args, st.sampled_from((1 / 16, 4.0, 1024.0)), st.sampled_from(("paper", "minimax", "global")))
 def test_scaling_the_accelerations_scales_the_times_and_keeps_the_base(robots, args, k, method):
     """Exact invariance: with k a power of 4, a k and sqrt(k) are exact, so the normalized problem is the same bits.
 
