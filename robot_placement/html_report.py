@@ -86,7 +86,7 @@ def _task_section(task: Task) -> str:
     )
     items = [
         ("robot", f"{robot.name} ({robot.nv} joints, tip {robot.tip}, IK {robot.ik_name})"),
-        ("time model", f"{tm.kind} (eq. 1-2), joint accelerations [deg/s²]: {accel}"),
+        ("time model", _time_model_text(tm, accel)),
         ("moves", f"{len(task.poses) - (0 if task.cycle else 1)} ({'a cycle' if task.cycle else 'open'})"),
         ("IK branch", task.branch),
         ("free base DOFs", " ".join(task.free)),
@@ -230,3 +230,23 @@ def write_report(task: Task, result, out_dir, command: str | None = None, n: int
     path = out / "index.html"
     path.write_text(report_html(task, result, command, n, view), encoding="utf-8")
     return path
+
+
+def _time_model_text(tm, accel: str) -> str:
+    """The time model and its parameters in vendor units (deg/s^2, deg/s, deg/s^3, s)."""
+    parts = [f"joint accelerations [deg/s²]: {accel}"]
+    for name, unit in (("velocity", "deg/s"), ("jerk", "deg/s³")):
+        values = getattr(tm, name, None)
+        if values is not None:
+            parts.append(f"{name} [{unit}]: " + ", ".join(f"J{i + 1} {_f(v / DEG, 1)}" for i, v in enumerate(values)))
+    for name in ("filter_s", "min_accel_time_s"):
+        value = getattr(tm, name, None)
+        if value:
+            parts.append(f"{name}: {_f(value, 3)} s")
+    what = {
+        "paper": "eq. 1-2",
+        "trapezoid": "accel and velocity limits",
+        "fanuc": "trapezoid, min accel time, filter",
+        "ruckig": "jerk-limited, ruckig",
+    }.get(tm.kind, "")
+    return f"{tm.kind} ({what}); " + "; ".join(parts)

@@ -273,8 +273,13 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
     theta_u = TIME_UNIT * float(np.sum(theta))  # u sqrt(max a), u = TIME_UNIT t0: tau_j = u s_j
     finite_lo = np.isfinite(robot.lower)
     finite_hi = np.isfinite(robot.upper)
+    # the URDF's own limits bind too (on u = C^-1 q_c): every finite one where the controller map
+    # couples joints (the J2/J3 interaction), else only those tighter than the controller's
+    coupled = not np.allclose(robot.C, np.eye(nv))
+    urdf_lo = np.isfinite(robot.urdf_lower) & (coupled | (robot.urdf_lower > robot.lower + 1e-12))
+    urdf_hi = np.isfinite(robot.urdf_upper) & (coupled | (robot.urdf_upper < robot.upper - 1e-12))
     margin = prob.guard
-    n_con = 2 * nm * nv + n * (int(finite_lo.sum()) + int(finite_hi.sum())) + n
+    n_con = 2 * nm * nv + n * int(finite_lo.sum() + finite_hi.sum() + urdf_lo.sum() + urdf_hi.sum()) + n
     last = {"c": None, "J": None}
 
     def constraints(zz):
@@ -301,6 +306,11 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
         hi_mask = np.tile(finite_hi, n)
         c_parts += [(qc - robot.lower).ravel()[lo_mask], (robot.upper - qc).ravel()[hi_mask]]
         J_parts += [np.concatenate([Sf, zeros], 1)[lo_mask], np.concatenate([-Sf, zeros], 1)[hi_mask]]
+        if urdf_lo.any() or urdf_hi.any():
+            Su = np.einsum("ij,pjk->pik", robot.C_inv, S).reshape(n * nv, k)  # du/dx_b
+            ulo, uhi = np.tile(urdf_lo, n), np.tile(urdf_hi, n)
+            c_parts += [(ev.q - robot.urdf_lower).ravel()[ulo], (robot.urdf_upper - ev.q).ravel()[uhi]]
+            J_parts += [np.concatenate([Su, zeros], 1)[ulo], np.concatenate([-Su, zeros], 1)[uhi]]
         w_rows, J_rows = [], []
         for p in range(n):
             w, dw_du = manipulability(robot, ev.q[p])

@@ -144,7 +144,22 @@ def portable_task(task: Task) -> Task:
     return _Unpickler(buf).load()
 
 
-_EVALUATORS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # per worker: task -> {ik: Evaluator}
+def _worker_evaluators() -> weakref.WeakKeyDictionary:
+    """The evaluators of this Dask worker (task -> {ik: Evaluator}), kept on the worker object itself.
+
+    Outside a worker (a plain call) there is no cache: a fresh dictionary each time.
+    """
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return weakref.WeakKeyDictionary()
+    cache = getattr(worker, "_robot_placement_evaluators", None)
+    if cache is None:
+        cache = weakref.WeakKeyDictionary()
+        worker._robot_placement_evaluators = cache
+    return cache
 
 
 def _times(task: Task, segments: list[np.ndarray], branch: str | None, ik: str | None) -> list[np.ndarray]:
@@ -156,7 +171,7 @@ def _times(task: Task, segments: list[np.ndarray], branch: str | None, ik: str |
     """
     import warnings
 
-    per_task = _EVALUATORS.setdefault(task, {})
+    per_task = _worker_evaluators().setdefault(task, {})
     if ik not in per_task:
         per_task[ik] = Evaluator(task, ik=ik)
     with warnings.catch_warnings():

@@ -151,7 +151,7 @@ def plot_joint_times(initial, optimal, ax=None):
     nv = optimal.q.shape[1]
     n_moves = len(optimal.moves)
     if ax is None:
-        fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * nv * n_moves), 4))
+        fig, ax = plt.subplots(figsize=(min(max(6.0, 1.1 * nv * n_moves), 12.0), 4))  # readable at report width
     else:
         fig = ax.figure
     width = 0.8 / len(evs)

@@ -483,9 +483,11 @@ class PlacementViewer:
 def iframe_srcdoc(html: str, height: int = 480) -> str:
     """An ``<iframe>`` whose ``srcdoc`` holds the page ``html`` (escaped), ``height`` pixels tall."""
     escaped = html.replace("&", "&amp;").replace('"', "&quot;")
+    # wrapped in a <div>: IPython's HTML warns about (and would prefer IFrame for) a bare <iframe>,
+    # but IFrame takes a URL, not a self-contained page
     return (
-        f'<iframe srcdoc="{escaped}" style="width: 100%; height: {int(height)}px; border: 1px solid #ccc" '
-        'title="3D view"></iframe>'
+        f'<div><iframe srcdoc="{escaped}" style="width: 100%; height: {int(height)}px; border: 1px solid #ccc" '
+        'title="3D view"></iframe></div>'
     )
 
 
