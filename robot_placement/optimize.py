@@ -83,6 +83,7 @@ class OptimizationResult:
         history_times: task time at each iterate [s], shape (K,).
         local_optima: distinct optima found (global), best first; ``(optimal,)`` otherwise.
         message: how the run ended.
+        task: the task optimized (so that a view or a report needs only the result).
     """
 
     method: str
@@ -99,6 +100,7 @@ class OptimizationResult:
     history_times: np.ndarray
     local_optima: tuple[Evaluation, ...]
     message: str
+    task: Task | None = None
 
 
 def _improvement_pct(initial: Evaluation | None, optimal: Evaluation) -> float | None:
@@ -593,4 +595,5 @@ def optimize(
         history_times=np.array(times),
         local_optima=local,
         message=message,
+        task=task,
     )
