@@ -204,6 +204,8 @@ def _duplicated(branch: np.ndarray) -> np.ndarray:
 def manipulability(robot, frames) -> np.ndarray:
     """Yoshikawa's sqrt(det(J J^T)) of the task rows of the tip Jacobian, for batched frames, shape (...)."""
     J = robot.chain.jacobians(frames)[..., robot.space.rows, :]
+    if J.shape[-1] == J.shape[-2] == 2:  # written out: LAPACK per 2x2 matrix costs 10x more
+        return np.abs(J[..., 0, 0] * J[..., 1, 1] - J[..., 0, 1] * J[..., 1, 0])
     if J.shape[-1] == J.shape[-2]:
         return np.abs(np.linalg.det(J))
     return np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, -1, -2)), 0.0))
