@@ -260,7 +260,7 @@ def test_minimax_beats_the_initial_base(name, kind):
 @pytest.mark.parametrize("kind", ["trapezoid", "fanuc", "ruckig"])
 def test_paper_and_global_methods_beat_the_initial_base(kind):
     task = variant(load("s800_paper"), kind)
-    r = rp.optimize(task, "paper", max_iterations=30)
+    r = rp.optimize(task, "paper", max_iterations=100)  # eq. 7 steps on t / t0: ~1 % per 20 steps here
     assert r.optimal.time < r.initial.time * 0.99
     g = rp.optimize(task, "global", n_seeds=32, polish_per_branch=1)
     assert g.optimal.time < g.initial.time * 0.99

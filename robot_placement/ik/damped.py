@@ -18,22 +18,23 @@ Two drivers run the same search (:func:`_search`) and the same iteration:
 * :func:`solve_ik` / :func:`solve_branches`: one target at a time, Pinocchio's kinematics and SE(3) log;
 * :func:`solve_ik_many` / :func:`solve_branches_many`: many targets at once. Each LM run is a slot of a
   :class:`_Pool`, advanced one iteration per step for all slots in numpy; a target whose run ends
-  without the branch it needs takes its next seed into a free slot (and up to ``SPECULATION`` seeds of
-  its search run ahead), a target whose search is over leaves the pool.
+  without the branch it needs takes its next seed into a free slot (and the next ``SPECULATION`` seeds
+  of its search run ahead, more when few searches are left), a target whose search is over leaves the pool.
 
-The batched arithmetic repeats Pinocchio's, operation for operation (forward kinematics and frame
-Jacobian as ``computeJointJacobians`` / ``getFrameJacobian``, ``log6`` and ``Jlog6`` as
-``pinocchio/src/spatial/log.hxx``, Eigen's summation orders, glibc's ``sin``/``cos``/``acos``), the
-products ``-Jlog6 J``, ``J^T J``, ``J^T r`` are the same BLAS calls per target, and the damped system is
-solved by one Cholesky routine written once for floats and once for arrays. The iterates of a target are
-therefore bitwise those of :func:`solve_ik` whatever else is in the batch, which lets the batched driver
-hand a few remaining runs (the tail of a batch, or a batch of a few targets) to the scalar loop.
+The batched arithmetic is the scalar one, operation for operation: forward kinematics and frame Jacobian
+as Pinocchio's ``computeJointJacobians`` / ``getFrameJacobian``, ``log6`` and ``Jlog6`` as
+``pinocchio/src/spatial/log.hxx`` (Eigen's summation orders, the C library's ``sin``, ``cos``, ``acos``),
+and the loop's numpy calls (``-Jlog6 @ J``, ``J.T @ J``, ``J.T @ r``, ``np.linalg.solve``) stacked, which
+is the same BLAS / LAPACK call per target. A target's iterates are therefore bitwise those of
+:func:`solve_ik` whatever else is in the batch, and the batched driver can hand its last few runs (or a
+call with a few targets) to the scalar loop. Bitwise matters: the redundant arm's solution is one point of
+a continuum, and a rounding-level change of the linear solve alone moves converged panda solutions by up
+to 2e-10 rad.
 """
 
 from __future__ import annotations
 
 import math
-import weakref
 from collections.abc import Generator, Sequence
 from dataclasses import dataclass
 
@@ -54,6 +55,10 @@ DAMPING = 1e-3
 SPECULATION = 2
 # below this many runs in flight one numpy step costs more than the scalar loop on each of them
 SCALAR_BELOW = 16
+# when few searches are left, each runs up to this many of its next seeds at once so that a step still
+# carries about POOL_FILL runs (a numpy step has a fixed cost of a few hundred runs)
+MAX_SPECULATION = 8
+POOL_FILL = 256
 
 _EPS = float(np.finfo(float).eps)
 _PREC2 = _EPS ** (1.0 / 3.0)  # Pinocchio's TaylorSeriesExpansion<double>::precision<2>()
@@ -420,6 +425,65 @@ def _mtv(A: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
+def _fmul(a, b):
+    """``a * b`` for floats and arrays, with exact 0 and +-1 factors folded (x * 1 = x, x * 0 = 0 up to its sign)."""
+    if isinstance(a, float):
+        a, b = b, a
+    if isinstance(b, float):
+        if b == 0.0:
+            return 0.0
+        if isinstance(a, float):
+            return a * b
+        return a if b == 1.0 else -a if b == -1.0 else a * b
+    return a * b
+
+
+def _fadd(a, b):
+    """``a + b`` for floats and arrays, adding an exact zero folded."""
+    if isinstance(a, float) and a == 0.0:
+        return b
+    if isinstance(b, float) and b == 0.0:
+        return a
+    return a + b
+
+
+def _fsub(a, b):
+    """``a - b`` for floats and arrays, an exact zero folded."""
+    if isinstance(b, float) and b == 0.0:
+        return a
+    if isinstance(a, float) and a == 0.0:
+        return -b
+    return a - b
+
+
+def _sum3(terms: list, out: np.ndarray) -> np.ndarray:
+    """Eigen's order for one column of a 3x3 product, ``terms[l]`` = ``A[:, l] * B[l, k]`` (3, n) or None (zero).
+
+    Rows 0, 1: ((t0 + t1) + t2), row 2: t0 + (t1 + t2); with a zero term a sum of two is exact in any order.
+    """
+    t = [x for x in terms if x is not None]
+    if not t:
+        out[...] = 0.0
+    elif len(t) == 1:
+        out[...] = t[0]
+    elif len(t) == 2:
+        np.add(t[0], t[1], out=out)
+    else:
+        np.add(t[0][:2], t[1][:2], out=out[:2])
+        out[:2] += t[2][:2]
+        np.add(t[1][2], t[2][2], out=out[2])
+        out[2] += t[0][2]
+    return out
+
+
+def _mv_const(A: np.ndarray, v: np.ndarray) -> np.ndarray | None:
+    """``A v`` in Eigen's order for a constant vector v (3,), its zero entries folded; None when v = 0."""
+    terms = [None if x == 0.0 else A[:, k] if x == 1.0 else A[:, k] * x for k, x in enumerate(v.tolist())]
+    if all(t is None for t in terms):
+        return None
+    return _sum3(terms, np.empty(A.shape[:1] + A.shape[2:]))
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a x b`` for vectors (3, ...)."""
     return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
@@ -448,7 +512,7 @@ def _glibc_acos(x: np.ndarray) -> np.ndarray:
     return np.fromiter(map(math.acos, x.tolist()), dtype=float, count=len(x))
 
 
-def _log3(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _log3(R: np.ndarray, known: tuple[np.ndarray, np.ndarray] | None = None):
     """Rotation angle theta [rad] (n,) and ``log3(R)`` (3, n) of rotations (3, 3, n), as Pinocchio's ``log3``.
 
     ``R`` is re-orthonormalized (columns 0, 1 normalized, 2 and 0 rebuilt by cross products); then
@@ -456,6 +520,13 @@ def _log3(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ``pi - sqrt(2 (1 - cos))`` near pi, and ``w = theta / sin(theta) * unskew(R)`` (a series near 0).
     Within ``cos theta < -1 + eps^(1/3)`` (about 3.5e-3 rad from pi) the axis comes from the largest
     diagonal entry instead, and ``theta = 2 atan2(|axis|, w)``.
+
+    Args:
+        known: the ``acos`` memo of other rotations (see Returns): rows with the same cosine reuse its
+            angle instead of calling acos again (a third of the cost).
+
+    Returns:
+        theta (n,), w (3, n), and the memo ``(cos, acos(cos))`` (n,) (cos NaN where acos was not used).
     """
     c0 = R[:, 0] / np.sqrt(_sqnorm(R[:, 0]))
     c1 = R[:, 1] / np.sqrt(_sqnorm(R[:, 1]))
@@ -467,10 +538,16 @@ def _log3(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     theta = np.sqrt(2.0 * (1.0 - cos) + _EPS * _EPS)  # the expansion near 0
     big = tr <= 3.0 - _PREC2
     mid = big & (tr >= -1.0 + _PREC2)
-    if mid.any():
-        theta[mid] = _glibc_acos(cos[mid])
     near_pi = big & ~mid
+    todo = mid
+    if known is not None:
+        same = mid & (cos == known[0])  # acos is a function of its argument: the same bits
+        theta[same] = known[1][same]
+        todo = mid & ~same
+    if todo.any():
+        theta[todo] = _glibc_acos(cos[todo])
     theta[near_pi] = np.pi - theta[near_pi]
+    memo = (np.where(mid, cos, np.nan), theta.copy())
     a = _unskew(Rn)
     a2 = _sqnorm(a)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -480,7 +557,7 @@ def _log3(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if singular.any():
         i = np.nonzero(singular)[0]
         theta[i], w[:, i] = _log3_near_pi(Rn[:, :, i], tr[i])
-    return theta, w
+    return theta, w, memo
 
 
 def _log3_near_pi(R: np.ndarray, tr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -585,7 +662,7 @@ def log6_batch(R: np.ndarray, p: np.ndarray) -> np.ndarray:
         (v [m], w [rad]) = (linear, angular) twists, shape (..., 6).
     """
     Rs, ps, lead = _as_soa(R, p)
-    theta, w = _log3(Rs)
+    theta, w, _ = _log3(Rs)
     return _log6_soa(Rs, ps, theta, w).T.reshape(*lead, 6)
 
 
@@ -600,7 +677,7 @@ def jlog6_batch(R: np.ndarray, p: np.ndarray) -> np.ndarray:
         d log6(M exp(xi)) / d xi at xi = 0, shape (..., 6, 6).
     """
     Rs, ps, lead = _as_soa(R, p)
-    theta, w = _log3(Rs)
+    theta, w, _ = _log3(Rs)
     A, B = _jlog6_soa(ps, theta, w)
     out = np.zeros((len(theta), 6, 6))
     At, Bt = np.moveaxis(A, -1, 0), np.moveaxis(B, -1, 0)
@@ -651,27 +728,55 @@ class _Kinematics:
             raise ValueError("the tip is not moved by any joint")
         self.F_R, self.F_p = frame.placement.rotation.copy(), frame.placement.translation.copy()
 
-    def _local(self, kind: str, axis, PR: np.ndarray, Pp: np.ndarray, q: np.ndarray):
-        """``P exp(a q)`` of one joint: rotation (3, 3, n) (or the constant P_R) and translation (3, n) or P_p."""
+    @staticmethod
+    def _turn(R: np.ndarray | None, axis: int, PR: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """``R (P exp(e_axis q))`` (3, 3, n) for an axis-aligned revolute joint (R None: the first joint, ``R = I``).
+
+        Pinocchio's ``TransformRevolute`` builds ``P exp``: one column ``c P_i1 + s P_i2``, one column of P
+        kept, the third their cross product; here its entries are formed with P's exact zeros and ones folded
+        (``x * 0``, ``x * 1`` and sums of two are exact in any order), and so are the products with R.
+        """
+        n = len(q)
+        c, s = np.cos(q), np.sin(q)
+        P = PR.tolist()
+        # (turning column, its two source columns, kept column, crossed column): cross = kept x turning
+        turning, (i1, i2), keep, crossed = {2: (0, (0, 1), 2, 1), 0: (1, (1, 2), 0, 2), 1: (2, (2, 0), 1, 0)}[axis]
+        t = [_fadd(_fmul(c, P[i][i1]), _fmul(s, P[i][i2])) for i in range(3)]
+        k = [P[i][keep] for i in range(3)]
+        x = [
+            _fsub(_fmul(k[1], t[2]), _fmul(k[2], t[1])),
+            _fsub(_fmul(k[2], t[0]), _fmul(k[0], t[2])),
+            _fsub(_fmul(k[0], t[1]), _fmul(k[1], t[0])),
+        ]
+        L = [[None] * 3 for _ in range(3)]
+        for i in range(3):
+            L[i][turning], L[i][keep], L[i][crossed] = t[i], k[i], x[i]
+        out = np.empty((3, 3, n))
+        if R is None:
+            for i in range(3):
+                for col in range(3):
+                    out[i, col] = L[i][col]
+            return out
+        for col in range(3):
+            terms = []
+            for row in range(3):
+                e = L[row][col]
+                if isinstance(e, float):
+                    terms.append(None if e == 0.0 else R[:, row] if e == 1.0 else R[:, row] * e)
+                else:
+                    terms.append(R[:, row] * e)
+            _sum3(terms, out[:, col])
+        return out
+
+    @staticmethod
+    def _local(kind: str, axis, PR: np.ndarray, Pp: np.ndarray, q: np.ndarray):
+        """``P exp(a q)`` of an unaligned revolute or a prismatic joint: rotation (3, 3, n or 1), translation (3, n).
+
+        Axis-aligned revolute joints take :meth:`_turn`.
+        """
         c1 = (slice(None), None)  # a constant column broadcast over the batch
-        if kind == "R":
+        if kind == "R":  # toRotationMatrix(axis, cos, sin), then the SE3 product P M (M has no translation)
             c, s = np.cos(q), np.sin(q)
-            if isinstance(axis, int):  # TransformRevolute: one column turns, one stays, the third is their cross
-                col: list = [None, None, None]
-                if axis == 0:  # col1 = c P1 + s P2, col2 = col0 x col1
-                    col[0] = np.broadcast_to(PR[:, 0][c1], (3, len(q)))
-                    col[1] = c * PR[:, 1][c1] + s * PR[:, 2][c1]
-                    col[2] = _cross(col[0], col[1])
-                elif axis == 1:  # col2 = c P2 + s P0, col0 = col1 x col2
-                    col[2] = c * PR[:, 2][c1] + s * PR[:, 0][c1]
-                    col[1] = np.broadcast_to(PR[:, 1][c1], (3, len(q)))
-                    col[0] = _cross(col[1], col[2])
-                else:  # col0 = c P0 + s P1, col1 = col2 x col0
-                    col[0] = c * PR[:, 0][c1] + s * PR[:, 1][c1]
-                    col[2] = np.broadcast_to(PR[:, 2][c1], (3, len(q)))
-                    col[1] = _cross(col[2], col[0])
-                return np.stack(col, axis=1), Pp[c1]
-            # toRotationMatrix(axis, cos, sin), then the SE3 product P M
             sa, ca = s * axis[c1], (1.0 - c) * axis[c1]
             M = np.empty((3, 3, len(q)))
             tmp = ca[0] * axis[1]
@@ -703,11 +808,19 @@ class _Kinematics:
         axes, origins = np.empty((3, nj, n)), np.empty((3, nj, n))
         R = p = None
         for j, (kind, axis, PR, Pp) in enumerate(self.joints[:nj]):
-            LR, Lp = self._local(kind, axis, PR, Pp, U[j])
-            if R is None:
-                R, p = np.broadcast_to(LR, (3, 3, n)), np.broadcast_to(Lp, (3, n))
+            if kind == "R" and isinstance(axis, int):
+                if R is None:
+                    p = np.broadcast_to(Pp[:, None], (3, n))
+                else:
+                    Rp = _mv_const(R, Pp)  # oMj-1 * P_j: the translation uses the parent's rotation
+                    p = p if Rp is None else p + Rp
+                R = self._turn(R, axis, PR, U[j])
             else:
-                R, p = _mm(R, LR), p + _mv(R, Lp)
+                LR, Lp = self._local(kind, axis, PR, Pp, U[j])
+                if R is None:
+                    R, p = np.broadcast_to(LR, (3, 3, n)), np.broadcast_to(Lp, (3, n))
+                else:
+                    R, p = _mm(R, LR), p + _mv(R, Lp)
             axes[:, j] = R[:, axis] if isinstance(axis, int) else _mv(R, axis[:, None])
             origins[:, j] = p
         R_f = _mm(R, self.F_R[:, :, None])
@@ -716,9 +829,9 @@ class _Kinematics:
             return np.ascontiguousarray((Tp - p_f)[:2].T), R_f, p_f, (axes, origins, p_f)
         Re = _mtm(R_f, TR)
         pe = _mtv(R_f, Tp - p_f)
-        theta, w = _log3(Re)
+        theta, w, (cos, acos) = _log3(Re)
         r = _log6_soa(Re, pe, theta, w)
-        return np.ascontiguousarray(r.T), R_f, p_f, (axes, origins, R_f, p_f, Re, pe)
+        return np.ascontiguousarray(r.T), R_f, p_f, (axes, origins, R_f, p_f, Re, pe, cos, acos)
 
     def jacobian(self, parts: tuple[np.ndarray, ...], idx: np.ndarray | None = None) -> np.ndarray:
         """dr/du of :func:`residual` (bitwise) for the rows idx (None: all) of :meth:`residual`'s ``parts``.
@@ -741,11 +854,11 @@ class _Kinematics:
         if self.planar:  # -J_xy of the base-aligned Jacobian
             J[:, :, :nj] = np.moveaxis(v[:2], -1, 0)
             return np.negative(J, out=J)
-        R_f, Re, pe = parts[2], parts[4], parts[5]
+        R_f, Re, pe, memo = parts[2], parts[4], parts[5], parts[6:]
         J[:, :3, :nj] = np.moveaxis(_mtv(R_f[:, :, None], v), -1, 0)
         J[:, 3:, :nj] = np.moveaxis(_mtv(R_f[:, :, None], ang), -1, 0)
         # -Jlog6(err^-1) @ J_local, err^-1 = (Re^T, -Re^T pe)
-        theta, w = _log3(Re.transpose(1, 0, 2))
+        theta, w, _ = _log3(Re.transpose(1, 0, 2), memo)  # often the residual's angle, bit for bit
         A, B = _jlog6_soa(-_mtv(Re, pe), theta, w)
         Jl = np.zeros((n, 6, 6))
         At = np.moveaxis(A, -1, 0)
@@ -755,17 +868,16 @@ class _Kinematics:
         return np.matmul(np.negative(Jl, out=Jl), J)
 
 
-_KINEMATICS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def _kinematics(robot: Robot) -> _Kinematics | None:
-    """The robot's batched kinematics (cached), or None when a joint type has none."""
-    if robot not in _KINEMATICS:
+    """The robot's batched kinematics (cached on the robot), or None when a joint type has none."""
+    cached = getattr(robot, "_damped_kinematics", False)
+    if cached is False:
         try:
-            _KINEMATICS[robot] = _Kinematics(robot)
+            cached = _Kinematics(robot)
         except ValueError:
-            _KINEMATICS[robot] = None
-    return _KINEMATICS[robot]
+            cached = None
+        robot._damped_kinematics = cached
+    return cached
 
 
 def batch_residual(robot: Robot, U: np.ndarray, R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -852,17 +964,19 @@ class _Pool:
     def busy(self) -> int:
         return len(self.where)
 
-    def add(self, tag, R: np.ndarray, p: np.ndarray, u0: np.ndarray) -> None:
-        """Start a run from seed u0 (nv,) on target (R, p); ``tag`` names it in :meth:`step`'s results."""
-        if not self.free:
-            self._grow(max(2 * self.cap, 64))
-        i = self.free.pop()
-        u = np.array(u0, dtype=float)
-        self.U[:, i] = np.clip(u, self.robot.urdf_lower, self.robot.urdf_upper) if self.kin.bounded else u
-        self.TR[:, :, i], self.Tp[:, i] = R, p
-        self.mode[i] = 1
-        self.tags[i] = tag
-        self.where[tag] = i
+    def add(self, tags: list, R: np.ndarray, p: np.ndarray, U0: np.ndarray) -> None:
+        """Start runs from seeds U0 (k, nv) on targets (R (k, 3, 3), p (k, 3)), named ``tags`` in :meth:`step`."""
+        k = len(tags)
+        if len(self.free) < k:
+            self._grow(max(2 * self.cap, self.cap + k, 64))
+        idx = np.array([self.free.pop() for _ in range(k)], dtype=np.int64)
+        U0 = np.asarray(U0, dtype=float).T
+        self.U[:, idx] = np.clip(U0, self.kin.lo, self.kin.hi) if self.kin.bounded else U0
+        self.TR[:, :, idx], self.Tp[:, idx] = np.moveaxis(R, 0, -1), p.T
+        self.mode[idx] = 1
+        for tag, i in zip(tags, idx.tolist(), strict=True):
+            self.tags[i] = tag
+            self.where[tag] = i
 
     def _release(self, i: int) -> None:
         del self.where[self.tags[i]]
@@ -953,7 +1067,7 @@ class _Pool:
         RfT = np.ascontiguousarray(self.Rf[:, :, idx].transpose(2, 1, 0))
         TR = np.ascontiguousarray(self.TR[:, :, idx].transpose(2, 1, 0)).transpose(0, 2, 1)
         E = np.matmul(RfT, TR)
-        _, w = _log3(np.ascontiguousarray(E.transpose(1, 2, 0)))
+        _, w, _ = _log3(np.ascontiguousarray(E.transpose(1, 2, 0)))
         w = np.ascontiguousarray(w.T)
         dR = np.sqrt(np.matmul(w[:, None, :], w[:, :, None])[:, 0, 0])
         return dp.tolist(), dR.tolist()
@@ -982,8 +1096,7 @@ def solve_ik_many(
         return [solve_ik(robot, pin.SE3(Ri, pi), u0, max_iterations=max_iterations, damping=damping)
                 for Ri, pi, u0 in zip(R, p, U0, strict=True)]  # fmt: skip
     pool = _Pool(robot, kin, max_iterations, damping)
-    for i, (Ri, pi, u0) in enumerate(zip(R, p, U0, strict=True)):
-        pool.add(i, Ri, pi, u0)
+    pool.add(list(range(len(p))), np.asarray(R, dtype=float), np.asarray(p, dtype=float), U0)
     out: list[IKResult | None] = [None] * len(p)
     while pool.busy:
         for f in pool.step():
@@ -1033,9 +1146,19 @@ def solve_branches_many(
     outcomes: list[dict[bytes, _Outcome]] = [{} for _ in range(n)]
     running: list[set[bytes]] = [set() for _ in range(n)]
     pool = _Pool(robot, kin, MAX_ITERATIONS, DAMPING)
+    pending: list[tuple[tuple[int, bytes], int, np.ndarray]] = []  # runs to start before the next step
+
+    def start_pending() -> None:
+        if pending:
+            tags, rows, seeds_ = zip(*pending, strict=True)
+            pool.add(list(tags), R[list(rows)], p[list(rows)], np.array(seeds_))
+            pending.clear()
+
+    active = [n]  # searches not over
 
     def close(i: int, found: dict[str, np.ndarray]) -> None:
         results[i], heads[i] = found, None
+        active[0] -= 1
         for key in running[i]:
             pool.cancel((i, key))
         running[i].clear()
@@ -1057,15 +1180,17 @@ def solve_branches_many(
                 return
         if heads[i] is None:
             return
-        for key, u0 in [heads[i], *((u.tobytes(), u) for u in ahead[i][: speculation - 1])]:
+        window = max(speculation, min(MAX_SPECULATION, -(-POOL_FILL // max(active[0], 1))))
+        for key, u0 in [heads[i], *((u.tobytes(), u) for u in ahead[i][: window - 1])]:
             if key not in outcomes[i] and key not in running[i]:
                 running[i].add(key)
-                pool.add((i, key), R[i], p[i], u0)
+                pending.append(((i, key), i, u0))
 
     for i in range(n):
         if advance(i, None):
             feed(i)
-    while pool.busy >= scalar_below:
+    start_pending()
+    while pool.busy and pool.busy >= scalar_below:
         done = pool.step()
         conv = [f for f in done if f.converged]
         labels = robot.branch_index(np.array([f.u for f in conv])).tolist() if conv else []
@@ -1079,6 +1204,7 @@ def solve_branches_many(
         for i in sorted(touched):
             if results[i] is None:
                 feed(i)
+        start_pending()
         if pool.cap > 64 and pool.busy < 0.9 * pool.cap:
             pool.compact()
     for i in range(n):  # the tail: the scalar loop, from each run's pool state
