@@ -94,13 +94,7 @@ def time_map(
     base = task.base if base is None else base
     x0 = vector_from_pose(base)
     ev = Evaluator(task, ik=ik)
-    if branch is None:
-        branch = task.branch
-        if branch == "auto":
-            try:
-                branch = ev.evaluate(x0).branch
-            except UnreachableError:
-                branch = "auto"
+    branch = map_branch(ev, x0, branch)
     iu, iv = BASE_DOFS.index(axes[0]), BASE_DOFS.index(axes[1])
     u = np.linspace(*limits[axes[0]], n)
     v = np.linspace(*limits[axes[1]], n)
@@ -117,6 +111,22 @@ def time_map(
             result = ev.evaluate_many(X, branch=branch, progress=update)
         times = result.time.reshape(n, n)
     return TimeMap(tuple(axes), u, v, times, np.isfinite(times), branch, base)
+
+
+def map_branch(ev: Evaluator, x0: np.ndarray, branch: str | None) -> str:
+    """The branch a map is drawn on: ``branch``, else the task's, and for ``auto`` the fastest at x0.
+
+    One branch keeps the map continuous; where x0 reaches nothing, ``auto`` (the fastest at every point).
+    """
+    if branch is not None:
+        return branch
+    branch = ev.task.branch
+    if branch == "auto":
+        try:
+            return ev.evaluate(x0).branch
+        except UnreachableError:
+            return "auto"
+    return branch
 
 
 @contextlib.contextmanager

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import TaskError, UnreachableError
-from .maps import TimeMap
+from .exceptions import TaskError
+from .maps import TimeMap, map_branch
 from .objective import Evaluator
 from .poses import BASE_DOFS, dof_unit, dof_unit_name, vector_from_pose
 from .task import Task
@@ -148,13 +148,7 @@ def time_map_3d(
     base = task.base if base is None else base
     x0 = vector_from_pose(base)
     ev = Evaluator(task, ik=ik)
-    if branch is None:
-        branch = task.branch
-        if branch == "auto":
-            try:
-                branch = ev.evaluate(x0).branch
-            except UnreachableError:
-                branch = "auto"
+    branch = map_branch(ev, x0, branch)
     values = tuple(np.linspace(*limits[a], n) for a in axes)
     blocks = grid_3d(x0, tuple(axes), values)
     if client is not None:
