@@ -10,8 +10,8 @@ in one process:
   point is within ``PRECISION_S`` of the best time found. The full grid is not
   run: the spacing is found on the grid cells around the optimum (whose best
   point bounds the full grid's best from above), and the full grid's wall
-  time is its point count times the mean time of one evaluation measured on
-  those cells (with IK warm starts, which a real scan would also have).
+  time is its point count times the cost per base of the batched
+  ``evaluate_many`` measured on 4096 of its points.
 
 Ratios are against ``minimax``. A method's time counts only if it is within
 ``PRECISION_S`` of the best time found.
@@ -56,32 +56,35 @@ def nelder_mead(task):
 
 
 def grid_at_equal_precision(task, best):
-    """Coarsest grid spacing reaching best.time + PRECISION_S, its size and extrapolated wall time."""
+    """Coarsest grid spacing reaching best.time + PRECISION_S, its size and extrapolated wall time.
+
+    The grid's cells around the optimum decide the spacing; the full grid's wall time is its point
+    count times the cost per base of ``evaluate_many`` (the batched path a real scan takes) measured
+    on 4096 points spread over the whole grid, on the optimum's branch.
+    """
     free = [rp.poses.BASE_DOFS.index(d) for d in task.free]
     lo = np.array([task.bounds[d][0] for d in task.free])
     hi = np.array([task.bounds[d][1] for d in task.free])
     x_best = rp.poses.vector_from_pose(best.base)
     ev = Evaluator(task)
+    rng = np.random.default_rng(0)
     for h_mm in SPACINGS_MM:
         h = h_mm * 1e-3
         # the grid lo + k h; its cells around the optimum, 4 points a side
         k0 = np.floor((x_best[free] - lo) / h).astype(int)
         axes = [lo[i] + h * np.arange(k0[i] - 1, k0[i] + 3) for i in range(len(free))]
         axes = [a[(a >= lo[i] - 1e-12) & (a <= hi[i] + 1e-12)] for i, a in enumerate(axes)]
-        t0 = time.perf_counter()
-        n = 0
-        patch_best = np.inf
-        for z in itertools.product(*axes):
-            x = x_best.copy()
-            x[free] = z
-            n += 1
-            try:
-                patch_best = min(patch_best, ev.evaluate(x, branch=best.branch).time)
-            except rp.UnreachableError:
-                pass
-        per_eval = (time.perf_counter() - t0) / n
+        patch = np.tile(x_best, (int(np.prod([len(a) for a in axes])), 1))
+        patch[:, free] = np.array(list(itertools.product(*axes)))
+        patch_best = float(np.min(ev.evaluate_many(patch, branch=best.branch).time))
         if patch_best <= best.time + PRECISION_S:
-            n_full = int(np.prod(np.floor((hi - lo) / h) + 1))
+            counts = np.floor((hi - lo) / h) + 1
+            n_full = int(np.prod(counts))
+            sample = np.tile(x_best, (4096, 1))
+            sample[:, free] = lo + h * np.floor(rng.random((4096, len(free))) * counts)
+            t0 = time.perf_counter()
+            ev.evaluate_many(sample, branch=best.branch)
+            per_eval = (time.perf_counter() - t0) / len(sample)
             # a real scan tries every branch; counting one keeps the grid's figure a lower bound
             return h_mm, n_full, n_full * per_eval
     return None, None, None
