@@ -33,18 +33,9 @@ from robot_placement.cli import main
 from robot_placement.ik import residual, solve_branches
 from robot_placement.paper import task_path
 
-HALF = np.pi / 2
-# ABB IRB2400, ROS-Industrial style (joints about z, y, y, x, y, x): (origin xyz, origin rpy, axis) of joints 1..6,
-# giving the published OPW parameters a1 = 0.1, a2 = -0.135, b = 0, c1 = 0.615, c2 = 0.705, c3 = 0.755, c4 = 0.085.
-IRB2400 = [
-    ((0, 0, 0), (0, 0, 0), (0, 0, 1)),
-    ((0.1, 0, 0.615), (0, 0, 0), (0, 1, 0)),
-    ((0, 0, 0.705), (0, 0, 0), (0, 1, 0)),
-    ((0, 0, 0.135), (0, 0, 0), (1, 0, 0)),
-    ((0.755, 0, 0), (0, 0, 0), (0, 1, 0)),
-    ((0.085, 0, 0), (0, 0, 0), (1, 0, 0)),
-]
-IRB2400_TOOL = ((0, 0, 0), (0, HALF, 0))
+from .chain_urdf import IRB2400_JOINTS, IRB2400_TOOL, chain_urdf
+
+IRB2400 = IRB2400_JOINTS
 # the same arm with axis 6 moved 1 mm off the wrist centre (along y, perpendicular to the axis): not OPW
 IRB2400_OFF = [*IRB2400[:5], ((0.085, 0.001, 0), (0, 0, 0), (1, 0, 0))]
 
@@ -55,31 +46,8 @@ NAMED = {"planar2": "down", "s800": "front-up-noflip", "ur5": "sp-ep-wp", "panda
 
 
 def urdf_text(joints, tool, name: str = "irb2400") -> str:
-    """A URDF of a serial chain base_link -> link_1 .. link_n -> tool0, links without visuals, limits +-pi."""
-
-    def f(v):
-        return " ".join(repr(float(x)) for x in v)
-
-    n = len(joints)
-    parts = ['<?xml version="1.0"?>', f'<robot name="{name}">', '  <link name="base_link"/>']
-    parts += [f'  <link name="link_{i}"/>' for i in range(1, n + 1)] + ['  <link name="tool0"/>']
-    for i, (xyz, rpy, axis) in enumerate(joints, start=1):
-        parent = "base_link" if i == 1 else f"link_{i - 1}"
-        parts += [
-            f'  <joint name="joint_{i}" type="revolute">',
-            f'    <parent link="{parent}"/><child link="link_{i}"/>',
-            f'    <origin xyz="{f(xyz)}" rpy="{f(rpy)}"/><axis xyz="{f(axis)}"/>',
-            f'    <limit lower="{-np.pi!r}" upper="{np.pi!r}" effort="100" velocity="3"/>',
-            "  </joint>",
-        ]
-    parts += [
-        '  <joint name="joint_tool0" type="fixed">',
-        f'    <parent link="link_{n}"/><child link="tool0"/>',
-        f'    <origin xyz="{f(tool[0])}" rpy="{f(tool[1])}"/>',
-        "  </joint>",
-        "</robot>",
-    ]
-    return "\n".join(parts)
+    """A URDF of the chain, links without visuals, limits +-pi."""
+    return chain_urdf(joints, tool, name=name)
 
 
 @pytest.fixture(scope="module")

@@ -13,21 +13,13 @@ import pytest
 import robot_placement as rp
 from robot_placement.ik.opw import OPWParameters, detect_opw, solve_opw
 
+from .chain_urdf import IRB2400_JOINTS, IRB2400_TOOL, chain_urdf
+
 PI = np.pi
 HALF = PI / 2
 
 # ROS-Industrial style arms: (joint origin xyz, origin rpy, axis) for joints 1..6, then the tool origin.
-IRB2400 = (
-    [
-        ((0, 0, 0), (0, 0, 0), (0, 0, 1)),
-        ((0.1, 0, 0.615), (0, 0, 0), (0, 1, 0)),
-        ((0, 0, 0.705), (0, 0, 0), (0, 1, 0)),
-        ((0, 0, 0.135), (0, 0, 0), (1, 0, 0)),
-        ((0.755, 0, 0), (0, 0, 0), (0, 1, 0)),
-        ((0.085, 0, 0), (0, 0, 0), (1, 0, 0)),
-    ],
-    ((0, 0, 0), (0, HALF, 0)),
-)
+IRB2400 = (IRB2400_JOINTS, IRB2400_TOOL)
 KR6_R700 = (
     [
         ((0, 0, 0.4), (0, 0, 0), (0, 0, -1)),
@@ -67,32 +59,8 @@ TX40 = (
 
 
 def urdf_text(joints, tool, types=None) -> str:
-    """A URDF string of a serial chain base_link -> link_1 .. link_n -> tool0 (links without visuals)."""
-    n = len(joints)
-    types = types or ["revolute"] * n
-
-    def f(v):
-        return " ".join(repr(float(x)) for x in v)
-
-    parts = ['<?xml version="1.0"?>', '<robot name="arm">', '  <link name="base_link"/>']
-    parts += [f'  <link name="link_{i}"/>' for i in range(1, n + 1)] + ['  <link name="tool0"/>']
-    for i, ((xyz, rpy, axis), kind) in enumerate(zip(joints, types, strict=True), start=1):
-        parent = "base_link" if i == 1 else f"link_{i - 1}"
-        parts += [
-            f'  <joint name="joint_{i}" type="{kind}">',
-            f'    <parent link="{parent}"/><child link="link_{i}"/>',
-            f'    <origin xyz="{f(xyz)}" rpy="{f(rpy)}"/><axis xyz="{f(axis)}"/>',
-            '    <limit lower="-3.14159" upper="3.14159" effort="100" velocity="3"/>',
-            "  </joint>",
-        ]
-    parts += [
-        '  <joint name="joint_tool0" type="fixed">',
-        f'    <parent link="link_{n}"/><child link="tool0"/>',
-        f'    <origin xyz="{f(tool[0])}" rpy="{f(tool[1])}"/>',
-        "  </joint>",
-        "</robot>",
-    ]
-    return "\n".join(parts)
+    """A URDF string of the chain (links without visuals), joint limits +-3.14159 rad."""
+    return chain_urdf(joints, tool, types=types, limit=3.14159)
 
 
 def load_urdf(path, joints, tool, types=None, tip="tool0"):
