@@ -14,6 +14,15 @@ from .poses import BASE_DOFS, dof_unit, dof_unit_name
 UNREACHABLE_COLOR = "#5a0000"
 
 
+def _figure(ax, figsize: tuple[float, float]):
+    """(figure, axes): a new figure of ``figsize`` inches when ax is None, else ax's own."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        return plt.subplots(figsize=figsize)
+    return ax.figure, ax
+
+
 def plot_time_map(tmap: TimeMap, result=None, ax=None, levels: int = 30):
     """Filled contours of a :class:`TimeMap`, with an optimization's iterates on top.
 
@@ -26,12 +35,8 @@ def plot_time_map(tmap: TimeMap, result=None, ax=None, levels: int = 30):
     Returns:
         the matplotlib figure.
     """
-    import matplotlib.pyplot as plt
 
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(6, 5))
-    else:
-        fig = ax.figure
+    fig, ax = _figure(ax, (6, 5))
     a, b = tmap.axes
     U, V = np.meshgrid(tmap.u / dof_unit(a), tmap.v / dof_unit(b))
     ax.set_facecolor(UNREACHABLE_COLOR)
@@ -55,12 +60,8 @@ def plot_time_map(tmap: TimeMap, result=None, ax=None, levels: int = 30):
 
 def plot_convergence(*results, ax=None):
     """Task time against iterate number for one or more optimizations; returns the figure."""
-    import matplotlib.pyplot as plt
 
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(6, 4))
-    else:
-        fig = ax.figure
+    fig, ax = _figure(ax, (6, 4))
     for r in results:
         ax.plot(np.arange(len(r.history_times)), r.history_times, "o-", ms=3, label=r.method)
     ax.set_xlabel("iterate")
@@ -105,10 +106,7 @@ def plot_limiting_joint_map(task, tmap: TimeMap, result=None, ax=None):
     import matplotlib.pyplot as plt
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(6, 5))
-    else:
-        fig = ax.figure
+    fig, ax = _figure(ax, (6, 5))
     a, b = tmap.axes
     joints = limiting_joint_grid(task, tmap)
     nj = task.robot.nv
@@ -144,16 +142,12 @@ def plot_joint_times(initial, optimal, ax=None):
     Returns:
         the matplotlib figure.
     """
-    import matplotlib.pyplot as plt
 
     evs = [(e, label, c) for e, label, c in ((initial, "initial", "tab:blue"), (optimal, "optimal", "tab:orange"))
            if e is not None]  # fmt: skip
     nv = optimal.q.shape[1]
     n_moves = len(optimal.moves)
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(min(max(6.0, 1.1 * nv * n_moves), 12.0), 4))  # readable at report width
-    else:
-        fig = ax.figure
+    fig, ax = _figure(ax, (min(max(6.0, 1.1 * nv * n_moves), 12.0), 4))  # readable at report width
     width = 0.8 / len(evs)
     ticks, labels = [], []
     for j in range(n_moves):

@@ -387,26 +387,14 @@ def solve_branches(
 
 def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``A B`` for 3x3 matrices (3, 3, ...) in Eigen's order."""
-    t0 = A[:, 0, None] * B[None, 0]
-    t1 = A[:, 1, None] * B[None, 1]
-    t2 = A[:, 2, None] * B[None, 2]
-    out = np.empty(np.broadcast_shapes(t0.shape, t1.shape, t2.shape))
-    np.add(t0[:2], t1[:2], out=out[:2])
-    out[:2] += t2[:2]
-    np.add(t1[2], t2[2], out=out[2])
-    out[2] += t0[2]
-    return out
+    t = [A[:, k, None] * B[None, k] for k in range(3)]
+    return _sum3(t, np.empty(np.broadcast_shapes(*(x.shape for x in t))))
 
 
 def _mv(A: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``A v`` for a 3x3 matrix (3, 3, ...) and a vector (3, ...) in Eigen's order."""
-    t0, t1, t2 = A[:, 0] * v[0], A[:, 1] * v[1], A[:, 2] * v[2]
-    out = np.empty(np.broadcast_shapes(t0.shape, t1.shape, t2.shape))
-    np.add(t0[:2], t1[:2], out=out[:2])
-    out[:2] += t2[:2]
-    np.add(t1[2], t2[2], out=out[2])
-    out[2] += t0[2]
-    return out
+    t = [A[:, k] * v[k] for k in range(3)]
+    return _sum3(t, np.empty(np.broadcast_shapes(*(x.shape for x in t))))
 
 
 def _mtm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
