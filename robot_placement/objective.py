@@ -270,18 +270,22 @@ class Evaluator:
         path, total = select_wraps(task.time_model, task.cycle, [robot.to_controller(x) for x in cands])
         return total, np.array([x[i] for x, i in zip(cands, path, strict=True)])
 
-    def _settle(self, q: np.ndarray, c: Candidates, m: int, allowed, label: int | None, targets):
+    def _settle(self, q: np.ndarray, flagged: np.ndarray, c: Candidates, m: int, allowed, label: int | None, targets):
         """At a singular pose the IK's solution is one of a continuum: take the one next to its neighbours.
 
         The damped IK started from a neighbouring pose's solution ends on a
         point of the singular set near it; those solutions join the pose's
         candidates and the dynamic programme chooses again, for the least time.
 
+        Args:
+            q: the configurations chosen at base m, shape (N, nv).
+            flagged: which of them are singular, shape (N,).
+
         Returns:
             (time [s], q (N, nv), singular (N,)) for base m; a pose singular before settling stays flagged.
         """
         robot, task = self.task.robot, self.task
-        singular = np.nonzero(self._singular(q[None])[0])[0]
+        singular = np.nonzero(flagged)[0]
         neighbours = {k: set() for k in singular}
         for i, j in task.moves:
             if i in neighbours:
@@ -298,8 +302,6 @@ class Evaluator:
         # a pose stays flagged: the settled solution lies within the IK's tolerance of the
         # singular set (at full stretch that is |q2| ~ 1e-5 rad, manipulability above the test),
         # and the gradient there is not meaningful either
-        flagged = np.zeros(len(task.poses), dtype=bool)
-        flagged[singular] = True
         return total, q, self._singular(q[None])[0] | flagged
 
     def _option(self, c: Candidates, sols: IKSolutions, label: int | None, R, p) -> _Option:
@@ -317,7 +319,6 @@ class Evaluator:
             inexact = np.any(count > 1, axis=1)  # two solutions on one branch (at a singularity)
         sel = along_path(c, task.time_model, task.moves, slots)
         time, q = sel.time.copy(), sel.q
-        pose_labels = np.take_along_axis(labels, slots[:, :, None], axis=2)[:, :, 0]
         reach = np.all(allowed.any(axis=2), axis=1)
         redo = reach & (inexact | ~sel.exact)
         for m in np.nonzero(redo)[0]:
@@ -335,11 +336,17 @@ class Evaluator:
         singular[~np.isfinite(time)] = False
         suspect &= np.isfinite(time)
         singular[suspect] = False
-        for m in np.nonzero(singular.any(axis=1))[0]:
+        settled = singular.any(axis=1)
+        for m in np.nonzero(settled)[0]:
             targets = [pin.SE3(R[m, k], p[m, k]) for k in range(N)]
-            time[m], q[m], singular[m] = self._settle(q[m], c, m, allowed[m], label, targets)
-        if label is None or redo.any() or singular.any():
-            pose_labels = self.task.robot.branch_index(q) if label is None else np.full((M, N), label)
+            time[m], q[m], singular[m] = self._settle(q[m], singular[m], c, m, allowed[m], label, targets)
+        if label is not None:
+            pose_labels = np.full((M, N), label)
+        else:  # each pose's slot, except where the fallback or the settling chose other solutions
+            pose_labels = np.take_along_axis(labels, slots[:, :, None], axis=2)[:, :, 0]
+            again = redo | settled
+            if again.any():
+                pose_labels[again] = self.task.robot.branch_index(q[again])
         return _Option(time, q, pose_labels, singular, suspect)
 
     def _check(self, q: np.ndarray, label: int | None, R, p) -> tuple[np.ndarray, np.ndarray]:
