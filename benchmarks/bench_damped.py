@@ -1,18 +1,19 @@
-"""Benchmark: time maps on the damped IK, the batched solver against the scalar loop, as cells/s and their ratio.
+"""Benchmark: time maps on the damped IK, the compiled many-target solver against the Pinocchio loop.
 
-Run ``python benchmarks/bench_damped.py`` (about a minute on 2 cores). In one process, for each task:
+Run ``python benchmarks/bench_damped.py`` (about half a minute on 2 cores; the first run also compiles the
+LM, about 10 s, cached on disk afterwards). In one process, on the Franka panda (7 joints, redundant, one
+branch: its own solver is the damped IK), a 21 x 21 map:
 
 * ``batched``: ``rp.time_map`` as it runs now (``DampedSolver.solve_many`` ->
-  ``robot_placement.ik.damped.solve_branches_many``);
-* ``scalar``: the same map with ``DampedSolver`` patched back to one :func:`solve_branches` per target and
-  per-base calls (the damped path before the batched solver).
+  ``robot_placement.ik.damped.solve_branches_many``, the compiled LM of ``robot_placement/ik/lm_kernel.py``);
+* ``scalar``: the same map with ``DampedSolver`` patched back to one Pinocchio :func:`solve_branches` per
+  target and per-base calls (the damped path before the batched solver).
 
-Tasks: the Franka panda (7 joints, redundant, one branch; its own solver is the damped IK) on a 21 x 21 map,
-and the paper's S-800 task forced to the damped path (``ik="damped"``; a 6-joint arm with 8 branches, whose
-evaluation keeps per-base calls with warm starts, so the batched solver sees the two poses of one base at a
-time and hands them to the scalar loop). Each map is timed ``REPEAT`` times, alternating, and the best is
-kept (wall clock and CPU time of this process; other load on the machine inflates the wall clock). The maps
-of the two paths are checked to be identical.
+Each map is timed ``REPEAT`` times, alternating, and the best is kept (wall clock and CPU time of this
+process; other load on the machine inflates the wall clock). The two maps must reach the same cells with the
+same times to rounding (the compiled LM solves its damped system by Cholesky, Pinocchio's path by LU).
+Arms with several branches keep the per-base Pinocchio search with warm starts (``ik="damped"`` on the S-800),
+so they are not compared here.
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ import numpy as np
 import robot_placement as rp
 from robot_placement.ik import DampedSolver, solve_branches
 from robot_placement.ik import _beyond_reach as beyond_reach
-from robot_placement.paper import task_path
 
 REPEAT = 3
 
@@ -73,7 +73,10 @@ def compare(label: str, task, n: int, ik: str | None = None) -> float:
             else:
                 maps[path], wall, cpu = timed_map(task, n, ik)
             best[path] = [min(best[path][0], wall), min(best[path][1], cpu)]
-    same = np.array_equal(maps["batched"].times, maps["scalar"].times)
+    a, b = maps["batched"].times, maps["scalar"].times
+    same_reach = np.array_equal(np.isfinite(a), np.isfinite(b))
+    both = np.isfinite(a) & np.isfinite(b)
+    dt = float(np.max(np.abs(a[both] - b[both]), initial=0.0))
     cells = n * n
     print(f"{label}: {n} x {n} map, {np.isfinite(maps['batched'].times).mean():.0%} of the cells reachable")
     for path in ("scalar", "batched"):
@@ -81,7 +84,10 @@ def compare(label: str, task, n: int, ik: str | None = None) -> float:
         print(f"  {path:8s} {cells / wall:8.0f} cells/s wall   {cells / cpu:8.0f} cells/s CPU")
     ratio_wall = best["scalar"][0] / best["batched"][0]
     ratio_cpu = best["scalar"][1] / best["batched"][1]
-    print(f"  ratio    {ratio_wall:8.2f} x wall      {ratio_cpu:8.2f} x CPU    maps identical: {same}")
+    print(
+        f"  ratio    {ratio_wall:8.2f} x wall      {ratio_cpu:8.2f} x CPU    "
+        f"same reachable cells: {same_reach}, max |dt| {dt:.1e} s"
+    )
     return ratio_wall
 
 
@@ -98,7 +104,6 @@ def panda_task():
 
 def main() -> None:
     compare("panda (damped IK, batched evaluation)", panda_task(), 21)
-    compare("S-800 paper task, ik='damped' (per-base evaluation)", rp.load_task(task_path("s800_paper")), 11, "damped")
 
 
 if __name__ == "__main__":

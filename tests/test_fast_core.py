@@ -591,20 +591,34 @@ def test_chain_kinematics_match_pinocchio(robots, name):
 
 @pytest.fixture
 def ik_calls(monkeypatch):
-    """Counts damped IK searches (solve_branches) and runs (solve_ik), with the targets' distances from joint 1."""
+    """Counts damped IK searches and runs (Pinocchio and compiled), with the targets' distances from joint 1."""
     calls = {"branches": [], "runs": []}
     search, run = rp_ik.solve_branches, rp_damped.solve_ik
+    search_many, run_many = rp_ik.solve_branches_many, rp_damped.solve_ik_many
+
+    def distance(robot, p):
+        return float(np.linalg.norm(p - robot.model.jointPlacements[1].translation))
 
     def counting_search(robot, target, *args, **kwargs):
-        calls["branches"].append(float(np.linalg.norm(target.translation - robot.model.jointPlacements[1].translation)))
+        calls["branches"].append(distance(robot, target.translation))
         return search(robot, target, *args, **kwargs)
 
     def counting_run(robot, target, *args, **kwargs):
-        calls["runs"].append(float(np.linalg.norm(target.translation - robot.model.jointPlacements[1].translation)))
+        calls["runs"].append(distance(robot, target.translation))
         return run(robot, target, *args, **kwargs)
+
+    def counting_search_many(robot, R, p, *args, **kwargs):
+        calls["branches"].extend(distance(robot, x) for x in p)
+        return search_many(robot, R, p, *args, **kwargs)
+
+    def counting_run_many(robot, R, p, *args, **kwargs):
+        calls["runs"].extend(distance(robot, x) for x in p)
+        return run_many(robot, R, p, *args, **kwargs)
 
     monkeypatch.setattr(rp_ik, "solve_branches", counting_search)
     monkeypatch.setattr(rp_damped, "solve_ik", counting_run)
+    monkeypatch.setattr(rp_ik, "solve_branches_many", counting_search_many)
+    monkeypatch.setattr(rp_damped, "solve_ik_many", counting_run_many)
     return calls
 
 

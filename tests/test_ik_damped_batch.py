@@ -1,9 +1,12 @@
-"""The batched damped IK against the scalar one (Pinocchio) and against Pinocchio's SE(3) log.
+"""The compiled damped IK (``robot_placement.ik.lm_kernel``, numba) against the Pinocchio one.
 
-The batched solver (``robot_placement.ik.damped.solve_branches_many``, used by ``DampedSolver``) repeats the
-scalar iteration operation for operation, so the comparisons below are exact where the design makes them so
-(kinematics, runs, searches, evaluations) and to 1e-12 against Pinocchio's ``log6`` / ``Jlog6``; the
-figures are printed (``pytest -s``).
+The compiled LM repeats the iteration of ``damped.solve_ik`` (Pinocchio's kinematics, ``log6``, ``Jlog6``)
+with a Cholesky-type solve of the damped system instead of LAPACK's LU, so the comparisons are to rounding:
+the residual and its Jacobian to 1e-12, runs with the same flags and iteration counts, searches with the
+same branches and solutions (modulo 2 pi for the non-redundant arms, whose searches may converge on another
+representation). A target's solution does not depend on the other targets of a call (bitwise), and
+``evaluate_many`` equals ``evaluate`` on the panda (bitwise: both take the compiled path).
+The figures are printed (``pytest -s``).
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import pinocchio as pin
 import pytest
 
 import robot_placement as rp
-from robot_placement.ik import DampedSolver, damped
+from robot_placement.ik import damped, lm_kernel
 from robot_placement.poses import pose_from_vector
 
 
@@ -50,37 +53,80 @@ def targets_of(robot, U):
     return f.tip_R, f.tip_p
 
 
+def residual_tolerance(r_ref: np.ndarray) -> float:
+    """1e-12, widened by 1 / sin(theta) near a rotation error of pi, where log3 amplifies rounding (d theta / d cos)."""
+    theta = np.linalg.norm(r_ref[3:]) if len(r_ref) == 6 else 0.0
+    return 1e-12 / max(abs(np.sin(theta)), 1e-2) if theta > np.pi / 2 else 1e-12
+
+
 def test_log6_and_jlog6_match_pinocchio():
     R, p = random_poses(np.random.default_rng(0), 3500)
-    v = damped.log6_batch(R, p)
-    J = damped.jlog6_batch(R, p)
+    v, J = lm_kernel.log6_and_jlog6(R, p)
     v_ref = np.array([pin.log6(pin.SE3(Ri, pi)).vector for Ri, pi in zip(R, p, strict=True)])
     J_ref = np.array([pin.Jlog6(pin.SE3(Ri, pi)) for Ri, pi in zip(R, p, strict=True)])
     ev, eJ = np.abs(v - v_ref).max(), np.abs(J - J_ref).max()
-    exact = np.mean(np.all(v == v_ref, axis=1) & np.all(J == J_ref, axis=(1, 2)))
-    print(f"\n[log6/Jlog6] poses={len(p)} max |dlog6|={ev:.1e} max |dJlog6|={eJ:.1e} bitwise equal: {exact:.1%}")
+    print(f"\n[log6/Jlog6] poses={len(p)} max |dlog6|={ev:.1e} max |dJlog6|={eJ:.1e}")
     assert ev <= 1e-12 and eJ <= 1e-12
-    # batch shapes pass through
-    assert damped.log6_batch(R[:6].reshape(2, 3, 3, 3), p[:6].reshape(2, 3, 3)).shape == (2, 3, 6)
-    assert damped.jlog6_batch(R[:6].reshape(3, 2, 3, 3), p[:6].reshape(3, 2, 3)).shape == (3, 2, 6, 6)
 
 
 @pytest.mark.parametrize("name", ["panda", "s800", "ur5", "planar2"])
-def test_batched_residual_is_the_scalar_one(name):
-    """Kinematics, log6 and Jlog6 in Pinocchio's operation order: the residual and its Jacobian bitwise."""
+def test_compiled_residual_is_pinocchios(name):
     robot = rp.load_robot(name)
     rng = np.random.default_rng(1)
     U = in_limit_configurations(robot, rng, 300)
     near = U + rng.standard_normal(U.shape) * 10 ** rng.uniform(-9, -1, (len(U), 1))  # small and large errors
     R, p = targets_of(robot, near)
-    r, J = damped.batch_residual(robot, U, R, p)
-    exact = 0
+    r, J = damped.residual_many(robot, U, R, p)
+    err = 0.0
     for i in range(len(U)):
         r_ref, J_ref, _ = damped.residual(robot, U[i], pin.SE3(R[i], p[i]))
-        assert np.abs(r[i] - r_ref).max() <= 1e-12 and np.abs(J[i] - J_ref).max() <= 1e-12
-        exact += np.array_equal(r[i], r_ref) and np.array_equal(J[i], J_ref)
-    print(f"\n[residual {name}] bitwise equal {exact}/{len(U)}")
-    assert exact == len(U)
+        e = max(np.abs(r[i] - r_ref).max(), np.abs(J[i] - J_ref).max())
+        assert e <= residual_tolerance(r_ref), i
+        err = max(err, e)
+    print(f"\n[residual {name}] max difference {err:.1e}")
+
+
+@pytest.mark.parametrize(
+    ("kinds", "planar"), [(("RX", "PY", "RU", "PZ", "RY", "PU", "RZ"), False), (("PX", "RY", "RU"), True)]
+)
+def test_compiled_residual_of_every_joint_kind(kinds, planar):
+    rng = np.random.default_rng(6)
+    robot = synthetic_robot(kinds, rng, planar)
+    U, T = rng.uniform(-2, 2, (100, robot.nv)), rng.uniform(-2, 2, (100, robot.nv))
+    R, p = targets_of(robot, T)
+    r, J = damped.residual_many(robot, U, R, p)
+    for i in range(len(U)):
+        r_ref, J_ref, _ = damped.residual(robot, U[i], pin.SE3(R[i], p[i]))
+        tol = residual_tolerance(r_ref)
+        assert np.abs(r[i] - r_ref).max() <= tol and np.abs(J[i] - J_ref).max() <= tol, i
+    assert_runs_agree(robot, R[:40], p[:40], U[:40], min_converged=1)
+
+
+def assert_runs_agree(robot, R, p, U0, min_converged):
+    """solve_ik_many against solve_ik run by run: flags and iterations equal, solutions to 1e-9 rad."""
+    runs = damped.solve_ik_many(robot, R, p, U0)
+    du = 0.0
+    for i in range(len(p)):
+        a = damped.solve_ik(robot, pin.SE3(R[i], p[i]), U0[i])
+        assert a.converged == runs.converged[i] and a.iterations == runs.iterations[i], i
+        if a.converged:
+            du = max(du, np.abs(a.u - runs.u[i]).max())
+            assert runs.position_error[i] <= damped.POSITION_TOL and runs.rotation_error[i] <= damped.ROTATION_TOL
+    assert du <= 1e-9
+    assert runs.converged.sum() >= min_converged
+    return runs, du
+
+
+@pytest.mark.parametrize("name", ["panda", "s800", "planar2"])
+def test_compiled_runs_are_the_pinocchio_runs(name):
+    robot = rp.load_robot(name)
+    rng = np.random.default_rng(2)
+    R, p = targets_of(robot, in_limit_configurations(robot, rng, 150))
+    U0 = in_limit_configurations(robot, rng, 150)
+    runs, du = assert_runs_agree(robot, R, p, U0, min_converged=30)
+    print(
+        f"\n[runs {name}] {len(p)} runs, same flags and iterations, {runs.converged.sum()} converged, max |du| {du:.1e}"
+    )
 
 
 def synthetic_robot(kinds, rng, planar=False):
@@ -105,38 +151,6 @@ def synthetic_robot(kinds, rng, planar=False):
     return Robot("synthetic", model, "tip", task_space="planar" if planar else "pose", branch_tests=())
 
 
-@pytest.mark.parametrize(
-    ("kinds", "planar"), [(("RX", "PY", "RU", "PZ", "RY", "PU", "RZ"), False), (("PX", "RY", "RU"), True)]
-)
-def test_batched_residual_of_every_joint_kind(kinds, planar):
-    rng = np.random.default_rng(6)
-    robot = synthetic_robot(kinds, rng, planar)
-    U, T = rng.uniform(-2, 2, (100, robot.nv)), rng.uniform(-2, 2, (100, robot.nv))
-    R, p = targets_of(robot, T)
-    r, J = damped.batch_residual(robot, U, R, p)
-    for i in range(len(U)):
-        r_ref, J_ref, _ = damped.residual(robot, U[i], pin.SE3(R[i], p[i]))
-        assert np.array_equal(r[i], r_ref) and np.array_equal(J[i], J_ref), i
-    runs = damped.solve_ik_many(robot, R[:40], p[:40], U[:40])
-    for i, b in enumerate(runs):
-        assert np.array_equal(b.u, damped.solve_ik(robot, pin.SE3(R[i], p[i]), U[i]).u)
-
-
-@pytest.mark.parametrize("name", ["panda", "s800", "planar2"])
-def test_batched_runs_are_the_scalar_runs(name):
-    """solve_ik_many: every LM run's iterate, flag, errors and iteration count bitwise those of solve_ik."""
-    robot = rp.load_robot(name)
-    rng = np.random.default_rng(2)
-    R, p = targets_of(robot, in_limit_configurations(robot, rng, 150))
-    U0 = in_limit_configurations(robot, rng, 150)
-    batch = damped.solve_ik_many(robot, R, p, U0)
-    for i, b in enumerate(batch):
-        a = damped.solve_ik(robot, pin.SE3(R[i], p[i]), U0[i])
-        assert np.array_equal(a.u, b.u) and a.converged == b.converged and a.iterations == b.iterations
-        assert a.position_error == b.position_error and a.rotation_error == b.rotation_error
-    print(f"\n[runs {name}] {len(batch)} runs bitwise equal, {sum(b.converged for b in batch)} converged")
-
-
 def unreachable_targets(robot, rng, n):
     """Poses inside the reach sphere that the arm cannot take: 1.0 to 1.25 times its farthest sampled tip."""
     R, p = targets_of(robot, in_limit_configurations(robot, rng, 2000))
@@ -147,61 +161,63 @@ def unreachable_targets(robot, rng, n):
     return R[k], o1 + (p[k] - o1) * scale[:, None]
 
 
-def compare(robot, solver, R, p, warm=None, wanted=None):
-    """DampedSolver.solve_many against solve_branches target by target; returns (targets solved, solutions)."""
-    sols = solver.solve_many(R, p, warm=warm, wanted=wanted)
-    names = robot.branch_names
-    solved = found = 0
+def assert_searches_agree(robot, R, p, warm=None, wanted=None, allowed_misses=0):
+    """solve_branches_many against solve_branches target by target; returns (targets solved, max |du|, differing).
+
+    A target agrees when both find the same branches with the same solutions (1e-9 rad; modulo 2 pi: a
+    non-redundant arm's search may end on another representation of a solution). One that does not is a run
+    on the edge of converging that ended the other way after a rounding-level difference, after which the
+    search goes on from other seeds.
+    """
+    many = damped.solve_branches_many(robot, R, p, warm, wanted)
+    solved, du, differ = 0, 0.0, 0
     for i in range(len(p)):
-        ref = rp.ik.solve_branches(robot, pin.SE3(R[i], p[i]), None if warm is None else warm[i], wanted)
-        got = {names[s]: sols.u[i, s] for s in np.nonzero(sols.valid[i])[0]}
-        if np.linalg.norm(p[i] - robot.chain.place_p[0]) > robot.chain.reach * (1 + 1e-9):
-            ref = {}  # the cheap rejection (the scalar search would find nothing either)
-        assert set(got) == set(ref), (i, sorted(got), sorted(ref))
-        for b, u in ref.items():
-            assert np.array_equal(got[b], u), (i, b, np.abs(got[b] - u).max())
+        ref = damped.solve_branches(robot, pin.SE3(R[i], p[i]), None if warm is None else warm[i], wanted)
+        d = [many[i][b] - u for b, u in ref.items() if b in many[i]]
+        d = [np.where(robot.revolute, np.angle(np.exp(1j * x)), x) for x in d]
+        e = max((float(np.abs(x).max()) for x in d), default=0.0)
+        if set(ref) != set(many[i]) or e > 1e-9:
+            differ += 1
+            continue
+        du = max(du, e)
         solved += bool(ref)
-        found += len(ref)
-    return solved, found
+    assert differ <= allowed_misses, differ
+    return solved, du, differ
 
 
-def test_panda_batch_equals_scalar():
+def test_panda_compiled_search_is_the_pinocchio_search():
     robot = rp.load_robot("panda")
     rng = np.random.default_rng(3)
     R1, p1 = targets_of(robot, in_limit_configurations(robot, rng, 300))
     R2, p2 = unreachable_targets(robot, rng, 40)
     R, p = np.concatenate([R1, R2]), np.concatenate([p1, p2])
-    solved, _ = compare(robot, robot.ik, R, p)
-    print(f"\n[panda] targets={len(p)} solved={solved}: same branches, joint values bitwise equal")
-    assert solved >= 200  # the six seeds reach most of them (250 of these 300), the same ones in both paths
+    # a run on the edge of converging may end the other way after a rounding-level difference: 1 in 100
+    solved, du, differ = assert_searches_agree(robot, R, p, allowed_misses=len(p) // 100)
+    print(f"\n[panda] targets={len(p)} solved={solved} max |du|={du:.1e}, searches that differ: {differ}")
+    assert solved >= 200  # the six seeds reach most of them (250 of these 300)
 
 
 @pytest.mark.parametrize("name", ["s800", "ur5", "planar2"])
-def test_forced_damped_batch_equals_scalar(name):
+def test_compiled_search_of_branched_arms(name):
     """Every branch cold; then one branch with warm starts from the neighbouring target (the per-base calls)."""
     robot = rp.load_robot(name)
-    solver = DampedSolver(robot)
     rng = np.random.default_rng(4)
     n = {"s800": 60, "ur5": 40, "planar2": 200}[name]
     U = in_limit_configurations(robot, rng, n)
     R, p = targets_of(robot, U)
     R2, p2 = unreachable_targets(robot, rng, 10)
-    solved, found = compare(robot, solver, np.concatenate([R, R2]), np.concatenate([p, p2]))
+    solved, du, _ = assert_searches_agree(robot, np.concatenate([R, R2]), np.concatenate([p, p2]))
     branch = robot.branch_of(U[0])
     moved = targets_of(robot, U + rng.standard_normal(U.shape) * 1e-3)  # each target moved a little
-    solved_w, _ = compare(robot, solver, *moved, warm=solutions_by_branch(robot, solver, R, p), wanted=(branch,))
-    print(f"\n[{name} damped] all branches: {solved} targets, {found} solutions; one branch warm: {solved_w}")
+    found = damped.solve_branches_many(robot, R, p)
+    warm = [dict(f) for f in found]
+    solved_w, du_w, _ = assert_searches_agree(robot, *moved, warm=warm, wanted=(branch,))
+    print(f"\n[{name} compiled] all branches: {solved} targets (|du| {du:.1e}); one branch warm: {solved_w}")
     assert solved >= 0.9 * n
 
 
-def solutions_by_branch(robot, solver, R, p):
-    """Per target, branch name -> solution (the warm starts of the next base's search)."""
-    sols = solver.solve_many(R, p)
-    return [{robot.branch_names[s]: sols.u[i, s] for s in np.nonzero(sols.valid[i])[0]} for i in range(len(p))]
-
-
 def test_a_target_alone_is_solved_as_in_a_batch():
-    """The batched driver (numpy pool only, no scalar tail) gives a target the same solutions in any company."""
+    """A target's runs do not depend on the other targets of the call: alone = in a batch = shuffled, bitwise."""
     robot = rp.load_robot("panda")
     rng = np.random.default_rng(5)
     R1, p1 = targets_of(robot, in_limit_configurations(robot, rng, 180))
@@ -209,9 +225,9 @@ def test_a_target_alone_is_solved_as_in_a_batch():
     R, p = np.concatenate([R1, R2]), np.concatenate([p1, p2])
     batch = damped.solve_branches_many(robot, R, p)
     order = rng.permutation(len(p))
-    shuffled = damped.solve_branches_many(robot, R[order], p[order], speculation=3, scalar_below=1)
+    shuffled = damped.solve_branches_many(robot, R[order], p[order])
     for i in range(0, len(p), 7):
-        alone = damped.solve_branches_many(robot, R[i : i + 1], p[i : i + 1], scalar_below=0)[0]
+        alone = damped.solve_branches_many(robot, R[i : i + 1], p[i : i + 1])[0]
         other = shuffled[int(np.nonzero(order == i)[0][0])]
         for res in (alone, other):
             assert set(res) == set(batch[i]) and all(np.array_equal(res[b], batch[i][b]) for b in res)

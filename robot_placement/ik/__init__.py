@@ -26,7 +26,6 @@ import numpy as np
 from .damped import (
     POSITION_TOL,
     ROTATION_TOL,
-    SCALAR_BELOW,
     IKResult,
     flip_seeds,
     pose_errors,
@@ -97,13 +96,14 @@ class IKSolver:
 
 
 class DampedSolver(IKSolver):
-    """The damped least-squares IK: :func:`.damped.solve_branches` for many targets at once.
+    """The damped least-squares IK: :func:`.damped.solve_branches` for many targets.
 
     Slot s holds the solution of branch ``robot.branch_names[s]``. A target farther from
-    joint 1 than the arm's reach is rejected without any IK. The others are solved together
-    (:func:`.damped.solve_branches_many`, bitwise the scalar search target by target, so a
-    target's solutions do not depend on the other targets of the call); a call with fewer
-    than ``SCALAR_BELOW`` of them runs the scalar search.
+    joint 1 than the arm's reach is rejected without any IK. A redundant one-branch arm
+    (:attr:`batched`) has all its targets solved together by the compiled LM
+    (:func:`.damped.solve_branches_many`), whatever their number, so that a target's
+    solution never depends on the call; other arms run the Pinocchio search target by
+    target, with the warm starts of the per-base calls.
     """
 
     name = "damped"
@@ -130,13 +130,13 @@ class DampedSolver(IKSolver):
         u = np.zeros((n, S, robot.nv))
         valid = np.zeros((n, S), dtype=bool)
         near = np.nonzero(~_beyond_reach(robot, p))[0]
-        if len(near) < SCALAR_BELOW:
+        if self.batched:
+            w = None if warm is None else [warm[i] for i in near]
+            found = solve_branches_many(robot, R[near], p[near], w, wanted)
+        else:
             found = [
                 solve_branches(robot, pin.SE3(R[i], p[i]), None if warm is None else warm[i], wanted) for i in near
             ]
-        else:
-            w = None if warm is None else [warm[i] for i in near]
-            found = solve_branches_many(robot, R[near], p[near], w, wanted)
         for i, sols in zip(near.tolist(), found, strict=True):
             for b, sol in sols.items():
                 s = names.index(b)
