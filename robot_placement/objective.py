@@ -31,11 +31,28 @@ from .ik import POSITION_TOL, ROTATION_TOL, IKSolutions, manipulability, solve_i
 from .poses import pose_from_vector, vector_from_pose
 from .sensitivity import joint_sensitivity, move_time_gradient
 from .task import Task, check_planar_base
-from .wraps import Candidates, along_path, best_slots, candidates, lanes_of, select_wraps
+from .wraps import (
+    Candidates,
+    all_short,
+    along_path,
+    any_short,
+    argmax_short,
+    at_slots,
+    best_slots,
+    candidates,
+    lanes_of,
+    reduce_short,
+    select_wraps,
+    to_controller,
+)
 
 MIXED = "mixed"  # branch option: each pose on whichever branch makes the task fastest
 MIXED_NOTE_GAIN = 1e-3  # auto notes a mixed solution faster by more than this fraction
-CHUNK = 2048  # bases per batch (bounds the memory of the mixed-branch Viterbi)
+CHUNK = 2048  # bases per batch, at least (bounds the memory of the mixed-branch Viterbi)
+# a small task (few poses, branches and joints) takes bigger batches, up to this many joint values
+# per pose and branch searched: numpy's cost per call is spread over more bases while the arrays
+# stay cache-sized (a batch of 6-joint arms gets slower beyond CHUNK bases)
+BATCH_VALUES = 16384
 
 
 @dataclass(frozen=True)
@@ -151,27 +168,81 @@ class _Option:
     suspect: np.ndarray  # (M,) bool: unchecked solutions that need the checked path
 
 
-def base_rotations(X: np.ndarray) -> np.ndarray:
-    """R = Rz(r) Ry(p) Rx(w) of base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6) -> (M, 3, 3)."""
+_OPTION_FIELDS = ("time", "q", "labels", "singular", "suspect")
+
+
+def _rotation_entries(X: np.ndarray) -> list[list[np.ndarray]]:
+    """The entries ``E[i][j]`` [shape (M,)] of R = Rz(r) Ry(p) Rx(w) of base vectors X (x, y, z, w, p, r) [m, rad]."""
     cw, sw = np.cos(X[:, 3]), np.sin(X[:, 3])
     cp, sp = np.cos(X[:, 4]), np.sin(X[:, 4])
     cr, sr = np.cos(X[:, 5]), np.sin(X[:, 5])
+    return [
+        [cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw],
+        [sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw],
+        [-sp, cp * sw, cp * cw],
+    ]
+
+
+def base_rotations(X: np.ndarray) -> np.ndarray:
+    """R = Rz(r) Ry(p) Rx(w) of base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6) -> (M, 3, 3)."""
+    E = _rotation_entries(X)
     R = np.empty((len(X), 3, 3))
-    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw
-    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw
-    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -sp, cp * sw, cp * cw
+    for i in range(3):
+        for j in range(3):
+            R[:, i, j] = E[i][j]
     return R
 
 
 def targets_in_base(task: Task, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 4-5 for M bases: ``bT = (wT_b)^-1 wT`` of every pose, rotations (M, N, 3, 3), positions (M, N, 3) [m]."""
-    Rb = base_rotations(X)
+    M, N = len(X), len(task.poses)
+    E = _rotation_entries(X)
     Rw = np.array([P.rotation for P in task.poses])
     pw = np.array([P.translation for P in task.poses])
-    RbT = np.swapaxes(Rb, 1, 2)
-    R = RbT[:, None] @ Rw[None]
-    p = np.einsum("mji,mnj->mni", Rb, pw[None] - X[:, None, :3])
+    # Rb^T Rw_n as one (3M, 3) @ (3, 3) product per pose: a stack of 3x3 products costs 5x more
+    RbT = np.empty((3 * M, 3))
+    for i in range(3):
+        for j in range(3):
+            RbT[j::3, i] = E[i][j]
+    R = np.empty((M, N, 3, 3))
+    for n in range(N):
+        R[:, n] = (RbT @ Rw[n]).reshape(M, 3, 3)
+    # p = Rb^T (p_w - x) over (M,) columns, the three terms summed in order (as einsum does,
+    # the same bits; 2x faster than the (M, N, 3) broadcasts)
+    p = np.empty((M, N, 3))
+    x = [X[:, j].copy() for j in range(3)]
+    for n in range(N):
+        d = [pw[n, j] - x[j] for j in range(3)]
+        for i in range(3):
+            p[:, n, i] = (E[0][i] * d[0] + E[1][i] * d[1]) + E[2][i] * d[2]
     return R, p
+
+
+def _choose(arrays: list[np.ndarray], first: np.ndarray) -> np.ndarray:
+    """Per base m, ``arrays[first[m]][m]``, for arrays of one shape (M, ...) (the first one if it is alone)."""
+    out = arrays[0]
+    if len(arrays) > 1:
+        out = out.copy()
+        for b in range(1, len(arrays)):
+            sel = first == b
+            out[sel] = arrays[b][sel]
+    return out
+
+
+def _scatter(o: _Option | None, at: np.ndarray, shape: tuple[int, ...]) -> _Option:
+    """An option of the bases ``at`` (None: there are none) as one of all, unreachable at the others.
+
+    Args:
+        shape: (M, N, S, nv) of all the bases' IK solutions.
+    """
+    M, N, _, nv = shape
+    out = _Option(
+        np.full(M, np.inf), np.zeros((M, N, nv)), np.full((M, N), -1), np.zeros((M, N), bool), np.zeros(M, bool)
+    )
+    if o is not None:
+        for name in _OPTION_FIELDS:
+            getattr(out, name)[at] = getattr(o, name)
+    return out
 
 
 def check_bases(X) -> np.ndarray:
@@ -203,6 +274,7 @@ class Evaluator:
 
     def __init__(self, task: Task, ik: str | None = None):
         self.task = task
+        self._moves = task.moves
         robot = task.robot
         self.solver = solver_named(robot, ik)
         self.lanes = lanes_of(robot)
@@ -311,15 +383,15 @@ class Evaluator:
         labels = sols.branch
         allowed = c.ok if label is None else c.ok & (labels == label)
         if label is None:
-            slots = best_slots(c, task.time_model, task.moves, allowed, labels)
+            slots = best_slots(c, task.time_model, self._moves, allowed, labels)
             inexact = np.zeros(M, dtype=bool)
         else:
-            count = allowed.sum(axis=2)
-            slots = np.argmax(allowed, axis=2)
-            inexact = np.any(count > 1, axis=1)  # two solutions on one branch (at a singularity)
-        sel = along_path(c, task.time_model, task.moves, slots)
+            slots = argmax_short(allowed, 2)
+            # two solutions on one branch (at a singularity)
+            inexact = any_short(allowed.sum(axis=2) > 1, 1) if S > 1 else np.zeros(M, dtype=bool)
+        sel = along_path(c, task.time_model, self._moves, slots)
         time, q = sel.time.copy(), sel.q
-        reach = np.all(allowed.any(axis=2), axis=1)
+        reach = all_short(any_short(allowed, 2), 1)
         redo = reach & (inexact | ~sel.exact)
         for m in np.nonzero(redo)[0]:
             out = self._fallback(c, m, allowed[m])
@@ -327,7 +399,7 @@ class Evaluator:
         time[~reach] = np.inf
         if sols.checked:
             # manipulability does not change with 2-pi wraps: read it from the slots, except where re-chosen
-            singular = np.take_along_axis(sols.manipulability, slots[:, :, None], axis=2)[:, :, 0] < self._w_singular
+            singular = at_slots(sols.manipulability, slots) < self._w_singular
             if redo.any():
                 singular[redo] = self._singular(q[redo])
             suspect = np.zeros(M, dtype=bool)
@@ -336,14 +408,14 @@ class Evaluator:
         singular[~np.isfinite(time)] = False
         suspect &= np.isfinite(time)
         singular[suspect] = False
-        settled = singular.any(axis=1)
+        settled = any_short(singular, 1)
         for m in np.nonzero(settled)[0]:
             targets = [pin.SE3(R[m, k], p[m, k]) for k in range(N)]
             time[m], q[m], singular[m] = self._settle(q[m], singular[m], c, m, allowed[m], label, targets)
         if label is not None:
             pose_labels = np.full((M, N), label)
         else:  # each pose's slot, except where the fallback or the settling chose other solutions
-            pose_labels = np.take_along_axis(labels, slots[:, :, None], axis=2)[:, :, 0]
+            pose_labels = at_slots(labels, slots)
             again = redo | settled
             if again.any():
                 pose_labels[again] = self.task.robot.branch_index(q[again])
@@ -360,10 +432,10 @@ class Evaluator:
         robot = self.task.robot
         f = robot.chain.frames(q)
         singular = manipulability(robot, f) < self._w_singular
-        dp, dR = robot.space.errors(f.tip_R, f.tip_p, R, p)
-        suspect = np.any((dp > POSITION_TOL) | (dR > ROTATION_TOL) | singular, axis=1)
+        dp, dR = robot.space.frame_errors(f, R, p)
+        suspect = any_short((dp > POSITION_TOL) | (dR > ROTATION_TOL) | singular, 1)
         if label is not None and robot.branch_tests:
-            suspect |= np.any(robot.branch_index(q, f) != label, axis=1)
+            suspect |= any_short(robot.branch_index(q, f) != label, 1)
         return singular, suspect
 
     def _options(self, X: np.ndarray, branch: str, compare_mixed: bool):
@@ -387,13 +459,20 @@ class Evaluator:
             # the slot map names the one slot of this branch: the others need no wrap candidates
             keep = np.nonzero(self.solver.label_map == names.index(wanted[0]))[0]
             sols = IKSolutions(sols.u[:, :, keep], sols.valid[:, :, keep], sols.branch[:, :, keep], None, False)
-        c = candidates(robot, self.lanes, sols.u, sols.valid)
-        options: dict[str, _Option] = {}
-        if branch != MIXED:
-            for b in wanted:
-                options[b] = self._option(c, sols, names.index(b), R, p)
+        labels = [names.index(b) for b in wanted] if branch != MIXED else []
         if branch == MIXED or (compare_mixed and len(wanted) > 1):
-            options[MIXED] = self._option(c, sols, None, R, p)
+            labels.append(None)
+        # stages 3-4 for the bases where every pose has a solution (in a map, often half of them)
+        live = all_short(any_short(sols.valid, 2), 1)
+        if live.all():
+            found = self._select(sols, labels, R, p)
+        else:
+            at = np.nonzero(live)[0]
+            w = None if sols.manipulability is None else sols.manipulability[at]
+            part = IKSolutions(sols.u[at], sols.valid[at], sols.branch[at], w, sols.checked)
+            found = self._select(part, labels, R[at], p[at]) if len(at) else [None] * len(labels)
+            found = [_scatter(o, at, sols.u.shape) for o in found]
+        options = {MIXED if label is None else names[label]: o for label, o in zip(labels, found, strict=True)}
         redo = np.zeros(len(X), dtype=bool)
         for o in options.values():
             redo |= o.suspect
@@ -405,9 +484,14 @@ class Evaluator:
             finally:
                 self._fast_off = False
             for b, o in options.items():
-                for name in ("time", "q", "labels", "singular", "suspect"):
+                for name in _OPTION_FIELDS:
                     getattr(o, name)[idx] = getattr(again[b], name)
         return options, sols
+
+    def _select(self, sols: IKSolutions, labels: list[int | None], R, p) -> list[_Option]:
+        """Stages 3-4: wrap candidates, then each option (a branch index, or None for mixed)."""
+        c = candidates(self.task.robot, self.lanes, sols.u, sols.valid)
+        return [self._option(c, sols, label, R, p) for label in labels]
 
     @staticmethod
     def _pick(options: dict[str, _Option], branch: str) -> tuple[np.ndarray, list[str]]:
@@ -425,28 +509,34 @@ class Evaluator:
 
     # -- entry points --------------------------------------------------------
 
-    def evaluate_many(self, X, branch: str | None = None, chunk: int = CHUNK, progress=None) -> Evaluations:
+    def evaluate_many(self, X, branch: str | None = None, chunk: int | None = None, progress=None) -> Evaluations:
         """The task at base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6).
 
         Args:
             branch: overrides the task's branch (``"auto"`` tries all, ``"mixed"``).
-            chunk: bases per batch.
+            chunk: bases per batch; None for ``CHUNK``, or more for a small task (``BATCH_VALUES`` joint
+                values per pose and branch searched). The numbers do not depend on it.
             progress: a callable taking the number of bases done so far (e.g. a tqdm update), or None.
         """
         X = check_bases(X)
-        task, robot = self.task, self.task.robot
+        task, robot, tm = self.task, self.task.robot, self.task.time_model
         branch = task.branch if branch is None else branch
         M, N = len(X), len(task.poses)
         nm = len(task.moves)
+        names = robot.branch_names
+        # branches as integer codes into (*names, mixed, "") while filling, as text once at the end
+        mixed_code, none_code = len(names), -1
         time = np.full(M, np.inf)
-        chosen = np.full(M, "", dtype=object)
-        pose_branches = np.full((M, N), "", dtype=object)
+        chosen = np.full(M, none_code)
+        pose_branches = np.full((M, N), none_code)
         limiting = np.full((M, nm), -1, dtype=int)
         move_times = np.full((M, nm), np.inf)
         singular = np.zeros(M, dtype=bool)
-        names = np.array(robot.branch_names, dtype=object)
-        searched = () if branch == MIXED else (robot.branch_names if branch == "auto" else (branch,))
+        searched = () if branch == MIXED else (names if branch == "auto" else (branch,))
         branch_times = np.full((M, len(searched)), np.inf)
+        if chunk is None:
+            branches = len(names) if branch in ("auto", MIXED) else 1
+            chunk = max(CHUNK, BATCH_VALUES // (N * branches * robot.nv))
         starts = np.array([i for i, _ in task.moves])
         ends = np.array([j for _, j in task.moves])
         for a in range(0, M, chunk):
@@ -456,30 +546,28 @@ class Evaluator:
             if branch == MIXED:
                 opt = options[MIXED]
                 t, q, lab, sing = opt.time, opt.q, opt.labels, opt.singular
-                br = np.full(len(Xc), MIXED, dtype=object)
+                br = mixed_code
             else:
                 first, singles = self._pick(options, branch)
                 stack = [options[b] for b in singles]
-                idx = np.arange(len(Xc))
-                t = np.array([o.time for o in stack])[first, idx]
-                q = np.array([o.q for o in stack])[first, idx]
-                lab = np.array([o.labels for o in stack])[first, idx]
-                sing = np.array([o.singular for o in stack])[first, idx]
-                br = np.array(singles, dtype=object)[first]
+                t, q, lab, sing = (_choose([getattr(o, f) for o in stack], first) for f in _OPTION_FIELDS[:4])
+                br = np.array([names.index(b) for b in singles])[first]
             ok = np.isfinite(t)
             sl = slice(a, a + len(Xc))
             for col, b in enumerate(searched):
                 branch_times[sl, col] = options[b].time
             time[sl] = t
-            chosen[sl] = np.where(ok, br, "")
-            pose_branches[sl] = np.where(ok[:, None], names[lab], "")
-            qc = q @ robot.C.T
-            jt = task.time_model.joint_times(qc[:, ends] - qc[:, starts])  # (m, moves, nv)
-            limiting[sl] = np.where(ok[:, None], np.argmax(jt, axis=2), -1)
-            move_times[sl] = np.where(ok[:, None], jt.max(axis=2) + task.time_model.move_overhead_s, np.inf)
-            singular[sl] = sing.any(axis=1) & ok
+            chosen[sl] = np.where(ok, br, none_code)
+            pose_branches[sl] = np.where(ok[:, None], lab, none_code)
+            qc = to_controller(q, robot.C)
+            jt = tm.joint_times(qc[:, ends] - qc[:, starts])  # (m, moves, nv)
+            limiting[sl] = np.where(ok[:, None], argmax_short(jt, 2), -1)
+            move_times[sl] = np.where(ok[:, None], reduce_short(np.maximum, jt, 2) + tm.move_overhead_s, np.inf)
+            singular[sl] = any_short(sing, 1) & ok
             if progress is not None:
                 progress(min(a + chunk, M))
+        text = np.array([*names, MIXED, ""], dtype=object)  # code -1 is ""
+        chosen, pose_branches = text[chosen], text[pose_branches]
         return Evaluations(
             X,
             time,

@@ -7,8 +7,9 @@ client is used.
 A :class:`~robot_placement.task.Task` pickles (Pinocchio models pickle exactly), but a robot from
 example-robot-data carries its visual meshes (176 MB for the UR5); :func:`portable_task` drops
 them, which leaves about 200 kB. The task is scattered once to every worker and the bases are
-sent in pieces of whole evaluation batches (``objective.CHUNK`` bases), so that every worker sees
-exactly the batches the single-process evaluation sees: the times are bit for bit the same.
+sent in pieces of whole ``objective.CHUNK`` batches. The evaluation's numbers do not depend on how
+the bases are batched (``tests/test_fast_core.py::test_batching_does_not_change_the_numbers``), so
+the times are bit for bit those of one process.
 """
 
 from __future__ import annotations
@@ -220,8 +221,8 @@ def evaluate_times(
     """Task times at blocks of bases, evaluated on the workers of ``client``.
 
     A block is evaluated whole, or cut into segments of whole ``CHUNK`` batches from its start
-    (:func:`pieces`), so each block's times equal ``evaluate_many(task, block)`` in one process
-    exactly (the same batches). With the
+    (:func:`pieces`); each block's times equal ``evaluate_many(task, block)`` in one process
+    exactly (the numbers do not depend on the batching). With the
     damped IK the warm starts depend on the order a worker meets the bases, so the times agree to the
     IK's tolerance only.
 

@@ -39,6 +39,10 @@ class TaskSpace:
         """Position [m] and rotation [rad] errors of reached vs target poses, batched, shapes (...)."""
         return pose_errors(tip_R, tip_p, R, p, planar=False)
 
+    def frame_errors(self, f, R, p) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`errors` of the tips of :class:`~robot_placement.kinematics.Frames` f (rotations only where used)."""
+        return self.errors(f.tip_R, f.tip_p, R, p)
+
     def distance(self, d: np.ndarray) -> np.ndarray:
         """Length [m] of position differences d, shape (..., 3), in the prescribed directions."""
         return np.linalg.norm(d, axis=-1)
@@ -64,6 +68,9 @@ class PlanarSpace(TaskSpace):
 
     def errors(self, tip_R, tip_p, R, p) -> tuple[np.ndarray, np.ndarray]:
         return pose_errors(tip_R, tip_p, R, p, planar=True)
+
+    def frame_errors(self, f, R, p) -> tuple[np.ndarray, np.ndarray]:
+        return self.errors(None, f.tip_p, None, p)  # the orientation is free: no rotations needed
 
     def distance(self, d: np.ndarray) -> np.ndarray:
         return np.linalg.norm(d[..., :2], axis=-1)

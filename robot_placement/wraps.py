@@ -33,10 +33,71 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .kinematics import wrap_angles
+
 TOL = 1e-9  # [rad] limit tolerance, as the IK's
 MAX_TURNS = 3  # shifts of at most 3 turns each way are considered for one joint
 MAX_DP_CELLS = 2_000_000
 MAX_JOINT_LANES = 3  # lanes that wind at one base, chosen together by one product-state DP
+SHORT_AXIS = 16  # reductions over axes up to this length are written as elementwise calls (see reduce_short)
+
+
+def _entries(a: np.ndarray, axis: int) -> list[np.ndarray]:
+    """The views ``a[..., k, ...]`` along an axis (np.moveaxis costs more than the indexing)."""
+    axis %= a.ndim
+    head = (slice(None),) * axis
+    return [a[(*head, k)] for k in range(a.shape[axis])]
+
+
+def reduce_short(ufunc, a: np.ndarray, axis: int) -> np.ndarray:
+    """``ufunc.reduce(a, axis)`` for an order-free ufunc (maximum, minimum, logical_and, logical_or).
+
+    Over a short axis (joints, poses, slots) it is one elementwise call per entry: numpy's
+    reduction along an axis of 2-6 entries costs 10-30x more. Exact: these ufuncs do not round.
+    """
+    a = np.asarray(a)
+    n = a.shape[axis]
+    if n == 0 or n > SHORT_AXIS:
+        return ufunc.reduce(a, axis=axis)
+    first, *rest = _entries(a, axis)
+    out = first.copy()
+    for x in rest:
+        ufunc(out, x, out=out)
+    return out
+
+
+def any_short(a: np.ndarray, axis: int) -> np.ndarray:
+    """``a.any(axis)`` over a short axis (:func:`reduce_short`)."""
+    return reduce_short(np.logical_or, a, axis)
+
+
+def all_short(a: np.ndarray, axis: int) -> np.ndarray:
+    """``a.all(axis)`` over a short axis (:func:`reduce_short`)."""
+    return reduce_short(np.logical_and, a, axis)
+
+
+def argmax_short(a: np.ndarray, axis: int) -> np.ndarray:
+    """``np.argmax(a, axis)`` (the first index of the largest; a without NaN) over a short axis."""
+    a = np.asarray(a)
+    n = a.shape[axis]
+    if n == 0 or n > SHORT_AXIS:
+        return np.argmax(a, axis=axis)
+    first, *rest = _entries(a, axis)
+    best, index = first.copy(), np.zeros(first.shape, dtype=np.intp)
+    for k, x in enumerate(rest, start=1):
+        more = x > best
+        index[more] = k
+        best[more] = x[more]
+    return index
+
+
+def at_slots(a: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    """``a[m, k, slots[m, k]]`` of an array a of shape (M, N, S, ...) for slots (M, N): shape (M, N, ...), a copy."""
+    M, N = slots.shape
+    if a.shape[2] == 1:  # one slot per pose (a closed form's single branch): nothing to choose
+        return a[:, :, 0].copy()
+    flat = a.reshape(M * N, *a.shape[2:])
+    return flat[np.arange(M * N), slots.ravel()].reshape(M, N, *a.shape[3:])
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,63 +188,102 @@ class Candidates:
     lanes: Lanes
 
 
+def to_controller(u: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """Controller angles ``u @ C.T`` [rad] of URDF values u, shape (..., nv).
+
+    One (n, nv) @ (nv, nv) product: numpy multiplies a stack of small matrices one by one,
+    5-8x slower here.
+    """
+    return (u.reshape(-1, u.shape[-1]) @ C.T).reshape(u.shape)
+
+
 def candidates(robot, lanes: Lanes, u: np.ndarray, valid: np.ndarray) -> Candidates:
     """Wrap options of IK solutions u [rad], shape (M, N, S, nv), valid shape (M, N, S)."""
     u = np.asarray(u, dtype=float)
     # the shifts are counted from (-pi, pi]; solvers may return any 2-pi representation
-    u = np.where(robot.revolute, np.pi - np.mod(np.pi - u, 2 * np.pi), u) + 2 * np.pi * lanes.fixed_k
-    Q = u @ robot.C.T
+    u = wrap_angles(u) if robot.revolute.all() else np.where(robot.revolute, wrap_angles(u), u)
+    if lanes.fixed_k.any():
+        u = u + 2 * np.pi * lanes.fixed_k
+    Q = to_controller(u, robot.C)
     lo_u, hi_u = robot.urdf_lower - TOL, robot.urdf_upper + TOL
     lo_c, hi_c = robot.lower - TOL, robot.upper + TOL
-    fixed = np.ones(robot.nv, dtype=bool)
-    fixed[lanes.joint] = False
-    rows = np.ones(robot.nv, dtype=bool)
-    rows[lanes.ctrl] = False
-    ok = valid & np.all((u >= lo_u) & (u <= hi_u) | ~fixed, axis=-1)
-    ok &= np.all((Q >= lo_c) & (Q <= hi_c) | ~rows, axis=-1)
+    ok = np.array(valid, dtype=bool)
+    # the joints and controller rows that are not lanes have one representation: check it
+    for j in sorted(set(range(robot.nv)) - set(lanes.joint.tolist())):
+        ok &= (u[..., j] >= lo_u[j]) & (u[..., j] <= hi_u[j])
+    for i in sorted(set(range(robot.nv)) - set(lanes.ctrl.tolist())):
+        ok &= (Q[..., i] >= lo_c[i]) & (Q[..., i] <= hi_c[i])
     shift = 2 * np.pi * lanes.k  # (L, K)
-    uj = u[..., lanes.joint][..., None] + shift  # (M, N, S, L, K)
-    V = Q[..., lanes.ctrl][..., None] + lanes.sign[:, None] * shift
-    V_ok = (
-        lanes.k_ok
-        & (uj >= lo_u[lanes.joint][:, None])
-        & (uj <= hi_u[lanes.joint][:, None])
-        & (V >= lo_c[lanes.ctrl][:, None])
-        & (V <= hi_c[lanes.ctrl][:, None])
-    )
-    ok &= np.all(V_ok.any(axis=-1), axis=-1)
-    # a lane with one shift in use in this batch (a +-180 deg joint is a lane only at the
-    # very limit) is fixed here: fewer lanes, less work
-    used = (V_ok & ok[..., None, None]).any(axis=(0, 1, 2))  # (L, K)
+    L, K = shift.shape
+    uj, Vj = u[..., lanes.joint], Q[..., lanes.ctrl]  # (M, N, S, L)
+    lo_uj, hi_uj = lo_u[lanes.joint][:, None], hi_u[lanes.joint][:, None]
+    lo_cj, hi_cj = lo_c[lanes.ctrl][:, None], hi_c[lanes.ctrl][:, None]
+    sshift = lanes.sign[:, None] * shift
+    # the shifts that can be inside the limits at some slot of this batch, from each lane's range
+    # over the slots (a necessary condition: x + s is monotonic in x): a lane with at most one
+    # (a +-180 deg joint is a lane only at the very limit) needs no (M, N, S, L, K) arrays
+    if ok.any() and L:
+        okl = ok[..., None]
+        u_lo, u_hi = np.where(okl, uj, np.inf).min(axis=(0, 1, 2)), np.where(okl, uj, -np.inf).max(axis=(0, 1, 2))
+        v_lo, v_hi = np.where(okl, Vj, np.inf).min(axis=(0, 1, 2)), np.where(okl, Vj, -np.inf).max(axis=(0, 1, 2))
+        possible = (
+            lanes.k_ok
+            & (u_lo[:, None] + shift <= hi_uj)
+            & (u_hi[:, None] + shift >= lo_uj)
+            & (v_lo[:, None] + sshift <= hi_cj)
+            & (v_hi[:, None] + sshift >= lo_cj)
+        )
+    else:
+        possible = np.zeros((L, K), dtype=bool)
+    n_possible = possible.sum(axis=1)
+    full, single = np.nonzero(n_possible >= 2)[0], np.nonzero(n_possible == 1)[0]
+    if (n_possible == 0).any():
+        ok[:] = False  # a lane with no shift inside its limits at any slot
+    used = np.zeros((L, K), dtype=bool)  # the shifts in use at the slots that remain
+    if single.size:  # a lane with one possible shift: its limits at that shift, (M, N, S, L_single)
+        a_single = np.argmax(possible[single], axis=1)
+        x = uj[..., single] + shift[single, a_single]
+        v = Vj[..., single] + sshift[single, a_single]
+        single_ok = (x >= lo_uj[single, 0]) & (x <= hi_uj[single, 0])
+        single_ok &= (v >= lo_cj[single, 0]) & (v <= hi_cj[single, 0])
+        ok &= all_short(single_ok, -1)
+    if full.size:
+        V = Vj[..., full][..., None] + sshift[full]  # (M, N, S, L_full, K)
+        x = uj[..., full][..., None] + shift[full]
+        V_ok = lanes.k_ok[full] & (x >= lo_uj[full]) & (x <= hi_uj[full]) & (V >= lo_cj[full]) & (V <= hi_cj[full])
+        ok &= all_short(any_short(V_ok, -1), -1)
+        used[full] = (V_ok & ok[..., None, None]).any(axis=(0, 1, 2))
+    if single.size:
+        used[single, a_single] = (single_ok & ok[..., None]).any(axis=(0, 1, 2))
+    # a lane with one shift in use is folded into u and Q
     keep = used.sum(axis=1) >= 2
     for lane in np.nonzero(~keep)[0]:
         a = int(np.argmax(used[lane]))
         u[..., lanes.joint[lane]] += shift[lane, a]
         Q[..., lanes.ctrl[lane]] += lanes.sign[lane] * shift[lane, a]
+    kept = np.nonzero(keep)[0]
     K = max(int(used[keep].sum(axis=1).max(initial=1)), 1)
-    idx = np.zeros((int(keep.sum()), K), dtype=int)
-    k_ok = np.zeros((int(keep.sum()), K), dtype=bool)
-    for r, lane in enumerate(np.nonzero(keep)[0]):
+    idx = np.zeros((len(kept), K), dtype=int)
+    k_ok = np.zeros((len(kept), K), dtype=bool)
+    for r, lane in enumerate(kept):
         cols = np.nonzero(used[lane])[0]
         idx[r, : len(cols)], k_ok[r, : len(cols)] = cols, True
-    rows_kept = np.nonzero(keep)[0][:, None]
-    batch = Lanes(
-        lanes.fixed_k,
-        lanes.joint[keep],
-        lanes.ctrl[keep],
-        lanes.sign[keep],
-        lanes.k[rows_kept, idx] if keep.any() else np.zeros((0, 1), dtype=int),
-        k_ok,
-        lanes.separable,
-    )
-    V = V[..., rows_kept, idx] if keep.any() else V[..., :0, :1]
-    V_ok = (V_ok[..., rows_kept, idx] & k_ok) if keep.any() else V_ok[..., :0, :1]
-    return Candidates(u, Q, V, V_ok, ok, robot.C, batch)
+    k = lanes.k[kept[:, None], idx] if len(kept) else np.zeros((0, 1), dtype=int)
+    batch = Lanes(lanes.fixed_k, lanes.joint[keep], lanes.ctrl[keep], lanes.sign[keep], k, k_ok, lanes.separable)
+    if not len(kept):
+        return Candidates(
+            u, Q, np.zeros((*ok.shape, 0, 1)), np.zeros((*ok.shape, 0, 1), dtype=bool), ok, robot.C, batch
+        )
+    # kept lanes are full lanes (a single lane uses at most one shift): their rows in V
+    at = np.searchsorted(full, kept)[:, None]
+    return Candidates(u, Q, V[..., at, idx], V_ok[..., at, idx] & k_ok, ok, robot.C, batch)
 
 
 def _gather(a: np.ndarray, pose: int, slot: np.ndarray) -> np.ndarray:
     """a[m, pose, slot[m, ...]] for an array a of shape (M, N, S, ...); slot shape (M, ...)."""
     M = a.shape[0]
+    if a.shape[2] == 1 and slot.shape == (M,):  # one slot per pose: a view
+        return a[:, pose, 0]
     m = np.arange(M).reshape((M,) + (1,) * (slot.ndim - 1))
     return a[m, pose, slot]
 
@@ -244,18 +344,25 @@ def along_path(c: Candidates, time_model, moves, slots: np.ndarray) -> Selection
     M, N = slots.shape
     cycle = len(moves) == N and N > 1 and moves[-1] == (N - 1, 0)
     ds = [move_bound(c, pa, pb, slots[:, pa], slots[:, pb]) for pa, pb in moves]  # (M, nv) each
-    usable = np.take_along_axis(c.ok, slots[:, :, None], axis=2)[:, :, 0].all(axis=1)
-    q = np.take_along_axis(c.u, slots[:, :, None, None], axis=2)[:, :, 0, :].copy()
-    base_ok = usable & np.all([np.all(np.isfinite(d), axis=1) for d in ds], axis=0) & lanes.separable
+    usable = all_short(at_slots(c.ok, slots), 1)
+    q = at_slots(c.u, slots)
+    base_ok = usable & lanes.separable
+    for d in ds:
+        base_ok &= all_short(np.isfinite(d), 1)
     L = lanes.k.shape[0]
     failed = np.zeros((M, L), dtype=bool)
     views = []
     for lane in range(L):
-        V = np.take_along_axis(c.V[..., lane, :], slots[:, :, None, None], axis=2)[:, :, 0, :]  # (M, N, K)
-        ok = np.take_along_axis(c.V_ok[..., lane, :], slots[:, :, None, None], axis=2)[:, :, 0, :]
+        V = at_slots(c.V[..., lane, :], slots)  # (M, N, K)
+        ok = at_slots(c.V_ok[..., lane, :], slots)
         views.append((V, ok))
-        strict = [d[:, lanes.ctrl[lane]] * (1.0 + 1e-12) + 1e-300 for d in ds]
-        feasible, shifts = _lane_dp(V, ok, strict, moves, cycle)
+        # a base with one valid shift at every pose has one sequence, which reaches the bound
+        # (the bound is that sequence's motion); the others take the dynamic programme
+        shifts, feasible = np.argmax(ok, axis=2), all_short(any_short(ok, 2), 1)
+        rows = np.nonzero(any_short(ok.sum(axis=2) > 1, 1))[0]
+        if len(rows):
+            strict = [d[rows, lanes.ctrl[lane]] * (1.0 + 1e-12) + 1e-300 for d in ds]
+            feasible[rows], shifts[rows] = _lane_dp(V[rows], ok[rows], strict, moves, cycle)
         failed[:, lane] = base_ok & ~feasible
         q[:, :, lanes.joint[lane]] += 2 * np.pi * lanes.k[lane][shifts]
     exact = base_ok & (failed.sum(axis=1) <= MAX_JOINT_LANES)
@@ -282,10 +389,10 @@ def along_path(c: Candidates, time_model, moves, slots: np.ndarray) -> Selection
             j = lanes.joint[lane]
             q[rows, :, j] = np.take_along_axis(c.u[rows], slots[rows, :, None, None], axis=2)[:, :, 0, j]
             q[rows, :, j] += 2 * np.pi * lanes.k[lane][sh]
-    qc = q @ c.C.T
+    qc = to_controller(q, c.C)
     starts = [a for a, _ in moves]
     ends = [b for _, b in moves]
-    total = time_model.joint_times(qc[:, ends] - qc[:, starts]).max(axis=-1).sum(axis=-1)
+    total = reduce_short(np.maximum, time_model.joint_times(qc[:, ends] - qc[:, starts]), -1).sum(axis=-1)
     total += len(moves) * time_model.move_overhead_s  # a constant per move (the fanuc filter), 0 for paper
     total[~usable] = np.inf
     return Selection(total, slots, q, exact)

@@ -31,6 +31,7 @@ import robot_placement.ik.damped as rp_damped
 from robot_placement import wraps
 from robot_placement.cli import main
 from robot_placement.ik import residual, solve_branches
+from robot_placement.objective import Evaluator
 from robot_placement.paper import task_path
 
 from .chain_urdf import IRB2400_JOINTS, IRB2400_TOOL, chain_urdf
@@ -309,6 +310,28 @@ def test_evaluate_many_equals_evaluate(case, M):
         assert stats["unreachable"] >= 3  # the far bases
         assert stats["unreachable"] < M  # and some are reachable
         print(f"\n[many=single {case} {branch} ik={task.robot.ik_name}] {stats}")
+
+
+@pytest.mark.parametrize("case", ["planar2:open", "s800:cycle", "ur5:cycle"])
+def test_batching_does_not_change_the_numbers(case):
+    """evaluate_many in batches of 1, 777 and every base at once (and the default) gives the same bits.
+
+    Maps on Dask workers rely on it: a worker's pieces are not the single process's batches.
+    """
+    task = task_case(case)
+    X = random_bases(task, 800, np.random.default_rng(zlib.crc32(case.encode()) + 1))
+    ev = Evaluator(task)
+    for branch in ("auto", "mixed"):
+        ref = ev.evaluate_many(X, branch=branch)
+        for chunk in (1, 777, len(X)):
+            if chunk == 1 and task.robot.name != "planar2":
+                X_small, ref_small = X[:60], ev.evaluate_many(X[:60], branch=branch)  # one base per batch is slow
+            else:
+                X_small, ref_small = X, ref
+            got = ev.evaluate_many(X_small, branch=branch, chunk=chunk)
+            for field in ("time", "branch", "pose_branches", "limiting_joint", "move_times", "singular"):
+                assert np.array_equal(getattr(got, field), getattr(ref_small, field)), (branch, chunk, field)
+    print(f"\n[batching {case}] {len(X)} bases: batches of 1, 777, {len(X)} and the default agree bitwise")
 
 
 @pytest.mark.parametrize("cycle", [False, True])

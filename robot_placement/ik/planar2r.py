@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..kinematics import joint_axis
+from ..kinematics import joint_axis, wrap_angles
 
 
 @dataclass(frozen=True)
@@ -75,19 +75,21 @@ def solve_planar2r(params: Planar2RParameters, R: np.ndarray, p: np.ndarray) -> 
         valid: shape (N, 2), False where |d| is outside [|l1 - l2|, l1 + l2] (beyond rounding).
     """
     l1, l2 = params.l1, params.l2
-    d = p[:, :2] - params.origin
-    r2 = np.einsum("ij,ij->i", d, d)
+    dx, dy = p[:, 0] - params.origin[0], p[:, 1] - params.origin[1]  # the tip from joint 1
+    r2 = dx * dx + dy * dy
     c = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     valid = np.abs(c) <= 1.0 + 1e-12
     beta = np.arccos(np.clip(c, -1.0, 1.0))
-    betas = np.stack([beta, -beta], axis=1)  # (N, 2)
-    alpha = np.arctan2(d[:, 1], d[:, 0])[:, None] - np.arctan2(l2 * np.sin(betas), l1 + l2 * np.cos(betas))
-    theta1 = alpha - params.phi1
-    theta2 = betas - (params.phi2 - params.phi1)
-    u = np.stack([theta1 * params.signs[0], theta2 * params.signs[1]], axis=-1)
-    return wrap(u), np.repeat(valid[:, None], 2, axis=1)
+    # the angle of the tip seen from link 1 for +beta; for -beta it is -gamma (sin and atan2 are odd)
+    gamma = np.arctan2(l2 * np.sin(beta), l1 + l2 * np.cos(beta))
+    phi = np.arctan2(dy, dx)
+    theta1 = np.stack([phi - gamma, phi + gamma], axis=1) - params.phi1  # (N, 2): link 1, both solutions
+    theta2 = np.stack([beta, -beta], axis=1) - (params.phi2 - params.phi1)
+    # each joint wrapped on its own: link 2's angles are mostly in range already (wrap_angles skips those)
+    u = np.stack([wrap(theta1 * params.signs[0]), wrap(theta2 * params.signs[1])], axis=-1)
+    return u, np.repeat(valid[:, None], 2, axis=1)
 
 
 def wrap(u: np.ndarray) -> np.ndarray:
     """Angles [rad] into (-pi, pi]."""
-    return np.pi - np.mod(np.pi - u, 2.0 * np.pi)
+    return wrap_angles(u)

@@ -43,6 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..kinematics import wrap_angles
+
 # Structural conditions are exact for the family. A deviation eps (rad, or
 # eps * arm size in m) moves the tip by about eps * size, so they are checked at
 # the accuracy the IK solutions are verified at (1e-9 m / 1e-9 rad for a ~1 m arm).
@@ -264,7 +266,7 @@ def detect_ur(model: pin.Model, tip_id: int) -> URParameters:
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
     """Angles [rad] wrapped into (-pi, pi]."""
-    return np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
+    return wrap_angles(angle)
 
 
 def _free_theta6(p5, R06, c1, s1, d1: float, d5: float, mid: float) -> np.ndarray:
