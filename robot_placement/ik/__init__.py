@@ -224,20 +224,10 @@ def _families(robot):
         return [("planar2r", detect_planar2r, solve_planar2r)]
     if robot.nv != 6:
         return []
-    out = []
-    try:
-        from .opw import detect_opw, solve_opw
+    from .opw import detect_opw, solve_opw
+    from .ur import detect_ur, solve_ur
 
-        out.append(("opw", detect_opw, solve_opw))
-    except ImportError:  # pragma: no cover - module under construction
-        pass
-    try:
-        from .ur import detect_ur, solve_ur
-
-        out.append(("ur", detect_ur, solve_ur))
-    except ImportError:  # pragma: no cover
-        pass
-    return out
+    return [("opw", detect_opw, solve_opw), ("ur", detect_ur, solve_ur)]
 
 
 def verify(robot, solver: IKSolver, n: int = VERIFY_SAMPLES, seed: int = 0) -> str:

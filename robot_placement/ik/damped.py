@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.stats import qmc
 
+from ..exceptions import RobotPlacementError
 from ..robots import Robot
 
 POSITION_TOL = 1e-9  # [m]
@@ -337,6 +338,17 @@ def solve_branches(
 # -- many runs at once: the compiled LM (ik/lm_kernel.py) -----------------------------------------------------------
 
 
+def _kernel():
+    """The compiled LM module (numba, a dependency; imported on first use, not with the package)."""
+    try:
+        from . import lm_kernel
+    except ImportError as e:  # pragma: no cover - a dependency of the package
+        raise RobotPlacementError(
+            f"the damped IK of many targets needs numba ({e}); install it with: pip install numba"
+        ) from None
+    return lm_kernel
+
+
 def _chain_arrays(robot: Robot) -> tuple:
     """The robot's serial chain as the compiled LM's arguments (placements, axes, tip frame)."""
     c = robot.chain
@@ -406,12 +418,10 @@ def solve_ik_many(
         R: target rotations in the base frame, shape (n, 3, 3); p: target positions [m], shape (n, 3).
         U0: seeds [rad], shape (n, nv).
     """
-    from .lm_kernel import lm_runs
-
     R = np.ascontiguousarray(R, dtype=float).reshape(-1, 3, 3)
     p = np.ascontiguousarray(p, dtype=float).reshape(-1, 3)
     U0 = np.ascontiguousarray(U0, dtype=float).reshape(len(p), robot.nv)
-    out = lm_runs(
+    out = _kernel().lm_runs(
         *_chain_arrays(robot),
         np.ascontiguousarray(robot.urdf_lower, dtype=float),
         np.ascontiguousarray(robot.urdf_upper, dtype=float),
@@ -432,9 +442,7 @@ def residual_many(robot: Robot, U: np.ndarray, R: np.ndarray, p: np.ndarray) -> 
     Args:
         U: URDF joint values [rad], shape (n, nv); R (n, 3, 3), p (n, 3) [m]: targets in the base frame.
     """
-    from .lm_kernel import residuals
-
-    return residuals(
+    return _kernel().residuals(
         *_chain_arrays(robot),
         robot.task_space == "planar",
         np.ascontiguousarray(R, dtype=float).reshape(-1, 3, 3),
