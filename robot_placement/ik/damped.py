@@ -43,6 +43,13 @@ SEEDS_PER_BRANCH = 6
 MAX_SEED_POINTS = 2048
 MAX_ITERATIONS = 60
 DAMPING = 1e-3
+# the LM's rules, shared by the Pinocchio loop (solve_ik) and the compiled one (lm_kernel.lm_runs)
+COST_DONE = 1e-26  # |r|^2 below this: converged
+STALL_FRACTION = 1e-3  # an accepted step lowering |r|^2 by less than this fraction of it ...
+STALL_FLOOR = 1e-18  # ... while |r|^2 is above this: a non-zero local minimum, stop
+LAMBDA_DOWN, LAMBDA_MIN = 5.0, 1e-12  # lambda /= 5 after an accepted step, not below 1e-12
+LAMBDA_UP, LAMBDA_MAX = 8.0, 1e8  # lambda *= 8 after a rejected step, stop above 1e8
+MU_FLOOR = 1e-14  # added to lambda (1 + |r|^2) on the diagonal
 
 
 @dataclass(frozen=True)
@@ -139,23 +146,23 @@ def solve_ik(
     bounded = robot.nv > robot.task_dim
     lo, hi = robot.urdf_lower, robot.urdf_upper
     eye = np.eye(robot.nv)
-    while iterations < max_iterations and cost >= 1e-26:
+    while iterations < max_iterations and cost >= COST_DONE:
         iterations += 1
-        step = -np.linalg.solve(H + (lam * (1.0 + cost) + 1e-14) * eye, g)
+        step = -np.linalg.solve(H + (lam * (1.0 + cost) + MU_FLOOR) * eye, g)
         u_new = np.clip(u + step, lo, hi) if bounded else u + step
         r_new, J_new, M_new = residual(robot, u_new, target)
         cost_new = r_new @ r_new
         if cost_new < cost:
             # quadratic convergence near a solution never decreases the cost this little
-            stalled = cost - cost_new < 1e-3 * cost and cost_new > 1e-18
+            stalled = cost - cost_new < STALL_FRACTION * cost and cost_new > STALL_FLOOR
             u, M, cost = u_new, M_new, cost_new
             g, H = J_new.T @ r_new, J_new.T @ J_new  # the next iteration's normal equations
-            lam = max(lam / 5.0, 1e-12)
+            lam = max(lam / LAMBDA_DOWN, LAMBDA_MIN)
             if stalled:  # a non-zero local minimum of |r|: the pose is out of reach from here
                 break
         else:
-            lam *= 8.0
-            if lam > 1e8:
+            lam *= LAMBDA_UP
+            if lam > LAMBDA_MAX:
                 break
     dp, dR = pose_errors(robot, M, target)
     return IKResult(u, dp <= POSITION_TOL and dR <= ROTATION_TOL, dp, dR, iterations)

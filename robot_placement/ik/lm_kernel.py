@@ -21,6 +21,19 @@ import math
 import numpy as np
 from numba import njit
 
+from .damped import (
+    COST_DONE,
+    LAMBDA_DOWN,
+    LAMBDA_MAX,
+    LAMBDA_MIN,
+    LAMBDA_UP,
+    MU_FLOOR,
+    POSITION_TOL,
+    ROTATION_TOL,
+    STALL_FLOOR,
+    STALL_FRACTION,
+)
+
 _EPS = float(np.finfo(float).eps)
 _PREC2 = _EPS ** (1.0 / 3.0)  # Pinocchio's TaylorSeriesExpansion<double>::precision<2>()
 _PREC3 = _EPS ** (1.0 / 4.0)  # precision<3>()
@@ -389,11 +402,11 @@ def lm_runs(
             cost += r[i] * r[i]
         lam = damping
         it = 0
-        while it < max_iterations and cost >= 1e-26:
+        while it < max_iterations and cost >= COST_DONE:
             it += 1
             cost_b = np.inf
             theta_b = theta
-            if _damped_step(H, g, lam * (1.0 + cost) + 1e-14, L, D, step):
+            if _damped_step(H, g, lam * (1.0 + cost) + MU_FLOOR, L, D, step):
                 for j in range(nv):
                     x = ua[j] + step[j]
                     ub[j] = min(max(x, lo[j]), hi[j]) if bounded else x
@@ -404,19 +417,19 @@ def lm_runs(
                     cost_b += r[i] * r[i]
             if cost_b < cost:
                 # quadratic convergence near a solution never decreases the cost this little
-                stalled = cost - cost_b < 1e-3 * cost and cost_b > 1e-18
+                stalled = cost - cost_b < STALL_FRACTION * cost and cost_b > STALL_FLOOR
                 cost, theta = cost_b, theta_b
                 ua[:] = ub
                 pta[:] = pt
                 dR = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
                 _jacobian(planar, revolute, ntip, Og, Z, Rt, pt, Re, pe, w, theta, J)
                 _normal(J, r, g, H)
-                lam = max(lam / 5.0, 1e-12)
+                lam = max(lam / LAMBDA_DOWN, LAMBDA_MIN)
                 if stalled:  # a non-zero local minimum of |r|: the pose is out of reach from here
                     break
             else:
-                lam *= 8.0
-                if lam > 1e8:
+                lam *= LAMBDA_UP
+                if lam > LAMBDA_MAX:
                     break
         e0, e1, e2 = Tpk[0] - pta[0], Tpk[1] - pta[1], Tpk[2] - pta[2]
         if planar:
@@ -424,7 +437,7 @@ def lm_runs(
         else:
             dp = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
         U[k] = ua
-        conv[k] = dp <= 1e-9 and dR <= 1e-9
+        conv[k] = dp <= POSITION_TOL and dR <= ROTATION_TOL
         dp_out[k], dR_out[k], iters[k] = dp, dR, it
     return U, conv, dp_out, dR_out, iters
 
