@@ -61,6 +61,12 @@ def data_dir() -> Path:
     return Path(__file__).resolve().parents[1] / "urdf"
 
 
+# a default branch test whose value is below this fraction of the arm's reach (or its square) at most
+# of DEGENERATE_SAMPLES random configurations is identically zero for this arm: it is left out
+DEGENERATE_TEST = 1e-9
+DEGENERATE_SAMPLES = 64
+
+
 @dataclass(frozen=True)
 class BranchTest:
     """One sign test that splits IK solutions in two families.
@@ -169,7 +175,7 @@ class Robot:
             raise RobotNotFoundError(f"robot {name!r}: {e}; only fixed-base serial arms are supported") from None
         self.revolute = self.chain.revolute
         self.axes = self.chain.axes
-        self.branch_tests = default_branch_tests(model) if branch_tests is None else tuple(branch_tests)
+        self.branch_tests = default_branch_tests(model, self.chain) if branch_tests is None else tuple(branch_tests)
         self.urdf_path = urdf_path
         self.package_dirs = package_dirs
         self.visual_model = visual_model
@@ -380,12 +386,18 @@ def frame_names(model: pin.Model) -> list[str]:
     return [f.name for f in model.frames if f.type in kinds and f.name != "universe"]
 
 
-def default_branch_tests(model: pin.Model) -> tuple[BranchTest, ...]:
+def default_branch_tests(model: pin.Model, chain: Chain | None = None) -> tuple[BranchTest, ...]:
     """Shoulder, elbow and wrist tests for 6-joint arms; none otherwise.
 
     Used for arms without a data file; the labels are neutral (``sp``/``sn`` for
     the positive/negative sign of the shoulder test, ``ep``/``en``, ``wp``/``wn``)
-    because their meaning depends on the arm's zero pose.
+    because their meaning depends on the arm's zero pose. A test that is zero at
+    every configuration of this arm (its geometry is not the one the test assumes,
+    e.g. a humanoid arm whose elbow is joint 4) is left out: its sign would be
+    rounding noise (:data:`DEGENERATE_TEST`).
+
+    Args:
+        chain: the model's chain (built here when None).
     """
     if model.nv != 6:
         return ()
@@ -400,11 +412,24 @@ def default_branch_tests(model: pin.Model) -> tuple[BranchTest, ...]:
     # the shoulder test needs a point whose side of axis 1 tells the two J1 solutions apart: the
     # wrist centre (joint 5) of a spherical wrist; joint 6 of a UR-like arm (joint 5's origin there
     # gave both shoulder solutions of 132 in 1000 random UR5 targets one label)
-    return (
+    tests = (
         BranchTest("shoulder", "shoulder", (1, 2), 6 if ur_like else 5, "sp", "sn"),
         BranchTest("elbow", "elbow", (2, 3), point, "ep", "en"),
         BranchTest("wrist", "joint_sign", (5,), None, "wp", "wn"),
     )
+    chain = Chain(model, model.nframes - 1) if chain is None else chain
+    lo = np.maximum(model.lowerPositionLimit, -np.pi)
+    hi = np.minimum(model.upperPositionLimit, np.pi)
+    U = lo + np.random.default_rng(0).random((DEGENERATE_SAMPLES, model.nv)) * (hi - lo)
+    f = chain.frames(U)
+    scale = max(chain.reach, 1e-300)
+    keep = []
+    for t in tests:
+        # shoulder values are lengths [m], elbow values areas [m^2]; a joint's sine is never degenerate
+        unit = {"shoulder": scale, "elbow": scale * scale}.get(t.type)
+        if unit is None or np.median(np.abs(Robot._branch_value(t, U, f))) > DEGENERATE_TEST * unit:
+            keep.append(t)
+    return tuple(keep)
 
 
 _BRANCH_TEST_KEYS = {

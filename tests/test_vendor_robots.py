@@ -625,3 +625,34 @@ def test_panda_task_evaluates():
     assert task.free == ("x", "y", "r") and task.robot.ik_name == "damped"
     x = vector_from_mm_deg([0, 0, 0, 0, 0, 0])
     assert np.isfinite(rp.evaluate(task, rp.poses.pose_from_vector(x)).time)
+
+
+def test_a_default_branch_test_that_is_zero_for_the_arm_is_left_out():
+    """Talos's arm (a humanoid arm: shoulder joints 1-3, elbow joint 4) makes the default elbow test, on joints
+    2 and 3, zero at every configuration (|value| <= 1.4e-17 m^2 over 2000 random ones): its sign would be noise.
+    It is left out; the S-800's, UR5's and IRB 2400's default tests are all kept, each far from zero."""
+    from robot_placement.robots import DEGENERATE_TEST
+
+    rng = np.random.default_rng(7)
+    for name, kept in (("talos_arm", ("shoulder", "wrist")), ("ur5", ("shoulder", "elbow", "wrist"))):
+        robot = rp.load_robot(name)
+        assert tuple(t.name for t in robot.branch_tests) == kept
+    for name in ("talos_arm", "s800", "ur5", "abb_irb2400"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MeshNotFoundWarning)  # the ROS-I URDF ships without its meshes
+            robot = rp.load_robot(name)
+        tests = default_branch_tests(robot.model, robot.chain)
+        lo, hi = np.maximum(robot.urdf_lower, -np.pi), np.minimum(robot.urdf_upper, np.pi)
+        U = rng.uniform(lo, hi, (2000, 6))
+        f = robot.chain.frames(U)
+        for t in tests:
+            v = np.abs(robot._branch_value(t, U, f))
+            unit = {"shoulder": robot.chain.reach, "elbow": robot.chain.reach**2}.get(t.type, 1.0)
+            assert np.median(v) > 1e3 * DEGENERATE_TEST * unit, (name, t.name)  # far from the cut
+        if name == "talos_arm":
+            from robot_placement.robots import BranchTest
+
+            elbow = BranchTest("elbow", "elbow", (2, 3), 5, "ep", "en")
+            assert np.abs(robot._branch_value(elbow, U, f)).max() <= 1e-15 * robot.chain.reach**2
+        else:
+            assert len(tests) == 3
