@@ -518,6 +518,13 @@ def _chain_model(model: pin.Model, tip: str, q_ref: np.ndarray, name: str, geom=
     lock = [j for j in range(1, model.njoints) if j not in chain]
     for j in chain:
         if j > 0 and model.joints[j].nq != model.joints[j].nv:
+            kind = model.joints[j].shortname().removeprefix("JointModel")
+            if kind.startswith("RUB"):  # Pinocchio's model of a URDF continuous joint: (cos, sin), no limits
+                raise RobotNotFoundError(
+                    f"robot {name!r}: joint {model.names[j]!r} on the chain to {tip!r} is a continuous joint "
+                    '(no limits); write it in the URDF as type="revolute" with <limit lower=... upper=...> '
+                    "(e.g. -6.2832 and 6.2832 rad for two turns)"
+                )
             raise RobotNotFoundError(
                 f"robot {name!r}: joint {model.names[j]!r} on the chain to {tip!r} is not a "
                 "revolute/prismatic joint with limits; only fixed-base serial arms are supported"

@@ -826,6 +826,14 @@ CASES: list[Case] = [
         urdf=urdf_text({"j2": {"type": "prismatic", "axis": "1 0 0", "limit": "0 0.1"}}),
     ),
     robot_error(
+        "urdf-continuous",
+        "a `continuous` joint (no limits) on the arm's chain",
+        "RobotNotFoundError: write it as type revolute with limits",
+        RobotNotFoundError,
+        r"joint 'j2' on the chain to 'tip' is a continuous joint .*type=\"revolute\"",
+        urdf=urdf_text({"j2": {"type": "continuous"}}),
+    ),
+    robot_error(
         "urdf-mimic",
         "a `<mimic>` joint on the arm's chain",
         "RobotNotFoundError: joint 'j2' mimics joint 'j1'; coupled joints are not supported",
