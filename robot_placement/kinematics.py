@@ -21,6 +21,8 @@ import pinocchio as pin
 def wrap_angles(u) -> np.ndarray:
     """``pi - mod(pi - u, 2 pi)``: angles [rad] into (-pi, pi], bit for bit that expression.
 
+    Like it, it gives exactly -pi for an angle a rounding above pi + 2 pi k (mod rounds up to 2 pi).
+
     np.mod costs 10 ns a value. For ``x = pi - u`` in [-2 pi, 4 pi) (angles up to one turn
     out, what solvers produce) it is ``x + 2 pi`` below 0, ``x - 2 pi`` from 2 pi on (exact:
     fmod is exact, and so is that difference) and x itself in between (NaN stays NaN); np.mod

@@ -274,7 +274,6 @@ class Evaluator:
 
     def __init__(self, task: Task, ik: str | None = None):
         self.task = task
-        self._moves = task.moves
         robot = task.robot
         self.solver = solver_named(robot, ik)
         self.lanes = lanes_of(robot)
@@ -383,13 +382,13 @@ class Evaluator:
         labels = sols.branch
         allowed = c.ok if label is None else c.ok & (labels == label)
         if label is None:
-            slots = best_slots(c, task.time_model, self._moves, allowed, labels)
+            slots = best_slots(c, task.time_model, task.moves, allowed, labels)
             inexact = np.zeros(M, dtype=bool)
         else:
             slots = argmax_short(allowed, 2)
             # two solutions on one branch (at a singularity)
             inexact = any_short(allowed.sum(axis=2) > 1, 1) if S > 1 else np.zeros(M, dtype=bool)
-        sel = along_path(c, task.time_model, self._moves, slots)
+        sel = along_path(c, task.time_model, task.moves, slots)
         time, q = sel.time.copy(), sel.q
         reach = all_short(any_short(allowed, 2), 1)
         redo = reach & (inexact | ~sel.exact)

@@ -394,18 +394,6 @@ class IKRuns:
     rotation_error: np.ndarray
     iterations: np.ndarray
 
-    def __getitem__(self, i: int) -> IKResult:
-        return IKResult(
-            self.u[i].copy(),
-            bool(self.converged[i]),
-            float(self.position_error[i]),
-            float(self.rotation_error[i]),
-            int(self.iterations[i]),
-        )
-
-    def __len__(self) -> int:
-        return len(self.u)
-
 
 def solve_ik_many(
     robot: Robot,
@@ -418,8 +406,8 @@ def solve_ik_many(
 ) -> IKRuns:
     """:func:`solve_ik` of many (target, seed) pairs at once, compiled (:mod:`.lm_kernel`).
 
-    The same iteration and rules as :func:`solve_ik`; its damped system is solved by Cholesky instead of
-    LAPACK's LU, so iterates agree with it to rounding (the tests compare them run by run).
+    The same iteration and rules as :func:`solve_ik`; its damped system is solved by an L D L^T factorization
+    instead of LAPACK's LU, so iterates agree with it to rounding (the tests compare them run by run).
 
     Args:
         R: target rotations in the base frame, shape (n, 3, 3); p: target positions [m], shape (n, 3).

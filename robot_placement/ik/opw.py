@@ -30,6 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..kinematics import wrap_angles
+
 __all__ = ["OPWParameters", "detect_opw", "solve_opw"]
 
 ANGLE_TOL = 1e-9  # [rad] structural angle conditions (perpendicular / parallel axes)
@@ -110,9 +112,9 @@ def _rot_z(a: float) -> np.ndarray:
 
 
 def _wrap(a):
-    """Angles wrapped into (-pi, pi]."""
-    w = np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
-    return np.where(w <= -np.pi, w + 2.0 * np.pi, w)  # mod may round up to exactly 2 pi
+    """Angles wrapped into (-pi, pi], strictly: :func:`wrap_angles` gives -pi where mod rounds up to 2 pi."""
+    w = wrap_angles(a)
+    return np.where(w <= -np.pi, w + 2.0 * np.pi, w)
 
 
 def _homogeneous(R: np.ndarray, p: np.ndarray) -> np.ndarray:

@@ -86,10 +86,5 @@ def solve_planar2r(params: Planar2RParameters, R: np.ndarray, p: np.ndarray) -> 
     theta1 = np.stack([phi - gamma, phi + gamma], axis=1) - params.phi1  # (N, 2): link 1, both solutions
     theta2 = np.stack([beta, -beta], axis=1) - (params.phi2 - params.phi1)
     # each joint wrapped on its own: link 2's angles are mostly in range already (wrap_angles skips those)
-    u = np.stack([wrap(theta1 * params.signs[0]), wrap(theta2 * params.signs[1])], axis=-1)
+    u = np.stack([wrap_angles(theta1 * params.signs[0]), wrap_angles(theta2 * params.signs[1])], axis=-1)
     return u, np.repeat(valid[:, None], 2, axis=1)
-
-
-def wrap(u: np.ndarray) -> np.ndarray:
-    """Angles [rad] into (-pi, pi]."""
-    return wrap_angles(u)

@@ -264,11 +264,6 @@ def detect_ur(model: pin.Model, tip_id: int) -> URParameters:
 # -- solution --------------------------------------------------------------------
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    """Angles [rad] wrapped into (-pi, pi]."""
-    return wrap_angles(angle)
-
-
 def _free_theta6(p5, R06, c1, s1, d1: float, d5: float, mid: float) -> np.ndarray:
     """theta6 [rad] at a wrist singularity, shape (N, 2), one per shoulder solution.
 
@@ -398,6 +393,6 @@ def solve_ur(params: URParameters, R: np.ndarray, p: np.ndarray) -> tuple[np.nda
         ],
         axis=-1,
     )
-    u = _wrap((theta - params.offsets) * params.signs)  # eq. (1): signs are +-1
+    u = wrap_angles((theta - params.offsets) * params.signs)  # eq. (1): signs are +-1
     valid = ok_s[:, None, None, None] & np.broadcast_to(ok_e[..., None], shape)
     return u.reshape(n, 8, 6), valid.reshape(n, 8)
