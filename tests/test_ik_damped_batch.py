@@ -161,6 +161,13 @@ def unreachable_targets(robot, rng, n):
     return R[k], o1 + (p[k] - o1) * scale[:, None]
 
 
+def targets_with_far_ones(robot, rng, n_in: int, n_out: int):
+    """n_in targets of in-limit configurations, then n_out poses inside the reach sphere the arm cannot take."""
+    R1, p1 = targets_of(robot, in_limit_configurations(robot, rng, n_in))
+    R2, p2 = unreachable_targets(robot, rng, n_out)
+    return np.concatenate([R1, R2]), np.concatenate([p1, p2])
+
+
 def assert_searches_agree(robot, R, p, warm=None, wanted=None, allowed_misses=0):
     """solve_branches_many against solve_branches target by target; returns (targets solved, max |du|, differing).
 
@@ -187,10 +194,7 @@ def assert_searches_agree(robot, R, p, warm=None, wanted=None, allowed_misses=0)
 
 def test_panda_compiled_search_is_the_pinocchio_search():
     robot = rp.load_robot("panda")
-    rng = np.random.default_rng(3)
-    R1, p1 = targets_of(robot, in_limit_configurations(robot, rng, 300))
-    R2, p2 = unreachable_targets(robot, rng, 40)
-    R, p = np.concatenate([R1, R2]), np.concatenate([p1, p2])
+    R, p = targets_with_far_ones(robot, np.random.default_rng(3), 300, 40)
     # a run on the edge of converging may end the other way after a rounding-level difference: 1 in 100
     solved, du, differ = assert_searches_agree(robot, R, p, allowed_misses=len(p) // 100)
     print(f"\n[panda] targets={len(p)} solved={solved} max |du|={du:.1e}, searches that differ: {differ}")
@@ -220,9 +224,7 @@ def test_a_target_alone_is_solved_as_in_a_batch():
     """A target's runs do not depend on the other targets of the call: alone = in a batch = shuffled, bitwise."""
     robot = rp.load_robot("panda")
     rng = np.random.default_rng(5)
-    R1, p1 = targets_of(robot, in_limit_configurations(robot, rng, 180))
-    R2, p2 = unreachable_targets(robot, rng, 20)
-    R, p = np.concatenate([R1, R2]), np.concatenate([p1, p2])
+    R, p = targets_with_far_ones(robot, rng, 180, 20)
     batch = damped.solve_branches_many(robot, R, p)
     order = rng.permutation(len(p))
     shuffled = damped.solve_branches_many(robot, R[order], p[order])
