@@ -39,7 +39,9 @@ from .wraps import (
     argmax_short,
     at_slots,
     best_slots,
+    bound_costs,
     candidates,
+    exact_mixed,
     lanes_of,
     reduce_short,
     select_wraps,
@@ -382,13 +384,17 @@ class Evaluator:
         labels = sols.branch
         allowed = c.ok if label is None else c.ok & (labels == label)
         if label is None:
-            slots = best_slots(c, task.time_model, task.moves, allowed, labels)
+            costs = bound_costs(c, task.time_model, task.moves, allowed)
+            slots = best_slots(costs, task.moves, allowed, labels)
             inexact = np.zeros(M, dtype=bool)
         else:
             slots = argmax_short(allowed, 2)
             # two solutions on one branch (at a singularity)
             inexact = any_short(allowed.sum(axis=2) > 1, 1) if S > 1 else np.zeros(M, dtype=bool)
         sel = along_path(c, task.time_model, task.moves, slots)
+        if label is None:
+            sel = exact_mixed(c, task.time_model, task.moves, allowed, labels, costs, sel)
+            slots = sel.slots
         time, q = sel.time.copy(), sel.q
         reach = all_short(any_short(allowed, 2), 1)
         redo = reach & (inexact | ~sel.exact)

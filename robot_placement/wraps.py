@@ -39,6 +39,7 @@ TOL = 1e-9  # [rad] limit tolerance, as the IK's
 MAX_TURNS = 3  # shifts of at most 3 turns each way are considered for one joint
 MAX_DP_CELLS = 2_000_000
 MAX_JOINT_LANES = 3  # lanes that wind at one base, chosen together by one product-state DP
+PRODUCT_DP_VALUES = 1 << 22  # bases x states^3 of one batch of the slot-and-lane programme (32 MB a float array)
 SHORT_AXIS = 16  # reductions over axes up to this length are written as elementwise calls (see reduce_short)
 
 
@@ -317,14 +318,19 @@ class Selection:
         time: task time of the configurations ``q`` [s], shape (M,); inf where the slots cannot be used.
         slots: slot of each pose, shape (M, N).
         q: URDF joint values of each pose [rad], shape (M, N, nv).
-        exact: False where the per-lane choice found no sequence reaching the bound (then
-            ``time`` may exceed the least and the caller runs :func:`select_wraps`), shape (M,).
+        exact: False where the wraps of these slots were not chosen exactly (more than
+            ``MAX_JOINT_LANES`` lanes wind, or coupled lanes: the caller runs :func:`select_wraps`),
+            shape (M,). True means least for these slots; :func:`exact_mixed` makes it least over
+            every slot sequence too.
+        failed: lanes that did not reach their least motion in every move (their shifts were
+            chosen by the true-cost dynamic programme), shape (M, L).
     """
 
     time: np.ndarray
     slots: np.ndarray
     q: np.ndarray
     exact: np.ndarray
+    failed: np.ndarray
 
 
 def along_path(c: Candidates, time_model, moves, slots: np.ndarray) -> Selection:
@@ -395,7 +401,7 @@ def along_path(c: Candidates, time_model, moves, slots: np.ndarray) -> Selection
     total = reduce_short(np.maximum, time_model.joint_times(qc[:, ends] - qc[:, starts]), -1).sum(axis=-1)
     total += len(moves) * time_model.move_overhead_s  # a constant per move (the fanuc filter), 0 for paper
     total[~usable] = np.inf
-    return Selection(total, slots, q, exact)
+    return Selection(total, slots, q, exact, failed)
 
 
 def _joint_time(time_model, i: int, dq: np.ndarray) -> np.ndarray:
@@ -491,23 +497,40 @@ def _lane_dp(V: np.ndarray, ok: np.ndarray, caps: list[np.ndarray], moves, cycle
     return flat.any(axis=1), shifts
 
 
-def best_slots(c: Candidates, time_model, moves, mask: np.ndarray, labels: np.ndarray) -> np.ndarray:
+def best_slots(costs: list[np.ndarray], moves, mask: np.ndarray, labels: np.ndarray) -> np.ndarray:
     """Slot sequences minimizing the lane bound (a Viterbi over slots), mask shape (M, N, S) -> (M, N).
 
     Used for ``mixed`` (each pose on any branch); with cycles the start slot is part of the state.
     Ties within 1e-9 of the least time (the two wrist branches of a spherical wrist take exactly
     as long) are decided by branch order, ``labels`` (M, N, S), not by rounding or slot order.
+    The bound is exact where every lane reaches it (:func:`along_path`); :func:`exact_mixed`
+    settles the other bases.
+
+    Args:
+        costs: per move, its lane bound between every pair of slots (:func:`bound_costs`).
     """
-    M, N, S = mask.shape
+    by_move = dict(zip(moves, costs, strict=True))
+    return _viterbi(lambda pa, pb: by_move[pa, pb], mask, labels, moves, np.arange(mask.shape[2]))
+
+
+def _viterbi(cost, mask: np.ndarray, labels: np.ndarray, moves, starts: np.ndarray) -> np.ndarray:
+    """Least-time state sequences of M bases (a Viterbi), ties decided by branch order.
+
+    Args:
+        cost: (pa, pb) -> move times between the states of two poses [s], shape (M, P, P).
+        mask: usable states, shape (M, N, P).
+        labels: branch index of each state (the tie-break order), shape (M, N, P).
+        moves: the task's chain of moves (a cycle closes with ``(N - 1, 0)``).
+        starts: the states of pose 0 a cycle may start from (every usable one among them), shape (P0,);
+            the start is part of the state, so that a cycle closes on it.
+
+    Returns:
+        the state of each pose, shape (M, N).
+    """
+    M, N, P = mask.shape
     cycle = len(moves) == N and N > 1 and moves[-1] == (N - 1, 0)
-    s = np.arange(S)
     big = int(labels.max(initial=0)) + 1
     key = np.where(mask, labels, big)
-
-    def cost(pa, pb):  # (M, S, S)
-        d = move_bound(c, pa, pb, s[None, :, None], s[None, None, :])
-        t = time_model.joint_times(d).max(axis=-1)
-        return np.where(mask[:, pa, :, None] & mask[:, pb, None, :], t, np.inf)
 
     def first(values: np.ndarray, keys: np.ndarray, axis: int) -> np.ndarray:
         """Index along axis of the smallest key among the values within 1e-9 of their least."""
@@ -515,7 +538,8 @@ def best_slots(c: Candidates, time_model, moves, mask: np.ndarray, labels: np.nd
         near = values <= least * (1 + 1e-9) + 1e-300
         return np.argmin(np.where(near, keys, big * big + 1), axis=axis)
 
-    best = np.where(np.eye(S, dtype=bool)[None], np.where(mask[:, 0, :, None], 0.0, np.inf), np.inf)  # (M, s0, s)
+    at_start = np.arange(P)[None, :] == starts[:, None]  # (P0, P)
+    best = np.where(at_start[None] & mask[:, 0, None, :], 0.0, np.inf)  # (M, s0, s)
     back = []
     chain = moves[:-1] if cycle else moves
     for pa, pb in chain:
@@ -524,16 +548,191 @@ def best_slots(c: Candidates, time_model, moves, mask: np.ndarray, labels: np.nd
         back.append(b)
         best = np.take_along_axis(tot, b[:, :, None, :], axis=2)[:, :, 0, :]
     if cycle:
-        best = best + np.swapaxes(cost(N - 1, 0), 1, 2)
-    final_key = key[:, 0, :, None] * big + key[:, N - 1, None, :]  # (M, s0, s): branch order of both ends
+        best = best + np.swapaxes(cost(N - 1, 0)[:, :, starts], 1, 2)
+    final_key = key[:, 0, starts, None] * big + key[:, N - 1, None, :]  # (M, s0, s): branch order of both ends
     pick = first(best.reshape(M, -1), final_key.reshape(M, -1), axis=1)
-    s0, cur = np.divmod(pick, S)
+    s0, cur = np.divmod(pick, P)
     out = np.zeros((M, N), dtype=int)
     out[:, N - 1] = cur
     for p in range(N - 1, 0, -1):
         cur = back[p - 1][np.arange(M), s0, cur]
         out[:, p - 1] = cur
     return out
+
+
+def _rows(c: Candidates, rows) -> Candidates:
+    """The candidates of some bases only (rows: indices or a slice)."""
+    return Candidates(c.u[rows], c.Q[rows], c.V[rows], c.V_ok[rows], c.ok[rows], c.C, c.lanes)
+
+
+def _slots_of(c: Candidates, order: np.ndarray) -> Candidates:
+    """The candidates with the slots of each base and pose reordered and cut, order shape (M, N, S')."""
+
+    def take(a):
+        o = order.reshape(order.shape + (1,) * (a.ndim - 3))
+        return np.take_along_axis(a, o, axis=2)
+
+    return Candidates(take(c.u), take(c.Q), take(c.V), take(c.V_ok), take(c.ok), c.C, c.lanes)
+
+
+def bound_costs(c: Candidates, time_model, moves, mask: np.ndarray) -> list[np.ndarray]:
+    """Per move pa -> pb, its lane bound between every pair of usable slots [s], shape (M, S, S) each.
+
+    The time of the move with each lane at its least motion over the shifts (:func:`move_bound`);
+    inf where a slot is not usable.
+    """
+    s = np.arange(mask.shape[2])
+    out = []
+    for pa, pb in moves:
+        d = move_bound(c, pa, pb, s[None, :, None], s[None, None, :])
+        t = time_model.joint_times(d).max(axis=-1)
+        out.append(np.where(mask[:, pa, :, None] & mask[:, pb, None, :], t, np.inf))
+    return out
+
+
+def _through(costs: list[np.ndarray], mask: np.ndarray, moves) -> np.ndarray:
+    """Least lane bound of a slot sequence through each slot of each pose [s], shape (M, N, S).
+
+    A forward and a backward pass of the bound's Viterbi over the moves' ``costs``
+    (:func:`bound_costs`), the start slot kept in the state so that a cycle closes on it;
+    the move overhead is not included.
+    """
+    M, N, S = mask.shape
+    cycle = len(moves) == N and N > 1 and moves[-1] == (N - 1, 0)
+    close = costs[-1] if cycle else None
+    costs = costs[:-1] if cycle else costs
+    fwd = [np.where(np.eye(S, dtype=bool)[None] & mask[:, 0, None, :], 0.0, np.inf)]  # (M, s0, s)
+    for k in costs:
+        fwd.append((fwd[-1][:, :, :, None] + k[:, None, :, :]).min(axis=2))
+    bwd = [np.swapaxes(close, 1, 2) if cycle else np.zeros((M, S, S))]  # (M, s0, s): to the end
+    for k in reversed(costs):
+        bwd.append((k[:, None, :, :] + bwd[-1][:, :, None, :]).min(axis=3))
+    bwd.reverse()
+    return np.stack([(f + b).min(axis=1) for f, b in zip(fwd, bwd, strict=True)], axis=1)
+
+
+def _slot_lane_dp(c: Candidates, time_model, moves, mask, labels, group: tuple[int, ...]) -> np.ndarray:
+    """Slots of least time with the shifts of the lanes in ``group`` chosen exactly, the others relaxed.
+
+    The state of a pose is (slot, shift of each lane in the group); every other lane moves
+    its least motion in each move (:func:`move_bound`), a relaxation: the least of this
+    programme is a lower bound of the task time over every slot sequence and every wrap,
+    and it is the task time of its own slot sequence wherever the other lanes reach their
+    least motions along it (:func:`exact_mixed` checks that). Batches above
+    ``PRODUCT_DP_VALUES`` are split.
+
+    Args:
+        mask: usable slots, shape (M, N, S); labels: their branch indices, shape (M, N, S).
+        group: lane indices (into ``c.lanes``).
+
+    Returns:
+        the slot of each pose, shape (M, N).
+    """
+    M, N, S = mask.shape
+    lanes = c.lanes
+    # each slot's valid shifts first: a lane takes at most 2 of its 3 turns at one slot (+-360 deg)
+    Vs, oks = [], []
+    for lane in group:
+        ok_l = c.V_ok[:, :, :, lane, :] & mask[..., None]
+        order = np.argsort(~ok_l, axis=-1, kind="stable")[..., : max(int(ok_l.sum(axis=-1).max(initial=1)), 1)]
+        Vs.append(np.take_along_axis(c.V[:, :, :, lane, :], order, axis=-1))
+        oks.append(np.take_along_axis(ok_l, order, axis=-1))
+    Ks = [V.shape[-1] for V in Vs]
+    A = int(np.prod(Ks))
+    P = S * A
+    if M > 1 and M * P**3 > PRODUCT_DP_VALUES:
+        h = M // 2
+        return np.vstack(
+            [
+                _slot_lane_dp(_rows(c, part), time_model, moves, mask[part], labels[part], group)
+                for part in (slice(0, h), slice(h, M))
+            ]
+        )
+    index = np.unravel_index(np.arange(A), Ks)  # per lane, its shift in each product state
+    ctrl = [int(lanes.ctrl[lane]) for lane in group]
+    ok = np.all([ok_l[..., a] for ok_l, a in zip(oks, index, strict=True)], axis=0)
+    ok = ok.reshape(M, N, P)  # state (s, a) -> s * A + a
+    V = [V_l[..., a].reshape(M, N, P) for V_l, a in zip(Vs, index, strict=True)]
+    keys = np.repeat(labels, A, axis=2)
+    s = np.arange(S)
+
+    def cost(pa, pb):  # (M, P, P)
+        d = move_bound(c, pa, pb, s[None, :, None], s[None, None, :])  # (M, S, S, nv)
+        t = time_model.joint_times(d)
+        t[..., ctrl] = 0.0
+        t = np.repeat(np.repeat(t.max(axis=-1), A, axis=1), A, axis=2)
+        for Vl, i in zip(V, ctrl, strict=True):
+            t = np.maximum(t, _joint_time(time_model, i, np.abs(Vl[:, pb, None, :] - Vl[:, pa, :, None])))
+        return np.where(ok[:, pa, :, None] & ok[:, pb, None, :], t, np.inf)
+
+    starts = np.nonzero(ok[:, 0].any(axis=0))[0]
+    if not len(starts):
+        return np.zeros((M, N), dtype=int)
+    return _viterbi(cost, ok, keys, moves, starts) // A
+
+
+def exact_mixed(c: Candidates, time_model, moves, mask, labels, costs: list[np.ndarray], sel: Selection) -> Selection:
+    """Make a ``mixed`` selection least over every slot sequence and every wrap (in place).
+
+    The Viterbi of :func:`best_slots` minimizes the lane bound, a lower bound of the task
+    time of every slot sequence; where its slots reach the bound (no lane failed) their
+    time is the least of all. Elsewhere, with T the time of those slots:
+
+    1. only slot sequences of bound below T can be faster: a slot through which every
+       sequence has a bound of at least T (forward and backward bound passes) is dropped;
+       a base where only the chosen slots remain is settled;
+    2. on the slots left, a set F of lanes (those that failed) is chosen exactly together
+       with the slots (:func:`_slot_lane_dp`), the other lanes relaxed to their least motion;
+       the least of that programme is a lower bound over every choice, and it is reached by
+       its own slots when the lanes failing along them lie in F. Otherwise those lanes join
+       F and the programme runs again: F only grows, so this ends; a base whose F exceeds
+       ``MAX_JOINT_LANES`` lanes stays ``exact = False`` for the full dynamic programme.
+
+    Args:
+        mask: usable slots, shape (M, N, S); labels: their branch indices, shape (M, N, S).
+        costs: the moves' lane bounds (:func:`bound_costs`), as for :func:`best_slots`.
+        sel: the selection along :func:`best_slots`' slots (:func:`along_path`).
+
+    Returns:
+        ``sel``, its rows replaced where other slots are faster.
+    """
+    todo = np.nonzero(sel.exact & sel.failed.any(axis=1))[0]
+    if not len(todo):
+        return sel
+    sub, sub_mask = _rows(c, todo), mask[todo]
+    overhead = len(moves) * time_model.move_overhead_s
+    through = _through([k[todo] for k in costs], sub_mask, moves) + overhead
+    keep = sub_mask & (through < sel.time[todo, None, None] * (1 - 1e-12))
+    alone = (keep.sum(axis=2) <= 1).all(axis=1)  # only the chosen slots can reach below T
+    groups: dict[tuple[int, ...], list[int]] = {}
+    for i in np.nonzero(~alone)[0]:
+        groups.setdefault(tuple(np.nonzero(sel.failed[todo[i]])[0]), []).append(int(i))
+    while groups:
+        group, members = groups.popitem()
+        at = np.array(members)
+        rows = todo[at]
+        if len(group) > MAX_JOINT_LANES:
+            sel.exact[rows] = False
+            continue
+        k = keep[at]
+        width = int(k.sum(axis=2).max())
+        order = np.argsort(~k, axis=2, kind="stable")[:, :, :width]  # the slots left, first
+        part = _rows(sub, at)
+        cut = _slots_of(part, order)
+        cut_mask = np.take_along_axis(k, order, axis=2)
+        cut_labels = np.take_along_axis(labels[rows], order, axis=2)
+        slots = _slot_lane_dp(cut, time_model, moves, cut_mask, cut_labels, group)
+        slots = np.take_along_axis(order, slots[:, :, None], axis=2)[:, :, 0]
+        new = along_path(part, time_model, moves, slots)
+        for j, m in enumerate(rows):
+            more = set(np.nonzero(new.failed[j])[0]) - set(group)
+            if not new.exact[j]:
+                sel.exact[m] = False
+            elif more:
+                groups.setdefault(tuple(sorted(set(group) | more)), []).append(int(at[j]))
+            elif new.time[j] < sel.time[m]:
+                sel.time[m], sel.slots[m], sel.q[m], sel.failed[m] = new.time[j], new.slots[j], new.q[j], new.failed[j]
+    return sel
 
 
 def select_wraps(time_model, cycle: bool, candidates: list[np.ndarray]) -> tuple[list[int], float]:
