@@ -13,8 +13,10 @@ module each:
 
 :func:`select_solver` detects a family from the Pinocchio model and accepts it
 only after forward kinematics of its solutions reproduces random targets to
-1e-9 m / 1e-9 rad; otherwise the robot falls back to the damped IK and the
-reason is kept (``robot.ik_name``, ``robot.ik_note``).
+1e-9 m / 1e-9 rad and every random configuration is among its solutions, up to
+the directions a singularity makes the tip insensitive to (:func:`same_configuration`);
+otherwise the robot falls back to the damped IK and the reason is kept
+(``robot.ik_name``, ``robot.ik_note``).
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from .damped import (
 
 IK_NAMES = ("planar2r", "opw", "ur", "damped")
 VERIFY_SAMPLES = 200
+JOINT_TOL = 1e-7  # [rad] a solution within this of a configuration, in every direction, is that configuration
 
 
 @dataclass(frozen=True)
@@ -230,12 +233,47 @@ def _families(robot):
     return [("opw", detect_opw, solve_opw), ("ur", detect_ur, solve_ur)]
 
 
+def same_configuration(robot, frames, u: np.ndarray, sols: np.ndarray) -> np.ndarray:
+    """True where a solution is the configuration u again, up to what its FK tolerance allows, shape (N, S).
+
+    The difference ``d = sols - u`` (modulo 2 pi for revolute joints) is split along the right
+    singular vectors ``v_k`` of the task Jacobian at u, its position rows divided by the reach
+    (so that ``J d`` is a pose change relative to the arm's size). A solution counts as u when
+    every component satisfies ``|v_k . d| <= JOINT_TOL + TASK_TOL / sigma_k``: 1e-7 rad in every
+    direction, and more only along a direction that moves the tip so little that the IK's own
+    acceptance tolerance (1e-9 m / 1e-9 rad, ``TASK_TOL`` relative) explains it. Near a wrist or
+    elbow singularity a correct solution polished to the target differs from u by up to
+    ``TASK_TOL / sigma_min`` (5e-7 rad seen on ur_description's UR5e, whose pi/2 is 1.570796327),
+    while another solution of the target differs along directions that move the tip.
+
+    Args:
+        robot: the robot.
+        frames: ``robot.chain.frames(u)``.
+        u: configurations [URDF joint values], shape (N, nv).
+        sols: candidate solutions, shape (N, S, nv).
+    """
+    d = sols - u[:, None, :]
+    d = np.where(robot.revolute, np.angle(np.exp(1j * d)), d)
+    J = robot.chain.jacobians(frames)[..., robot.space.rows, :]
+    position = np.arange(6)[robot.space.rows] < 3
+    J = np.where(position[:, None], J / robot.chain.reach, J)
+    _, sigma, Vt = np.linalg.svd(J)  # Vt (N, nv, nv), sigma (N, min(rows, nv))
+    sigma = np.concatenate([sigma, np.zeros((len(u), robot.nv - sigma.shape[1]))], axis=1)
+    task_tol = np.hypot(POSITION_TOL / robot.chain.reach, ROTATION_TOL)
+    with np.errstate(divide="ignore"):
+        tol = JOINT_TOL + task_tol / sigma  # (N, nv); inf along an exact null direction
+    c = np.einsum("nkj,nsj->nsk", Vt, d)
+    return np.all(np.abs(c) <= tol[:, None, :], axis=2)
+
+
 def verify(robot, solver: IKSolver, n: int = VERIFY_SAMPLES, seed: int = 0) -> str:
     """Check a solver on the FK of n random configurations; "" when it passes, else the reason.
 
     Passing means: every valid solution reaches its target (the solver checks this
-    itself), and each sampled configuration (modulo 2 pi) is among the solutions, except
-    near a singularity (manipulability below 1e-4 of the samples' largest).
+    itself), and each sampled configuration (modulo 2 pi) is among the solutions
+    (:func:`same_configuration`: to 1e-7 rad, more only along directions the tip does not
+    feel to the IK's tolerance), except near a singularity (manipulability below 1e-4 of
+    the samples' largest).
     """
     rng = np.random.default_rng(seed)
     lo = np.maximum(robot.urdf_lower, -np.pi)
@@ -245,9 +283,7 @@ def verify(robot, solver: IKSolver, n: int = VERIFY_SAMPLES, seed: int = 0) -> s
     w = manipulability(robot, f)
     regular = w > 1e-4 * w.max()
     sols = solver.solve_many(f.tip_R, f.tip_p)
-    d = np.angle(np.exp(1j * (sols.u - u[:, None, :])))
-    d = np.where(robot.revolute, d, sols.u - u[:, None, :])
-    found = (np.all(np.abs(d) < 1e-7, axis=2) & sols.valid).any(axis=1)
+    found = (same_configuration(robot, f, u, sols.u) & sols.valid).any(axis=1)
     missed = regular & ~found
     if missed.any():
         i = int(np.argmax(missed))
@@ -322,6 +358,7 @@ __all__ = [
     "pose_errors",
     "residual",
     "seeds",
+    "same_configuration",
     "select_solver",
     "solve_branches",
     "solve_ik",
