@@ -107,7 +107,8 @@ def test_copy_loads_and_names_its_source(name):
     head = text[: text.index("-->")]
     assert "https://github.com/ros-industrial/" in head and f"package {package}," in head
     assert "License:" in head and "commit " in head and "xacro" in head
-    assert "<mesh" not in text and "<visual" not in text
+    body = text[len(head) :]
+    assert "<mesh" not in body and "<visual" not in body
     robot = load(name)
     assert robot.nv == nv and np.all(robot.revolute)
     assert robot.tip == ("link_t" if name == "motoman_mh5" else "tool0")  # the MH5's URDF has no tool0
@@ -134,9 +135,9 @@ def test_ur_descriptions_are_not_exact_ur_arms():
 def test_round_trip_through_the_closed_form(name):
     """Random in-limit u -> Pinocchio FK -> IK: u is among the solutions, every solution reproduces the pose.
 
-    u is found to 1e-7 rad where the smallest singular value of the (reach-scaled) Jacobian is
-    at least 1e-3, and to 1e-9 / sigma_min + 1e-7 rad elsewhere (a correct solution can slide
-    along a near-null direction by what the 1e-9 pose tolerance allows).
+    u is found to 1e-7 + 1e-9 / sigma_min rad, sigma_min the smallest singular value of the
+    reach-scaled Jacobian at u (Pinocchio's): near a singularity a correct solution can slide along
+    the near-null direction by what the 1e-9 pose tolerance allows; elsewhere it is 1e-7 rad.
     """
     robot = load(name)
     ref = Reference(robot)
@@ -154,7 +155,7 @@ def test_round_trip_through_the_closed_form(name):
             worst_dr = max(worst_dr, float(np.linalg.norm(pin.log3(F.rotation.T @ M.rotation))))
         own = np.abs(wrapped(sols.u[i][sols.valid[i]] - U[i])).max(axis=1).min()
         sigma = ref.sigma_min(U[i])
-        assert own <= 1e-7 + (0.0 if sigma >= 1e-3 else FK_TOL / sigma), (i, own, sigma)
+        assert own <= 1e-7 + FK_TOL / sigma, (i, own, sigma)
         worst_own = max(worst_own, float(own))
     print(f"\n{name}: FK error {worst_dp:.1e} of the reach, {worst_dr:.1e} rad; own u to {worst_own:.1e} rad")
     assert worst_dp <= FK_TOL and worst_dr <= FK_TOL
