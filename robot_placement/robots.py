@@ -410,10 +410,20 @@ def default_branch_tests(model: pin.Model, chain: Chain | None = None) -> tuple[
     ur_like = abs(abs(float(axes[0] @ axes[1])) - 1.0) < 1e-9
     point = 4 if ur_like else 5
     # the shoulder test needs a point whose side of axis 1 tells the two J1 solutions apart: the
-    # wrist centre (joint 5) of a spherical wrist; joint 6 of a UR-like arm (joint 5's origin there
-    # gave both shoulder solutions of 132 in 1000 random UR5 targets one label)
+    # wrist centre (joint 5) of a spherical wrist; for a UR-like arm the point where axes 5 and 6
+    # meet (the UR closed form's shoulder solutions differ by its side), the origin of joint 6 in
+    # example-robot-data's URDFs (joint 5's lies where axes 4 and 5 meet: both shoulder solutions of
+    # 132 in 1000 random UR5 targets got one label) but of joint 5 in ur_description's newer ones
+    # (joint 6's lies at the flange: 5% of the solutions got the other shoulder's label)
+    shoulder_point = 6 if ur_like else 5
+    if ur_like:
+        w6 = data.oMi[6].rotation @ joint_axis(model.joints[6])
+        off = data.oMi[5].translation - data.oMi[6].translation
+        size = sum(np.linalg.norm(data.oMi[j + 1].translation - data.oMi[j].translation) for j in range(1, 6))
+        if np.linalg.norm(off - (off @ w6) * w6) <= 1e-9 * max(size, 1e-300):  # joint 5's origin is on axis 6
+            shoulder_point = 5
     tests = (
-        BranchTest("shoulder", "shoulder", (1, 2), 6 if ur_like else 5, "sp", "sn"),
+        BranchTest("shoulder", "shoulder", (1, 2), shoulder_point, "sp", "sn"),
         BranchTest("elbow", "elbow", (2, 3), point, "ep", "en"),
         BranchTest("wrist", "joint_sign", (5,), None, "wp", "wn"),
     )

@@ -20,6 +20,7 @@ import pytest
 import robot_placement as rp
 from robot_placement.ik import ClosedFormSolver, IKSolutions, same_configuration, verify
 from robot_placement.ik.ur import detect_ur, solve_ur
+from robot_placement.kinematics import joint_axis
 
 VENDOR = Path(__file__).resolve().parent / "data" / "vendor"
 
@@ -290,3 +291,44 @@ def test_slightly_perturbed_arms_fall_back_to_the_damped_ik(tmp_path, name, old,
     assert sols.valid.any()
     for v in sols.u[0][sols.valid[0]]:
         assert np.linalg.norm(ref.pose(v).translation - M.translation) <= FK_TOL * ref.reach
+
+
+# -- branch labels ---------------------------------------------------------------------------------------------
+
+
+def _wrist_point_side(ref: Reference, u: np.ndarray) -> float:
+    """Side of the point where axes 5 and 6 meet, relative to the plane of axes 1 and 2 (Pinocchio's frames)."""
+    ref.pose(u)
+    oMi = ref.data.oMi
+    j = [ref.model.getJointId(ref.model.names[k]) for k in range(1, 7)]  # joints 1..6 of the file, in chain order
+    axes = [oMi[k].rotation @ joint_axis(ref.model.joints[k]) for k in j]
+    o = [oMi[k].translation for k in j]
+    d, c = o[5] - o[4], axes[4] @ axes[5]
+    p5 = o[5] + (c * (d @ axes[4]) - d @ axes[5]) / (1.0 - c * c) * axes[5]
+    return float((p5 - o[0]) @ np.cross(axes[0], axes[1]))
+
+
+@pytest.mark.parametrize("name", UR_ARMS)
+def test_ur_shoulder_labels_follow_the_wrist_point(name):
+    """The default shoulder label of every solution is the side of the point where axes 5 and 6 meet.
+
+    That is the side the UR closed form's two shoulder solutions differ by, so each solution slot
+    keeps one label (the label map of the fast path is learnt) whatever joint origin the URDF puts
+    there (ur_description: joint 5's; example-robot-data: joint 6's).
+    """
+    robot = load(name)
+    assert robot.ik.label_map is not None
+    ref = Reference(robot)
+    U = in_limits(robot, 300, seed=12)
+    f = robot.chain.frames(U)
+    sols = robot.ik.solve_many(f.tip_R, f.tip_p)
+    agree = disagree = 0
+    for i in range(len(U)):
+        for s in np.flatnonzero(sols.valid[i]):
+            side = _wrist_point_side(ref, sols.u[i, s])
+            if abs(side) < 1e-6 * ref.reach:
+                continue  # on the plane: either label
+            positive = robot.branch_names[sols.branch[i, s]].startswith("sp")
+            agree += positive == (side > 0)
+            disagree += positive != (side > 0)
+    assert min(agree, disagree) == 0 and agree + disagree > 1000, (agree, disagree)
