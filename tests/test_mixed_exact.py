@@ -19,7 +19,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import robot_placement as rp
 from robot_placement.objective import Evaluator, targets_in_base
 from robot_placement.task import task_from_dict
 
