@@ -19,7 +19,7 @@ from .maps import TimeMap, time_map
 from .objective import Evaluation, Evaluations, Evaluator, Move, evaluate, evaluate_many
 from .optimize import OptimizationResult, optimize
 from .poses import pose_from_mm_deg, pose_to_mm_deg
-from .robots import Robot, load_robot
+from .robot import Robot, load_robot
 from .task import Task, load_task, task_from_dict
 from .timing import PaperTimeModel
 

@@ -19,6 +19,7 @@ import warnings
 import numpy as np
 
 from .exceptions import RobotPlacementError, TaskError
+from .files import write_durable
 from .poses import dof_unit, pose_from_mm_deg
 
 EXIT_BAD_INPUT = 2
@@ -164,10 +165,7 @@ def _cmd_map(args) -> int:
     image = io.BytesIO()
     fig.savefig(image, format=fmt, dpi=110, bbox_inches="tight")
     try:  # written here, so that a full disk (or /dev/full) is an error, not a silent success
-        with open(out, "wb") as f:
-            f.write(image.getvalue())
-            f.flush()
-            os.fsync(f.fileno())
+        write_durable(out, image.getvalue())
     except OSError as e:
         raise TaskError(f"cannot write {out}: {e.strerror or e}; give a writable --out path") from None
     t, u, v = tmap.best
@@ -454,7 +452,7 @@ def main(argv: list[str] | None = None) -> int:
             # inputs are validated; numerical warnings (e.g. from a singular pose) must not
             # break the one-line error contract of the command line
             warnings.simplefilter("ignore")
-            from .robots import MeshNotFoundWarning  # a URDF without its meshes: one stderr line, then on
+            from .exceptions import MeshNotFoundWarning  # a URDF without its meshes: one stderr line, then on
 
             warnings.simplefilter("once", MeshNotFoundWarning)
             warnings.showwarning = _warning_line

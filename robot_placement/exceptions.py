@@ -13,6 +13,21 @@ from __future__ import annotations
 class RobotPlacementError(Exception):
     """Base class of every error robot_placement raises on bad input."""
 
+    def reworded(self, message: str) -> RobotPlacementError:
+        """This error with another message (e.g. the file it came from in front), its data kept."""
+        self.args = (message, *self.args[1:])
+        return self
+
+    def __reduce__(self):  # pickled whole (Dask workers), whatever the subclass's constructor takes
+        return _restore, (type(self), self.args, self.__dict__)
+
+
+def _restore(cls: type, args: tuple, state: dict) -> RobotPlacementError:
+    error = cls.__new__(cls, *args)
+    error.args = args
+    error.__dict__.update(state)
+    return error
+
 
 class TaskError(RobotPlacementError, ValueError):
     """A task file or task argument is malformed (unknown key, wrong shape, NaN, ...)."""
@@ -24,6 +39,36 @@ class RobotNotFoundError(RobotPlacementError, LookupError):
 
 class FrameNotFoundError(RobotPlacementError, LookupError):
     """An unknown tip frame or branch name for a robot."""
+
+
+class BranchNotFoundError(FrameNotFoundError):
+    """A task names a branch its robot does not have.
+
+    Attributes:
+        robot: the robot's name.
+        branch: the branch asked for.
+        branches: the robot's branches.
+    """
+
+    def __init__(self, robot: str, branch: str, branches: tuple[str, ...]):
+        super().__init__(f"robot {robot!r} has no branch {branch!r}; use auto, mixed or one of: {', '.join(branches)}")
+        self.robot, self.branch, self.branches = robot, branch, tuple(branches)
+
+
+class RobotDataMissingError(TaskError):
+    """A robot lacks data a task needs; the message names the key to add and its unit.
+
+    Attributes:
+        what: ``"accel"`` (default accelerations) or ``"velocity"`` (velocity limits).
+    """
+
+    def __init__(self, message: str, what: str = "accel"):
+        super().__init__(message)
+        self.what = what
+
+
+class MeshNotFoundWarning(UserWarning):
+    """A URDF's visual meshes could not be found: the robot is loaded for kinematics and timing only."""
 
 
 class UnreachableError(RobotPlacementError):

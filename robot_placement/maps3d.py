@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import TaskError
+from .files import write_durable
 from .maps import TimeMap, map_branch
 from .objective import Evaluator
 from .poses import BASE_DOFS, dof_unit, dof_unit_name, vector_from_pose
@@ -252,10 +253,7 @@ def cli_map_3d(task: Task, axes, n: int, base, ik, workers: int | None, out: str
     image = io.BytesIO()
     fig.savefig(image, format=fmt, dpi=90, bbox_inches="tight")
     try:
-        with open(out, "wb") as f:
-            f.write(image.getvalue())
-            f.flush()
-            os.fsync(f.fileno())
+        write_durable(out, image.getvalue())
         if npz is not None:
             save_npz(tmap, npz)
     except OSError as e:

@@ -24,11 +24,15 @@ with ``dq_c = C du``.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pinocchio as pin
 
 from .poses import base_twist_jacobian
-from .robots import Robot
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 
 def joint_sensitivity(robot: Robot, u: np.ndarray, tip_in_base: pin.SE3, x_b: np.ndarray) -> np.ndarray:

@@ -37,9 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import FrameNotFoundError, RobotPlacementError, TaskError
+from .exceptions import BranchNotFoundError, RobotDataMissingError, RobotPlacementError, TaskError
+from .files import read_yaml, write_atomic
 from .optimize import METHODS
-from .task import _number_list, read_yaml
+from .task import _number_list
 
 STUDY_KEYS = {"tasks", "robots", "mounts", "methods", "seed", "n_seeds", "reports", "name", "description"}
 ROBOT_KEYS = {"robot", "accel", "tip"}
@@ -522,17 +523,18 @@ def item_task(item: Item):
     def build(s):
         try:
             return task_from_dict(s, base_dir=base_dir, name=name)
-        except FrameNotFoundError as e:
+        except BranchNotFoundError:
             # a branch named for the task's own robot: the study's robot tries all of its own
-            if item.robot.ref is not None and "has no branch" in str(e) and s.get("branch") not in (None, "auto"):
+            if item.robot.ref is not None and s.get("branch") not in (None, "auto"):
                 return task_from_dict({**s, "branch": "auto"}, base_dir=base_dir, name=name)
             raise
 
     try:
         task = build(spec)
-    except RobotPlacementError as e:
-        if item.robot.ref is not None and item.robot.accel_deg is None and "accelerations" in str(e):
-            raise type(e)(f"{e}; in the study give robots: [{{robot: {item.robot.label}, accel: deg/s^2}}]") from None
+    except RobotDataMissingError as e:
+        if item.robot.ref is not None and item.robot.accel_deg is None and e.what == "accel":
+            fix = f"in the study give robots: [{{robot: {item.robot.label}, accel: deg/s^2}}]"
+            raise e.reworded(f"{e}; {fix}") from None
         raise
     if item.mount.preset is not None:
         task = mounted_task(task, item.spec.get("base"), item.mount.preset)
@@ -613,20 +615,6 @@ def run_item(item: Item) -> tuple[dict, str | None]:
 # -- files -------------------------------------------------------------------------------------
 
 
-def _write_atomic(path: Path, data: str) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and ``os.replace``."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 def _read_item(path: Path, key: str) -> dict | None:
     """The row of an item file, or None when it is missing or not a complete item file of ``key``."""
     try:
@@ -647,9 +635,9 @@ def _write_item(out: Path, item: Item, row: dict, page: str | None) -> dict:
     report = None
     if page is not None:
         report = f"items/{item.key}.html"
-        _write_atomic(out / report, page)
+        write_atomic(out / report, page)
     clean = {k: row[k] for k in COLUMNS}
-    _write_atomic(out / "items" / f"{item.key}.json", json.dumps({"key": item.key, "row": clean, "report": report}))
+    write_atomic(out / "items" / f"{item.key}.json", json.dumps({"key": item.key, "row": clean, "report": report}))
     return {**clean, "_report": report} if report else clean
 
 
@@ -830,8 +818,8 @@ def run(
         ordered = [rows[it.key] for it in items if it.key in rows]
         if out_dir is not None:
             public = [{k: r[k] for k in COLUMNS} for r in ordered]
-            _write_atomic(out_dir / "results.csv", results_csv(public))
-            _write_atomic(out_dir / "index.html", index_html(ordered, study.name or "placement study"))
+            write_atomic(out_dir / "results.csv", results_csv(public))
+            write_atomic(out_dir / "index.html", index_html(ordered, study.name or "placement study"))
     clean = [{k: r[k] for k in COLUMNS} for r in ordered]
     return StudyResult(
         rows=clean,

@@ -33,12 +33,12 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-import yaml
 
-from .exceptions import FrameNotFoundError, RobotPlacementError, TaskError
+from .exceptions import BranchNotFoundError, RobotPlacementError, TaskError
+from .files import read_yaml
 from .mounts import apply_mount
 from .poses import BASE_DOFS, dof_unit, pose_from_mm_deg, vector_from_pose
-from .robots import Robot, load_robot
+from .robot import Robot, load_robot
 from .timing import KIND_PARAMETERS, TIME_MODEL_KINDS, TimeModel, make_time_model
 
 TASK_KEYS = {
@@ -96,10 +96,7 @@ class Task:
         if len(self.poses) < 2:
             raise TaskError(f"a task needs at least 2 poses, got {len(self.poses)}")
         if self.branch not in ("auto", "mixed") and self.branch not in self.robot.branch_names:
-            raise FrameNotFoundError(
-                f"robot {self.robot.name!r} has no branch {self.branch!r}; "
-                f"use auto, mixed or one of: {', '.join(self.robot.branch_names)}"
-            )
+            raise BranchNotFoundError(self.robot.name, self.branch, self.robot.branch_names)
         if self.time_model.nv != self.robot.nv:
             raise TaskError(f"the time model has {self.time_model.nv} joints, the robot {self.robot.nv}")
         bad = [d for d in self.free if d not in BASE_DOFS]
@@ -332,130 +329,6 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
     )
 
 
-MAX_YAML_BYTES = 10 * 2**20  # a task or robot data file is at most 10 MiB
-MAX_YAML_NODES = 100_000  # values a file may expand to, every alias counted in full (~7000 poses)
-MAX_YAML_DEPTH = 32  # nesting of lists and mappings (a task file needs 4)
-
-_YAML_BASE = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser when PyYAML has it
-
-
-class _YamlLimit(yaml.YAMLError):
-    """A YAML text beyond the bounds of :func:`read_yaml`."""
-
-
-class _StrictLoader(_YAML_BASE):
-    """The safe loader that refuses duplicate keys and reports the line of a value that fails to construct."""
-
-    def construct_object(self, node, deep=False):
-        try:
-            return super().construct_object(node, deep=deep)
-        except (ValueError, OverflowError) as e:  # e.g. the timestamp 2001-13-45, an int of 5000 digits
-            kind = node.tag.rsplit(":", 1)[-1]
-            raise yaml.constructor.ConstructorError(
-                None, None, f"{str(node.value)[:40]!r} is not a valid {kind} ({e})", node.start_mark
-            ) from None
-
-    def construct_mapping(self, node, deep=False):
-        if isinstance(node, yaml.MappingNode):
-            seen: dict = {}
-            for key_node, _ in node.value:
-                if key_node.tag == "tag:yaml.org,2002:merge":  # `<<: *defaults` may be overridden
-                    continue
-                key = self.construct_object(key_node)
-                try:
-                    first = seen.get(key)
-                except TypeError:  # an unhashable key: the base class reports it
-                    continue
-                if first is not None:
-                    raise yaml.constructor.ConstructorError(
-                        None,
-                        None,
-                        f"duplicate key {key!r} (first at line {first}); a key may appear once, remove one",
-                        key_node.start_mark,
-                    )
-                seen[key] = key_node.start_mark.line + 1
-        return super().construct_mapping(node, deep=deep)
-
-
-def _check_yaml_events(text: str) -> None:
-    """Bound what a YAML text expands to before it is composed (alias bombs, deep nesting).
-
-    Counts every scalar and collection, an alias as the full size of what it
-    refers to, and the nesting depth, from the parser's events (no tree is built).
-    """
-    sizes: dict[str, int] = {}  # anchor -> expanded size
-    stack: list[list] = []  # open collections: [anchor, size]
-    for event in yaml.parse(text, Loader=_YAML_BASE):
-        if isinstance(event, yaml.CollectionStartEvent):
-            stack.append([event.anchor, 1])
-            if len(stack) > MAX_YAML_DEPTH:
-                raise _YamlLimit(
-                    f"lists and mappings are nested more than {MAX_YAML_DEPTH} deep at line "
-                    f"{event.start_mark.line + 1}; a task file needs 4 levels"
-                )
-            continue
-        if isinstance(event, yaml.CollectionEndEvent):
-            anchor, size = stack.pop()
-        elif isinstance(event, yaml.ScalarEvent):
-            anchor, size = event.anchor, 1
-        elif isinstance(event, yaml.AliasEvent):
-            if any(open_anchor == event.anchor for open_anchor, _ in stack):
-                raise _YamlLimit(
-                    f"the alias *{event.anchor} at line {event.start_mark.line + 1} refers to a list or mapping "
-                    "that contains it (a recursive structure); write the values out"
-                )
-            anchor, size = None, sizes.get(event.anchor, 1)
-        else:  # stream and document start and end
-            continue
-        if anchor is not None:
-            sizes[anchor] = size
-        total = stack[-1][1] + size if stack else size
-        if total > MAX_YAML_NODES:
-            raise _YamlLimit(
-                f"it expands to more than {MAX_YAML_NODES} values (by line {event.start_mark.line + 1}; "
-                "aliases count in full, e.g. a 'billion laughs' bomb); split the task or write fewer values"
-            )
-        if stack:
-            stack[-1][1] = total
-
-
-def read_yaml(path: str | Path, what: str = "task file", error: type[RobotPlacementError] = TaskError):
-    """The YAML file at ``path``, bounded and strict: at most 10 MiB of UTF-8, at most
-    100,000 values after alias expansion, at most 32 levels deep, no duplicate keys.
-
-    Args:
-        what: how messages name the file (``"task file"``, ``"robot data file"``).
-        error: the exception raised for every problem.
-    """
-    path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_YAML_BYTES + 1)
-    except OSError as e:
-        raise error(f"cannot read {what} {path}: {e.strerror or e}; check the path") from None
-    if len(raw) > MAX_YAML_BYTES:
-        raise error(f"{what} {path} is larger than {MAX_YAML_BYTES // 2**20} MiB; a {what} is a short YAML text")
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        line = raw[: e.start].count(b"\n") + 1
-        raise error(
-            f"{what} {path} is not UTF-8 text (byte 0x{raw[e.start]:02x} at line {line}); save it as UTF-8"
-        ) from None
-    try:
-        _check_yaml_events(text)
-        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a safe loader
-    except _YamlLimit as e:
-        raise error(f"{what} {path} is refused: {e}") from None
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        at = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(e, "problem", None) or str(e)
-        context = getattr(e, "context", None)  # e.g. "expected a single document in the stream"
-        problem = f"{context}, {problem}" if context else problem
-        raise error(f"{what} {path} is not valid YAML{at}: {problem}") from None
-
-
 def load_task(path: str | Path) -> Task:
     """Read a YAML task file (see the module docstring for the format).
 
@@ -471,4 +344,4 @@ def load_task(path: str | Path) -> Task:
     try:
         return task_from_dict(spec, base_dir=path.parent, name=path.stem)
     except RobotPlacementError as e:
-        raise type(e)(f"{path}: {e}") from None
+        raise e.reworded(f"{path}: {e}") from None

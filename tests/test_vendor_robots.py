@@ -25,7 +25,8 @@ import robot_placement as rp
 from robot_placement.cli import main
 from robot_placement.mounts import MOUNTS, apply_mount
 from robot_placement.poses import pose_from_mm_deg, pose_to_mm_deg, vector_from_mm_deg
-from robot_placement.robots import MeshNotFoundWarning, RobotDataMissingError, default_branch_tests, j2_j3_matrix
+from robot_placement.robot import MeshNotFoundWarning, RobotDataMissingError, default_branch_tests, j2_j3_matrix
+from robot_placement.robot.branches import branch_value
 from robot_placement.task import task_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -646,13 +647,13 @@ def test_a_default_branch_test_that_is_zero_for_the_arm_is_left_out():
         U = rng.uniform(lo, hi, (2000, 6))
         f = robot.chain.frames(U)
         for t in tests:
-            v = np.abs(robot._branch_value(t, U, f))
+            v = np.abs(branch_value(t, U, f))
             unit = {"shoulder": robot.chain.reach, "elbow": robot.chain.reach**2}.get(t.type, 1.0)
             assert np.median(v) > 1e3 * DEGENERATE_TEST * unit, (name, t.name)  # far from the cut
         if name == "talos_arm":
             from robot_placement.robots import BranchTest
 
             elbow = BranchTest("elbow", "elbow", (2, 3), 5, "ep", "en")
-            assert np.abs(robot._branch_value(elbow, U, f)).max() <= 1e-15 * robot.chain.reach**2
+            assert np.abs(branch_value(elbow, U, f)).max() <= 1e-15 * robot.chain.reach**2
         else:
             assert len(tests) == 3

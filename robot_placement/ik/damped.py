@@ -29,13 +29,16 @@ from __future__ import annotations
 
 from collections.abc import Generator, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 from scipy.stats import qmc
 
 from ..exceptions import RobotPlacementError
-from ..robots import Robot
+
+if TYPE_CHECKING:
+    from ..robot import Robot
 
 POSITION_TOL = 1e-9  # [m]
 ROTATION_TOL = 1e-9  # [rad]

@@ -1,0 +1,56 @@
+"""The robot: its model (:mod:`.model`) with the IK solver chosen for it (cached state)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..ik import select_solver
+from ..ik.damped import make_seeds
+from ..sensitivity import manipulability_index
+from .model import RobotModel
+
+
+class Robot(RobotModel):
+    """A fixed-base serial arm with its tip frame and its IK solver (cached Pinocchio state).
+
+    The solver (closed form when a family fits, else damped least squares), the damped IK's
+    seeds and the reference manipulability are computed on first use and kept.
+    See :class:`~robot_placement.robot.model.RobotModel` for the attributes.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._ik = None
+        self._seeds: dict[str, np.ndarray] | None = None
+        self._w_ref: float | None = None
+
+    @property
+    def ik(self):
+        """The IK solver chosen for this robot (closed form when a family fits, else damped)."""
+        if self._ik is None:
+            self._ik = select_solver(self)
+        return self._ik
+
+    @property
+    def ik_name(self) -> str:
+        """``"planar2r"``, ``"opw"``, ``"ur"`` or ``"damped"``."""
+        return self.ik.name
+
+    @property
+    def ik_note(self) -> str:
+        """Why this solver was chosen (for damped: why no closed form fits)."""
+        return self.ik.note
+
+    @property
+    def seeds(self) -> dict[str, np.ndarray]:
+        """Multi-start seeds of the damped IK by branch (read-only arrays), see :func:`ik.damped.make_seeds`."""
+        if self._seeds is None:
+            self._seeds = make_seeds(self)
+        return self._seeds
+
+    @property
+    def reference_manipulability(self) -> float:
+        """The largest manipulability over the IK seeds: the scale that singularity tests are relative to."""
+        if self._w_ref is None:
+            self._w_ref = max(manipulability_index(self, u) for g in self.seeds.values() for u in g)
+        return self._w_ref
