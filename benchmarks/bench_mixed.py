@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 import robot_placement as rp
-from robot_placement import objective
+from robot_placement.evaluation import evaluator
 from robot_placement.paper import task_path
 
 TASKS = (("s800_paper", 101), ("ur5_cycle", 101), ("ur10_ceiling", 101), ("abb_irb2400_floor", 101))
@@ -25,15 +25,15 @@ TASKS = (("s800_paper", 101), ("ur5_cycle", 101), ("ur10_ceiling", 101), ("abb_i
 
 def _rate(task, n: int, exact: bool) -> tuple[float, np.ndarray]:
     """Cells per second of an n x n ``mixed`` map of the task's box, and its times [s]."""
-    keep = objective.exact_mixed
+    keep = evaluator.exact_mixed
     if not exact:
-        objective.exact_mixed = lambda c, tm, moves, mask, labels, costs, sel: sel
+        evaluator.exact_mixed = lambda c, tm, moves, mask, labels, costs, sel: sel
     try:
         t0 = time.perf_counter()
         m = rp.time_map(task, n=n, branch="mixed", progress=False)
         return n * n / (time.perf_counter() - t0), m.times
     finally:
-        objective.exact_mixed = keep
+        evaluator.exact_mixed = keep
 
 
 def main() -> None:

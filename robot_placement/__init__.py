@@ -7,6 +7,7 @@ Time Coordinated Motion" on Pinocchio models. One entry per job:
 (matplotlib) are imported only when used.
 """
 
+from .evaluation import Evaluation, Evaluations, Evaluator, Move, evaluate, evaluate_many
 from .exceptions import (
     FrameNotFoundError,
     InfeasibleError,
@@ -16,7 +17,6 @@ from .exceptions import (
     UnreachableError,
 )
 from .maps import TimeMap, time_map
-from .objective import Evaluation, Evaluations, Evaluator, Move, evaluate, evaluate_many
 from .optimize import OptimizationResult, optimize
 from .poses import pose_from_mm_deg, pose_to_mm_deg
 from .robot import Robot, load_robot

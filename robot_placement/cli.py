@@ -83,7 +83,7 @@ def _task_and_base(args):
 
 
 def _cmd_evaluate(args) -> int:
-    from .objective import evaluate
+    from .evaluation import evaluate
     from .report import evaluation_to_dict, format_evaluation
 
     task, base = _task_and_base(args)

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .evaluation import Evaluator
 from .exceptions import TaskError, UnreachableError
-from .objective import Evaluator
 from .poses import BASE_DOFS, vector_from_pose
 from .task import Task
 

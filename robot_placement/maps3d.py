@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .evaluation import Evaluator
 from .exceptions import TaskError
 from .files import write_durable
 from .maps import TimeMap, map_branch
-from .objective import Evaluator
 from .poses import BASE_DOFS, dof_unit, dof_unit_name, vector_from_pose
 from .task import Task
 

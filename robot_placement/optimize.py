@@ -38,8 +38,8 @@ import pinocchio as pin
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
+from .evaluation import MIXED, Evaluation, Evaluator
 from .exceptions import InfeasibleError, TaskError, UnreachableError
-from .objective import MIXED, Evaluation, Evaluator
 from .poses import BASE_DOFS, DEG, MM, pose_from_vector, vector_from_pose
 from .sensitivity import manipulability, manipulability_index, reference_manipulability
 from .task import Task

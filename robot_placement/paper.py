@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .objective import Evaluation, evaluate
+from .evaluation import Evaluation, evaluate
 from .poses import pose_from_mm_deg
 from .task import Task, load_task
 from .timing import PaperTimeModel

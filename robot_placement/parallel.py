@@ -24,8 +24,8 @@ import weakref
 
 import numpy as np
 
+from .evaluation.evaluator import CHUNK, Evaluator
 from .exceptions import TaskError
-from .objective import CHUNK, Evaluator
 from .task import Task
 
 PIECES_PER_WORKER = 4  # pieces of a grid per worker: enough to balance, few enough to keep overhead small

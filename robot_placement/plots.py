@@ -76,7 +76,7 @@ def limiting_joint_grid(task, tmap: TimeMap) -> np.ndarray:
 
     Evaluates the map's grid again (:func:`robot_placement.objective.evaluate_many` on the map's branch).
     """
-    from .objective import evaluate_many
+    from .evaluation import evaluate_many
     from .poses import vector_from_pose
 
     a, b = tmap.axes

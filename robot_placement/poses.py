@@ -83,3 +83,25 @@ def base_twist_jacobian(x_b: np.ndarray) -> np.ndarray:
     M[:3, :3] = R.T
     M[3:, 3:] = pin.rpy.computeRpyJacobian(x_b[3:], pin.LOCAL)
     return M
+
+
+def rotation_entries(X: np.ndarray) -> list[list[np.ndarray]]:
+    """The entries ``E[i][j]`` [shape (M,)] of R = Rz(r) Ry(p) Rx(w) of base vectors X (x, y, z, w, p, r) [m, rad]."""
+    cw, sw = np.cos(X[:, 3]), np.sin(X[:, 3])
+    cp, sp = np.cos(X[:, 4]), np.sin(X[:, 4])
+    cr, sr = np.cos(X[:, 5]), np.sin(X[:, 5])
+    return [
+        [cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw],
+        [sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw],
+        [-sp, cp * sw, cp * cw],
+    ]
+
+
+def base_rotations(X: np.ndarray) -> np.ndarray:
+    """R = Rz(r) Ry(p) Rx(w) of base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6) -> (M, 3, 3)."""
+    E = rotation_entries(X)
+    R = np.empty((len(X), 3, 3))
+    for i in range(3):
+        for j in range(3):
+            R[:, i, j] = E[i][j]
+    return R

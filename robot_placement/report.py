@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .objective import Evaluation
+from .evaluation.results import Evaluation
 from .poses import DEG, MM, pose_to_mm_deg
 
 GRADIENT_UNITS = ("s/mm", "s/mm", "s/mm", "s/deg", "s/deg", "s/deg")
@@ -23,20 +23,8 @@ def gradient_mm_deg(gradient: np.ndarray) -> np.ndarray:
 
 
 def evaluation_notes(ev: Evaluation) -> tuple[str, ...]:
-    """The warnings of an evaluation, as sentences for the user."""
-    notes = []
-    if ev.mixed_time is not None:
-        notes.append(
-            f"poses on different branches would take {ev.mixed_time:.4f} s instead of {ev.time:.4f} s "
-            "(branch: mixed allows it)"
-        )
-    if ev.singular_poses:
-        notes.append(
-            "pose(s) " + ", ".join(str(k + 1) for k in ev.singular_poses) + " are at a singularity: the joint "
-            "solution there is not unique (the one closest to the neighbouring poses is used) and the gradient is "
-            "not meaningful; move the base a little or relax the pose"
-        )
-    return tuple(notes)
+    """The warnings of an evaluation, as sentences for the user (:attr:`Evaluation.notes`)."""
+    return ev.notes
 
 
 def evaluation_to_dict(ev: Evaluation) -> dict:

@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .evaluation import Evaluation, Evaluator
 from .exceptions import RobotPlacementError, UnreachableError
-from .objective import Evaluation, Evaluator
 from .task import Task
 from .trajectory import task_duration, task_trajectory
 

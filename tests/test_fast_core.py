@@ -476,15 +476,16 @@ def brute_force(task: rp.Task, cands: list[np.ndarray]) -> float:
 def lane_dp_calls(monkeypatch):
     """Counts the bases that went through along_path's per-lane true-cost DP (a lane that cannot keep its least
     motion in every move): the cases that make the wrap choice non-trivial."""
+    from robot_placement.evaluation import wraps as lanes
+
     calls = [0]
-    inner = getattr(wraps, "_lanes_min_dp", None)
-    if inner is not None:
+    inner = lanes.lanes_min_dp
 
-        def counting(Vs, *args, **kwargs):  # Vs: per lane, shape (M, N, K)
-            calls[0] += Vs[0].shape[0]
-            return inner(Vs, *args, **kwargs)
+    def counting(Vs, *args, **kwargs):  # Vs: per lane, shape (M, N, K)
+        calls[0] += Vs[0].shape[0]
+        return inner(Vs, *args, **kwargs)
 
-        monkeypatch.setattr(wraps, "_lanes_min_dp", counting)
+    monkeypatch.setattr(lanes, "lanes_min_dp", counting)
     return calls
 
 

@@ -154,14 +154,14 @@ def test_winding_cycle_is_found():
         X[:, :2] = rng.uniform(-0.2, 0.2, (30, 2))
         X[:, 5] = rng.uniform(-np.pi, np.pi, 30)
         exact = Evaluator(task).evaluate_many(X).time
-        from robot_placement import objective
+        from robot_placement.evaluation import evaluator
 
-        keep = objective.exact_mixed
-        objective.exact_mixed = lambda c, tm, moves, mask, labels, costs, sel: sel
+        keep = evaluator.exact_mixed
+        evaluator.exact_mixed = lambda c, tm, moves, mask, labels, costs, sel: sel
         try:
             bound_slots = Evaluator(task).evaluate_many(X).time
         finally:
-            objective.exact_mixed = keep
+            evaluator.exact_mixed = keep
         ok = np.isfinite(exact)
         assert np.all(exact[ok] <= bound_slots[ok] * (1 + 1e-12))
         lowered += int(np.sum(exact[ok] < bound_slots[ok] * (1 - 1e-9)))

@@ -36,23 +36,26 @@ import pinocchio as pin
 from scipy.stats import qmc
 
 from ..exceptions import RobotPlacementError
+from .lm_rules import (
+    COST_DONE,
+    LAMBDA_DOWN,
+    LAMBDA_MAX,
+    LAMBDA_MIN,
+    LAMBDA_UP,
+    MU_FLOOR,
+    POSITION_TOL,
+    ROTATION_TOL,
+    STALL_FLOOR,
+    STALL_FRACTION,
+)
 
 if TYPE_CHECKING:
     from ..robot import Robot
 
-POSITION_TOL = 1e-9  # [m]
-ROTATION_TOL = 1e-9  # [rad]
 SEEDS_PER_BRANCH = 6
 MAX_SEED_POINTS = 2048
 MAX_ITERATIONS = 60
 DAMPING = 1e-3
-# the LM's rules, shared by the Pinocchio loop (solve_ik) and the compiled one (lm_kernel.lm_runs)
-COST_DONE = 1e-26  # |r|^2 below this: converged
-STALL_FRACTION = 1e-3  # an accepted step lowering |r|^2 by less than this fraction of it ...
-STALL_FLOOR = 1e-18  # ... while |r|^2 is above this: a non-zero local minimum, stop
-LAMBDA_DOWN, LAMBDA_MIN = 5.0, 1e-12  # lambda /= 5 after an accepted step, not below 1e-12
-LAMBDA_UP, LAMBDA_MAX = 8.0, 1e8  # lambda *= 8 after a rejected step, stop above 1e8
-MU_FLOOR = 1e-14  # added to lambda (1 + |r|^2) on the diagonal
 
 
 @dataclass(frozen=True)

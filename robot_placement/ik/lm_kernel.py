@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .damped import (
+from .lm_rules import (
     COST_DONE,
     LAMBDA_DOWN,
     LAMBDA_MAX,

@@ -1,0 +1,574 @@
+"""The evaluator: the stages of :mod:`robot_placement.evaluation` for any number of bases.
+
+Targets in the base frame (eq. 4-5), every IK solution (eq. 3), their wraps, the selection per
+option, the fastest option per base, and for one base the gradient (eq. 9, 12).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import TaskError, UnreachableError
+from ..ik import POSITION_TOL, ROTATION_TOL, IKSolutions, manipulability, solve_ik, solver_named
+from ..poses import pose_from_vector, rotation_entries, vector_from_pose
+from ..sensitivity import joint_sensitivity, move_time_gradient
+from ..task import Task, check_planar_base
+from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
+from .dp import select_wraps
+from .results import Evaluation, Evaluations, Move
+from .selection import best_slots, bound_costs, exact_mixed
+from .wraps import Candidates, along_path, candidates, lanes_of, to_controller
+
+MIXED = "mixed"  # branch option: each pose on whichever branch makes the task fastest
+MIXED_NOTE_GAIN = 1e-3  # auto notes a mixed solution faster by more than this fraction
+CHUNK = 2048  # bases per batch, at least (bounds the memory of the mixed-branch Viterbi)
+# a small task (few poses, branches and joints) takes bigger batches, up to this many joint values
+# per pose and branch searched: numpy's cost per call is spread over more bases while the arrays
+# stay cache-sized (a batch of 6-joint arms gets slower beyond CHUNK bases)
+BATCH_VALUES = 16384
+
+
+@dataclass(frozen=True, eq=False)
+class _Option:
+    """One way of choosing the poses' solutions (a branch, or mixed), for M bases."""
+
+    time: np.ndarray  # (M,) [s]
+    q: np.ndarray  # (M, N, nv) URDF [rad]
+    labels: np.ndarray  # (M, N) branch index per pose
+    singular: np.ndarray  # (M, N) bool
+    suspect: np.ndarray  # (M,) bool: unchecked solutions that need the checked path
+
+
+_OPTION_FIELDS = ("time", "q", "labels", "singular", "suspect")
+
+
+def targets_in_base(task: Task, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 4-5 for M bases: ``bT = (wT_b)^-1 wT`` of every pose, rotations (M, N, 3, 3), positions (M, N, 3) [m]."""
+    M, N = len(X), len(task.poses)
+    E = rotation_entries(X)
+    Rw = np.array([P.rotation for P in task.poses])
+    pw = np.array([P.translation for P in task.poses])
+    # Rb^T Rw_n as one (3M, 3) @ (3, 3) product per pose: a stack of 3x3 products costs 5x more
+    RbT = np.empty((3 * M, 3))
+    for i in range(3):
+        for j in range(3):
+            RbT[j::3, i] = E[i][j]
+    R = np.empty((M, N, 3, 3))
+    for n in range(N):
+        R[:, n] = (RbT @ Rw[n]).reshape(M, 3, 3)
+    # p = Rb^T (p_w - x) over (M,) columns, the three terms summed in order (as einsum does,
+    # the same bits; 2x faster than the (M, N, 3) broadcasts)
+    p = np.empty((M, N, 3))
+    x = [X[:, j].copy() for j in range(3)]
+    for n in range(N):
+        d = [pw[n, j] - x[j] for j in range(3)]
+        for i in range(3):
+            p[:, n, i] = (E[0][i] * d[0] + E[1][i] * d[1]) + E[2][i] * d[2]
+    return R, p
+
+
+def _choose(arrays: list[np.ndarray], first: np.ndarray) -> np.ndarray:
+    """Per base m, ``arrays[first[m]][m]``, for arrays of one shape (M, ...) (the first one if it is alone)."""
+    out = arrays[0]
+    if len(arrays) > 1:
+        out = out.copy()
+        for b in range(1, len(arrays)):
+            sel = first == b
+            out[sel] = arrays[b][sel]
+    return out
+
+
+def _scatter(o: _Option | None, at: np.ndarray, shape: tuple[int, ...]) -> _Option:
+    """An option of the bases ``at`` (None: there are none) as one of all, unreachable at the others.
+
+    Args:
+        shape: (M, N, S, nv) of all the bases' IK solutions.
+    """
+    M, N, _, nv = shape
+    out = _Option(
+        np.full(M, np.inf), np.zeros((M, N, nv)), np.full((M, N), -1), np.zeros((M, N), bool), np.zeros(M, bool)
+    )
+    if o is not None:
+        for name in _OPTION_FIELDS:
+            getattr(out, name)[at] = getattr(o, name)
+    return out
+
+
+def check_bases(X) -> np.ndarray:
+    """Base vectors as an (M, 6) array of finite numbers, or a TaskError."""
+    if isinstance(X, pin.SE3):
+        X = [X]
+    if isinstance(X, (list, tuple)) and X and all(isinstance(b, pin.SE3) for b in X):
+        X = np.array([vector_from_pose(b) for b in X])
+    try:
+        X = np.array(X, dtype=float)
+    except (TypeError, ValueError):
+        raise TaskError("bases must be an array of shape (M, 6) (x, y, z, w, p, r) [m, rad] or a list of SE3") from None
+    if X.ndim == 1 and X.shape == (6,):
+        X = X[None]
+    if X.ndim != 2 or X.shape[1] != 6 or not np.all(np.isfinite(X)):
+        raise TaskError(f"the base poses must be finite (x, y, z, w, p, r) rows, shape (M, 6); got shape {X.shape}")
+    return X
+
+
+class Evaluator:
+    """Evaluates one task at many base poses (cached state: IK solver, wrap lanes, damped warm starts).
+
+    Args:
+        task: the task.
+        ik: None for the robot's own solver, ``"damped"`` to force the generic path.
+
+    Not thread safe: the damped IK uses the robot's Pinocchio data.
+    """
+
+    def __init__(self, task: Task, ik: str | None = None):
+        self.task = task
+        robot = task.robot
+        self.solver = solver_named(robot, ik)
+        self.lanes = lanes_of(robot)
+        # a redundant arm's IK has a continuum of solutions: warm starts would make
+        # the result depend on the history, so it is always solved from the fixed seeds
+        self._use_warm = robot.nv <= robot.task_dim and not self.solver.batched
+        self._warm: list[dict[str, np.ndarray]] = [{} for _ in task.poses]
+        self._w_singular = 1e-6 * robot.reference_manipulability
+        self._fast_off = False
+        self.evaluations = 0
+        self.gradient_evaluations = 0
+
+    # -- stages -------------------------------------------------------------
+
+    def targets(self, x_b: np.ndarray) -> list[pin.SE3]:
+        """Tip poses in the base frame, eq. 4-5: ``bT = (wT_b)^-1 wT``."""
+        T_b = pose_from_vector(x_b)
+        return [T_b.actInv(P) for P in self.task.poses]
+
+    def _solve(self, R: np.ndarray, p: np.ndarray, wanted, checked: bool = True) -> IKSolutions:
+        """Stage 2: every IK solution, shapes (M, N, S, ...)."""
+        M, N = p.shape[:2]
+        if self.solver.batched:
+            s = self.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3), checked=checked)
+            S = s.valid.shape[1]
+            w = None if s.manipulability is None else s.manipulability.reshape(M, N, S)
+            u, valid, branch = s.u.reshape(M, N, S, -1), s.valid.reshape(M, N, S), s.branch.reshape(M, N, S)
+            return IKSolutions(u, valid, branch, w, s.checked)
+        rows = []
+        for m in range(M):
+            warm = self._warm if self._use_warm else None
+            s = self.solver.solve_many(R[m], p[m], warm=warm, wanted=wanted)
+            if self._use_warm:
+                names = self.task.robot.branch_names
+                for k in range(N):
+                    self._warm[k].update({names[b]: s.u[k, i] for i, b in enumerate(s.branch[k]) if b >= 0})
+            rows.append(s)
+        u, valid, branch = (np.stack([getattr(s, f) for s in rows]) for f in ("u", "valid", "branch"))
+        return IKSolutions(u, valid, branch, manipulability(self.task.robot, self.task.robot.chain.frames(u)))
+
+    def _singular(self, q: np.ndarray) -> np.ndarray:
+        """Manipulability below 1e-6 of the arm's reference, shape (M, N) for q (M, N, nv)."""
+        return manipulability(self.task.robot, self.task.robot.chain.frames(q)) < self._w_singular
+
+    def _fallback(self, c: Candidates, m: int, allowed: np.ndarray, extra=None):
+        """The full dynamic programme of one base over every allowed slot and wrap (exact, slower).
+
+        Args:
+            allowed: slots each pose may use, shape (N, S).
+            extra: per pose, further URDF solutions to consider (singular poses), or None.
+
+        Returns:
+            (time [s], q (N, nv) URDF [rad]) or None when a pose has no candidate.
+        """
+        robot, task = self.task.robot, self.task
+        cands = []
+        for k in range(len(task.poses)):
+            rows = [robot.wrap_candidates(c.u[m, k, s]) for s in np.nonzero(allowed[k] & c.ok[m, k])[0]]
+            if extra is not None and extra[k]:
+                rows += [robot.wrap_candidates(u) for u in extra[k]]
+            rows = [r for r in rows if len(r)]
+            if not rows:
+                return None
+            cands.append(np.vstack(rows))
+        path, total = select_wraps(task.time_model, task.cycle, [robot.to_controller(x) for x in cands])
+        return total, np.array([x[i] for x, i in zip(cands, path, strict=True)])
+
+    def _settle(self, q: np.ndarray, flagged: np.ndarray, c: Candidates, m: int, allowed, label: int | None, targets):
+        """At a singular pose the IK's solution is one of a continuum: take the one next to its neighbours.
+
+        The damped IK started from a neighbouring pose's solution ends on a
+        point of the singular set near it; those solutions join the pose's
+        candidates and the dynamic programme chooses again, for the least time.
+
+        Args:
+            q: the configurations chosen at base m, shape (N, nv).
+            flagged: which of them are singular, shape (N,).
+
+        Returns:
+            (time [s], q (N, nv), singular (N,)) for base m; a pose singular before settling stays flagged.
+        """
+        robot, task = self.task.robot, self.task
+        singular = np.nonzero(flagged)[0]
+        neighbours = {k: set() for k in singular}
+        for i, j in task.moves:
+            if i in neighbours:
+                neighbours[i].add(j)
+            if j in neighbours:
+                neighbours[j].add(i)
+        extra = [[] for _ in task.poses]
+        for k in singular:
+            for n in sorted(neighbours[k]):
+                res = solve_ik(robot, targets[k], q[n])
+                if res.converged and (label is None or robot.branch_index(res.u) == label):
+                    extra[k].append(res.u)
+        total, q = self._fallback(c, m, allowed, extra)
+        # a pose stays flagged: the settled solution lies within the IK's tolerance of the
+        # singular set (at full stretch that is |q2| ~ 1e-5 rad, manipulability above the test),
+        # and the gradient there is not meaningful either
+        return total, q, self._singular(q[None])[0] | flagged
+
+    def _option(self, c: Candidates, sols: IKSolutions, label: int | None, R, p) -> _Option:
+        """Stage 4 for one option: ``label`` a branch index, or None for mixed."""
+        task = self.task
+        M, N, S = c.ok.shape
+        labels = sols.branch
+        allowed = c.ok if label is None else c.ok & (labels == label)
+        if label is None:
+            costs = bound_costs(c, task.time_model, task.moves, allowed)
+            slots = best_slots(costs, task.moves, allowed, labels)
+            inexact = np.zeros(M, dtype=bool)
+        else:
+            slots = argmax_short(allowed, 2)
+            # two solutions on one branch (at a singularity)
+            inexact = any_short(allowed.sum(axis=2) > 1, 1) if S > 1 else np.zeros(M, dtype=bool)
+        sel = along_path(c, task.time_model, task.moves, slots)
+        if label is None:
+            sel = exact_mixed(c, task.time_model, task.moves, allowed, labels, costs, sel)
+            slots = sel.slots
+        time, q = sel.time.copy(), sel.q
+        reach = all_short(any_short(allowed, 2), 1)
+        redo = reach & (inexact | ~sel.exact)
+        for m in np.nonzero(redo)[0]:
+            out = self._fallback(c, m, allowed[m])
+            time[m], q[m] = out if out is not None else (np.inf, q[m])
+        time[~reach] = np.inf
+        if sols.checked:
+            # manipulability does not change with 2-pi wraps: read it from the slots, except where re-chosen
+            singular = at_slots(sols.manipulability, slots) < self._w_singular
+            if redo.any():
+                singular[redo] = self._singular(q[redo])
+            suspect = np.zeros(M, dtype=bool)
+        else:
+            singular, suspect = self._check(q, label, R, p)
+        singular[~np.isfinite(time)] = False
+        suspect &= np.isfinite(time)
+        singular[suspect] = False
+        settled = any_short(singular, 1)
+        for m in np.nonzero(settled)[0]:
+            targets = [pin.SE3(R[m, k], p[m, k]) for k in range(N)]
+            time[m], q[m], singular[m] = self._settle(q[m], singular[m], c, m, allowed[m], label, targets)
+        if label is not None:
+            pose_labels = np.full((M, N), label)
+        else:  # each pose's slot, except where the fallback or the settling chose other solutions
+            pose_labels = at_slots(labels, slots)
+            again = redo | settled
+            if again.any():
+                pose_labels[again] = self.task.robot.branch_index(q[again])
+        return _Option(time, q, pose_labels, singular, suspect)
+
+    def _check(self, q: np.ndarray, label: int | None, R, p) -> tuple[np.ndarray, np.ndarray]:
+        """For unchecked (fast-mode) solutions: FK of the configurations used, (M, N, nv).
+
+        Returns:
+            singular (M, N), and suspect (M,): a configuration off its target by more than 1e-9 m /
+            1e-9 rad, on another branch than its slot's map says, or singular (branch labels are
+            conventions there): such bases are evaluated again with every solution checked.
+        """
+        robot = self.task.robot
+        f = robot.chain.frames(q)
+        singular = manipulability(robot, f) < self._w_singular
+        dp, dR = robot.space.frame_errors(f, R, p)
+        suspect = any_short((dp > POSITION_TOL) | (dR > ROTATION_TOL) | singular, 1)
+        if label is not None and robot.branch_tests:
+            suspect |= any_short(robot.branch_index(q, f) != label, 1)
+        return singular, suspect
+
+    def _options(self, X: np.ndarray, branch: str, compare_mixed: bool):
+        """Stages 1-4 for bases X (M, 6): the options by name, and the branches searched."""
+        robot = self.task.robot
+        names = robot.branch_names
+        if branch in ("auto", MIXED):
+            wanted = names
+        else:
+            wanted = (branch,)
+        R, p = targets_in_base(self.task, X)
+        # one branch: the closed form's fast mode (no FK of the slots not used), checked afterwards
+        fast = (
+            len(wanted) == 1
+            and branch != MIXED
+            and getattr(self.solver, "label_map", None) is not None
+            and not self._fast_off
+        )
+        sols = self._solve(R, p, None if branch in ("auto", MIXED) else wanted, checked=not fast)
+        if fast:
+            # the slot map names the one slot of this branch: the others need no wrap candidates
+            keep = np.nonzero(self.solver.label_map == names.index(wanted[0]))[0]
+            sols = IKSolutions(sols.u[:, :, keep], sols.valid[:, :, keep], sols.branch[:, :, keep], None, False)
+        labels = [names.index(b) for b in wanted] if branch != MIXED else []
+        if branch == MIXED or (compare_mixed and len(wanted) > 1):
+            labels.append(None)
+        # stages 3-4 for the bases where every pose has a solution (in a map, often half of them)
+        live = all_short(any_short(sols.valid, 2), 1)
+        if live.all():
+            found = self._select(sols, labels, R, p)
+        else:
+            at = np.nonzero(live)[0]
+            w = None if sols.manipulability is None else sols.manipulability[at]
+            part = IKSolutions(sols.u[at], sols.valid[at], sols.branch[at], w, sols.checked)
+            found = self._select(part, labels, R[at], p[at]) if len(at) else [None] * len(labels)
+            found = [_scatter(o, at, sols.u.shape) for o in found]
+        options = {MIXED if label is None else names[label]: o for label, o in zip(labels, found, strict=True)}
+        redo = np.zeros(len(X), dtype=bool)
+        for o in options.values():
+            redo |= o.suspect
+        if redo.any():
+            idx = np.nonzero(redo)[0]
+            self._fast_off = True
+            try:
+                again, _ = self._options(X[idx], branch, compare_mixed)
+            finally:
+                self._fast_off = False
+            for b, o in options.items():
+                for name in _OPTION_FIELDS:
+                    getattr(o, name)[idx] = getattr(again[b], name)
+        return options, sols
+
+    def _select(self, sols: IKSolutions, labels: list[int | None], R, p) -> list[_Option]:
+        """Stages 3-4: wrap candidates, then each option (a branch index, or None for mixed)."""
+        c = candidates(self.task.robot, self.lanes, sols.u, sols.valid)
+        return [self._option(c, sols, label, R, p) for label in labels]
+
+    @staticmethod
+    def _pick(options: dict[str, _Option], branch: str) -> tuple[np.ndarray, list[str]]:
+        """Stage 5: per base, the option used; the first branch (in branch order) within 1e-9 of the fastest.
+
+        Exact ties (the two wrist branches of a spherical wrist) must not be decided by rounding.
+        """
+        if branch == MIXED:
+            return options[MIXED].time, [MIXED]
+        singles = [b for b in options if b != MIXED]
+        T = np.array([options[b].time for b in singles])  # (B, M)
+        t_min = T.min(axis=0)
+        first = np.argmax(T <= t_min * (1 + 1e-9), axis=0)
+        return first, singles
+
+    # -- entry points --------------------------------------------------------
+
+    def evaluate_many(self, X, branch: str | None = None, chunk: int | None = None, progress=None) -> Evaluations:
+        """The task at base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6).
+
+        Args:
+            branch: overrides the task's branch (``"auto"`` tries all, ``"mixed"``).
+            chunk: bases per batch; None for ``CHUNK``, or more for a small task (``BATCH_VALUES`` joint
+                values per pose and branch searched). The numbers do not depend on it.
+            progress: a callable taking the number of bases done so far (e.g. a tqdm update), or None.
+        """
+        X = check_bases(X)
+        task, robot, tm = self.task, self.task.robot, self.task.time_model
+        branch = task.branch if branch is None else branch
+        M, N = len(X), len(task.poses)
+        nm = len(task.moves)
+        names = robot.branch_names
+        # branches as integer codes into (*names, mixed, "") while filling, as text once at the end
+        mixed_code, none_code = len(names), -1
+        time = np.full(M, np.inf)
+        chosen = np.full(M, none_code)
+        pose_branches = np.full((M, N), none_code)
+        limiting = np.full((M, nm), -1, dtype=int)
+        move_times = np.full((M, nm), np.inf)
+        singular = np.zeros(M, dtype=bool)
+        searched = () if branch == MIXED else (names if branch == "auto" else (branch,))
+        branch_times = np.full((M, len(searched)), np.inf)
+        if chunk is None:
+            branches = len(names) if branch in ("auto", MIXED) else 1
+            chunk = max(CHUNK, BATCH_VALUES // (N * branches * robot.nv))
+        starts = np.array([i for i, _ in task.moves])
+        ends = np.array([j for _, j in task.moves])
+        for a in range(0, M, chunk):
+            Xc = X[a : a + chunk]
+            self.evaluations += len(Xc)
+            options, _ = self._options(Xc, branch, compare_mixed=False)
+            if branch == MIXED:
+                opt = options[MIXED]
+                t, q, lab, sing = opt.time, opt.q, opt.labels, opt.singular
+                br = mixed_code
+            else:
+                first, singles = self._pick(options, branch)
+                stack = [options[b] for b in singles]
+                t, q, lab, sing = (_choose([getattr(o, f) for o in stack], first) for f in _OPTION_FIELDS[:4])
+                br = np.array([names.index(b) for b in singles])[first]
+            ok = np.isfinite(t)
+            sl = slice(a, a + len(Xc))
+            for col, b in enumerate(searched):
+                branch_times[sl, col] = options[b].time
+            time[sl] = t
+            chosen[sl] = np.where(ok, br, none_code)
+            pose_branches[sl] = np.where(ok[:, None], lab, none_code)
+            qc = to_controller(q, robot.C)
+            jt = tm.joint_times(qc[:, ends] - qc[:, starts])  # (m, moves, nv)
+            limiting[sl] = np.where(ok[:, None], argmax_short(jt, 2), -1)
+            move_times[sl] = np.where(ok[:, None], reduce_short(np.maximum, jt, 2) + tm.move_overhead_s, np.inf)
+            singular[sl] = any_short(sing, 1) & ok
+            if progress is not None:
+                progress(min(a + chunk, M))
+        text = np.array([*names, MIXED, ""], dtype=object)  # code -1 is ""
+        chosen, pose_branches = text[chosen], text[pose_branches]
+        return Evaluations(
+            X,
+            time,
+            np.isfinite(time),
+            chosen,
+            pose_branches,
+            limiting,
+            move_times,
+            singular,
+            self.solver.name,
+            tuple(searched),
+            branch_times,
+        )
+
+    def evaluate(self, x_b: np.ndarray, gradient: bool = False, branch: str | None = None) -> Evaluation:
+        """The task at base pose x_b = (x, y, z, w, p, r) [m, rad].
+
+        Args:
+            branch: overrides the task's branch (``"auto"`` tries all).
+
+        Raises:
+            UnreachableError: no branch reaches every pose within the joint limits.
+        """
+        task, robot = self.task, self.task.robot
+        x_b = np.asarray(x_b, dtype=float)
+        if x_b.shape != (6,) or not np.all(np.isfinite(x_b)):
+            raise TaskError(f"the base pose must be 6 finite numbers (x, y, z, w, p, r), got {x_b!r}")
+        self.evaluations += 1
+        branch = task.branch if branch is None else branch
+        options, sols = self._options(x_b[None], branch, compare_mixed=branch == "auto")
+        branch_times = {b: float(o.time[0]) for b, o in options.items() if b != MIXED and np.isfinite(o.time[0])}
+        if branch == MIXED:
+            pick = MIXED if np.isfinite(options[MIXED].time[0]) else None
+        else:
+            first, singles = self._pick(options, branch)
+            pick = singles[int(first[0])] if np.isfinite(options[singles[int(first[0])]].time[0]) else None
+        if pick is None:
+            raise self._unreachable(sols, branch, x_b)
+        opt = options[pick]
+        q, total = opt.q[0], float(opt.time[0])
+        mixed_time = None
+        if branch == "auto" and MIXED in options:
+            t_mixed = float(options[MIXED].time[0])
+            if t_mixed < total * (1 - MIXED_NOTE_GAIN):
+                mixed_time = t_mixed
+        q_c = robot.to_controller(q)
+        moves = []
+        for i, j in task.moves:
+            dq = q_c[j] - q_c[i]
+            t, times, lim = task.time_model.move_time(dq)
+            moves.append(Move(i, j, dq, times, lim, t))
+        grad = S = None
+        if gradient:
+            self.gradient_evaluations += 1
+            targets = self.targets(x_b)
+            S = np.array([joint_sensitivity(robot, q[k], targets[k], x_b) for k in range(len(targets))])
+            grad = np.zeros(6)
+            for m in moves:
+                grad += move_time_gradient(task.time_model, m.dq, m.limiting_joint, S[m.start], S[m.end])
+        names = robot.branch_names
+        return Evaluation(
+            time=total,
+            branch=pick,
+            base=pose_from_vector(x_b),
+            base_vector=x_b.copy(),
+            moves=tuple(moves),
+            q=q,
+            q_controller=q_c,
+            gradient=grad,
+            joint_jacobians=S,
+            branch_times=branch_times,
+            pose_branches=tuple(names[b] for b in opt.labels[0]),
+            singular_poses=tuple(int(k) for k in np.nonzero(opt.singular[0])[0]),
+            mixed_time=mixed_time,
+            ik=self.solver.name,
+            time_model=task.time_model,
+        )
+
+    def _unreachable(self, sols: IKSolutions, branch: str, x_b) -> UnreachableError:
+        robot = self.task.robot
+        single = branch not in ("auto", MIXED)
+        on = f" on branch {branch}" if single else ""
+        where = f"with the base at {np.round(x_b[:3] * 1000, 3).tolist()} mm"
+        valid, labels = sols.valid[0], sols.branch[0]
+        if single:
+            valid = valid & (labels == robot.branch_names.index(branch))
+        for k in range(valid.shape[0]):
+            if not valid[k].any():
+                return UnreachableError(
+                    f"pose {k + 1} is out of reach{on} {where}; move the base closer or drop the pose",
+                    pose_index=k,
+                    reason="out of reach",
+                )
+        for k in range(valid.shape[0]):
+            if not any(len(robot.wrap_candidates(sols.u[0, k, s])) for s in np.nonzero(valid[k])[0]):
+                return UnreachableError(
+                    f"pose {k + 1} is reachable{on} only outside the joint limits {where}; "
+                    "move the base or choose another branch",
+                    pose_index=k,
+                    reason="outside joint limits",
+                )
+        return UnreachableError(
+            f"no single branch{on} reaches every pose within the joint limits {where}; "
+            "move the base or choose another branch",
+            reason="outside joint limits",
+        )
+
+
+def evaluate(task: Task, base: pin.SE3 | None = None, gradient: bool = False, ik: str | None = None) -> Evaluation:
+    """Move time of a task with the robot's base at ``base``.
+
+    Args:
+        task: the task (see :func:`robot_placement.load_task`).
+        base: base pose in the world frame; None for the task's initial base.
+        gradient: also compute d time / d (x, y, z, w, p, r) (eq. 9-14).
+        ik: None for the robot's own IK solver, ``"damped"`` to force the generic one.
+
+    Returns:
+        An :class:`Evaluation` (SI units).
+
+    Raises:
+        UnreachableError: a pose cannot be reached within the joint limits.
+        TaskError: a non-planar base for a planar robot.
+    """
+    base = task.base if base is None else base
+    if not isinstance(base, pin.SE3):
+        raise TaskError(f"base must be a pinocchio.SE3, got {type(base).__name__}")
+    if task.planar:
+        check_planar_base(base)
+    return Evaluator(task, ik=ik).evaluate(vector_from_pose(base), gradient=gradient)
+
+
+def evaluate_many(task: Task, bases, *, branch: str | None = None, ik: str | None = None, progress=None) -> Evaluations:
+    """The task at many base poses at once (the batched form of :func:`evaluate`, same rules and numbers).
+
+    Args:
+        task: the task.
+        bases: base vectors (x, y, z, w, p, r) [m, rad], shape (M, 6), or a list of ``pin.SE3``.
+        branch: overrides the task's branch (``"auto"``, ``"mixed"`` or a branch name).
+        ik: None for the robot's own IK solver, ``"damped"`` to force the generic one.
+        progress: a callable taking the number of bases done, or None.
+
+    Returns:
+        :class:`Evaluations` (arrays; time inf where unreachable).
+    """
+    X = check_bases(bases)
+    if task.planar and np.any(np.abs(X[:, 2:5]) > 1e-12):
+        raise TaskError("a planar robot's base must have z = 0 and W = P = 0; give only x, y (and r)")
+    return Evaluator(task, ik=ik).evaluate_many(X, branch=branch, progress=progress)
