@@ -32,7 +32,7 @@ import pinocchio as pin
 from .poses import base_twist_jacobian
 
 if TYPE_CHECKING:
-    from .robot import Robot
+    from .robot.model import RobotModel as Robot  # the model is what these functions read
 
 
 def joint_sensitivity(robot: Robot, u: np.ndarray, tip_in_base: pin.SE3, x_b: np.ndarray) -> np.ndarray:

@@ -50,7 +50,7 @@ from .lm_rules import (
 )
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..robot.model import RobotModel as Robot  # the model is what the solver reads; Robot adds the seeds
 
 SEEDS_PER_BRANCH = 6
 MAX_SEED_POINTS = 2048
