@@ -40,6 +40,7 @@ from scipy.stats import qmc
 
 from .exceptions import InfeasibleError, TaskError, UnreachableError
 from .objective import MIXED, Evaluation, Evaluator
+from .parallel import single_blas_thread
 from .poses import BASE_DOFS, DEG, MM, pose_from_vector, vector_from_pose
 from .sensitivity import manipulability, manipulability_index, reference_manipulability
 from .task import Task
@@ -541,6 +542,28 @@ def optimize(
             or the initial base cannot (paper, minimax).
         TaskError: unknown method, empty ``free``, missing bounds for global.
     """
+    # SLSQP's LAPACK calls round differently with 1 and 2 BLAS threads (its iterates, and so the
+    # base found, then differ in their last bits, and a degenerate optimum moves): every optimizer
+    # runs on one BLAS thread, so that a laptop, a CI runner and a Dask worker give the same bits
+    with single_blas_thread():
+        return _optimize(
+            task,
+            method,
+            base,
+            seed,
+            min_manipulability,
+            alpha,
+            dof_alpha_scale,
+            n_seeds,
+            polish_per_branch,
+            max_iterations,
+        )
+
+
+def _optimize(
+    task, method, base, seed, min_manipulability, alpha, dof_alpha_scale, n_seeds, polish_per_branch, max_iterations
+) -> OptimizationResult:
+    """:func:`optimize` (the same arguments, in order) on one BLAS thread."""
     if method not in METHODS:
         raise TaskError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:

@@ -105,11 +105,14 @@ def new_local_cluster(workers: int):
 def single_blas_thread():
     """A context in which BLAS (OpenBLAS, MKL) runs on one thread (threadpoolctl; a no-op without it).
 
-    A study item is optimized inside it in every process: SLSQP's iterates depend in their last
-    bits on BLAS's thread count, and where the optimum is degenerate (a free yaw that changes no
-    joint time) that picks another point of equal time. Dask's workers run BLAS on one thread
-    anyway (``OMP_NUM_THREADS=1``); so run :func:`robot_placement.optimize.optimize` inside this
-    context to reproduce an item exactly in another process.
+    :func:`robot_placement.optimize.optimize` runs every method inside it: SLSQP's LAPACK calls
+    round differently with 1 and 2 BLAS threads, its iterates then differ in their last bits, and
+    where the optimum is degenerate (a free yaw that changes no joint time, the S-800's flat valley)
+    that ends at another point. On one thread a serial run, a run with ``OPENBLAS_NUM_THREADS=1``
+    and a Dask worker give the same bits (``tests/test_optimize_reproducible.py``). The evaluation
+    itself (:meth:`~robot_placement.objective.Evaluator.evaluate_many`) does not depend on the
+    thread count. Machines whose OpenBLAS picks another kernel (another CPU family) may still
+    round differently.
     """
     try:
         from threadpoolctl import threadpool_limits
