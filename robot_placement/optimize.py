@@ -62,6 +62,7 @@ MAX_POLISHES = 12  # global: basin seeds polished (besides the best of every bra
 TIME_UNIT = 0.7
 MAX_ROUNDS = 6  # minimax: pieces optimized one after the other (a new selection at the end of each)
 DESCENT_TRUST = 1e-2  # minimax's stationarity check: first trust region, a fraction of the bounds' span
+MAX_TURNS = 3  # minimax's pieces: whole turns tried per joint when centring a selection in the limits
 DESCENT_TOL = 1e-8  # minimax's stationarity check: a decrease of less than this fraction of t0 is none
 
 
@@ -273,10 +274,46 @@ class _Continuation:
     def __init__(self, prob: _Problem, ref: Evaluation):
         robot = prob.task.robot
         self.prob, self.robot = prob, robot
-        self.ref = ref.q.copy()
         self.labels = np.asarray(robot.branch_index(ref.q)).reshape(-1)
         self.turn = np.where(robot.revolute, 2.0 * np.pi, 0.0)
+        self.ref = self._centred(ref.q)
         self._cache: dict[bytes, _Piece | None] = {}
+
+    def _centred(self, q: np.ndarray) -> np.ndarray:
+        """q with each revolute joint turned by the whole turns (the same at every pose) that keep it farthest inside.
+
+        Turning one joint by 2 pi k at every pose changes no joint motion (q_c = C u is linear), so
+        it is the same task time; of these equal selections the piece starts on the one whose
+        nearest limit (URDF, and controller over q_c) is farthest away. Otherwise a selection the
+        evaluator returned with a joint at its limit (J6 at -400 deg where -40 deg times the same)
+        would end the optimization at a limit that an equal selection does not have.
+        """
+        robot = self.robot
+        q = q.copy()
+
+        def room(u: np.ndarray) -> float:
+            qc = robot.to_controller(u)
+            return float(
+                min(
+                    np.min(u - robot.urdf_lower),
+                    np.min(robot.urdf_upper - u),
+                    np.min(qc - robot.lower),
+                    np.min(robot.upper - qc),
+                )
+            )
+
+        for j in np.nonzero(self.turn > 0)[0]:
+            best, best_room = q, room(q)
+            for turns in range(-MAX_TURNS, MAX_TURNS + 1):
+                if turns == 0:
+                    continue
+                u = q.copy()
+                u[:, j] += turns * self.turn[j]
+                r = room(u)
+                if r > best_room + 1e-12:
+                    best, best_room = u, r
+            q = best
+        return q
 
     def _nearest(self, u: np.ndarray, ref: np.ndarray) -> np.ndarray:
         """u with every revolute joint shifted by the whole turns that bring it nearest ``ref``."""
@@ -289,6 +326,8 @@ class _Continuation:
         if zb in self._cache:
             return self._cache[zb]
         prob, robot, task = self.prob, self.robot, self.prob.task
+        prob.evaluator.evaluations += 1  # an IK of every pose, with the Jacobians
+        prob.evaluator.gradient_evaluations += 1
         x = prob.full(z)
         R, p = targets_in_base(task, x[None])
         solver = prob.evaluator.solver
@@ -517,9 +556,15 @@ def _minimax(prob: _Problem, z0: np.ndarray, branch: str, max_iterations: int, s
     bar.close()
     ev = prob.evaluate(z, branch, gradient=True)
     # SLSQP's iterates are not monotone in the task time (its merit function also weighs the
-    # constraints), and it may end on an infeasible point: keep the best feasible point it visited
-    feasible = [(t, i) for i, t in enumerate(times) if _respects_margin(prob, prob.evaluate(history[i], on[i]))]
-    if ev is None or not _respects_margin(prob, ev) or (feasible and min(feasible)[0] < ev.time):
+    # constraints), and it may end on an infeasible point: keep the best feasible point it visited.
+    # Feasible is the problem solved here (the guard, which includes the margin); only when no
+    # point keeps the guard (a start next to a singularity) the margin alone, if one is set
+    level = prob.guard
+    feasible = [(t, i) for i, t in enumerate(times) if _respects_margin(prob, prob.evaluate(history[i], on[i]), level)]
+    if not feasible:
+        level = None
+        feasible = [(t, i) for i, t in enumerate(times) if _respects_margin(prob, prob.evaluate(history[i], on[i]))]
+    if ev is None or not _respects_margin(prob, ev, level) or (feasible and min(feasible)[0] < ev.time):
         if not feasible:
             return None
         i = min(feasible)[1]
@@ -540,7 +585,7 @@ def _descent_step(constraints, evaluate, scaled_times, z: np.ndarray, prob: _Pro
     The linear programme over the step (dz, ds) within a trust region of half-width ``delta`` of
     the bounds' span (1 m or 1 rad where unbounded),
 
-        minimize sum_j ds_j   s.t.  c + J (dz, ds) >= 0,  lo <= z + dz <= hi,  |dz| <= delta,
+        minimize sum_j ds_j   s.t.  c + J (dz, ds) >= min(c, 0),  lo <= z + dz <= hi,  |dz| <= delta,
 
     linearizes every row at (z, s(z)), s the move times: its value is the first-order change of
     the task time along the best direction of the piece. Where it predicts a decrease of more than
@@ -562,7 +607,7 @@ def _descent_step(constraints, evaluate, scaled_times, z: np.ndarray, prob: _Pro
         lp = linprog(
             np.concatenate([np.zeros(k), np.ones(nm)]),
             A_ub=-J,
-            b_ub=c,
+            b_ub=np.maximum(c, 0.0),  # a row violated by rounding (SLSQP ends within its tolerance) not worse
             bounds=list(zip(lo, hi, strict=True)),
             method="highs",
         )
@@ -611,9 +656,13 @@ class _IterationProgress:
             self.bar.close()
 
 
-def _respects_margin(prob: _Problem, ev: Evaluation | None) -> bool:
-    """True when ev exists and keeps the singularity margin at every pose (if one is set)."""
-    m = prob.min_manipulability
+def _respects_margin(prob: _Problem, ev: Evaluation | None, level: float | None = None) -> bool:
+    """True when ev exists and keeps the singularity margin at every pose (if one is set).
+
+    Args:
+        level: the least manipulability to keep instead of ``min_manipulability`` (minimax's guard), or None.
+    """
+    m = prob.min_manipulability if level is None else level
     if ev is None:
         return False
     return m is None or min(manipulability_index(prob.task.robot, u) for u in ev.q) >= m * (1 - 1e-6)
