@@ -47,3 +47,27 @@ def ur5_task(robot, cycle=False):
         cycle=cycle,
         name="ur5 documented poses",
     )
+
+
+def assert_jacobian(f, J: np.ndarray, x: np.ndarray, step: float = 1e-6, rel: float = 1e-6) -> None:
+    """Check an analytic Jacobian against central finite differences (one harness for every derivative).
+
+    Args:
+        f: x -> values, shape (n,) -> (m,).
+        J: the analytic Jacobian at x, shape (m, n).
+        x: the point, shape (n,).
+        step: the difference step, relative to max(1, |x_i|) for each coordinate.
+        rel: tolerance relative to the Jacobian's own scale (its largest entry, row by row at least).
+    """
+    x = np.asarray(x, dtype=float)
+    J = np.asarray(J, dtype=float)
+    fd = np.empty_like(J)
+    for i in range(x.size):
+        h = step * max(1.0, abs(x[i]))
+        e = np.zeros_like(x)
+        e[i] = h
+        fd[:, i] = (np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * h)
+    scale = np.maximum(np.abs(J).max(axis=1, keepdims=True), np.abs(J).max() * 1e-3) + 1e-300
+    err = np.abs(fd - J) / scale
+    worst = np.unravel_index(int(np.argmax(err)), err.shape)
+    assert err.max() <= rel, f"Jacobian entry {worst}: analytic {J[worst]:.6g}, finite differences {fd[worst]:.6g}"

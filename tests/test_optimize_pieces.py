@@ -6,7 +6,6 @@ a dense grid evaluated by ``evaluate_many`` (a brute force), central finite diff
 random probing around the optimum.
 """
 
-import importlib
 import warnings
 from pathlib import Path
 
@@ -16,11 +15,12 @@ import pytest
 import robot_placement as rp
 from robot_placement.evaluation import Evaluator
 from robot_placement.optimize import GUARD, optimize
+from robot_placement.optimize.minimax import _Continuation
+from robot_placement.optimize.problem import Problem
 from robot_placement.paper import task_path
 from robot_placement.poses import BASE_DOFS, vector_from_pose
 from robot_placement.sensitivity import manipulability_index
 
-optimize_module = importlib.import_module("robot_placement.optimize")
 URDF = Path(__file__).resolve().parent / "data" / "vendor" / "fanuc_m10ia.urdf"
 # joint configurations [deg] whose tool0 poses make the cycles; on the first, an IK branch that reaches
 # every pose only in a 40 mm corner of the box holds the optimum (no Sobol seed falls there)
@@ -121,10 +121,10 @@ def test_minimax_ends_where_its_piece_has_no_descent(m10ia, name):
 def test_a_piece_is_the_exact_time_and_gradient_of_its_selection(m10ia):
     task = m10ia_task(m10ia, "corner")
     x0 = vector_from_pose(task.base)
-    prob = optimize_module._Problem(task, x0, None)
+    prob = Problem(task, x0, None)
     z = np.array([0.29, 0.28, -0.2])
     ev = prob.evaluate(z, "auto", gradient=True)
-    piece = optimize_module._Continuation(prob, ev)
+    piece = _Continuation(prob, ev)
     at = piece.evaluate(z)
     assert at.time == pytest.approx(ev.time, rel=1e-12)  # the evaluator's own selection, continued
     np.testing.assert_allclose(at.joint_jacobians, ev.joint_jacobians, rtol=1e-9, atol=1e-12)

@@ -4,8 +4,7 @@ import importlib
 import io
 import sys
 
-# `import robot_placement.optimize as m` would bind the function rp.optimize, which shadows its module
-optimize_module = importlib.import_module("robot_placement.optimize")
+optimize_module = importlib.import_module("robot_placement.optimize.progress")
 
 
 class _Terminal(io.StringIO):
@@ -18,7 +17,7 @@ def test_bar_appears_on_a_terminal_for_a_slow_run(monkeypatch):
     monkeypatch.setattr(optimize_module._time, "perf_counter", lambda: float(next(clock)))
     err = _Terminal()
     monkeypatch.setattr(sys, "stderr", err)
-    bar = optimize_module._IterationProgress(30, "minimax, 999 moves")
+    bar = optimize_module.IterationProgress(30, "minimax, 999 moves")
     for _ in range(3):
         bar.step()
     assert bar.bar is not None
@@ -30,14 +29,14 @@ def test_no_bar_when_fast_or_not_a_terminal(monkeypatch):
     clock = iter(x * 0.001 for x in range(1000))  # 1 ms a step: 30 ms in all
     monkeypatch.setattr(optimize_module._time, "perf_counter", lambda: next(clock))
     monkeypatch.setattr(sys, "stderr", _Terminal())
-    fast = optimize_module._IterationProgress(30, "fast")
+    fast = optimize_module.IterationProgress(30, "fast")
     for _ in range(5):
         fast.step()
     assert fast.bar is None
     clock2 = iter(range(1000))
     monkeypatch.setattr(optimize_module._time, "perf_counter", lambda: float(next(clock2)))
     monkeypatch.setattr(sys, "stderr", io.StringIO())  # a pipe or a file: never a bar
-    slow = optimize_module._IterationProgress(30, "slow")
+    slow = optimize_module.IterationProgress(30, "slow")
     for _ in range(5):
         slow.step()
     assert slow.bar is None

@@ -72,7 +72,7 @@ class PaperTimeModel(TimeModel):
         """``(amax_i unit^2 / 4) s_j^2`` and ``2 (amax_i unit^2 / 4) s_j`` (eq. 1 is homogeneous in t).
 
         Written as a product with ``s_j^2`` so that the caps are the same numbers whatever the
-        time scale (see :func:`robot_placement.optimize._minimax`).
+        time scale (see :func:`robot_placement.optimize.minimax.minimax`).
         """
         s = np.asarray(s, dtype=float)
         a_n = self.accel * unit * unit / 4.0  # how far joint i gets in s_j = 1 (eq. 1)

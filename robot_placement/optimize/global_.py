@@ -1,0 +1,114 @@
+"""Global: Sobol seeds over the bounds on every branch, then minimax from the best seeds of each basin."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.stats import qmc
+
+from ..evaluation import MIXED, Evaluation
+from ..exceptions import InfeasibleError, TaskError
+from .minimax import minimax
+from .problem import Problem
+
+SHORT_POLISH_ITERATIONS = 8
+FULL_POLISHES = 4
+STALL_ITERATIONS_FULL_POLISH = 10  # global's final polishes: patience costs little there
+NEIGHBOURS = 6  # global: a seed faster than this many nearest feasible seeds stands for a basin
+MAX_POLISHES = 12  # global: basin seeds polished (besides the best of every branch)
+
+
+def _polish_starts(prob: Problem, seeds: np.ndarray, branches, polish_per_branch: int):
+    """The seeds worth polishing, as (time [s], seed index, branch), from one batched evaluation.
+
+    Every seed is scored on every branch (:func:`evaluate_many`). A seed starts a polish on a
+    branch when it is the fastest of its ``NEIGHBOURS`` nearest feasible seeds there (it stands
+    for a basin; a seed's time alone is a poor predictor of its basin's optimum), at most
+    ``MAX_POLISHES`` of them, fastest first, plus the best ``polish_per_branch`` seeds of every
+    branch. A branch whose time at a seed equals another's (the wrist flip of a spherical wrist
+    does not change |dq|) is the same problem there and is polished once.
+    """
+    ev = prob.evaluator
+    X = np.tile(prob.x0, (len(seeds), 1))
+    X[:, prob.free] = seeds
+    before = ev.evaluations
+    if branches == (MIXED,):
+        res = ev.evaluate_many(X, branch=MIXED)
+        T, names = res.time[:, None], (MIXED,)
+    else:
+        res = ev.evaluate_many(X, branch="auto" if len(branches) > 1 else branches[0])
+        T, names = res.branch_times, res.branch_names
+    ev.evaluations = before + len(seeds)  # one evaluation per seed, all its branches at once
+    scale = np.where(prob.hi > prob.lo, prob.hi - prob.lo, 1.0)
+    Z = (seeds - prob.lo) / scale
+    D = np.sum((Z[:, None, :] - Z[None, :, :]) ** 2, axis=2)
+    candidates: list[tuple[float, int, str]] = []
+    for col, b in enumerate(names):
+        t = T[:, col]
+        feasible = np.nonzero(np.isfinite(t))[0]
+        if not feasible.size:
+            continue
+        Df = D[np.ix_(feasible, feasible)]
+        near = np.argsort(Df, axis=1)[:, 1 : NEIGHBOURS + 1]
+        basin = np.all(t[feasible][:, None] <= t[feasible][near], axis=1)
+        order = feasible[np.argsort(t[feasible], kind="stable")]
+        best = set(order[:polish_per_branch].tolist())
+        for i in order:
+            if i in best or basin[np.searchsorted(feasible, i)]:
+                candidates.append((float(t[i]), int(i), b))
+    candidates.sort(key=lambda c: c[0])
+    starts: list[tuple[float, int, str]] = []
+    per_branch = dict.fromkeys(names, 0)
+    for t, i, b in candidates:
+        if any(j == i and abs(t - u) <= 1e-9 * t for u, j, _ in starts):
+            continue
+        if len(starts) < MAX_POLISHES or per_branch[b] < polish_per_branch:
+            starts.append((t, i, b))
+            per_branch[b] += 1
+    return starts
+
+
+def global_search(prob: Problem, seed: int, n_seeds: int, polish_per_branch: int, max_iterations: int):
+    """Sobol seeds over the bounds on every branch, then minimax from the best of each branch."""
+    if not (np.all(np.isfinite(prob.lo)) and np.all(np.isfinite(prob.hi))):
+        missing = [
+            d
+            for d, lo, hi in zip(prob.task.free, prob.lo, prob.hi, strict=True)
+            if not (np.isfinite(lo) and np.isfinite(hi))
+        ]
+        raise TaskError(f"method global needs base.bounds for every free DOF; add bounds for {', '.join(missing)}")
+    branches = prob.task.robot.branch_names if prob.task.branch == "auto" else (prob.task.branch,)
+    k = prob.free.size
+    pts = qmc.Sobol(d=k, scramble=True, seed=seed).random(n_seeds)
+    seeds = np.vstack([prob.x0[prob.free], prob.lo + pts * (prob.hi - prob.lo)])
+    starts = _polish_starts(prob, seeds, branches, polish_per_branch)
+    if not starts:
+        raise InfeasibleError(
+            f"no base pose among {len(seeds)} seeds inside base.bounds reaches every pose within the joint "
+            "limits; widen the bounds or move the poses"
+        )
+    optima: list[tuple[np.ndarray, Evaluation]] = []
+    iterations = 0
+    history, times = [], []
+    # two rounds: a short polish of every start, then a full one of the best few
+    short = []
+    for _, i, b in sorted(starts, key=lambda s: s[0]):
+        out = minimax(prob, seeds[i], b, SHORT_POLISH_ITERATIONS)
+        if out is not None:
+            iterations += out[2]
+            short.append((out[1].time, out[0], b))
+    short.sort(key=lambda s: s[0])
+    for _, z_short, b in short[:FULL_POLISHES]:
+        out = minimax(prob, z_short, b, max_iterations, STALL_ITERATIONS_FULL_POLISH)
+        if out is None:
+            continue
+        z, ev, it, h, t, _ = out
+        iterations += it
+        if not any(e.branch == ev.branch and np.linalg.norm(zz - z) < 1e-3 for zz, e in optima):
+            optima.append((z, ev))
+        if not history or ev.time < times[-1]:
+            history, times = h, t
+    if not optima:
+        raise InfeasibleError("no polished seed satisfies the constraints; relax the singularity margin or bounds")
+    optima.sort(key=lambda o: o[1].time)
+    z, ev = optima[0]
+    return z, ev, iterations, history, times, f"{len(optima)} local optima from {len(starts)} polished seeds", optima
