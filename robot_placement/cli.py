@@ -18,14 +18,13 @@ import warnings
 
 import numpy as np
 
-from .exceptions import RobotPlacementError, TaskError
+from .exceptions import RobotPlacementError, TaskError, one_line
 from .files import write_durable
 from .poses import dof_unit, pose_from_mm_deg
 
 EXIT_BAD_INPUT = 2
 EXIT_BUG = 1
 MAX_MAP_N = 1001  # map --n: grid points per axis (1e6 cells); the same cap as maps.MAX_N
-MAX_MESSAGE = 1500  # characters of an error line; a longer one (a huge value quoted) is shortened
 
 
 class _Parser(argparse.ArgumentParser):
@@ -415,18 +414,9 @@ def _join_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
-def _one_line(text: str) -> str:
-    """A message on one line, its middle cut when it is longer than MAX_MESSAGE characters."""
-    text = " ".join(text.split())
-    if len(text) > MAX_MESSAGE:
-        cut = len(text) - MAX_MESSAGE
-        text = f"{text[: MAX_MESSAGE * 2 // 3]} ...[{cut} characters cut]... {text[-MAX_MESSAGE // 3 :]}"
-    return text
-
-
 def _warning_line(message, category, filename, lineno, file=None, line=None) -> None:
     """A warning the command line lets through (a URDF's meshes not found), as one stderr line."""
-    print(f"robot-placement: warning: {_one_line(str(message))}", file=sys.stderr)
+    print(f"robot-placement: warning: {one_line(str(message))}", file=sys.stderr)
 
 
 def _debug_env() -> bool:
@@ -460,7 +450,7 @@ def main(argv: list[str] | None = None) -> int:
     except RobotPlacementError as e:
         if debug:
             traceback.print_exc()
-        print(f"robot-placement: error: {_one_line(str(e))}", file=sys.stderr)
+        print(f"robot-placement: error: {one_line(str(e))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # the reader (e.g. `head`) left early
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - keeps the interpreter's final flush quiet
@@ -471,7 +461,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:  # a bug: one line, and how to see the traceback
         if debug:
             raise
-        what = _one_line(f"{type(e).__name__}: {e}")
+        what = one_line(f"{type(e).__name__}: {e}")
         print(
             f"robot-placement: error: internal error ({what}); this is a bug, please report it with the "
             "traceback that `robot-placement --debug ...` or ROBOT_PLACEMENT_DEBUG=1 shows",

@@ -9,6 +9,17 @@ prints one line saying so and exits with status 1 (``--debug`` or
 
 from __future__ import annotations
 
+MAX_MESSAGE = 1500  # characters of an error line; a longer one (a huge value quoted) is cut in the middle
+
+
+def one_line(text, limit: int | None = MAX_MESSAGE) -> str:
+    """A message on one line (whitespace runs joined), its middle cut when longer than ``limit`` characters."""
+    text = " ".join(str(text).split())
+    if limit is not None and len(text) > limit:
+        cut = len(text) - limit
+        text = f"{text[: limit * 2 // 3]} ...[{cut} characters cut]... {text[-limit // 3 :]}"
+    return text
+
 
 class RobotPlacementError(Exception):
     """Base class of every error robot_placement raises on bad input."""

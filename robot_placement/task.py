@@ -155,7 +155,7 @@ def _number(v, where: str) -> float:
     return x
 
 
-def _number_list(value, n: int | None, where: str) -> list[float]:
+def number_list(value, n: int | None, where: str) -> list[float]:
     if isinstance(value, bool) or not isinstance(value, (list, tuple)):
         raise TaskError(f"{where} must be a list of {n or 'some'} numbers, got {value!r}")
     if n is not None and len(value) != n:
@@ -191,15 +191,15 @@ def parse_pose(entry, planar: bool, where: str, yaw: bool = False) -> pin.SE3:
             extra = ", optionally r (deg)" if yaw else " (its orientation is free)"
             what = f"unknown key(s) {sorted(map(str, unknown))}" if unknown else "no xy"
             raise TaskError(f"{where}: {what}; a planar pose is {{xy: [x, y]}} (mm){extra}")
-        x, y = _number_list(entry["xy"], 2, f"{where}.xy")
+        x, y = number_list(entry["xy"], 2, f"{where}.xy")
         r = _number(entry.get("r", 0.0), f"{where}.r")
         return pose_from_mm_deg([x, y, 0.0], [0.0, 0.0, r])
     unknown = set(entry) - {"xyz", "wpr"}
     if unknown or "xyz" not in entry:
         what = f"unknown key(s) {sorted(map(str, unknown))}" if unknown else "no xyz"
         raise TaskError(f"{where}: {what}; a pose is {{xyz: [x, y, z], wpr: [w, p, r]}} (mm, deg)")
-    xyz = _number_list(entry["xyz"], 3, f"{where}.xyz")
-    wpr = _number_list(entry.get("wpr", [0.0, 0.0, 0.0]), 3, f"{where}.wpr")
+    xyz = number_list(entry["xyz"], 3, f"{where}.xyz")
+    wpr = number_list(entry.get("wpr", [0.0, 0.0, 0.0]), 3, f"{where}.wpr")
     return pose_from_mm_deg(xyz, wpr)
 
 
@@ -219,7 +219,7 @@ def _parse_time_model(tm: Mapping, robot: Robot) -> TimeModel:
         if key not in tm:
             return None
         v = tm[key]
-        return _number_list(v if isinstance(v, list) else [v], None, f"time_model.{key}")
+        return number_list(v if isinstance(v, list) else [v], None, f"time_model.{key}")
 
     if "accel" in tm:
         accel_rad = np.deg2rad(values("accel"))
@@ -311,7 +311,7 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
     bounds = {}
     for dof, pair in bounds_raw.items():
         dof = str(dof)
-        lo, hi = _number_list(pair, 2, f"base.bounds.{dof}")
+        lo, hi = number_list(pair, 2, f"base.bounds.{dof}")
         if not lo < hi:
             raise TaskError(f"base.bounds.{dof} must have lower < upper, got [{lo:g}, {hi:g}]")
         bounds[dof] = (lo * dof_unit(dof), hi * dof_unit(dof))

@@ -289,7 +289,7 @@ def test_import_does_not_load_dask():
 
 
 def test_example_study_parses():
-    study = st.load_study(Path(st.__file__).parent / "studies" / "example.yaml")
+    study = st.load_study(Path(st.__file__).parents[1] / "studies" / "example.yaml")
     assert len(study.items()) == 2 * 2 * 5 and study.mounts[-1].name == "pedestal"
 
 
