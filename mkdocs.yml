@@ -60,7 +60,7 @@ extra_javascript:
 extra:
   # The submodules that get an API page (docs/api/<name>.md, or a generated one when the module
   # exists and has no page yet, e.g. study). The same list is checked for missing docstrings.
-  api_modules: &api_modules [ik, maps, optimize, plots, timing, viz, report, study]
+  api_modules: &api_modules [ik, maps, optimize, views.plots, timing, views.viz, views.report, study, evaluation, robot]
 
 hooks:
   - docs/hooks/site.py

@@ -83,7 +83,7 @@ def _task_and_base(args):
 
 def _cmd_evaluate(args) -> int:
     from .evaluation import evaluate
-    from .report import evaluation_to_dict, format_evaluation
+    from .views.report import evaluation_to_dict, format_evaluation
 
     task, base = _task_and_base(args)
     ev = evaluate(task, base, gradient=args.gradient, ik=args.ik)
@@ -96,7 +96,7 @@ def _cmd_evaluate(args) -> int:
 
 def _cmd_optimize(args) -> int:
     from .optimize import optimize
-    from .report import format_optimization, optimization_to_dict
+    from .views.report import format_optimization, optimization_to_dict
 
     task, base = _task_and_base(args)
     result = optimize(task, args.method, base=base, seed=args.seed, min_manipulability=args.min_manipulability)
@@ -139,7 +139,7 @@ def _cmd_map(args) -> int:
     matplotlib.use("Agg")  # files only: no display is needed
     from .maps import time_map
     from .optimize import optimize
-    from .plots import plot_time_map
+    from .views.plots import plot_time_map
 
     if isinstance(args.n, bool) or not 2 <= args.n <= MAX_MAP_N:
         raise TaskError(f"--n {args.n} is outside 2..{MAX_MAP_N} grid points per axis; give a smaller --n")
@@ -268,7 +268,7 @@ def _command_line(args) -> str:
 
 def _cmd_show(args) -> int:
     from .optimize import optimize
-    from .viz import PlacementViewer
+    from .views.viz import PlacementViewer
 
     task, base = _task_and_base(args)
     result = optimize(task, args.method, base=base, seed=args.seed)
@@ -309,8 +309,8 @@ def _cmd_show(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from .html_report import write_report
     from .optimize import optimize
+    from .views.html_report import write_report
 
     if isinstance(args.n, bool) or not 2 <= args.n <= 201:
         raise TaskError(f"--n {args.n} is outside 2..201 grid points per axis of the report's maps")

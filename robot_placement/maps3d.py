@@ -203,7 +203,7 @@ def plot_time_map_3d(tmap: TimeMap3D, slices: int = 6):
     """
     import matplotlib.pyplot as plt
 
-    from .plots import plot_time_map
+    from .views.plots import plot_time_map
 
     n3 = len(tmap.values[2])
     ks = np.unique(np.linspace(0, n3 - 1, min(slices, n3)).round().astype(int))

@@ -205,7 +205,7 @@ def _strip_docstring(path: Path, name: str) -> None:
     ("module", "name", "expected"),
     [
         ("maps.py", "time_map", "robot_placement.time_map"),  # a name of robot_placement.__all__
-        ("plots.py", "plot_time_map", "robot_placement.plots.plot_time_map"),  # a name of an API module
+        ("views/plots.py", "plot_time_map", "robot_placement.views.plots.plot_time_map"),  # a name of an API module
     ],
 )
 def test_a_missing_docstring_is_a_griffe_warning(tmp_path, caplog, module, name, expected):

@@ -92,7 +92,7 @@ def test_keyframes_go_from_initial_to_optimal_base_in_real_time(scene):
 
 @pytest.mark.filterwarnings("ignore:meshcat.Visualizer does not have the get_image")
 def test_dae_meshes_are_sent_as_triangles(ur5):
-    from robot_placement.viz import _Drawing
+    from robot_placement.views.viz import _Drawing
 
     class Recorder:  # stands in for a meshcat.Visualizer: records what is sent
         def __init__(self, sent=None, path=""):
@@ -126,7 +126,7 @@ def test_dae_meshes_are_sent_as_triangles(ur5):
 def test_robot_without_meshes_is_drawn_as_sticks(s800):
     import copy
 
-    from robot_placement.viz import _Drawing
+    from robot_placement.views.viz import _Drawing
 
     bare = copy.copy(s800)
     bare.visual_model = None

@@ -52,7 +52,7 @@ def notebooks(root: Path) -> list[Path]:
 
 def module_exists(root: Path, name: str) -> bool:
     """Whether ``robot_placement.<name>`` is a module or package of the source tree."""
-    base = root / PACKAGE / name
+    base = root / PACKAGE / Path(*name.split("."))  # a dotted name is a submodule of a subpackage
     return base.with_suffix(".py").is_file() or (base / "__init__.py").is_file()
 
 

@@ -153,7 +153,7 @@ def _row(item: Item, **values) -> dict:
 def _item_report(task, result) -> tuple[str | None, str]:
     """The item's HTML report (:func:`robot_placement.html_report.report_html`, without the 3D view)
     and, when it could not be made, why (the row keeps its result and says so)."""
-    from ..html_report import report_html  # matplotlib: imported where a report is asked for
+    from ..views.html_report import report_html  # matplotlib: imported where a report is asked for
 
     try:
         return report_html(task, result, view=False), ""

@@ -1,0 +1,141 @@
+"""Reports: evaluations as JSON-ready dicts and as text, in vendor units (mm, deg, s).
+
+Joints are numbered from 1, as on the controller.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..evaluation.results import Evaluation
+from ..poses import DEG, MM, pose_to_mm_deg
+
+GRADIENT_UNITS = ("s/mm", "s/mm", "s/mm", "s/deg", "s/deg", "s/deg")
+
+
+def _r(x, nd=6):
+    return [round(float(v), nd) + 0.0 for v in np.atleast_1d(x)]  # + 0.0 turns -0.0 into 0.0
+
+
+def gradient_mm_deg(gradient: np.ndarray) -> np.ndarray:
+    """A base gradient from [s/m, s/rad] to [s/mm, s/deg]."""
+    return np.asarray(gradient) * np.array([MM] * 3 + [DEG] * 3)
+
+
+def evaluation_notes(ev: Evaluation) -> tuple[str, ...]:
+    """The warnings of an evaluation, as sentences for the user (:attr:`Evaluation.notes`)."""
+    return ev.notes
+
+
+def evaluation_to_dict(ev: Evaluation) -> dict:
+    """The JSON object of ``robot-placement evaluate --json``.
+
+    ``{"time": s, "branch": name, "base": {"xyz": mm, "wpr": deg}, "moves": [{"from": pose,
+    "to": pose, "dq": deg, "joint_times": s, "limiting_joint": j, "time": s}], "gradient": {...}}``,
+    poses and joints numbered from 1; ``gradient`` (s/mm, s/deg) only when computed;
+    ``ik`` names the IK solver (planar2r, opw, ur, damped);
+    ``pose_branches`` for ``branch: mixed``; ``singular_poses`` (from 1) and ``notes``
+    only when there is something to say.
+    """
+    xyz, wpr = pose_to_mm_deg(ev.base)
+    out = {
+        "time": round(ev.time, 9),
+        "branch": ev.branch,
+        "ik": ev.ik,
+        "base": {"xyz": _r(xyz), "wpr": _r(wpr)},
+        "moves": [
+            {
+                "from": m.start + 1,
+                "to": m.end + 1,
+                "dq": _r(np.rad2deg(m.dq)),
+                "joint_times": _r(m.joint_times, 9),
+                "limiting_joint": m.limiting_joint + 1,
+                "time": round(m.time, 9),
+            }
+            for m in ev.moves
+        ],
+    }
+    if ev.gradient is not None:
+        g = gradient_mm_deg(ev.gradient)
+        out["gradient"] = {k: float(f"{v:.9g}") for k, v in zip("xyzwpr", g, strict=True)}
+    if ev.branch == "mixed":
+        out["pose_branches"] = list(ev.pose_branches)
+    if ev.singular_poses:
+        out["singular_poses"] = [k + 1 for k in ev.singular_poses]
+    if ev.notes:
+        out["notes"] = list(ev.notes)
+    return out
+
+
+def format_evaluation(ev: Evaluation, title: str = "") -> str:
+    """Human-readable summary of an evaluation."""
+    xyz, wpr = (np.asarray(_r(v, 4)) for v in pose_to_mm_deg(ev.base))
+    nv = ev.q.shape[1]
+    lines = []
+    if title:
+        lines.append(title)
+    lines.append(
+        f"base  xyz = ({', '.join(f'{v:.2f}' for v in xyz)}) mm   "
+        f"wpr = ({', '.join(f'{v:.2f}' for v in wpr)}) deg   branch {ev.branch}"
+    )
+    head = "move          " + "".join(f"{'J' + str(i + 1):>9}" for i in range(nv)) + "   time [s]  limit"
+    lines.append(head)
+    for m in ev.moves:
+        dq = "".join(f"{v:9.2f}" for v in np.rad2deg(m.dq))
+        lines.append(f"{m.start + 1:>3}->{m.end + 1:<3}  dq " + dq + f"   {m.time:8.4f}  J{m.limiting_joint + 1}")
+        ts = "".join(f"{v:9.4f}" for v in m.joint_times)
+        lines.append("        t_i " + ts)
+    lines.append(f"task time {ev.time:.4f} s")
+    overhead = getattr(ev.time_model, "move_overhead_s", 0.0) if ev.time_model is not None else 0.0
+    if overhead:
+        lines.append(f"(each move time is the slowest t_i plus the {ev.time_model.kind} filter's {overhead:.3f} s)")
+    if ev.branch == "mixed":
+        lines.append("pose branches: " + ", ".join(f"{k + 1}: {b}" for k, b in enumerate(ev.pose_branches)))
+    lines += [f"note: {n}" for n in ev.notes]
+    if ev.gradient is not None:
+        g = gradient_mm_deg(ev.gradient)
+        parts = [f"{k}: {v:.4g} {u}" for k, v, u in zip("xyzwpr", g, GRADIENT_UNITS, strict=True)]
+        lines.append("gradient  " + "  ".join(parts))
+    return "\n".join(lines)
+
+
+def optimization_to_dict(result) -> dict:
+    """The JSON object of ``robot-placement optimize --json``."""
+    return {
+        "method": result.method,
+        "initial": None if result.initial is None else evaluation_to_dict(result.initial),
+        "optimal": evaluation_to_dict(result.optimal),
+        "improvement_pct": None if result.improvement_pct is None else round(result.improvement_pct, 6),
+        "branch": result.branch,
+        "iterations": result.iterations,
+        "evaluations": result.evaluations,
+        "gradient_evaluations": result.gradient_evaluations,
+        "wall_time_s": round(result.wall_time_s, 6),
+        "message": result.message,
+        "local_optima": [evaluation_to_dict(e) for e in result.local_optima],
+    }
+
+
+def format_optimization(result, title: str = "") -> str:
+    """Human-readable summary of an optimization."""
+    lines = [title] if title else []
+    if result.initial is None:
+        change = f"the initial base reaches no solution -> {result.optimal.time:.4f} s"
+    else:
+        change = f"{result.initial.time:.4f} s -> {result.optimal.time:.4f} s ({result.improvement_pct:.1f} % faster)"
+    lines.append(
+        f"method {result.method}: {change}, {result.iterations} iterations, "
+        f"{result.evaluations} evaluations, {result.wall_time_s:.3f} s ({result.message})"
+    )
+    if result.initial is not None:
+        lines.append(format_evaluation(result.initial, "initial"))
+    lines.append(format_evaluation(result.optimal, "optimal"))
+    if len(result.local_optima) > 1:
+        lines.append("local optima:")
+        for e in result.local_optima:
+            xyz, wpr = pose_to_mm_deg(e.base)
+            lines.append(
+                f"  {e.time:.4f} s  xyz = ({', '.join(f'{v:.1f}' for v in xyz)}) mm  "
+                f"wpr = ({', '.join(f'{v + 0.0:.1f}' for v in wpr)}) deg  {e.branch}"
+            )
+    return "\n".join(lines)
