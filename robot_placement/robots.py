@@ -387,7 +387,7 @@ def frame_names(model: pin.Model) -> list[str]:
 
 
 def default_branch_tests(model: pin.Model, chain: Chain | None = None) -> tuple[BranchTest, ...]:
-    """Shoulder, elbow and wrist tests for 6-joint arms; none otherwise.
+    """Shoulder, elbow and wrist tests for 6-joint arms, the joint signs of SRS 7-joint arms; none otherwise.
 
     Used for arms without a data file; the labels are neutral (``sp``/``sn`` for
     the positive/negative sign of the shoulder test, ``ep``/``en``, ``wp``/``wn``)
@@ -399,6 +399,10 @@ def default_branch_tests(model: pin.Model, chain: Chain | None = None) -> tuple[
     Args:
         chain: the model's chain (built here when None).
     """
+    if model.nv == 7:  # an SRS arm (iiwa, SIA): the signs of sin(u2), sin(u4), sin(u6); else none
+        from .ik.srs import srs_branch_tests
+
+        return srs_branch_tests(model)
     if model.nv != 6:
         return ()
     # The elbow's far end is the wrist centre (joint 5) for a spherical wrist,

@@ -9,6 +9,8 @@ module each:
 * :mod:`.opw`: closed form of 6R arms with an ortho-parallel basis and a spherical
   wrist (Brandstötter, Angerer, Hofbaur 2014): FANUC, KUKA, ABB, Staubli, ...;
 * :mod:`.ur`: closed form of the Universal Robots family (Hawkins 2013);
+* :mod:`.srs`: closed form of 7R SRS arms with the arm angle as parameter (Shimizu et al. 2008): KUKA LBR
+  iiwa, Motoman SIA, ...; the evaluation optimizes the arm angle per pose (:mod:`robot_placement.redundancy`);
 * :mod:`.damped`: damped least squares with a branch search, for every other arm.
 
 :func:`select_solver` detects a family from the Pinocchio model and accepts it
@@ -36,7 +38,7 @@ from .damped import (
     solve_ik,
 )
 
-IK_NAMES = ("planar2r", "opw", "ur", "damped")
+IK_NAMES = ("planar2r", "opw", "ur", "srs", "damped")
 VERIFY_SAMPLES = 200
 
 
@@ -282,6 +284,13 @@ def learn_label_map(robot, solver: ClosedFormSolver, n: int = VERIFY_SAMPLES, se
 def select_solver(robot) -> IKSolver:
     """The fastest solver that fits the robot: a verified closed form, else the damped IK."""
     reasons = []
+    if robot.nv == 7 and robot.task_space == "pose":
+        from .srs import make_srs_solver
+
+        srs, why = make_srs_solver(robot)
+        if srs is not None:
+            return srs
+        reasons.append(why)
     for name, detect, solve in _families(robot):
         try:
             params = detect(robot.model, robot.tip_id)
