@@ -97,8 +97,10 @@ class Evaluation:
             the gradient there is not meaningful.
         mixed_time: with ``branch: auto``, the time with each pose on its own branch when
             that is faster by more than 0.1 % [s], else None.
-        ik: the IK solver used (``planar2r``, ``opw``, ``ur`` or ``damped``).
+        ik: the IK solver used (``planar2r``, ``opw``, ``ur``, ``srs`` or ``damped``).
         time_model: the task's time model (:mod:`robot_placement.timing`), or None.
+        arm_angles: the arm angle of each pose [rad], shape (N,), for a redundant arm solved with its
+            arm angle as parameter (``srs``; optimized with the base), else None.
     """
 
     time: float
@@ -116,6 +118,7 @@ class Evaluation:
     mixed_time: float | None = None
     ik: str = "damped"
     time_model: object = None
+    arm_angles: np.ndarray | None = None
 
     @property
     def notes(self) -> tuple[str, ...]:
@@ -142,6 +145,8 @@ class Evaluations:
         branch_names: the branches of ``branch_times``' columns.
         branch_times: task time on each single branch [s], shape (M, B) (inf where that branch
             does not reach every pose); for ``mixed``, shape (M, 0).
+        arm_angles: the arm angle of each pose [rad], shape (M, N) (NaN where unreachable), for an
+            ``srs`` arm, else None.
     """
 
     bases: np.ndarray
@@ -155,6 +160,7 @@ class Evaluations:
     ik: str
     branch_names: tuple[str, ...] = ()
     branch_times: np.ndarray | None = None
+    arm_angles: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -489,6 +495,10 @@ class Evaluator:
 
     def _select(self, sols: IKSolutions, labels: list[int | None], R, p) -> list[_Option]:
         """Stages 3-4: wrap candidates, then each option (a branch index, or None for mixed)."""
+        if getattr(self.solver, "redundant", False):  # the arm angle of each pose is optimized too
+            from .redundancy import select_redundant
+
+            return select_redundant(self, sols, labels, R, p)
         c = candidates(self.task.robot, self.lanes, sols.u, sols.valid)
         return [self._option(c, sols, label, R, p) for label in labels]
 
@@ -538,6 +548,7 @@ class Evaluator:
             chunk = max(CHUNK, BATCH_VALUES // (N * branches * robot.nv))
         starts = np.array([i for i, _ in task.moves])
         ends = np.array([j for _, j in task.moves])
+        angles = np.full((M, N), np.nan) if hasattr(self.solver, "arm_angles") else None
         for a in range(0, M, chunk):
             Xc = X[a : a + chunk]
             self.evaluations += len(Xc)
@@ -563,6 +574,8 @@ class Evaluator:
             limiting[sl] = np.where(ok[:, None], argmax_short(jt, 2), -1)
             move_times[sl] = np.where(ok[:, None], reduce_short(np.maximum, jt, 2) + tm.move_overhead_s, np.inf)
             singular[sl] = any_short(sing, 1) & ok
+            if angles is not None and ok.any():
+                angles[sl][ok] = self.solver.arm_angles(q[ok])
             if progress is not None:
                 progress(min(a + chunk, M))
         text = np.array([*names, MIXED, ""], dtype=object)  # code -1 is ""
@@ -579,6 +592,7 @@ class Evaluator:
             self.solver.name,
             tuple(searched),
             branch_times,
+            angles,
         )
 
     def evaluate(self, x_b: np.ndarray, gradient: bool = False, branch: str | None = None) -> Evaluation:
@@ -643,6 +657,7 @@ class Evaluator:
             mixed_time=mixed_time,
             ik=self.solver.name,
             time_model=task.time_model,
+            arm_angles=self.solver.arm_angles(q) if hasattr(self.solver, "arm_angles") else None,
         )
 
     def _unreachable(self, sols: IKSolutions, branch: str, x_b) -> UnreachableError:

@@ -217,15 +217,15 @@ def _sp1(w: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.arctan2(_dot(w, cross(pp, qq)), _dot(pp, qq))
 
 
-def _sp2(w1: np.ndarray, w2: np.ndarray, p: np.ndarray, q: np.ndarray):
-    """Paden-Kahan subproblem 2: exp(w1^ t1) exp(w2^ t2) p = q, two solutions.
+def _sp2(w1: np.ndarray, w2: np.ndarray, p: np.ndarray, q: np.ndarray, sign: np.ndarray):
+    """Paden-Kahan subproblem 2: exp(w1^ t1) exp(w2^ t2) p = q, the root of the given sign.
 
     ``c = exp(w2^ t2) p = exp(-w1^ t1) q = alpha w1 + beta w2 + gamma w1 x w2`` with
     ``alpha = (k (w2.p) - w1.q) / (k^2 - 1)``, ``beta = (k (w1.q) - w2.p) / (k^2 - 1)``, ``k = w1.w2``,
-    ``gamma^2 = (|p|^2 - alpha^2 - beta^2 - 2 alpha beta k) / |w1 x w2|^2``.
+    ``gamma = sign sqrt((|p|^2 - alpha^2 - beta^2 - 2 alpha beta k) / |w1 x w2|^2)``.
 
     Returns:
-        t1, t2 of shape (..., 2) (gamma >= 0 first), and ok (...) where a solution exists.
+        t1, t2 of shape (...), and ok (...) where a solution exists.
     """
     k = float(w1 @ w2)
     n = np.cross(w1, w2)
@@ -236,12 +236,9 @@ def _sp2(w1: np.ndarray, w2: np.ndarray, p: np.ndarray, q: np.ndarray):
     pp = _dot(p, p)
     g2 = (pp - alpha**2 - beta**2 - 2.0 * alpha * beta * k) / n2
     ok = g2 >= -1e-12 * np.maximum(pp, 1e-300)
-    g = np.sqrt(np.maximum(g2, 0.0))
-    gam = np.stack([g, -g], axis=-1)[..., None]  # (..., 2, 1)
-    c = alpha[..., None, None] * w1 + beta[..., None, None] * w2 + gam * n
-    t2 = _sp1(w2, p[..., None, :], c)
-    t1 = _sp1(w1, c, q[..., None, :])
-    return t1, t2, ok
+    g = sign * np.sqrt(np.maximum(g2, 0.0))
+    c = alpha[..., None] * w1 + beta[..., None] * w2 + g[..., None] * n
+    return _sp1(w1, c, q), _sp1(w2, p, c), ok
 
 
 def _reference(params: SRSParameters, v: np.ndarray) -> np.ndarray:
@@ -278,82 +275,74 @@ def _elbow_circle(params: SRSParameters, W: np.ndarray):
 # -- inverse kinematics -----------------------------------------------------------------------------------
 
 
-def solve_srs_at(params: SRSParameters, R: np.ndarray, p: np.ndarray, psi: np.ndarray, chain=None):
-    """The 8 solutions of tip poses at given arm angles (Shimizu's closed form; no loop over the poses).
+def solve_srs_at(params: SRSParameters, R: np.ndarray, p: np.ndarray, psi: np.ndarray, chain=None, family=None):
+    """Solutions of tip poses at given arm angles (Shimizu's closed form; no loop over the poses).
 
     Args:
         params: from :func:`detect_srs`.
         R, p: tip rotations (..., 3, 3) and positions (..., 3) [m] in the robot's base frame.
         psi: arm angles [rad], broadcastable with the poses' leading shape.
         chain: the robot's :class:`~robot_placement.kinematics.Chain`; needed when ``params.polish``.
+        family: None for all 8 solutions, else the solution index (0-7) of each pose, broadcastable.
 
     Returns:
-        u: URDF joint values [rad] in (-pi, pi], shape (..., 8, 7), slot ``4 i_shoulder + 2 i_elbow + i_wrist``
-            (i = 0 for the first root of each subproblem); NaN where no solution exists.
-        valid: shape (..., 8), the geometry admits the solution (not yet checked by FK).
+        u: URDF joint values [rad] in (-pi, pi], shape (..., 8, 7) (family None; slot
+            ``4 i_shoulder + 2 i_elbow + i_wrist``, i = 0 for the + root of each subproblem) or (..., 7);
+            NaN where no solution exists.
+        valid: shape (..., 8) or (...), the geometry admits the solution (the caller checks it by FK).
     """
     R = np.asarray(R, float)
     p = np.asarray(p, float)
     psi = np.asarray(psi, float)
-    shape = np.broadcast_shapes(p.shape[:-1], psi.shape)
+    if family is None:
+        fam = np.arange(8)
+        u, valid = solve_srs_at(params, R[..., None, :, :], p[..., None, :], np.asarray(psi)[..., None], chain, fam)
+        return u, valid
+    fam = np.asarray(family)
+    shape = np.broadcast_shapes(p.shape[:-1], psi.shape, fam.shape)
     R = np.broadcast_to(R, shape + (3, 3))
     p = np.broadcast_to(p, shape + (3,))
     psi = np.broadcast_to(psi, shape)
+    ss = np.where(np.broadcast_to(fam, shape) & 4, -1.0, 1.0)
+    se = np.where(np.broadcast_to(fam, shape) & 2, -1.0, 1.0)
+    sw = np.where(np.broadcast_to(fam, shape) & 1, -1.0, 1.0)
     z = params.z
+    a, b = params.a, params.b
     with np.errstate(invalid="ignore", divide="ignore"):
         W = p + np.einsum("...ij,j->...i", R, params.w_tip)
         C, rho, v, r, D, ok = _elbow_circle(params, W)
         ok &= np.isfinite(W).all(axis=-1) & np.isfinite(R).all(axis=(-1, -2))
         E = C + rho[..., None] * (np.cos(psi)[..., None] * r + np.sin(psi)[..., None] * cross(v, r))
-        # 1. elbow, (..., 2)
-        a, b = params.a, params.b
+        # 1. elbow: D^2 = a^2 + b^2 + 2 a b cos(u4 + phi0)
         f_out = np.maximum((a + b) ** 2 - D * D, 0.0)
         f_in = np.maximum(D * D - (a - b) ** 2, 0.0)
         c4 = (D * D - a * a - b * b) / (2.0 * a * b)
         s4 = np.sqrt(f_out * f_in) / (2.0 * a * b)
-        u4 = np.arctan2(np.stack([s4, -s4], axis=-1), c4[..., None]) - params.phi0
-        # 2. shoulder, (..., 2): R1 R2 e_u = (E - S) / a
+        u4 = np.arctan2(se * s4, c4) - params.phi0
+        # 2. shoulder: R1 R2 e_u = (E - S) / a, then u3 from R3 R4 f = (R1 R2)^T (W - E)
         e_u = (params.E0 - params.S) / a
         q = (E - params.S) / a
-        u1, u2, ok_s = _sp2(z[0], z[1], np.broadcast_to(e_u, q.shape), q)
-        ok &= ok_s
-        R12 = _rot(z[0], u1) @ _rot(z[1], u2)  # (..., 2, 3, 3)
-        # u3: R3 R4 f = R12^T (W - E), for each shoulder x elbow (..., 2, 2)
-        f = params.W0 - params.E0
-        x = np.einsum("...ij,j->...i", _rot(z[3], u4), f)  # (..., 2e, 3)
-        y = np.einsum("...ji,...j->...i", R12, (W - E)[..., None, :])  # (..., 2s, 3)
-        u3 = _sp1(z[2], x[..., None, :, :], y[..., :, None, :])  # (..., 2s, 2e)
-        R4 = (
-            R12[..., :, None, :, :]
-            @ _rot(z[2], u3)
-            @ np.broadcast_to(_rot(z[3], u4)[..., None, :, :, :], u3.shape + (3, 3))
-        )  # R1..R4, (..., 2s, 2e, 3, 3)
-        # 3. wrist: R5 R6 z7 = Rw z7 with Rw = R1..4^T R R0^T, (..., 2s, 2e, 2w)
-        Rw = np.swapaxes(R4, -1, -2) @ (R @ params.R0.T)[..., None, None, :, :]
-        u5, u6, ok_w = _sp2(z[4], z[5], np.broadcast_to(z[6], Rw.shape[:-1]), Rw @ z[6])
-        R56 = _rot(z[4], u5) @ _rot(z[5], u6)  # (..., 2s, 2e, 2w, 3, 3)
+        u1, u2, ok_s = _sp2(z[0], z[1], np.broadcast_to(e_u, q.shape), q, ss)
+        R12 = _rot(z[0], u1) @ _rot(z[1], u2)
+        R4j = _rot(z[3], u4)
+        x = R4j @ (params.W0 - params.E0)
+        y = np.einsum("...ji,...j->...i", R12, W - E)
+        u3 = _sp1(z[2], x, y)
+        R14 = R12 @ _rot(z[2], u3) @ R4j
+        # 3. wrist: R5 R6 z7 = Rw z7 with Rw = R1..4^T R R0^T, then u7
+        Rw = np.swapaxes(R14, -1, -2) @ (R @ params.R0.T)
+        u5, u6, ok_w = _sp2(z[4], z[5], np.broadcast_to(z[6], shape + (3,)), Rw @ z[6], sw)
+        R56 = _rot(z[4], u5) @ _rot(z[5], u6)
         xr = np.cross(z[6], z[5])
         xr = xr / np.linalg.norm(xr)
-        target = np.einsum("...ji,...j->...i", R56, (Rw @ xr)[..., None, :])
+        target = np.einsum("...ji,...j->...i", R56, Rw @ xr)
         u7 = _sp1(z[6], np.broadcast_to(xr, target.shape), target)
-    full = u5.shape  # (..., 2, 2, 2)
-    cols = [
-        np.broadcast_to(u1[..., :, None, None], full),
-        np.broadcast_to(u2[..., :, None, None], full),
-        np.broadcast_to(u3[..., None], full),
-        np.broadcast_to(u4[..., None, :, None], full),
-        u5,
-        u6,
-        u7,
-    ]
-    u = wrap_angles(np.stack(cols, axis=-1)).reshape(shape + (8, 7))
-    valid = np.broadcast_to(ok[..., None], shape + (8,)).copy()
-    valid &= np.broadcast_to(ok_w[..., None], full).reshape(shape + (8,))
-    valid &= np.isfinite(u).all(axis=-1)
+    u = wrap_angles(np.stack([u1, u2, u3, u4, u5, u6, u7], axis=-1))
+    valid = ok & ok_s & ok_w & np.isfinite(u).all(axis=-1)
     if params.polish:
         if chain is None:
             raise ValueError("an SRS arm with offsets needs the chain for the Newton steps")
-        u, valid = _newton(params, chain, u, valid, R[..., None, :, :], p[..., None, :], psi[..., None])
+        u, valid = _newton(params, chain, u, valid, R, p, psi)
     u = np.where(valid[..., None], u, np.nan)
     return u, valid
 
@@ -364,7 +353,7 @@ def solve_srs(params: SRSParameters, R: np.ndarray, p: np.ndarray, chain=None, n
     Slot ``8 i + k`` is solution k (:func:`solve_srs_at`) at arm angle ``psi_i``.
     """
     psi = arm_angle_grid(n_psi)
-    u, valid = solve_srs_at(params, R[:, None], p[:, None], psi[None, :], chain)
+    u, valid = solve_srs_at(params, R[:, None], p[:, None], psi[None, :], chain)  # (N, n_psi, 8, ...)
     n = len(p)
     return u.reshape(n, 8 * n_psi, 7), valid.reshape(n, 8 * n_psi)
 
@@ -459,10 +448,13 @@ class SRSSolver:
         ok = valid & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
         return u, ok, f
 
-    def solve_at(self, R: np.ndarray, p: np.ndarray, psi: np.ndarray):
-        """The 8 solutions at arm angles psi [rad]: u (..., 8, 7), ok (..., 8) (FK checked), frames."""
-        u, valid = solve_srs_at(self.params, R, p, psi, self.robot.chain)
-        return self._check(u, valid, np.asarray(R)[..., None, :, :], np.asarray(p)[..., None, :])
+    def solve_at(self, R: np.ndarray, p: np.ndarray, psi: np.ndarray, family=None):
+        """Solutions at arm angles psi [rad] (:func:`solve_srs_at`), FK checked: u, ok, frames."""
+        u, valid = solve_srs_at(self.params, R, p, psi, self.robot.chain, family)
+        R, p = np.asarray(R), np.asarray(p)
+        if family is None:
+            R, p = R[..., None, :, :], p[..., None, :]
+        return self._check(u, valid, R, p)
 
     def solve_many(self, R, p, warm=None, wanted=None, checked: bool = True):
         """See :meth:`robot_placement.ik.IKSolver.solve_many` (every slot FK checked, whatever ``checked``)."""
