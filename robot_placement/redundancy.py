@@ -30,6 +30,7 @@ from .wraps import along_path, candidates
 CYCLE_STARTS = 24  # start slots of a cycle's dynamic programme
 LOCAL = 9  # arm angles per pose in a polish level
 PSI_TOL = 1e-5  # [rad] the finest spacing of the polish
+MAX_LEVELS = 40  # local grids per polish, at most
 POLISH_BATCH = 4096  # solutions per polish batch
 DP_VALUES = 2_000_000  # joint values per batch of the dynamic programme's move costs
 
@@ -122,12 +123,14 @@ def grid_choice(task, sols, label: int | None):
     return slots, np.isfinite(total)
 
 
-def polish(task, solver, R, p, psi, family, label: int | None):
+def polish(task, solver, R, p, psi, family, label: np.ndarray):
     """Stage 2: the arm angles refined on each pose's family by local dynamic programmes.
 
     Args:
         R, p: targets in the base frames, (M, N, 3, 3) and (M, N, 3) [m].
         psi: arm angle of each pose [rad], (M, N); family: its solution index (0-7), (M, N).
+
+        label: the branch each row must keep (M,), -1 for any (mixed).
 
     Returns:
         psi (M, N) [rad], u (M, N, nv) [rad] and ok (M,).
@@ -135,30 +138,37 @@ def polish(task, solver, R, p, psi, family, label: int | None):
     robot = task.robot
     cycle = _is_cycle(task)
     M, N = psi.shape
-    h = 2.0 * np.pi / solver.n_psi
+    h = np.full(M, 2.0 * np.pi / solver.n_psi)  # half-span of each row's local grid [rad]
     offsets = np.linspace(-1.0, 1.0, LOCAL)
     fam = family[:, :, None]
-    while True:
-        trial = psi[:, :, None] + h * offsets  # (M, N, LOCAL)
+    total = np.full(M, np.inf)
+    u_best = np.zeros((M, N, robot.nv))
+    for _ in range(MAX_LEVELS):
+        trial = psi[:, :, None] + h[:, None, None] * offsets  # (M, N, LOCAL)
         u, ok, f = solver.solve_at(R[:, :, None], p[:, :, None], trial, fam)
         Q, lim = _limits_ok(robot, u)
         ok &= lim
-        if label is not None:
-            ok &= robot.branch_index(u, f) == label
+        if (label >= 0).any():
+            ok &= (robot.branch_index(u, f) == label[:, None, None]) | (label[:, None, None] < 0)
         # offset 0 keeps the current arm angle a candidate: a level never makes the time worse
         states, total = chain_dp(task.time_model, Q, ok, cycle)
         psi = np.take_along_axis(trial, states[..., None], axis=2)[..., 0]
         u_best = np.take_along_axis(u, states[..., None, None], axis=2)[:, :, 0]
-        if h * 2.0 / (LOCAL - 1) <= PSI_TOL:
-            return psi, u_best, np.isfinite(total)
-        h /= 4.0
+        # a row whose optimum is at the edge of its grid moves its window on at the same span (a valley
+        # of the joint time need not run along the grid), the others shrink it
+        edge = np.any((states == 0) | (states == LOCAL - 1), axis=1)
+        h = np.where(edge & (h < 2.0 * np.pi / solver.n_psi * 1.01), h, h / 4.0)
+        if np.all(h * 2.0 / (LOCAL - 1) <= PSI_TOL):
+            break
+    return psi, u_best, np.isfinite(total)
 
 
 def select_redundant(evaluator, sols, labels, R, p):
     """Stages 3-4 of the evaluation for a redundant (SRS) solver: the options of :meth:`Evaluator._select`.
 
-    Every option (a branch index, or None for mixed) takes the grid choice and the polish above; the
-    configurations then get their wraps (:func:`robot_placement.wraps.along_path`) and the task time.
+    Every option (a branch index, or None for mixed) takes the grid choice and the polish above (the
+    options' polishes run together, one batch of rows per option and base); the configurations then get
+    their wraps (:func:`robot_placement.wraps.along_path`) and the task time.
     """
     from .objective import _Option
 
@@ -166,26 +176,37 @@ def select_redundant(evaluator, sols, labels, R, p):
     robot, solver = task.robot, evaluator.solver
     M, N, S, nv = sols.u.shape
     grid = arm_angle_grid(solver.n_psi)
-    out = []
+    rows, row_label, psi0, fam0 = [], [], [], []
     for label in labels:
         slots, found = grid_choice(task, sols, label)
-        psi = grid[slots // 8]
-        family = slots % 8
-        time = np.full(M, np.inf)
-        q = np.zeros((M, N, nv))
         at = np.nonzero(found)[0]
-        if len(at):
-            u_a, ok_a = np.zeros((len(at), N, nv)), np.zeros(len(at), dtype=bool)
-            step = max(1, POLISH_BATCH // (N * LOCAL))  # the FK of large stacks is slower per configuration
-            for b in range(0, len(at), step):
-                idx = at[b : b + step]
-                _, u_a[b : b + step], ok_a[b : b + step] = polish(
-                    task, solver, R[idx], p[idx], psi[idx], family[idx], label
-                )
-            c = candidates(robot, ev.lanes, u_a[:, :, None], ok_a[:, None, None] & np.ones((len(at), N, 1), bool))
-            sel = along_path(c, task.time_model, task.moves, np.zeros((len(at), N), dtype=int))
-            time[at] = np.where(ok_a, sel.time, np.inf)
-            q[at] = sel.q
+        rows.append(at)
+        row_label.append(np.full(len(at), -1 if label is None else label))
+        psi0.append(grid[slots[at] // 8])
+        fam0.append(slots[at] % 8)
+    base = np.concatenate(rows)
+    lab = np.concatenate(row_label)
+    psi0, fam0 = np.concatenate(psi0), np.concatenate(fam0)
+    n = len(base)
+    u_all, ok_all = np.zeros((n, N, nv)), np.zeros(n, dtype=bool)
+    step = max(1, POLISH_BATCH // (N * LOCAL))  # the FK of large stacks is slower per configuration
+    for b in range(0, n, step):
+        sl = slice(b, b + step)
+        idx = base[sl]
+        _, u_all[sl], ok_all[sl] = polish(task, solver, R[idx], p[idx], psi0[sl], fam0[sl], lab[sl])
+    time_all = np.full(n, np.inf)
+    q_all = u_all
+    if n:
+        c = candidates(robot, ev.lanes, u_all[:, :, None], np.broadcast_to(ok_all[:, None, None], (n, N, 1)))
+        sel = along_path(c, task.time_model, task.moves, np.zeros((n, N), dtype=int))
+        time_all, q_all = np.where(ok_all, sel.time, np.inf), sel.q
+    out = []
+    start = 0
+    for at in rows:
+        sl = slice(start, start + len(at))
+        start += len(at)
+        time, q = np.full(M, np.inf), np.zeros((M, N, nv))
+        time[at], q[at] = time_all[sl], q_all[sl]
         reach = np.isfinite(time)
         singular = np.zeros((M, N), dtype=bool)
         if reach.any():

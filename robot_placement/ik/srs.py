@@ -56,7 +56,7 @@ NEAR_TOL = 2e-3  # [-] an arm whose axes miss the SRS points by at most this (re
 NEWTON_STEPS = 5
 STRETCHED = np.deg2rad(5.0)  # [rad] verification leaves out |u4 + phi0| below this on polished arms
 SOLVE_BATCH = 4096  # solutions per batch of solve_many
-ARM_ANGLES = 24  # arm angle samples of solve_srs (slots: 8 per sample)
+ARM_ANGLES = 48  # arm angle samples of solve_srs (slots: 8 per sample)
 
 
 @dataclass(frozen=True)
