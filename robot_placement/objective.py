@@ -459,7 +459,8 @@ class Evaluator:
             and getattr(self.solver, "label_map", None) is not None
             and not self._fast_off
         )
-        sols = self._solve(R, p, None if branch in ("auto", MIXED) else wanted, checked=not fast)
+        redundant = getattr(self.solver, "redundant", False)  # its grid: checked where used (redundancy.py)
+        sols = self._solve(R, p, None if branch in ("auto", MIXED) else wanted, checked=not (fast or redundant))
         if fast:
             # the slot map names the one slot of this branch: the others need no wrap candidates
             keep = np.nonzero(self.solver.label_map == names.index(wanted[0]))[0]

@@ -1,38 +1,61 @@
 """The redundancy of 7-joint arms as a choice of the task: the arm angle of every pose that minimizes the time.
 
 A 7R SRS arm (:mod:`robot_placement.ik.srs`) reaches a tip pose with a one-parameter family of
-configurations, the arm angle psi (Shimizu et al. 2008), times 8 discrete solutions. The user chooses
-the arm angles as freely as the base, so the task time of a base is
+configurations, the arm angle psi (Shimizu et al. 2008), times 8 discrete solutions ("families": the
+roots of the shoulder, elbow and wrist subproblems). The user chooses the arm angles as freely as the
+base, so the task time of a base x_b is
 
-    t(x_b) = min over (family_k, psi_k) of  sum over moves (a, b) of  max_i t_i(|q_i(b) - q_i(a)|)
+    t(x_b) = min over (f_k, psi_k), k = 1..N, of  F(psi; x_b) = sum over moves (a, b) of  max_i t_i(|q_i(b) - q_i(a)|)
 
-(the time model of the task, eq. 1-2 summed). It is computed in two stages per option (a branch for
-every pose, or ``mixed``):
+(the time model of the task, eq. 1-2 summed; q_i(k) the controller angles of pose k's solution
+``f_k`` at arm angle ``psi_k``). Per option (a branch for every pose, or ``mixed``) it is found in two stages:
 
-1. **Grid**: every pose's solutions at ``n_psi`` sampled arm angles (the solver's slots) and a dynamic
-   programme over the pose sequence, as for the discrete branches of a 6R arm (a cycle keeps its start
-   slot in the state; for more than ``CYCLE_STARTS`` slots a pose, the starts are every k-th slot).
-2. **Polish**: on each pose's family, a local grid of ``LOCAL`` arm angles spanning +-h around the
-   current one and the same dynamic programme over those (all poses at once: it follows the moves'
-   coupling, which a coordinate descent would not); the span shrinks 4x per level, from the grid's
-   spacing down to ``PSI_TOL``. The time is then the minimum over arm angles to that resolution, so it is
-   continuous in the base wherever the optimum moves continuously (away from joint limits, where it can
-   switch family or basin at equal times).
+1. **Grid** (global): every pose's solutions at the solver's ``n_psi`` sampled arm angles (slots
+   ``8 i + f``) and an exact dynamic programme over the pose sequence. A cycle's best sequence is found
+   exactly by branch and bound over the start slot of pose 1: a backward pass gives, for every start s,
+   a lower bound ``L(s)`` (the cheapest open path from s, closed to any slot of pose 1); the starts are
+   solved exactly (a forward pass each) in the order of ``L`` until ``L(s)`` exceeds the best cycle
+   found by ``GRID_MARGIN``. Every start solved gives the best sequence through it.
+2. **Polish** (local, continuous): from the best sequence and up to ``CANDIDATES - 1`` others within
+   ``GRID_MARGIN`` of it whose arm angles differ by 2 grid steps or more at some pose (other basins), a
+   pattern search on the product lattice ``psi_k + h {0, -1, 1, -1/2, 1/2}`` of all poses at once: the
+   same dynamic programme picks the lattice point of least F (so the coupling of neighbouring poses
+   through a move's maximum, a kink of F, is followed along any diagonal, where a coordinate descent
+   stalls); h stays while F decreases and shrinks 4x when the current point is the lattice's best,
+   down to ``PSI_TOL``. The candidates' results are compared exactly.
+
+The time is then the minimum of F to the resolution of the polish (F is Lipschitz in psi and in the base,
+so its minimum over psi is continuous in the base), except where two basins differ in the grid by more
+than ``GRID_MARGIN`` but less after their polish (not seen on the tested cycles), or where the optimum
+moves across a joint limit's boundary between families.
+
+Near-SRS arms (the iiwa URDF's 0.29 mm offsets): the grid and the polish down to a span of
+``EXACT_SPAN`` use the nearest SRS geometry (no Newton steps: joint angles off by ~1e-3 rad), the
+levels below it the real chain; the final configurations are solved on the real chain and verified by FK.
+
+Gradient (:meth:`robot_placement.objective.Evaluator.evaluate`): by the envelope theorem, where the
+optimal arm angles are interior and F is smooth in them, dt/dx_b is the partial of F at fixed psi, and
+any other completion of the base motion (the pseudo-inverse sensitivity) differs from it by
+``dF/dpsi = 0``; at a kink of F (two joints' times equal in a move, the usual optimum) the gradient is one
+of the one-sided ones.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .ik.srs import arm_angle_grid
+from .ik.srs import arm_angle_grid, solve_srs_at
 from .wraps import along_path, candidates
 
-CYCLE_STARTS = 24  # start slots of a cycle's dynamic programme
-LOCAL = 9  # arm angles per pose in a polish level
-PSI_TOL = 1e-5  # [rad] the finest spacing of the polish
-MAX_LEVELS = 40  # local grids per polish, at most
-POLISH_BATCH = 4096  # solutions per polish batch
-DP_VALUES = 2_000_000  # joint values per batch of the dynamic programme's move costs
+GRID_MARGIN = 0.02  # [-] starts and candidates within this of the grid's best cycle are solved / polished
+CANDIDATES = 3  # polished sequences per option and base, at most
+ROUND = 8  # starts solved exactly per round of the branch and bound
+OFFSETS = np.array([0.0, -1.0, 1.0, -0.5, 0.5])  # the polish lattice (centre first: ties keep it)
+SHRINK = 4.0
+PSI_TOL = 1e-5  # [rad] the polish stops below this span
+EXACT_SPAN = 3e-3  # [rad] near-SRS arms: polish levels below this span solve the real chain
+MAX_LEVELS = 60  # polish levels, at most
+BATCH_VALUES = 400_000  # joint values per batch of the grid's move costs
 
 
 def _move_costs(time_model, Qa, oka, Qb, okb) -> np.ndarray:
@@ -42,45 +65,86 @@ def _move_costs(time_model, Qa, oka, Qb, okb) -> np.ndarray:
     return np.where(oka[:, :, None] & okb[:, None, :], t, np.inf)
 
 
-def chain_dp(time_model, Q: np.ndarray, ok: np.ndarray, cycle: bool, starts: np.ndarray | None = None):
-    """The state of each pose minimizing the summed move times, for M bases.
+def _costs(time_model, Q, ok, cycle):
+    """The moves' cost matrices of a pose chain (M, K, K) each, and the closing one (zero for an open chain)."""
+    M, N, K, _ = Q.shape
+    C = [_move_costs(time_model, Q[:, k], ok[:, k], Q[:, k + 1], ok[:, k + 1]) for k in range(N - 1)]
+    if cycle:
+        close = _move_costs(time_model, Q[:, N - 1], ok[:, N - 1], Q[:, 0], ok[:, 0])
+    else:
+        close = np.where(ok[:, N - 1, :, None] & ok[:, 0, None, :], 0.0, np.inf)
+    return C, close
+
+
+def _from_starts(C, close, starts):
+    """Exact best sequence through each given start slot of pose 1: costs (M, B), paths (M, B, N).
+
+    Args:
+        C: move cost matrices (M, K, K), N - 1 of them; close: the closing one (M, K, K) (last -> first).
+        starts: slots of pose 1, shape (M, B).
+    """
+    M, B = starts.shape
+    N = len(C) + 1
+    rows = np.arange(M)[:, None]
+    if N == 1:
+        return close[rows, starts, starts], starts[:, :, None].copy()
+    F = C[0][rows, starts]  # (M, B, K)
+    back = []
+    for k in range(1, N - 1):
+        tot = F[:, :, :, None] + C[k][:, None]  # (M, B, K, K)
+        b = np.argmin(tot, axis=2)
+        back.append(b)
+        F = np.take_along_axis(tot, b[:, :, None, :], axis=2)[:, :, 0, :]
+    closing = np.swapaxes(np.take_along_axis(close, starts[:, None, :], axis=2), 1, 2)  # (M, B, K)
+    tot = F + closing
+    last = np.argmin(tot, axis=2)
+    cost = np.take_along_axis(tot, last[..., None], axis=2)[..., 0]
+    path = np.zeros((M, B, N), dtype=int)
+    path[:, :, 0], path[:, :, N - 1] = starts, last
+    for k in range(N - 2, 0, -1):
+        path[:, :, k] = np.take_along_axis(back[k - 1], path[:, :, k + 1 : k + 2], axis=2)[..., 0]
+    return cost, path
+
+
+def best_sequences(time_model, Q: np.ndarray, ok: np.ndarray, cycle: bool, margin: float = 0.0):
+    """Exact dynamic programme over the states of a pose chain, for M bases: the best sequence through every start
+    whose lower bound is within ``margin`` of the best sequence.
 
     Args:
         Q: controller angles of each pose's states [rad], shape (M, N, K, nv).
         ok: which states exist, shape (M, N, K).
         cycle: a move from the last pose back to the first closes the task.
-        starts: for a cycle, the states of pose 1 tried as the start (None: all).
+        margin: relative; 0 gives the best sequence only (exactly).
 
     Returns:
-        states (M, N) and the time of the moves [s] (M,) (inf where no sequence exists), without overheads.
+        costs (M, K) [s] (inf for the starts not solved or without a sequence) and paths (M, K, N), indexed by
+        pose 1's start state, the time of the moves without overheads.
     """
     M, N, K, _ = Q.shape
-    s0 = np.arange(K) if starts is None or not cycle else starts
-    if cycle:
-        best = np.where(s0[None, :, None] == np.arange(K)[None, None, :], 0.0, np.inf)
-        best = np.where(ok[:, 0, None, :], best, np.inf)  # (M, S0, K)
-    else:
-        best = np.where(ok[:, 0], 0.0, np.inf)[:, None, :]  # (M, 1, K)
-    back = []
-    for k in range(N - 1):
-        c = _move_costs(time_model, Q[:, k], ok[:, k], Q[:, k + 1], ok[:, k + 1])  # (M, K, K)
-        tot = best[:, :, :, None] + c[:, None, :, :]
-        b = np.argmin(tot, axis=2)
-        back.append(b)
-        best = np.take_along_axis(tot, b[:, :, None, :], axis=2)[:, :, 0, :]
-    if cycle:
-        close = _move_costs(time_model, Q[:, N - 1], ok[:, N - 1], Q[:, 0][:, s0], ok[:, 0][:, s0])  # (M, K, S0)
-        best = best + np.swapaxes(close, 1, 2)
-    flat = best.reshape(M, -1)
-    pick = np.argmin(flat, axis=1)
-    total = flat[np.arange(M), pick]
-    i0, cur = np.divmod(pick, K)
-    out = np.zeros((M, N), dtype=int)
-    out[:, N - 1] = cur
-    for k in range(N - 1, 0, -1):
-        cur = back[k - 1][np.arange(M), i0, cur]
-        out[:, k - 1] = cur
-    return out, total
+    C, close = _costs(time_model, Q, ok, cycle)
+    # backward pass: V(x) the cheapest rest of the chain from state x; V at pose 1 bounds each start
+    V = np.min(close, axis=2)
+    for k in range(N - 2, -1, -1):
+        V = np.min(C[k] + V[:, None, :], axis=2)
+    if N == 1:
+        V = np.where(ok[:, 0], 0.0, np.inf)
+    V = np.where(ok[:, 0], V, np.inf)
+    order = np.argsort(V, axis=1, kind="stable")
+    lb = np.take_along_axis(V, order, axis=1)
+    costs = np.full((M, K), np.inf)
+    paths = np.zeros((M, K, N), dtype=int)
+    best = np.full(M, np.inf)
+    for r in range(0, K, ROUND):
+        active = np.isfinite(lb[:, r]) & (lb[:, r] <= best * (1.0 + margin))
+        if not active.any():
+            break
+        a = np.nonzero(active)[0]
+        starts = order[a, r : r + ROUND]
+        cost, path = _from_starts([c[a] for c in C], close[a], starts)
+        costs[a[:, None], starts] = cost
+        paths[a[:, None], starts] = path
+        best[a] = np.minimum(best[a], cost.min(axis=1))
+    return costs, paths
 
 
 def _is_cycle(task) -> bool:
@@ -96,8 +160,12 @@ def _limits_ok(robot, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return Q, ok
 
 
-def grid_choice(task, sols, label: int | None):
-    """Stage 1 for M bases: the slot of each pose, shape (M, N), and whether a sequence exists, (M,)."""
+def grid_candidates(task, sols, label: int | None, n_psi: int):
+    """Stage 1 for M bases: up to ``CANDIDATES`` sequences of slots per base.
+
+    Returns:
+        slots (M, CANDIDATES, N) and their grid costs (M, CANDIDATES) [s] (inf where there is no candidate).
+    """
     robot = task.robot
     u = np.where(sols.valid[..., None], sols.u, 0.0)
     Q, ok = _limits_ok(robot, u)
@@ -105,108 +173,250 @@ def grid_choice(task, sols, label: int | None):
     if label is not None:
         ok &= sols.branch == label
     M, N, S = ok.shape
-    count = ok.sum(axis=2)
-    K = max(int(count.max(initial=0)), 1)
+    K = max(int(ok.sum(axis=2).max(initial=0)), 1)
     order = np.argsort(~ok, axis=2, kind="stable")[:, :, :K]  # the valid slots first
     Qc = np.take_along_axis(Q, order[..., None], axis=2)
     okc = np.take_along_axis(ok, order, axis=2)
     cycle = _is_cycle(task)
-    starts = None if K <= CYCLE_STARTS else np.arange(0, K, int(np.ceil(K / CYCLE_STARTS)))
-    n0 = K if starts is None or not cycle else len(starts)
-    per_base = max(1, DP_VALUES // (n0 * K * K * robot.nv + 1))
-    states = np.zeros((M, N), dtype=int)
-    total = np.full(M, np.inf)
-    for a in range(0, M, per_base):
-        sl = slice(a, a + per_base)
-        states[sl], total[sl] = chain_dp(task.time_model, Qc[sl], okc[sl], cycle, starts)
-    slots = np.take_along_axis(order, states[..., None], axis=2)[..., 0]
-    return slots, np.isfinite(total)
+    per = max(1, BATCH_VALUES // (N * K * K * robot.nv + 1))
+    costs, paths = np.full((M, K), np.inf), np.zeros((M, K, N), dtype=int)
+    for a in range(0, M, per):
+        sl = slice(a, a + per)
+        costs[sl], paths[sl] = best_sequences(task.time_model, Qc[sl], okc[sl], cycle, GRID_MARGIN)
+    slots = np.take_along_axis(order[:, None], np.swapaxes(paths, 1, 2)[:, None], axis=3)  # (M, 1, N, K)
+    slots = np.swapaxes(slots[:, 0], 1, 2)  # (M, K, N): slot of each pose, per start
+    # the candidates: the best sequence, then the best ones at 2 grid steps or more from those taken
+    i_psi, fam = slots // 8, slots % 8
+    out_slots = np.zeros((M, CANDIDATES, N), dtype=int)
+    out_cost = np.full((M, CANDIDATES), np.inf)
+    free = np.isfinite(costs)
+    best = costs.min(axis=1)
+    rows = np.arange(M)
+    for c in range(CANDIDATES):
+        masked = np.where(free & (costs <= best[:, None] * (1.0 + GRID_MARGIN)), costs, np.inf)
+        j = np.argmin(masked, axis=1)
+        found = np.isfinite(masked[rows, j])
+        out_slots[:, c] = slots[rows, j]
+        out_cost[:, c] = np.where(found, masked[rows, j], np.inf)
+        step = np.abs(i_psi - i_psi[rows, j][:, None]) % n_psi
+        step = np.minimum(step, n_psi - step)
+        far = np.any((fam != fam[rows, j][:, None]) | (step >= 2), axis=2)
+        free &= far
+    return out_slots, out_cost
 
 
-def polish(task, solver, R, p, psi, family, label: np.ndarray):
-    """Stage 2: the arm angles refined on each pose's family by local dynamic programmes.
+class _Solve:
+    """The solutions of one family at given arm angles: approximate (nearest SRS geometry) or on the real chain."""
 
-    Args:
-        R, p: targets in the base frames, (M, N, 3, 3) and (M, N, 3) [m].
-        psi: arm angle of each pose [rad], (M, N); family: its solution index (0-7), (M, N).
+    def __init__(self, solver):
+        self.solver = solver
+        self.params = solver.params
 
-        label: the branch each row must keep (M,), -1 for any (mixed).
+    def __call__(self, R, p, psi, fam, exact: bool):
+        if exact and self.params.polish:
+            return solve_srs_at(self.params, R, p, psi, self.solver.robot.chain, fam)
+        return solve_srs_at(self.params, R, p, psi, None, fam, newton=False)
+
+
+def _solve_rows(solve, R, p, psi, fam, exact):
+    """Solutions at arm angles psi (A, N, T) of the rows' families fam (A, N), each row on its model (exact (A,))."""
+    u = np.zeros(psi.shape + (7,))
+    ok = np.zeros(psi.shape, dtype=bool)
+    for mode in (False, True):
+        m = exact == mode
+        if m.any():
+            u[m], ok[m] = solve(R[m][:, :, None], p[m][:, :, None], psi[m], fam[m][:, :, None], mode)
+    return np.where(ok[..., None], u, 0.0), ok
+
+
+def _usable(robot, u, ok, label):
+    """Controller angles of u (A, N, T, nv) and which are in the limits and on the rows' branches (label (A,))."""
+    Q, lim = _limits_ok(robot, u)
+    lab = label[:, None, None]
+    return Q, ok & lim & ((lab < 0) | (robot.branch_index(u) == lab))
+
+
+def _task_times(task, Q, ok):
+    """F [s] of configurations Q (A, N, T, nv) (controller), one sequence per T: shape (A, T); inf where not ok."""
+    tm = task.time_model
+    total = np.zeros(Q.shape[::2][:1] + Q.shape[2:3])
+    for a, b in task.moves:
+        total = total + tm.joint_times(Q[:, b] - Q[:, a]).max(axis=-1)
+    return np.where(ok.all(axis=1), total, np.inf)
+
+
+def _valley_step(task, solve, R, p, psi, fam, label, exact, h, F0):
+    """A step along the valley of F's kinks, for rows where the lattice found no lower point.
+
+    At a minimum of a sum of maxima the slowest joints of a move are often tied (t_i = t_j): F has a sharp
+    valley along the set where they stay tied, which no product lattice follows unless the valley runs along
+    one of its directions. Here the gradients of the joint times in psi (``dt_i/dpsi_k = t_i'(dq_i) dq_i/dpsi_k``,
+    ``dq/dpsi`` by a forward difference of the closed form) give the tied set's constraint rows
+    ``grad t_i - grad t_top`` (joints within a step h of the move's slowest); the descent direction is the
+    gradient of the slowest joints' sum projected on their null space, ``d = -(I - A^+ A) g``, and steps of
+    ``h {4, 2, 1, 1/2, 1/4}`` (max norm) along it are tried on the true F.
 
     Returns:
-        psi (M, N) [rad], u (M, N, nv) [rad] and ok (M,).
+        psi (A, N) and F (A,) [s]: the best step where it lowers F, else the inputs.
+    """
+    robot, tm = task.robot, task.time_model
+    A, N = psi.shape
+    eps = 1e-7
+    u, ok = _solve_rows(solve, R, p, np.stack([psi, psi + eps], axis=2), fam, exact)
+    Q, ok = _usable(robot, u, ok, label)
+    Q0, Qd = Q[:, :, 0], (Q[:, :, 1] - Q[:, :, 0]) / eps
+    nv = robot.nv
+    g = np.zeros((A, N))
+    rows = []
+    for a, b in task.moves:
+        dq = Q0[:, b] - Q0[:, a]
+        t, sl = tm.joint_times(dq), tm.joint_time_slopes(dq)  # (A, nv)
+        G = np.zeros((A, nv, N))
+        G[:, :, b] += sl * Qd[:, b]
+        G[:, :, a] -= sl * Qd[:, a]
+        top = np.argmax(t, axis=1)
+        g_top = G[np.arange(A), top]  # (A, N)
+        g += g_top
+        gap = t.max(axis=1)[:, None] - t
+        reach = h[:, None] * (np.abs(G).sum(axis=2) + np.abs(g_top).sum(axis=1)[:, None])
+        tied = (gap <= reach) & (np.arange(nv) != top[:, None])
+        rows.append(np.where(tied[..., None], G - g_top[:, None, :], 0.0))
+    Am = np.concatenate(rows, axis=1)  # (A, moves nv, N)
+    with np.errstate(invalid="ignore"):
+        P = np.eye(N) - np.linalg.pinv(Am, rcond=1e-10) @ Am
+        d = -np.einsum("aij,aj->ai", P, g)
+        size = np.abs(d).max(axis=1)
+        good = ok.all(axis=(1, 2)) & np.isfinite(size) & (size > 0)
+        d = np.where(good[:, None], d / np.where(good, size, 1.0)[:, None], 0.0)
+    steps = h[:, None] * np.array([4.0, 2.0, 1.0, 0.5, 0.25])
+    trial = psi[:, :, None] + d[:, :, None] * steps[:, None, :]  # (A, N, 5)
+    u, ok = _solve_rows(solve, R, p, trial, fam, exact)
+    Q, ok = _usable(robot, u, ok, label)
+    F = _task_times(task, Q, ok)
+    j = np.argmin(F, axis=1)
+    Fj = F[np.arange(A), j]
+    better = good & (Fj < F0 * (1.0 - 1e-12))
+    psi = np.where(better[:, None], trial[np.arange(A), :, j], psi)
+    return psi, np.where(better, Fj, F0)
+
+
+def polish(task, solve: _Solve, R, p, psi, fam, label: np.ndarray, h0: float):
+    """Stage 2: the arm angles refined on each row's families by a pattern search (module docstring).
+
+    Each level: the product lattice's best point (a dynamic programme); where it is the current point, a
+    step along F's valley (:func:`_valley_step`); where neither lowers F, the span shrinks.
+
+    Args:
+        R, p: targets in the base frames, (n, N, 3, 3) and (n, N, 3) [m].
+        psi: arm angle of each pose [rad], (n, N); fam: its solution index (0-7), (n, N).
+        label: the branch each row must keep (n,), -1 for any (mixed).
+        h0: the initial span [rad].
+
+    Returns:
+        psi (n, N) [rad].
     """
     robot = task.robot
     cycle = _is_cycle(task)
-    M, N = psi.shape
-    h = np.full(M, 2.0 * np.pi / solver.n_psi)  # half-span of each row's local grid [rad]
-    offsets = np.linspace(-1.0, 1.0, LOCAL)
-    fam = family[:, :, None]
-    total = np.full(M, np.inf)
-    u_best = np.zeros((M, N, robot.nv))
+    n, N = psi.shape
+    psi = psi.copy()
+    h = np.full(n, h0)
+    prev = np.full(n, np.inf)
+    exact_prev = np.zeros(n, dtype=bool)
+    active = np.ones(n, dtype=bool)
     for _ in range(MAX_LEVELS):
-        trial = psi[:, :, None] + h[:, None, None] * offsets  # (M, N, LOCAL)
-        u, ok, f = solver.solve_at(R[:, :, None], p[:, :, None], trial, fam)
-        Q, lim = _limits_ok(robot, u)
-        ok &= lim
-        if (label >= 0).any():
-            ok &= (robot.branch_index(u, f) == label[:, None, None]) | (label[:, None, None] < 0)
-        # offset 0 keeps the current arm angle a candidate: a level never makes the time worse
-        states, total = chain_dp(task.time_model, Q, ok, cycle)
-        psi = np.take_along_axis(trial, states[..., None], axis=2)[..., 0]
-        u_best = np.take_along_axis(u, states[..., None, None], axis=2)[:, :, 0]
-        # a row whose optimum is at the edge of its grid moves its window on at the same span (a valley
-        # of the joint time need not run along the grid), the others shrink it
-        edge = np.any((states == 0) | (states == LOCAL - 1), axis=1)
-        h = np.where(edge & (h < 2.0 * np.pi / solver.n_psi * 1.01), h, h / 4.0)
-        if np.all(h * 2.0 / (LOCAL - 1) <= PSI_TOL):
+        a = np.nonzero(active)[0]
+        if not len(a):
             break
-    return psi, u_best, np.isfinite(total)
+        exact = h[a] <= EXACT_SPAN
+        trial = psi[a][:, :, None] + h[a][:, None, None] * OFFSETS  # (A, N, L)
+        u, ok = _solve_rows(solve, R[a], p[a], trial, fam[a], exact)
+        Q, ok = _usable(robot, u, ok, label[a])
+        costs, paths = best_sequences(task.time_model, Q, ok, cycle)
+        j = np.argmin(costs, axis=1)
+        total = costs[np.arange(len(a)), j]
+        states = paths[np.arange(len(a)), j]  # (A, N)
+        found = np.isfinite(total)
+        psi[a] = np.where(found[:, None], np.take_along_axis(trial, states[..., None], axis=2)[..., 0], psi[a])
+        # a new model (the real chain) restarts the comparison
+        improved = (total < prev[a] * (1.0 - 1e-12)) | (exact != exact_prev[a])
+        stuck = np.nonzero(found & ~improved)[0]
+        if len(stuck):
+            b = a[stuck]
+            psi[b], F = _valley_step(
+                task, solve, R[b], p[b], psi[b], fam[b], label[b], exact[stuck], h[b], total[stuck]
+            )
+            improved[stuck] = F < total[stuck]
+            total[stuck] = F
+        h[a] = np.where(improved, h[a], h[a] / SHRINK)
+        prev[a], exact_prev[a] = total, exact
+        active[a] = found & (h[a] >= PSI_TOL)
+    return psi
 
 
 def select_redundant(evaluator, sols, labels, R, p):
     """Stages 3-4 of the evaluation for a redundant (SRS) solver: the options of :meth:`Evaluator._select`.
 
-    Every option (a branch index, or None for mixed) takes the grid choice and the polish above (the
-    options' polishes run together, one batch of rows per option and base); the configurations then get
-    their wraps (:func:`robot_placement.wraps.along_path`) and the task time.
+    Every option (a branch index, or None for mixed) takes the grid candidates and their polish (all
+    options' and candidates' polishes run together, one row each); the final configurations are solved on the
+    real chain at the polished arm angles and verified by FK, then get their wraps
+    (:func:`robot_placement.wraps.along_path`) and the task time; per option and base the fastest candidate.
+
+    Args:
+        sols: the grid's solutions (``solve_many(checked=False)``: on the nearest SRS geometry for a near-SRS arm).
     """
+    from .ik import POSITION_TOL, ROTATION_TOL
     from .objective import _Option
 
     ev, task = evaluator, evaluator.task
     robot, solver = task.robot, evaluator.solver
     M, N, S, nv = sols.u.shape
     grid = arm_angle_grid(solver.n_psi)
-    rows, row_label, psi0, fam0 = [], [], [], []
+    rows, row_label, psi0, fam0, grid_cost = [], [], [], [], []
     for label in labels:
-        slots, found = grid_choice(task, sols, label)
-        at = np.nonzero(found)[0]
-        rows.append(at)
-        row_label.append(np.full(len(at), -1 if label is None else label))
-        psi0.append(grid[slots[at] // 8])
-        fam0.append(slots[at] % 8)
+        slots, cost = grid_candidates(task, sols, label, solver.n_psi)
+        base, cand = np.nonzero(np.isfinite(cost))
+        rows.append(base)
+        row_label.append(np.full(len(base), -1 if label is None else label))
+        psi0.append(grid[slots[base, cand] // 8])
+        fam0.append(slots[base, cand] % 8)
+        grid_cost.append(cost[base, cand])
     base = np.concatenate(rows)
     lab = np.concatenate(row_label)
-    psi0, fam0 = np.concatenate(psi0), np.concatenate(fam0)
     n = len(base)
-    u_all, ok_all = np.zeros((n, N, nv)), np.zeros(n, dtype=bool)
-    step = max(1, POLISH_BATCH // (N * LOCAL))  # the FK of large stacks is slower per configuration
-    for b in range(0, n, step):
-        sl = slice(b, b + step)
-        idx = base[sl]
-        _, u_all[sl], ok_all[sl] = polish(task, solver, R[idx], p[idx], psi0[sl], fam0[sl], lab[sl])
     time_all = np.full(n, np.inf)
-    q_all = u_all
+    q_all = np.zeros((n, N, nv))
     if n:
-        c = candidates(robot, ev.lanes, u_all[:, :, None], np.broadcast_to(ok_all[:, None, None], (n, N, 1)))
+        psi, fam, cost = np.concatenate(psi0), np.concatenate(fam0), np.concatenate(grid_cost)
+        # polished: the rows within GRID_MARGIN of their base's best on the grid (any option); the others
+        # keep their grid arm angles (their option's time is then an upper bound, and not the fastest)
+        best = np.full(M, np.inf)
+        np.minimum.at(best, base, cost)
+        fine = cost <= best[base] * (1.0 + GRID_MARGIN)
+        solve = _Solve(solver)
+        at = base[fine]
+        psi[fine] = polish(task, solve, R[at], p[at], psi[fine], fam[fine], lab[fine], np.pi / solver.n_psi)
+        u, ok = solve(R[base], p[base], psi, fam, True)
+        u = np.where(ok[..., None], u, 0.0)
+        _, lim = _limits_ok(robot, u)
+        f = robot.chain.frames(u)
+        dp, dR = robot.space.frame_errors(f, R[base], p[base])
+        ok &= lim & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
+        ok &= (lab[:, None] < 0) | (robot.branch_index(u, f) == lab[:, None])
+        usable = ok.all(axis=1)
+        c = candidates(robot, ev.lanes, u[:, :, None], ok[:, :, None])
         sel = along_path(c, task.time_model, task.moves, np.zeros((n, N), dtype=int))
-        time_all, q_all = np.where(ok_all, sel.time, np.inf), sel.q
+        time_all, q_all = np.where(usable, sel.time, np.inf), sel.q
     out = []
     start = 0
     for at in rows:
         sl = slice(start, start + len(at))
         start += len(at)
         time, q = np.full(M, np.inf), np.zeros((M, N, nv))
-        time[at], q[at] = time_all[sl], q_all[sl]
+        t_rows, q_rows = time_all[sl], q_all[sl]
+        # per base, the fastest of its candidates
+        np.minimum.at(time, at, t_rows)
+        win = np.isfinite(t_rows) & (t_rows == time[at])
+        q[at[win]] = q_rows[win]
         reach = np.isfinite(time)
         singular = np.zeros((M, N), dtype=bool)
         if reach.any():

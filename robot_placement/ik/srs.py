@@ -54,9 +54,10 @@ ANGLE_TOL = 1e-9  # [rad] exact structural angle conditions
 LENGTH_TOL = 1e-9  # [-] exact structural distances, relative to the arm's size
 NEAR_TOL = 2e-3  # [-] an arm whose axes miss the SRS points by at most this (relative to its size) is polished
 NEWTON_STEPS = 5
+NEWTON_DONE = 1e-13  # [m, rad] residual below which the Newton steps stop
 STRETCHED = np.deg2rad(5.0)  # [rad] verification leaves out |u4 + phi0| below this on polished arms
 SOLVE_BATCH = 4096  # solutions per batch of solve_many
-ARM_ANGLES = 48  # arm angle samples of solve_srs (slots: 8 per sample)
+ARM_ANGLES = 24  # arm angle samples of solve_srs (slots: 8 per sample)
 
 
 @dataclass(frozen=True)
@@ -275,7 +276,9 @@ def _elbow_circle(params: SRSParameters, W: np.ndarray):
 # -- inverse kinematics -----------------------------------------------------------------------------------
 
 
-def solve_srs_at(params: SRSParameters, R: np.ndarray, p: np.ndarray, psi: np.ndarray, chain=None, family=None):
+def solve_srs_at(
+    params: SRSParameters, R: np.ndarray, p: np.ndarray, psi: np.ndarray, chain=None, family=None, newton: bool = True
+):
     """Solutions of tip poses at given arm angles (Shimizu's closed form; no loop over the poses).
 
     Args:
@@ -284,6 +287,8 @@ def solve_srs_at(params: SRSParameters, R: np.ndarray, p: np.ndarray, psi: np.nd
         psi: arm angles [rad], broadcastable with the poses' leading shape.
         chain: the robot's :class:`~robot_placement.kinematics.Chain`; needed when ``params.polish``.
         family: None for all 8 solutions, else the solution index (0-7) of each pose, broadcastable.
+        newton: False leaves out the Newton steps of a near-SRS arm (``params.polish``): the solutions of its
+            nearest SRS geometry, off their targets by about the offsets (the redundancy's grid).
 
     Returns:
         u: URDF joint values [rad] in (-pi, pi], shape (..., 8, 7) (family None; slot
@@ -296,8 +301,8 @@ def solve_srs_at(params: SRSParameters, R: np.ndarray, p: np.ndarray, psi: np.nd
     psi = np.asarray(psi, float)
     if family is None:
         fam = np.arange(8)
-        u, valid = solve_srs_at(params, R[..., None, :, :], p[..., None, :], np.asarray(psi)[..., None], chain, fam)
-        return u, valid
+        psi = np.asarray(psi)[..., None]
+        return solve_srs_at(params, R[..., None, :, :], p[..., None, :], psi, chain, fam, newton)
     fam = np.asarray(family)
     shape = np.broadcast_shapes(p.shape[:-1], psi.shape, fam.shape)
     R = np.broadcast_to(R, shape + (3, 3))
@@ -339,7 +344,7 @@ def solve_srs_at(params: SRSParameters, R: np.ndarray, p: np.ndarray, psi: np.nd
         u7 = _sp1(z[6], np.broadcast_to(xr, target.shape), target)
     u = wrap_angles(np.stack([u1, u2, u3, u4, u5, u6, u7], axis=-1))
     valid = ok & ok_s & ok_w & np.isfinite(u).all(axis=-1)
-    if params.polish:
+    if params.polish and newton:
         if chain is None:
             raise ValueError("an SRS arm with offsets needs the chain for the Newton steps")
         u, valid = _newton(params, chain, u, valid, R, p, psi)
@@ -347,13 +352,15 @@ def solve_srs_at(params: SRSParameters, R: np.ndarray, p: np.ndarray, psi: np.nd
     return u, valid
 
 
-def solve_srs(params: SRSParameters, R: np.ndarray, p: np.ndarray, chain=None, n_psi: int = ARM_ANGLES):
+def solve_srs(
+    params: SRSParameters, R: np.ndarray, p: np.ndarray, chain=None, n_psi: int = ARM_ANGLES, newton: bool = True
+):
     """Every solution at ``n_psi`` arm angles ``psi_i = -pi + 2 pi (i + 1/2) / n_psi``: shape (N, 8 n_psi, 7).
 
     Slot ``8 i + k`` is solution k (:func:`solve_srs_at`) at arm angle ``psi_i``.
     """
     psi = arm_angle_grid(n_psi)
-    u, valid = solve_srs_at(params, R[:, None], p[:, None], psi[None, :], chain)  # (N, n_psi, 8, ...)
+    u, valid = solve_srs_at(params, R[:, None], p[:, None], psi[None, :], chain, None, newton)  # (N, n_psi, 8, ...)
     n = len(p)
     return u.reshape(n, 8 * n_psi, 7), valid.reshape(n, 8 * n_psi)
 
@@ -407,6 +414,8 @@ def _newton(params, chain, u, valid, R, p, psi):
         dE = cross(f.z[..., :3, :], E[..., None, :] - f.p[..., :3, :])  # (..., 3 joints, 3)
         J[..., 6, :3] = _dot(dE, grad_E[..., None, :])
         rhs = np.concatenate([ep, er, epsi[..., None]], axis=-1)
+        if not np.any(valid & (np.abs(rhs).max(axis=-1) > NEWTON_DONE)):  # quadratic convergence: 2-3 steps
+            break
         with np.errstate(invalid="ignore"):
             ok = np.abs(np.linalg.det(J)) > 1e-14
             Jsafe = np.where(ok[..., None, None], J, np.eye(7))
@@ -457,7 +466,13 @@ class SRSSolver:
         return self._check(u, valid, R, p)
 
     def solve_many(self, R, p, warm=None, wanted=None, checked: bool = True):
-        """See :meth:`robot_placement.ik.IKSolver.solve_many` (every slot FK checked, whatever ``checked``)."""
+        """See :meth:`robot_placement.ik.IKSolver.solve_many`.
+
+        With ``checked`` False (the redundancy's grid, :mod:`robot_placement.redundancy`): no FK check, no
+        manipulability, branches from the joint signs, and on a near-SRS arm the solutions of its nearest SRS
+        geometry (no Newton steps; off their targets by about the offsets); the caller solves and checks the
+        configurations it uses.
+        """
         from . import IKSolutions, manipulability
 
         R, p = np.asarray(R, float), np.asarray(p, float)
@@ -465,6 +480,12 @@ class SRSSolver:
         u, ok = np.zeros((n, S, 7)), np.zeros((n, S), dtype=bool)
         branch, w = np.full((n, S), -1), np.zeros((n, S))
         step = max(1, SOLVE_BATCH // S)  # FK of large stacks is slower per configuration (cache)
+        if not checked:
+            for a in range(0, n, step):
+                sl = slice(a, a + step)
+                uc, ok[sl] = solve_srs(self.params, R[sl], p[sl], None, self.n_psi, newton=False)
+                u[sl] = np.where(ok[sl, :, None], uc, 0.0)
+            return IKSolutions(u, ok, np.where(ok, self.robot.branch_index(u), -1), None, False)
         for a in range(0, n, step):
             sl = slice(a, a + step)
             uc, valid = solve_srs(self.params, R[sl], p[sl], self.robot.chain, self.n_psi)
