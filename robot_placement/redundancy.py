@@ -47,14 +47,15 @@ import numpy as np
 from .ik.srs import arm_angle_grid, solve_srs_at
 from .wraps import along_path, candidates
 
-GRID_MARGIN = 0.02  # [-] starts and candidates within this of the grid's best cycle are solved / polished
-CANDIDATES = 3  # polished sequences per option and base, at most
+GRID_MARGIN = 0.05  # [-] starts and candidates within this of the grid's best cycle are solved / polished
+CANDIDATES = 5  # polished sequences per option and base, at most
 ROUND = 8  # starts solved exactly per round of the branch and bound
 OFFSETS = np.array([0.0, -1.0, 1.0, -0.5, 0.5])  # the polish lattice (centre first: ties keep it)
 SHRINK = 4.0
 PSI_TOL = 1e-5  # [rad] the polish stops below this span
 EXACT_SPAN = 3e-3  # [rad] near-SRS arms: polish levels below this span solve the real chain
 MAX_LEVELS = 60  # polish levels, at most
+FW_STEPS = 40  # Frank-Wolfe steps of the steepest descent direction
 BATCH_VALUES = 400_000  # joint values per batch of the grid's move costs
 
 
@@ -251,9 +252,9 @@ def _valley_step(task, solve, R, p, psi, fam, label, exact, h, F0):
     At a minimum of a sum of maxima the slowest joints of a move are often tied (t_i = t_j): F has a sharp
     valley along the set where they stay tied, which no product lattice follows unless the valley runs along
     one of its directions. Here the gradients of the joint times in psi (``dt_i/dpsi_k = t_i'(dq_i) dq_i/dpsi_k``,
-    ``dq/dpsi`` by a forward difference of the closed form) give the tied set's constraint rows
-    ``grad t_i - grad t_top`` (joints within a step h of the move's slowest); the descent direction is the
-    gradient of the slowest joints' sum projected on their null space, ``d = -(I - A^+ A) g``, and steps of
+    ``dq/dpsi`` by a forward difference of the closed form) of the joints within a step h of their move's
+    slowest give F's h-subdifferential ``sum_m conv{grad t_i,m}``; its least-norm element g (Frank-Wolfe over
+    each move's weights) is the steepest descent direction ``d = -g`` of the nonsmooth F, and steps of
     ``h {4, 2, 1, 1/2, 1/4}`` (max norm) along it are tried on the true F.
 
     Returns:
@@ -266,8 +267,7 @@ def _valley_step(task, solve, R, p, psi, fam, label, exact, h, F0):
     Q, ok = _usable(robot, u, ok, label)
     Q0, Qd = Q[:, :, 0], (Q[:, :, 1] - Q[:, :, 0]) / eps
     nv = robot.nv
-    g = np.zeros((A, N))
-    rows = []
+    Gs, masks = [], []
     for a, b in task.moves:
         dq = Q0[:, b] - Q0[:, a]
         t, sl = tm.joint_times(dq), tm.joint_time_slopes(dq)  # (A, nv)
@@ -275,16 +275,29 @@ def _valley_step(task, solve, R, p, psi, fam, label, exact, h, F0):
         G[:, :, b] += sl * Qd[:, b]
         G[:, :, a] -= sl * Qd[:, a]
         top = np.argmax(t, axis=1)
-        g_top = G[np.arange(A), top]  # (A, N)
-        g += g_top
-        gap = t.max(axis=1)[:, None] - t
-        reach = h[:, None] * (np.abs(G).sum(axis=2) + np.abs(g_top).sum(axis=1)[:, None])
-        tied = (gap <= reach) & (np.arange(nv) != top[:, None])
-        rows.append(np.where(tied[..., None], G - g_top[:, None, :], 0.0))
-    Am = np.concatenate(rows, axis=1)  # (A, moves nv, N)
+        # the joints that can become the move's slowest within a step h
+        reach = h[:, None] * (np.abs(G).sum(axis=2) + np.abs(G[np.arange(A), top]).sum(axis=1)[:, None])
+        Gs.append(G)
+        masks.append((t.max(axis=1)[:, None] - t <= reach) | (np.arange(nv) == top[:, None]))
+    G = np.stack(Gs, axis=1)  # (A, moves, nv, N)
+    mask = np.stack(masks, axis=1)  # (A, moves, nv)
+    # steepest descent: the least-norm element of the h-subdifferential sum_m conv{grad t_i,m : i tied in m},
+    # by Frank-Wolfe on the weights of each move's simplex
+    lam = (mask & (np.cumsum(mask, axis=2) == 1)).astype(float)
+    g = np.einsum("amv,amvn->an", lam, G)
+    for _ in range(FW_STEPS):
+        score = np.where(mask, np.einsum("amvn,an->amv", G, g), np.inf)
+        vert = np.argmin(score, axis=2)  # (A, moves)
+        e = np.zeros_like(lam)
+        np.put_along_axis(e, vert[..., None], 1.0, axis=2)
+        v = np.einsum("amv,amvn->an", e, G)
+        D = v - g
+        den = np.einsum("an,an->a", D, D)
+        gam = np.clip(-np.einsum("an,an->a", g, D) / np.where(den > 0, den, 1.0), 0.0, 1.0)
+        lam += gam[:, None, None] * (e - lam)
+        g = g + gam[:, None] * D
+    d = -g
     with np.errstate(invalid="ignore"):
-        P = np.eye(N) - np.linalg.pinv(Am, rcond=1e-10) @ Am
-        d = -np.einsum("aij,aj->ai", P, g)
         size = np.abs(d).max(axis=1)
         good = ok.all(axis=(1, 2)) & np.isfinite(size) & (size > 0)
         d = np.where(good[:, None], d / np.where(good, size, 1.0)[:, None], 0.0)
