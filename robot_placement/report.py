@@ -45,7 +45,8 @@ def evaluation_to_dict(ev: Evaluation) -> dict:
     ``{"time": s, "branch": name, "base": {"xyz": mm, "wpr": deg}, "moves": [{"from": pose,
     "to": pose, "dq": deg, "joint_times": s, "limiting_joint": j, "time": s}], "gradient": {...}}``,
     poses and joints numbered from 1; ``gradient`` (s/mm, s/deg) only when computed;
-    ``ik`` names the IK solver (planar2r, opw, ur, damped);
+    ``ik`` names the IK solver (planar2r, opw, ur, srs, damped);
+    ``arm_angles_deg``: the arm angle of each pose [deg] for an ``srs`` arm (optimized with the base);
     ``pose_branches`` for ``branch: mixed``; ``singular_poses`` (from 1) and ``notes``
     only when there is something to say.
     """
@@ -72,6 +73,8 @@ def evaluation_to_dict(ev: Evaluation) -> dict:
         out["gradient"] = {k: float(f"{v:.9g}") for k, v in zip("xyzwpr", g, strict=True)}
     if ev.branch == "mixed":
         out["pose_branches"] = list(ev.pose_branches)
+    if ev.arm_angles is not None:
+        out["arm_angles_deg"] = _r(np.rad2deg(ev.arm_angles))
     if ev.singular_poses:
         out["singular_poses"] = [k + 1 for k in ev.singular_poses]
     if ev.notes:
@@ -103,6 +106,9 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
         lines.append(f"(each move time is the slowest t_i plus the {ev.time_model.kind} filter's {overhead:.3f} s)")
     if ev.branch == "mixed":
         lines.append("pose branches: " + ", ".join(f"{k + 1}: {b}" for k, b in enumerate(ev.pose_branches)))
+    if ev.arm_angles is not None:
+        angles = ", ".join(f"{k + 1}: {v:.2f}" for k, v in enumerate(np.rad2deg(ev.arm_angles)))
+        lines.append(f"arm angles [deg] (optimized): {angles}")
     lines += [f"note: {n}" for n in ev.notes]
     if ev.gradient is not None:
         g = gradient_mm_deg(ev.gradient)

@@ -1,0 +1,90 @@
+"""The optimized redundancy of SRS arms (robot_placement.redundancy): continuity in the base, and brute force.
+
+References: a 2 deg grid over every pose's arm angle (each branch, an exact min-plus search written here), and the
+time's own steps along a 0.5 mm line of bases.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import robot_placement as rp
+from robot_placement.poses import pose_from_vector, pose_to_mm_deg
+from robot_placement.task import task_from_dict
+
+VENDOR = Path(__file__).parent / "data" / "vendor"
+QS = [[0, 40, 0, -70, 0, 50, 0], [50, 30, 10, -90, 20, 40, 30], [-40, 50, -10, -60, -20, 60, -30]]
+
+
+def _cycle(name):
+    robot = rp.load_robot(VENDOR / f"{name}.urdf")
+    poses = []
+    for q in np.deg2rad(QS):
+        xyz, wpr = pose_to_mm_deg(robot.tip_pose(q))
+        poses.append({"xyz": [float(v) for v in xyz], "wpr": [float(v) for v in wpr]})
+    spec = {
+        "robot": str(robot.urdf_path),
+        "poses": poses,
+        "cycle": True,
+        "time_model": {"kind": "paper", "accel": [150, 150, 200, 200, 250, 250, 300]},
+    }
+    return task_from_dict(spec)
+
+
+@pytest.mark.parametrize("name", ["motoman_sia20d", "kuka_lbr_iiwa_14_r820"])
+def test_time_is_continuous_along_a_line_of_bases(name):
+    task = _cycle(name)
+    X = np.zeros((25, 6))
+    X[:, 0] = -0.004 + 0.0005 * np.arange(25)  # 0.5 mm steps
+    X[:, 1] = 0.01
+    t = rp.evaluate_many(task, X).time
+    assert np.isfinite(t).all()
+    step = np.abs(np.diff(t))
+    # no jump: every step within 1.5x the line's typical step (the slope is ~1.2 ms/mm here)
+    assert step.max() <= 1.5 * np.median(step) + 1e-7 * t.max(), np.round(step * 1e3, 4)
+
+
+def _grid_best(task, x_b, step_deg=2.0):
+    """The least cycle time over a grid of every pose's arm angle, each single branch: an independent min-plus search."""
+    robot = task.robot
+    grid = np.deg2rad(np.arange(-180.0, 180.0, step_deg))
+    targets = [pose_from_vector(x_b).actInv(P) for P in task.poses]  # eq. 4-5
+    sols = []
+    for T in targets:
+        R = np.broadcast_to(T.rotation, (len(grid), 3, 3))
+        p = np.broadcast_to(T.translation, (len(grid), 3))
+        u, ok, _ = robot.ik.solve_at(R, p, grid)  # (G, 8, 7)
+        u, ok = u.reshape(-1, 7), ok.reshape(-1)
+        ok &= np.array([robot.within_limits(x) if k else False for x, k in zip(u, ok, strict=True)])
+        sols.append((np.where(ok[:, None], u, 0.0) @ robot.C.T, ok, robot.branch_index(np.where(ok[:, None], u, 0.0))))
+    best = np.inf
+    tm = task.time_model
+    for label in range(len(robot.branch_names)):
+        Q = []
+        for q, ok, b in sols:
+            keep = ok & (b == label)
+            if not keep.any():
+                break
+            Q.append(q[keep])
+        else:
+            c01 = tm.joint_times(Q[1][None] - Q[0][:, None]).max(-1)
+            c12 = tm.joint_times(Q[2][None] - Q[1][:, None]).max(-1)
+            c20 = tm.joint_times(Q[0][None] - Q[2][:, None]).max(-1)
+            via = np.min(c01[:, :, None] + c12[None], axis=1)  # (a, c)
+            best = min(best, float(np.min(via + c20.T)))
+    return best
+
+
+@pytest.mark.parametrize("name", ["motoman_sia20d", "kuka_lbr_iiwa_14_r820"])
+def test_redundancy_matches_a_grid_over_the_arm_angles(name):
+    task = _cycle(name)
+    x_b = np.array([0.01, -0.005, 0.0, 0.0, 0.0, 0.02])
+    ev = rp.evaluate(task, pose_from_vector(x_b))
+    best = _grid_best(task, x_b)
+    # the continuous optimum is below the 2 deg grid's, and not far from it
+    assert ev.time <= best * (1 + 1e-9)
+    assert ev.time >= best * (1 - 5e-3)
+    assert ev.arm_angles is not None and ev.arm_angles.shape == (3,)
