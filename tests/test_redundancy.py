@@ -48,7 +48,7 @@ def test_time_is_continuous_along_a_line_of_bases(name):
 
 
 def _grid_best(task, x_b, step_deg=2.0):
-    """The least cycle time over a grid of every pose's arm angle, each single branch: an independent min-plus search."""
+    """The least cycle time over a grid of every pose's arm angle, each single branch (an independent min-plus)."""
     robot = task.robot
     grid = np.deg2rad(np.arange(-180.0, 180.0, step_deg))
     targets = [pose_from_vector(x_b).actInv(P) for P in task.poses]  # eq. 4-5
