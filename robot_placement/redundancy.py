@@ -53,10 +53,18 @@ ROUND = 8  # starts solved exactly per round of the branch and bound
 OFFSETS = np.array([0.0, -1.0, 1.0, -0.5, 0.5])  # the polish lattice (centre first: ties keep it)
 SHRINK = 4.0
 PSI_TOL = 1e-5  # [rad] the polish stops below this span
+GAIN = 1e-9  # [-] a polish level is a descent where it lowers F by more than this fraction (1e-12: 3e-6 lower times)
 EXACT_SPAN = 3e-3  # [rad] near-SRS arms: polish levels below this span solve the real chain
 MAX_LEVELS = 60  # polish levels, at most
 FW_STEPS = 40  # Frank-Wolfe steps of the steepest descent direction
 BATCH_VALUES = 400_000  # joint values per batch of the grid's move costs
+COMPILED_KINDS = ("paper", "trapezoid", "fanuc")  # time models the compiled kernels evaluate
+# compiled path, the rounds of the polish (redundancy_kernel.optimize_bases)
+MIXED_BB_MARGIN = 0.0  # mixed: the grid's branch and bound solves the starts up to the best cycle only
+OPTION_MARGIN = 0.15  # options within this of the best option's grid time are polished
+COARSE_SHRINKS = 2  # the coarse round stops at the initial span / SHRINK**COARSE_SHRINKS
+CROSS_MARGIN = 0.05  # options within this of the best coarse time are polished to PSI_TOL
+CAND_MARGIN = 0.01  # of an option's candidates, those within this of its best coarse time
 
 
 def _move_costs(time_model, Qa, oka, Qb, okb) -> np.ndarray:
@@ -366,6 +374,120 @@ def polish(task, solve: _Solve, R, p, psi, fam, label: np.ndarray, h0: float):
     return psi
 
 
+def _kernel():
+    """The compiled kernels (numba, a dependency; imported on first use, not with the package)."""
+    from . import redundancy_kernel
+
+    return redundancy_kernel
+
+
+def geometry_arrays(params) -> tuple:
+    """An SRS arm's geometry as the kernels' arguments: (Z, P, R0, sc) (:mod:`robot_placement.redundancy_kernel`)."""
+    P = np.ascontiguousarray([params.S, params.E0, params.W0, params.w_tip, params.e_local], dtype=float)
+    sc = np.array([params.a, params.b, params.phi0, params.offset, 1.0 if params.polish else 0.0])
+    return (np.ascontiguousarray(params.z, dtype=float), P, np.ascontiguousarray(params.R0, dtype=float), sc)
+
+
+def _compiled_arrays(task, solver):
+    """(geo, chain, lim, tim) of the kernels, or None where they do not apply (another time model or branch test)."""
+    robot, tm = task.robot, task.time_model
+    if tm.kind not in COMPILED_KINDS or robot.nv != 7 or not robot.revolute.all():
+        return None
+    if any(t.type != "joint_sign" for t in robot.branch_tests):
+        return None
+    c = robot.chain
+    chain = tuple(np.ascontiguousarray(x, dtype=float) for x in (c.place_R, c.place_p, c.axes, c.tip_R, c.tip_p))
+    sj = np.array([t.joints[0] - 1 for t in robot.branch_tests], dtype=np.int64)
+    lim = (
+        *(np.ascontiguousarray(x, dtype=float) for x in (robot.C, robot.urdf_lower, robot.urdf_upper)),
+        *(np.ascontiguousarray(x, dtype=float) for x in (robot.lower, robot.upper)),
+        sj,
+    )
+    a = np.asarray(getattr(tm, "effective_accel", tm.accel), dtype=float)
+    v = np.asarray(getattr(tm, "velocity", np.full(7, np.inf)), dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        dv = np.where(np.isfinite(v), v * v / a, np.inf)
+    return geometry_arrays(solver.params), chain, lim, (np.ascontiguousarray(a), np.ascontiguousarray(v), dv)
+
+
+def _select_compiled(evaluator, sols, labels, R, p, arrays):
+    """:func:`select_redundant` with stages 1-2 compiled (one kernel call for every base, option and candidate)."""
+    from .ik import POSITION_TOL, ROTATION_TOL
+    from .objective import _Option
+
+    ev, task = evaluator, evaluator.task
+    robot, solver = task.robot, evaluator.solver
+    M, N, S, nv = sols.u.shape
+    geo, chain, lim, tim = arrays
+    opts = np.array([-1 if label is None else label for label in labels], dtype=np.int64)
+    n_opt, C = len(opts), CANDIDATES
+    out_psi = np.zeros((M, n_opt, C, N))
+    out_fam = np.zeros((M, n_opt, C, N), dtype=np.int64)
+    out_u = np.zeros((M, n_opt, C, N, nv))
+    out_F = np.full((M, n_opt, C), np.inf)
+    out_grid = np.full((M, n_opt), np.inf)
+    out_level = np.zeros((M, n_opt), dtype=np.int64)
+    h0 = np.pi / solver.n_psi
+    tune = np.array(
+        [GRID_MARGIN, MIXED_BB_MARGIN, OPTION_MARGIN, CROSS_MARGIN, CAND_MARGIN, h0 / SHRINK**COARSE_SHRINKS, PSI_TOL]
+        + [EXACT_SPAN, GAIN]
+    )
+    _kernel().optimize_bases(
+        geo,
+        chain,
+        lim,
+        tim,
+        np.ascontiguousarray(R, dtype=float),
+        np.ascontiguousarray(p, dtype=float),
+        np.ascontiguousarray(sols.u, dtype=float),
+        np.ascontiguousarray(sols.valid, dtype=np.bool_),
+        opts,
+        solver.n_psi,
+        _is_cycle(task),
+        C,
+        tune,
+        MAX_LEVELS,
+        FW_STEPS,
+        out_psi,
+        out_fam,
+        out_u,
+        out_F,
+        out_grid,
+        out_level,
+    )
+    evaluator.last_levels = out_level  # how far each option was refined (tests, diagnostics)
+    # the final configurations: FK checked, on their option's branch, wraps chosen (along_path)
+    m, o, c = np.nonzero(np.isfinite(out_F))
+    u = out_u[m, o, c]  # (n, N, nv)
+    f = robot.chain.frames(u)
+    dp, dR = robot.space.frame_errors(f, R[m], p[m])
+    ok = (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
+    lab = opts[o]
+    ok &= (lab[:, None] < 0) | (robot.branch_index(u, f) == lab[:, None])
+    usable = ok.all(axis=1)
+    time_rows = np.full(len(m), np.inf)
+    q_rows = u
+    if len(m):
+        cands = candidates(robot, ev.lanes, u[:, :, None], ok[:, :, None])
+        sel = along_path(cands, task.time_model, task.moves, np.zeros((len(m), N), dtype=int))
+        time_rows, q_rows = np.where(usable, sel.time, np.inf), sel.q
+    out = []
+    for oi in range(n_opt):
+        at = o == oi
+        rows, t_rows, q_at = m[at], time_rows[at], q_rows[at]
+        time, q = np.full(M, np.inf), np.zeros((M, N, nv))
+        np.minimum.at(time, rows, t_rows)
+        win = np.isfinite(t_rows) & (t_rows == time[rows])
+        q[rows[win]] = q_at[win]
+        reach = np.isfinite(time)
+        singular = np.zeros((M, N), dtype=bool)
+        if reach.any():
+            singular[reach] = ev._singular(q[reach])
+        pose_labels = np.where(reach[:, None], robot.branch_index(q), -1)
+        out.append(_Option(time, q, pose_labels, singular, np.zeros(M, dtype=bool)))
+    return out
+
+
 def select_redundant(evaluator, sols, labels, R, p):
     """Stages 3-4 of the evaluation for a redundant (SRS) solver: the options of :meth:`Evaluator._select`.
 
@@ -377,6 +499,9 @@ def select_redundant(evaluator, sols, labels, R, p):
     Args:
         sols: the grid's solutions (``solve_many(checked=False)``: on the nearest SRS geometry for a near-SRS arm).
     """
+    arrays = _compiled_arrays(evaluator.task, evaluator.solver)
+    if arrays is not None:
+        return _select_compiled(evaluator, sols, labels, R, p, arrays)
     from .ik import POSITION_TOL, ROTATION_TOL
     from .objective import _Option
 

@@ -480,11 +480,12 @@ class SRSSolver:
         u, ok = np.zeros((n, S, 7)), np.zeros((n, S), dtype=bool)
         branch, w = np.full((n, S), -1), np.zeros((n, S))
         step = max(1, SOLVE_BATCH // S)  # FK of large stacks is slower per configuration (cache)
-        if not checked:
-            for a in range(0, n, step):
-                sl = slice(a, a + step)
-                uc, ok[sl] = solve_srs(self.params, R[sl], p[sl], None, self.n_psi, newton=False)
-                u[sl] = np.where(ok[sl, :, None], uc, 0.0)
+        if not checked:  # compiled (redundancy_kernel.grid_solutions), the arithmetic of solve_srs
+            from .. import redundancy_kernel
+            from ..redundancy import geometry_arrays
+
+            geo = geometry_arrays(self.params)
+            redundancy_kernel.grid_solutions(geo, np.ascontiguousarray(R), np.ascontiguousarray(p), self.n_psi, u, ok)
             return IKSolutions(u, ok, np.where(ok, self.robot.branch_index(u), -1), None, False)
         for a in range(0, n, step):
             sl = slice(a, a + step)
