@@ -60,7 +60,7 @@ FW_STEPS = 40  # Frank-Wolfe steps of the steepest descent direction
 BATCH_VALUES = 400_000  # joint values per batch of the grid's move costs
 COMPILED_KINDS = ("paper", "trapezoid", "fanuc")  # time models the compiled kernels evaluate
 # compiled path, the rounds of the polish (redundancy_kernel.optimize_bases)
-MIXED_BB_MARGIN = 0.0  # mixed: the grid's branch and bound solves the starts up to the best cycle only
+MIXED_BB_MARGIN = 0.0  # mixed beside single branches: the grid's branch and bound up to the best cycle only
 OPTION_MARGIN = 0.15  # options within this of the best option's grid time are polished
 COARSE_SHRINKS = 2  # the coarse round stops at the initial span / SHRINK**COARSE_SHRINKS
 CROSS_MARGIN = 0.05  # options within this of the best coarse time are polished to PSI_TOL
@@ -428,8 +428,18 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
     out_grid = np.full((M, n_opt), np.inf)
     out_level = np.zeros((M, n_opt), dtype=np.int64)
     h0 = np.pi / solver.n_psi
+    # mixed beside single branches: its grid optimum only (any single branch's sequence is a mixed one, taken below)
+    singles = any(label is not None for label in labels)
     tune = np.array(
-        [GRID_MARGIN, MIXED_BB_MARGIN, OPTION_MARGIN, CROSS_MARGIN, CAND_MARGIN, h0 / SHRINK**COARSE_SHRINKS, PSI_TOL]
+        [
+            GRID_MARGIN,
+            MIXED_BB_MARGIN if singles else GRID_MARGIN,
+            OPTION_MARGIN,
+            CROSS_MARGIN,
+            CAND_MARGIN,
+            h0 / SHRINK**COARSE_SHRINKS,
+            PSI_TOL,
+        ]
         + [EXACT_SPAN, GAIN]
     )
     _kernel().optimize_bases(
@@ -475,6 +485,13 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
     for oi in range(n_opt):
         at = o == oi
         rows, t_rows, q_at = m[at], time_rows[at], q_rows[at]
+        if opts[oi] < 0 and singles:  # a single branch's sequences are mixed ones too
+            single = o != oi
+            rows, t_rows, q_at = (
+                np.concatenate([rows, m[single]]),
+                np.concatenate([t_rows, time_rows[single]]),
+                (np.concatenate([q_at, q_rows[single]])),
+            )
         time, q = np.full(M, np.inf), np.zeros((M, N, nv))
         np.minimum.at(time, rows, t_rows)
         win = np.isfinite(t_rows) & (t_rows == time[rows])
