@@ -88,3 +88,58 @@ def test_redundancy_matches_a_grid_over_the_arm_angles(name):
     assert ev.time <= best * (1 + 1e-9)
     assert ev.time >= best * (1 - 5e-3)
     assert ev.arm_angles is not None and ev.arm_angles.shape == (3,)
+
+
+def _free_cycle(name):
+    """The 3-pose cycle with x, y and yaw free within +-100 mm, +-30 deg."""
+    task = _cycle(name)
+    spec = {
+        "robot": str(task.robot.urdf_path),
+        "poses": [
+            {"xyz": [float(v) for v in xyz], "wpr": [float(v) for v in wpr]}
+            for xyz, wpr in (pose_to_mm_deg(P) for P in task.poses)
+        ],
+        "cycle": True,
+        "time_model": {"kind": "paper", "accel": [150, 150, 200, 200, 250, 250, 300]},
+        "base": {"free": ["x", "y", "r"], "bounds": {"x": [-100, 100], "y": [-100, 100], "r": [-30, 30]}},
+    }
+    return task_from_dict(spec)
+
+
+@pytest.mark.parametrize("name", ["motoman_sia20d", "kuka_lbr_iiwa_14_r820"])
+def test_global_matches_a_grid_over_base_and_redundancy(name):
+    task = _free_cycle(name)
+    res = rp.optimize(task, "global", n_seeds=32)
+    assert res.optimal.arm_angles is not None
+    # the grid over the base (7 x 7 x 5 over the bounds), each cell with its optimized redundancy
+    gx, gr = np.linspace(-0.1, 0.1, 7), np.deg2rad(np.linspace(-30.0, 30.0, 5))
+    X = np.zeros((len(gx) ** 2 * len(gr), 6))
+    X[:, 0] = np.repeat(gx, len(gx) * len(gr))
+    X[:, 1] = np.tile(np.repeat(gx, len(gr)), len(gx))
+    X[:, 5] = np.tile(gr, len(gx) ** 2)
+    grid = rp.evaluate_many(task, X)
+    assert res.optimal.time <= np.min(grid.time) * (1 + 2e-3)
+    # the grid's cells are optima over the redundancy: spot-checked by brute force over the arm angles
+    for i in (int(np.argmin(grid.time)), 0, len(X) // 2):
+        best = _grid_best(task, X[i])
+        assert grid.time[i] <= best * (1 + 1e-9)
+        assert grid.time[i] >= best * (1 - 5e-3)
+
+
+@pytest.mark.parametrize("name", ["motoman_sia20d", "kuka_lbr_iiwa_14_r820"])
+def test_map_has_no_jumps_and_does_not_depend_on_the_call(name):
+    task = _cycle(name)
+    g = 0.001 * np.arange(-3, 4)  # a 7 x 7 map at 1 mm
+    X = np.zeros((49, 6))
+    X[:, 0], X[:, 1] = np.repeat(g, 7), np.tile(g, 7)
+    t = rp.evaluate_many(task, X).time.reshape(7, 7)
+    assert np.isfinite(t).all()
+    for axis in (0, 1):
+        step = np.abs(np.diff(t, axis=axis))
+        # no jump: every step within 2x the map's typical step in that direction (a wrong basin costs ~1 %)
+        assert step.max() <= 2.0 * np.median(step) + 1e-7 * t.max(), (axis, np.round(step * 1e3, 4))
+    # the same numbers one base at a time, and in another order
+    ev = rp.objective.Evaluator(task)
+    for i in (0, 24, 48):
+        assert ev.evaluate(X[i]).time == t.ravel()[i]
+    assert np.array_equal(rp.evaluate_many(task, X[::-1]).time, t.ravel()[::-1])
