@@ -44,8 +44,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .evaluation.wraps import along_path, candidates
 from .ik.srs import arm_angle_grid, solve_srs_at
-from .wraps import along_path, candidates
 
 GRID_MARGIN = 0.05  # [-] starts and candidates within this of the grid's best cycle are solved / polished
 CANDIDATES = 5  # polished sequences per option and base, at most
@@ -412,8 +412,8 @@ def _compiled_arrays(task, solver):
 
 def _select_compiled(evaluator, sols, labels, R, p, arrays):
     """:func:`select_redundant` with stages 1-2 compiled (one kernel call for every base, option and candidate)."""
+    from .evaluation.evaluator import _Option
     from .ik import POSITION_TOL, ROTATION_TOL
-    from .objective import _Option
 
     ev, task = evaluator, evaluator.task
     robot, solver = task.robot, evaluator.solver
@@ -519,8 +519,8 @@ def select_redundant(evaluator, sols, labels, R, p):
     arrays = _compiled_arrays(evaluator.task, evaluator.solver)
     if arrays is not None:
         return _select_compiled(evaluator, sols, labels, R, p, arrays)
+    from .evaluation.evaluator import _Option
     from .ik import POSITION_TOL, ROTATION_TOL
-    from .objective import _Option
 
     ev, task = evaluator, evaluator.task
     robot, solver = task.robot, evaluator.solver

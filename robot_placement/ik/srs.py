@@ -184,7 +184,7 @@ def srs_branch_tests(model: pin.Model, tip_id: int | None = None) -> tuple:
     For one arm angle the 8 solutions differ in these signs (shoulder ``(u1 + pi, -u2, u3 + pi)``, elbow
     ``(u3 + pi, -u4, u5 + pi)``... as their subproblems' two roots), so a branch is one of them.
     """
-    from ..robots import BranchTest
+    from ..robot.branches import BranchTest
 
     try:
         detect_srs(model, model.nframes - 1 if tip_id is None else tip_id)
