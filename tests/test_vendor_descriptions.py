@@ -41,8 +41,8 @@ ARMS = {
     "kuka_kr16_2": ("opw", 6, "kuka_kr16_support"),
     "motoman_gp7": ("opw", 6, "motoman_gp7_support"),
     "motoman_mh5": ("opw", 6, "motoman_mh5_support"),
-    "kuka_lbr_iiwa_14_r820": ("damped", 7, "kuka_lbr_iiwa_support"),
-    "motoman_sia20d": ("damped", 7, "motoman_sia20d_support"),
+    "kuka_lbr_iiwa_14_r820": ("srs", 7, "kuka_lbr_iiwa_support"),
+    "motoman_sia20d": ("srs", 7, "motoman_sia20d_support"),
 }
 SIX_AXIS = [name for name, (_, nv, _) in ARMS.items() if nv == 6]
 UR_ARMS = [name for name, (family, _, _) in ARMS.items() if family == "ur"]
@@ -163,10 +163,11 @@ def test_round_trip_through_the_closed_form(name):
 
 
 @pytest.mark.parametrize("name", ["kuka_lbr_iiwa_14_r820", "motoman_sia20d"])
-def test_seven_axis_arms_load_and_solve_with_the_damped_ik(name):
-    """The 7-axis arms get the damped IK; it reaches FK targets of random configurations."""
+def test_seven_axis_arms_load_and_solve_with_the_srs_closed_form(name):
+    """The 7-axis arms get the SRS closed form (arm angle as parameter); it reaches FK targets of random
+    configurations (tests/test_ik_srs.py: each configuration found again at its own arm angle)."""
     robot = load(name)
-    assert robot.ik_name == "damped" and "7" in robot.ik_note
+    assert robot.ik_name == "srs" and "Shimizu" in robot.ik_note
     ref = Reference(robot)
     U = in_limits(robot, 5, seed=4) * 0.8
     poses = [ref.pose(u) for u in U]
