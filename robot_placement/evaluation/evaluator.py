@@ -309,7 +309,8 @@ class Evaluator:
             and getattr(self.solver, "label_map", None) is not None
             and not self._fast_off
         )
-        sols = self._solve(R, p, None if branch in ("auto", MIXED) else wanted, checked=not fast)
+        redundant = getattr(self.solver, "redundant", False)  # its grid: checked where used (redundancy.py)
+        sols = self._solve(R, p, None if branch in ("auto", MIXED) else wanted, checked=not (fast or redundant))
         if fast:
             # the slot map names the one slot of this branch: the others need no wrap candidates
             keep = np.nonzero(self.solver.label_map == names.index(wanted[0]))[0]
@@ -345,6 +346,10 @@ class Evaluator:
 
     def _select(self, sols: IKSolutions, labels: list[int | None], R, p) -> list[_Option]:
         """Stages 3-4: wrap candidates, then each option (a branch index, or None for mixed)."""
+        if getattr(self.solver, "redundant", False):  # the arm angle of each pose is optimized too
+            from ..redundancy import select_redundant
+
+            return select_redundant(self, sols, labels, R, p)
         c = candidates(self.task.robot, self.lanes, sols.u, sols.valid)
         return [self._option(c, sols, label, R, p) for label in labels]
 
@@ -394,6 +399,7 @@ class Evaluator:
             chunk = max(CHUNK, BATCH_VALUES // (N * branches * robot.nv))
         starts = np.array([i for i, _ in task.moves])
         ends = np.array([j for _, j in task.moves])
+        angles = np.full((M, N), np.nan) if hasattr(self.solver, "arm_angles") else None
         for a in range(0, M, chunk):
             Xc = X[a : a + chunk]
             self.evaluations += len(Xc)
@@ -419,6 +425,8 @@ class Evaluator:
             limiting[sl] = np.where(ok[:, None], argmax_short(jt, 2), -1)
             move_times[sl] = np.where(ok[:, None], reduce_short(np.maximum, jt, 2) + tm.move_overhead_s, np.inf)
             singular[sl] = any_short(sing, 1) & ok
+            if angles is not None and ok.any():
+                angles[sl][ok] = self.solver.arm_angles(q[ok])
             if progress is not None:
                 progress(min(a + chunk, M))
         text = np.array([*names, MIXED, ""], dtype=object)  # code -1 is ""
@@ -435,6 +443,7 @@ class Evaluator:
             self.solver.name,
             tuple(searched),
             branch_times,
+            angles,
         )
 
     def evaluate(self, x_b: np.ndarray, gradient: bool = False, branch: str | None = None) -> Evaluation:
@@ -499,6 +508,7 @@ class Evaluator:
             mixed_time=mixed_time,
             ik=self.solver.name,
             time_model=task.time_model,
+            arm_angles=self.solver.arm_angles(q) if hasattr(self.solver, "arm_angles") else None,
         )
 
     def _unreachable(self, sols: IKSolutions, branch: str, x_b) -> UnreachableError:

@@ -50,8 +50,10 @@ class Evaluation:
             the gradient there is not meaningful.
         mixed_time: with ``branch: auto``, the time with each pose on its own branch when
             that is faster by more than 0.1 % [s], else None.
-        ik: the IK solver used (``planar2r``, ``opw``, ``ur`` or ``damped``).
+        ik: the IK solver used (``planar2r``, ``opw``, ``ur``, ``srs`` or ``damped``).
         time_model: the task's time model (:mod:`robot_placement.timing`), or None.
+        arm_angles: the arm angle of each pose [rad], shape (N,), for a redundant arm solved with its
+            arm angle as parameter (``srs``; optimized with the base, :mod:`robot_placement.redundancy`), else None.
     """
 
     time: float
@@ -69,6 +71,7 @@ class Evaluation:
     mixed_time: float | None = None
     ik: str = "damped"
     time_model: object = None
+    arm_angles: np.ndarray | None = None
 
     @property
     def notes(self) -> tuple[str, ...]:
@@ -104,7 +107,10 @@ class Evaluations:
         ik: the IK solver used.
         branch_names: the branches of ``branch_times``' columns.
         branch_times: task time on each single branch [s], shape (M, B) (inf where that branch
-            does not reach every pose); for ``mixed``, shape (M, 0).
+            does not reach every pose); for ``mixed``, shape (M, 0). For an ``srs`` arm, a branch more than
+            5 % slower than the fastest has an upper bound here (its arm angles are not fully polished).
+        arm_angles: the arm angle of each pose [rad], shape (M, N) (NaN where unreachable), for an
+            ``srs`` arm, else None.
     """
 
     bases: np.ndarray
@@ -118,3 +124,4 @@ class Evaluations:
     ik: str
     branch_names: tuple[str, ...] = ()
     branch_times: np.ndarray | None = None
+    arm_angles: np.ndarray | None = None
