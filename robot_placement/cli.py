@@ -22,6 +22,9 @@ from .exceptions import RobotPlacementError, TaskError, one_line
 from .files import write_durable
 from .poses import dof_unit, pose_from_mm_deg
 
+# the optimizers (optimize.METHODS, a test keeps them equal), named here without importing scipy at start-up
+METHODS = ("paper", "minimax", "global")
+
 EXIT_BAD_INPUT = 2
 EXIT_BUG = 1
 MAX_MAP_N = 1001  # map --n: grid points per axis (1e6 cells); the same cap as maps.MAX_N
@@ -311,6 +314,7 @@ def _cmd_show(args) -> int:
 def _cmd_report(args) -> int:
     from .optimize import optimize
     from .views.html_report import write_report
+    from .views.report import change_text
 
     if isinstance(args.n, bool) or not 2 <= args.n <= 201:
         raise TaskError(f"--n {args.n} is outside 2..201 grid points per axis of the report's maps")
@@ -320,11 +324,7 @@ def _cmd_report(args) -> int:
         path = write_report(task, result, args.out, command=_command_line(args), n=args.n)
     except OSError as e:
         raise TaskError(f"cannot write the report into {args.out}: {e.strerror or e}; give a writable --out") from None
-    if result.initial is None:
-        change = f"the initial base reaches no solution -> {result.optimal.time:.4f} s"
-    else:
-        change = f"{result.initial.time:.4f} s -> {result.optimal.time:.4f} s ({result.improvement_pct:.1f} % faster)"
-    print(f"wrote {path}: {task.name or args.task} ({task.robot.name}), {result.method}: {change}")
+    print(f"wrote {path}: {task.name or args.task} ({task.robot.name}), {result.method}: {change_text(result)}")
     return 0
 
 
@@ -332,6 +332,20 @@ def _cmd_study(args) -> int:
     from .study import run_cli
 
     return run_cli(args.study, args.out, workers=args.workers, scheduler=args.scheduler)
+
+
+def _optimizing(p: argparse.ArgumentParser) -> None:
+    """The task and the optimizer's options, as optimize, show and report take them (one declaration)."""
+    p.add_argument("task", help="task file (YAML, mm and deg)")
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        default="minimax",
+        help="minimax (local from the initial base, default), global (Sobol seeds over base.bounds, then minimax "
+        "from the best of every branch) or paper (the paper's steepest descent, eq. 7)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the global method's Sobol sequence")
+    p.add_argument("--base", help="initial base X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -350,10 +364,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ik", choices=("damped",), help="force the damped IK instead of the robot's closed form")
     p.set_defaults(func=_cmd_evaluate)
     p = sub.add_parser("optimize", help="find the base pose with the least task time")
-    p.add_argument("task", help="task file (YAML, mm and deg)")
-    p.add_argument("--method", choices=("paper", "minimax", "global"), default="minimax")
-    p.add_argument("--seed", type=int, default=0, help="seed of the global method's Sobol sequence")
-    p.add_argument("--base", help="initial base X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's")
+    _optimizing(p)
     p.add_argument(
         "--min-manipulability",
         type=float,
@@ -368,7 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, default=41, help=f"grid points per axis, 2..{MAX_MAP_N} (default 41)")
     p.add_argument("--ik", choices=("damped",), help="force the damped IK (to compare with the closed form)")
     p.add_argument("--base", help="pose of the other DOFs X,Y,Z,W,P,R (mm, deg); default: the task's")
-    p.add_argument("--optimize", choices=("paper", "minimax", "global"), help="also optimize and draw the path")
+    p.add_argument("--optimize", choices=METHODS, help="also optimize and draw the path")
     p.add_argument("--seed", type=int, default=0, help="seed of the global method")
     p.add_argument("--workers", type=int, help="evaluate the grid on a local Dask cluster of N worker processes")
     p.set_defaults(func=_cmd_map)
@@ -383,19 +394,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_reproduce)
     p = sub.add_parser("show", help="optimize, then the 3D view: a self-contained HTML file or a live meshcat page")
-    p.add_argument("task", help="task file (YAML, mm and deg)")
-    p.add_argument("--method", choices=("paper", "minimax", "global"), default="minimax")
-    p.add_argument("--seed", type=int, default=0, help="seed of the global method")
-    p.add_argument("--base", help="initial base X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's")
+    _optimizing(p)
     p.add_argument("--html", help="write the animated view to this HTML file (plays offline) instead of serving it")
     p.add_argument("--open", action="store_true", help="open the view in a web browser")
     p.set_defaults(func=_cmd_show)
     p = sub.add_parser("report", help="optimize, then write an HTML report (DIR/index.html, self-contained)")
-    p.add_argument("task", help="task file (YAML, mm and deg)")
+    _optimizing(p)
     p.add_argument("--out", required=True, help="folder to write index.html into (created if missing)")
-    p.add_argument("--method", choices=("paper", "minimax", "global"), default="minimax")
-    p.add_argument("--seed", type=int, default=0, help="seed of the global method")
-    p.add_argument("--base", help="initial base X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's")
     p.add_argument("--n", type=int, default=61, help="grid points per axis of the maps, 2..201 (default 61)")
     p.set_defaults(func=_cmd_report)
     return parser

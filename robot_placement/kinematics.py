@@ -40,12 +40,18 @@ def wrap_angles(u) -> np.ndarray:
     return np.pi - x
 
 
-def joint_axis(joint) -> np.ndarray:
-    """Unit axis of a 1-DOF joint in its own frame."""
+def joint_axis(joint, normalized: bool = False) -> np.ndarray:
+    """Axis of a 1-DOF joint in its own frame (the one lookup of the package).
+
+    Args:
+        normalized: divide an unaligned joint's axis by its norm (the closed forms' detection
+            compares directions); the axes of RX/RY/RZ-type joints are unit vectors as they are.
+    """
     kind = joint.shortname().removeprefix("JointModel")
     if kind[-1] in "XYZ" and len(kind) <= 4:  # RX, PY, RUBZ, ...
         return np.eye(3)["XYZ".index(kind[-1])]
-    return np.asarray(joint.extract().axis, dtype=float)
+    axis = np.asarray(joint.extract().axis, dtype=float)
+    return axis / np.linalg.norm(axis) if normalized else axis
 
 
 def is_revolute(joint) -> bool:

@@ -104,7 +104,7 @@ def is_singular(robot: Robot, u: np.ndarray) -> bool:
     return manipulability_index(robot, u) < SINGULAR_RATIO * reference_manipulability(robot)
 
 
-def manipulability(robot: Robot, u: np.ndarray) -> tuple[float, np.ndarray]:
+def manipulability_gradient(robot: Robot, u: np.ndarray) -> tuple[float, np.ndarray]:
     """Yoshikawa's manipulability w = sqrt(det(J J^T)) of the task Jacobian, and dw/du.
 
     w is zero on a singularity (e.g. the stretched planar arm, where

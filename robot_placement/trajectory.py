@@ -22,20 +22,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .exceptions import TaskError
-
-
-def bang_bang(tau: np.ndarray) -> np.ndarray:
-    """The paper's normalized profile s(tau): 0 at tau = 0, 1 at tau >= 1, s(1/2) = 1/2.
-
-    Args:
-        tau: normalized time t / T, any shape; clipped to [0, 1].
-
-    Returns:
-        the fraction of the joint motion done, same shape as ``tau``.
-    """
-    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
-    return np.where(tau <= 0.5, 2.0 * tau**2, 1.0 - 2.0 * (1.0 - tau) ** 2)
-
+from .timing.base import bang_bang_fraction as bang_bang  # the paper's profile s(t / T)
 
 PROFILES: dict[str, Callable[[np.ndarray], np.ndarray]] = {"paper": bang_bang}
 

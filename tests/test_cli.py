@@ -169,3 +169,10 @@ def test_more_bad_input(tmp_path, capsys, monkeypatch, argv, expect):
     monkeypatch.chdir(tmp_path)
     code, _, err = run(capsys, *argv)
     assert code == 2 and expect in err and err.count("\n") == 1
+
+
+def test_the_command_line_names_every_optimizer():
+    from robot_placement import cli
+    from robot_placement.optimize import METHODS
+
+    assert cli.METHODS == METHODS

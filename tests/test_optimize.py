@@ -9,7 +9,7 @@ import robot_placement as rp
 from robot_placement.objective import Evaluator
 from robot_placement.optimize import optimize
 from robot_placement.paper import task_path
-from robot_placement.sensitivity import manipulability
+from robot_placement.sensitivity import manipulability_gradient
 
 
 def planar_task(accel=(100, 100)):
@@ -165,10 +165,10 @@ def test_manipulability_gradient_against_finite_differences(name):
     rng = np.random.default_rng(7)
     for _ in range(10):
         u = rng.uniform(-2, 2, robot.nv)
-        w, g = manipulability(robot, u)
+        w, g = manipulability_gradient(robot, u)
         fd = np.array(
             [
-                (manipulability(robot, u + h)[0] - manipulability(robot, u - h)[0]) / 2e-6
+                (manipulability_gradient(robot, u + h)[0] - manipulability_gradient(robot, u - h)[0]) / 2e-6
                 for h in np.eye(robot.nv) * 1e-6
             ]
         )

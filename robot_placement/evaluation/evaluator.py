@@ -12,9 +12,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import TaskError, UnreachableError
-from ..ik import POSITION_TOL, ROTATION_TOL, IKSolutions, manipulability, solve_ik, solver_named
+from ..ik import POSITION_TOL, ROTATION_TOL, IKSolutions, manipulability_of_frames, solve_ik, solver_named
 from ..poses import pose_from_vector, rotation_entries, vector_from_pose
-from ..sensitivity import joint_sensitivity, move_time_gradient
+from ..sensitivity import SINGULAR_RATIO, joint_sensitivity, move_time_gradient
 from ..task import Task, check_planar_base
 from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
 from .dp import select_wraps
@@ -133,7 +133,7 @@ class Evaluator:
         # the result depend on the history, so it is always solved from the fixed seeds
         self._use_warm = robot.nv <= robot.task_dim and not self.solver.batched
         self._warm: list[dict[str, np.ndarray]] = [{} for _ in task.poses]
-        self._w_singular = 1e-6 * robot.reference_manipulability
+        self._w_singular = SINGULAR_RATIO * robot.reference_manipulability
         self._fast_off = False
         self.evaluations = 0
         self.gradient_evaluations = 0
@@ -164,11 +164,11 @@ class Evaluator:
                     self._warm[k].update({names[b]: s.u[k, i] for i, b in enumerate(s.branch[k]) if b >= 0})
             rows.append(s)
         u, valid, branch = (np.stack([getattr(s, f) for s in rows]) for f in ("u", "valid", "branch"))
-        return IKSolutions(u, valid, branch, manipulability(self.task.robot, self.task.robot.chain.frames(u)))
+        return IKSolutions(u, valid, branch, manipulability_of_frames(self.task.robot, self.task.robot.chain.frames(u)))
 
     def _singular(self, q: np.ndarray) -> np.ndarray:
         """Manipulability below 1e-6 of the arm's reference, shape (M, N) for q (M, N, nv)."""
-        return manipulability(self.task.robot, self.task.robot.chain.frames(q)) < self._w_singular
+        return manipulability_of_frames(self.task.robot, self.task.robot.chain.frames(q)) < self._w_singular
 
     def _fallback(self, c: Candidates, m: int, allowed: np.ndarray, extra=None):
         """The full dynamic programme of one base over every allowed slot and wrap (exact, slower).
@@ -286,7 +286,7 @@ class Evaluator:
         """
         robot = self.task.robot
         f = robot.chain.frames(q)
-        singular = manipulability(robot, f) < self._w_singular
+        singular = manipulability_of_frames(robot, f) < self._w_singular
         dp, dR = robot.space.frame_errors(f, R, p)
         suspect = any_short((dp > POSITION_TOL) | (dR > ROTATION_TOL) | singular, 1)
         if label is not None and robot.branch_tests:

@@ -148,7 +148,7 @@ class DampedSolver(IKSolver):
                 u[i, s], valid[i, s] = sol, True
         branch = np.where(valid, np.arange(S)[None, :], -1)
         # the evaluation's batched path reads the manipulability from the solutions (its per-base path computes it)
-        w = manipulability(robot, robot.chain.frames(u)) if self.batched else None
+        w = manipulability_of_frames(robot, robot.chain.frames(u)) if self.batched else None
         return IKSolutions(u, valid, branch, w)
 
 
@@ -197,7 +197,7 @@ class ClosedFormSolver(IKSolver):
             # its slot's branch, as a damped search from either side would label it
             dup = _duplicated(branch)
             branch = np.where(dup, np.where(ok, self.label_map, -1), branch)
-        return IKSolutions(u, ok, branch, manipulability(robot, f))
+        return IKSolutions(u, ok, branch, manipulability_of_frames(robot, f))
 
 
 def _duplicated(branch: np.ndarray) -> np.ndarray:
@@ -206,7 +206,7 @@ def _duplicated(branch: np.ndarray) -> np.ndarray:
     return (same.sum(axis=2) > 1) & (branch >= 0)
 
 
-def manipulability(robot, frames) -> np.ndarray:
+def manipulability_of_frames(robot, frames) -> np.ndarray:
     """Yoshikawa's sqrt(det(J J^T)) of the task rows of the tip Jacobian, for batched frames, shape (...)."""
     J = robot.chain.jacobians(frames)[..., robot.space.rows, :]
     if J.shape[-1] == J.shape[-2] == 2:  # written out: LAPACK per 2x2 matrix costs 10x more
@@ -282,7 +282,7 @@ def verify(robot, solver: IKSolver, n: int = VERIFY_SAMPLES, seed: int = 0) -> s
     hi = np.minimum(robot.urdf_upper, np.pi)
     u = rng.uniform(lo, hi, (n, robot.nv))
     f = robot.chain.frames(u)
-    w = manipulability(robot, f)
+    w = manipulability_of_frames(robot, f)
     regular = w > 1e-4 * w.max()
     sols = solver.solve_many(f.tip_R, f.tip_p)
     found = (same_configuration(robot, f, u, sols.u) & sols.valid).any(axis=1)

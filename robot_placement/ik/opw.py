@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..kinematics import wrap_angles
+from ..kinematics import joint_axis, wrap_angles
 
 __all__ = ["OPWParameters", "detect_opw", "solve_opw"]
 
@@ -70,15 +70,6 @@ class OPWParameters:
 
 
 # -- geometry helpers --------------------------------------------------------------------------------
-
-
-def _joint_axis(joint) -> np.ndarray:
-    """Unit axis of a 1-DOF revolute joint in its own frame."""
-    kind = joint.shortname().removeprefix("JointModel")
-    if kind in ("RX", "RY", "RZ"):
-        return np.eye(3)["XYZ".index(kind[-1])]
-    axis = np.asarray(joint.extract().axis, dtype=float)
-    return axis / np.linalg.norm(axis)
 
 
 def _line_angle(u: np.ndarray, v: np.ndarray) -> float:
@@ -181,7 +172,7 @@ def detect_opw(model: pin.Model, tip_id: int) -> OPWParameters:
     pin.forwardKinematics(model, data, np.zeros(6))
     T_tip = pin.updateFramePlacement(model, data, tip_id).homogeneous.copy()
     P = [None] + [data.oMi[j].translation.copy() for j in range(1, 7)]  # points on the axes, base frame
-    Z = [None] + [data.oMi[j].rotation @ _joint_axis(model.joints[j]) for j in range(1, 7)]  # unit axes
+    Z = [None] + [data.oMi[j].rotation @ joint_axis(model.joints[j], normalized=True) for j in range(1, 7)]  # unit axes
     if not (np.isfinite(T_tip).all() and np.isfinite(np.array(P[1:] + Z[1:])).all()):
         raise ValueError("the joint placements at u = 0 are not finite")
     pts = [*P[1:], T_tip[:3, 3]]

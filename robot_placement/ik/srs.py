@@ -473,7 +473,7 @@ class SRSSolver:
         geometry (no Newton steps; off their targets by about the offsets); the caller solves and checks the
         configurations it uses.
         """
-        from . import IKSolutions, manipulability
+        from . import IKSolutions, manipulability_of_frames
 
         R, p = np.asarray(R, float), np.asarray(p, float)
         n, S = len(p), 8 * self.n_psi
@@ -492,7 +492,7 @@ class SRSSolver:
             uc, valid = solve_srs(self.params, R[sl], p[sl], self.robot.chain, self.n_psi)
             u[sl], ok[sl], f = self._check(uc, valid, R[sl, None], p[sl, None])
             branch[sl] = np.where(ok[sl], self.robot.branch_index(u[sl], f), -1)
-            w[sl] = manipulability(self.robot, f)
+            w[sl] = manipulability_of_frames(self.robot, f)
         return IKSolutions(u, ok, branch, w)
 
     def arm_angles(self, u: np.ndarray) -> np.ndarray:
@@ -506,14 +506,14 @@ class SRSSolver:
         an arm polished by Newton steps those within ``STRETCHED`` of the stretched elbow too (there the offsets
         move the solution across the elbow sign of the nearest SRS geometry).
         """
-        from . import manipulability
+        from . import manipulability_of_frames
 
         robot = self.robot
         rng = np.random.default_rng(seed)
         lo, hi = np.maximum(robot.urdf_lower, -np.pi), np.minimum(robot.urdf_upper, np.pi)
         U = rng.uniform(lo, hi, (n, 7))
         f = robot.chain.frames(U)
-        w = manipulability(robot, f)
+        w = manipulability_of_frames(robot, f)
         regular = w > 1e-4 * w.max()
         if self.params.polish:
             regular &= np.abs(wrap_angles(U[:, 3] + self.params.phi0)) > STRETCHED

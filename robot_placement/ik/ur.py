@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..kinematics import wrap_angles
+from ..kinematics import joint_axis, wrap_angles
 
 # Structural conditions are exact for the family. A deviation eps (rad, or
 # eps * arm size in m) moves the tip by about eps * size, so they are checked at
@@ -90,17 +90,6 @@ class URParameters:
 
 
 # -- detection -----------------------------------------------------------------
-
-
-def _joint_axis(joint) -> np.ndarray | None:
-    """Unit axis of a revolute joint in its own frame, or None if the joint is not revolute."""
-    kind = joint.shortname().removeprefix("JointModel")
-    if kind in _REVOLUTE_AXES:
-        return np.eye(3)[_REVOLUTE_AXES[kind]]
-    if kind == "RevoluteUnaligned":
-        axis = np.asarray(joint.extract().axis, dtype=float)
-        return axis / np.linalg.norm(axis)
-    return None
 
 
 def _closest_on(pb: np.ndarray, wb: np.ndarray, pa: np.ndarray, wa: np.ndarray) -> np.ndarray:
@@ -179,7 +168,8 @@ def detect_ur(model: pin.Model, tip_id: int) -> URParameters:
     for j in range(1, 7):
         if model.parents[j] != j - 1:
             raise ValueError(f"not a UR arm: joint {j} ({model.names[j]}) does not follow joint {j - 1} in one chain")
-        axis = _joint_axis(model.joints[j])
+        kind = model.joints[j].shortname().removeprefix("JointModel")
+        axis = joint_axis(model.joints[j], normalized=True) if kind in (*_REVOLUTE_AXES, "RevoluteUnaligned") else None
         if axis is None:
             raise ValueError(
                 f"not a UR arm: joint {j} ({model.names[j]}) is a {model.joints[j].shortname()}, not a revolute joint"

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sensitivity import manipulability
+from ..sensitivity import manipulability_gradient
 
 
 @dataclass(frozen=True)
@@ -163,7 +163,7 @@ class ManipulabilityMargin:
         S = ev.joint_jacobians[:, :, self.layout.free]
         c, J = [], []
         for p in range(self.layout.n_poses):
-            w, dw_du = manipulability(robot, ev.q[p])
+            w, dw_du = manipulability_gradient(robot, ev.q[p])
             c.append(w - self.margin)
             J.append(np.concatenate([dw_du @ (robot.C_inv @ S[p]), np.zeros(nm)]))
         return Rows(np.array(c), np.array(J))

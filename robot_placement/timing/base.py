@@ -146,13 +146,31 @@ class TimeModel:
         return q0 + np.sign(dq) * self.profile(np.abs(dq), T, tau)
 
 
+def bang_bang_fraction(r: np.ndarray) -> np.ndarray:
+    """The paper's normalized profile s(r) (Fig. 2): 0 at r = 0, 1 at r >= 1, s(1/2) = 1/2.
+
+    ``s = 2 r^2`` up to 1/2, ``1 - 2 (1 - r)^2`` after: full acceleration for half the move, full
+    deceleration for the other half.
+
+    Args:
+        r: normalized time t / T, any shape; clipped to [0, 1].
+    """
+    r = np.clip(np.asarray(r, dtype=float), 0.0, 1.0)
+    return np.where(r <= 0.5, 2.0 * r * r, 1.0 - 2.0 * (1.0 - r) ** 2)
+
+
 def bang_bang(d: np.ndarray, T: float, tau: np.ndarray) -> np.ndarray:
     """Positions of the bang-bang profile covering d in T: accelerate for T/2, decelerate for T/2.
 
-    ``x = 2 d (tau/T)^2`` up to T/2, ``d - 2 d (1 - tau/T)^2`` after; the acceleration is ``4 d / T^2``.
+    ``x = d s(tau / T)`` with :func:`bang_bang_fraction`; the acceleration is ``4 d / T^2``.
+
+    Args:
+        d: joint motions [rad], shape (nv,); T: the move time [s]; tau: times [s], shape (K,).
+
+    Returns:
+        positions from the start [rad], shape (K, nv).
     """
-    r = np.clip(tau / T, 0.0, 1.0)[:, None]
-    return np.where(r <= 0.5, 2.0 * d * r * r, d - 2.0 * d * (1.0 - r) ** 2)
+    return d * bang_bang_fraction(tau / T)[:, None]
 
 
 def trapezoid_profile(d: np.ndarray, T: float, tau: np.ndarray, a: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..poses import BASE_DOFS, DEG, dof_unit, dof_unit_name, pose_to_mm_deg
 from ..task import Task
+from .report import faster
 
 MAP_N = 61  # grid points per axis of the report's maps
 STYLE = """
@@ -176,7 +177,7 @@ def report_html(task: Task, result, command: str | None = None, n: int = MAP_N, 
     else:
         headline = (
             f"Task time {init.time:.4f} s &rarr; <b>{opt.time:.4f} s</b>: "
-            f"<span class='gain'>{result.improvement_pct:.1f} % faster</span> with the base moved."
+            f"<span class='gain'>{faster(result.improvement_pct)}</span> with the base moved."
         )
     out = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",

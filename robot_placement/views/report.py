@@ -122,13 +122,22 @@ def optimization_to_dict(result) -> dict:
     }
 
 
+def faster(pct: float) -> str:
+    """The gain of an optimization in words, e.g. ``36.2 % faster`` (pct: 100 (t0 - t) / t0)."""
+    return f"{pct:.1f} % faster"
+
+
+def change_text(result) -> str:
+    """The optimization's effect in one phrase: ``1.5475 s -> 0.9877 s (36.2 % faster)``."""
+    if result.initial is None:
+        return f"the initial base reaches no solution -> {result.optimal.time:.4f} s"
+    return f"{result.initial.time:.4f} s -> {result.optimal.time:.4f} s ({faster(result.improvement_pct)})"
+
+
 def format_optimization(result, title: str = "") -> str:
     """Human-readable summary of an optimization."""
     lines = [title] if title else []
-    if result.initial is None:
-        change = f"the initial base reaches no solution -> {result.optimal.time:.4f} s"
-    else:
-        change = f"{result.initial.time:.4f} s -> {result.optimal.time:.4f} s ({result.improvement_pct:.1f} % faster)"
+    change = change_text(result)
     lines.append(
         f"method {result.method}: {change}, {result.iterations} iterations, "
         f"{result.evaluations} evaluations, {result.wall_time_s:.3f} s ({result.message})"

@@ -37,6 +37,7 @@ from ..evaluation import Evaluation, Evaluator
 from ..exceptions import RobotPlacementError, UnreachableError
 from ..task import Task
 from ..trajectory import task_duration, task_trajectory
+from .report import faster
 
 SCENE_NODE = "scene"
 ROBOT_NODE = f"{SCENE_NODE}/robot"
@@ -394,7 +395,7 @@ class PlacementViewer:
             top[2] = self.top + 0.25 * self.size
         text = f"optimized base ({result.method}): {opt.time:.3f} s"
         if result.improvement_pct is not None:
-            text += f", {result.improvement_pct:.1f} % faster"
+            text += f", {faster(result.improvement_pct)}"
         self._label(f"{SCENE_NODE}/time_optimal", text, top, h, "#a05000")
         if init is not None:
             self._label(f"{SCENE_NODE}/time_initial", f"initial base (ghost): {init.time:.3f} s",
