@@ -54,6 +54,20 @@ def joint_axis(joint, normalized: bool = False) -> np.ndarray:
     return axis / np.linalg.norm(axis) if normalized else axis
 
 
+def sample_configurations(lower: np.ndarray, upper: np.ndarray, n: int, seed: int) -> np.ndarray:
+    """n random joint configurations [rad], uniform in the limits clipped to one turn, shape (n, nv).
+
+    ``lower + (upper - lower) * U`` with U from ``np.random.default_rng(seed).random``, the limits
+    clipped to [-pi, pi] (beyond one turn a joint repeats itself); the one sampler of the package
+    (family verification, slot labels, degenerate branch tests).
+
+    Args:
+        lower, upper: joint limits [rad], shape (nv,).
+    """
+    lo, hi = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
+    return np.random.default_rng(seed).uniform(lo, hi, (n, len(lo)))
+
+
 def is_revolute(joint) -> bool:
     """True for a revolute joint (bounded or not), False for a prismatic one."""
     return joint.shortname().removeprefix("JointModel").startswith("R")

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kinematics import sample_configurations
 from .damped import (
     POSITION_TOL,
     ROTATION_TOL,
@@ -277,10 +278,7 @@ def verify(robot, solver: IKSolver, n: int = VERIFY_SAMPLES, seed: int = 0) -> s
     feel to the IK's tolerance), except near a singularity (manipulability below 1e-4 of
     the samples' largest).
     """
-    rng = np.random.default_rng(seed)
-    lo = np.maximum(robot.urdf_lower, -np.pi)
-    hi = np.minimum(robot.urdf_upper, np.pi)
-    u = rng.uniform(lo, hi, (n, robot.nv))
+    u = sample_configurations(robot.urdf_lower, robot.urdf_upper, n, seed)
     f = robot.chain.frames(u)
     w = manipulability_of_frames(robot, f)
     regular = w > 1e-4 * w.max()
@@ -302,10 +300,7 @@ def learn_label_map(robot, solver: ClosedFormSolver, n: int = VERIFY_SAMPLES, se
     Slots and branches are the same families away from singularities (where a branch test's
     value crosses 0); the caller still checks the solutions it uses (label, FK, singularity).
     """
-    rng = np.random.default_rng(seed)
-    lo = np.maximum(robot.urdf_lower, -np.pi)
-    hi = np.minimum(robot.urdf_upper, np.pi)
-    f = robot.chain.frames(rng.uniform(lo, hi, (n, robot.nv)))
+    f = robot.chain.frames(sample_configurations(robot.urdf_lower, robot.urdf_upper, n, seed))
     sols = solver.solve_many(f.tip_R, f.tip_p)
     regular = sols.valid & (sols.manipulability > 1e-4 * sols.manipulability.max())
     out = np.full(sols.valid.shape[1], -1)

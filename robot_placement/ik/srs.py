@@ -46,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..kinematics import cross, joint_axis, wrap_angles
+from ..kinematics import cross, joint_axis, sample_configurations, wrap_angles
 
 __all__ = ["SRSParameters", "arm_angles", "detect_srs", "solve_srs", "solve_srs_at", "srs_branch_tests"]
 
@@ -509,9 +509,7 @@ class SRSSolver:
         from . import manipulability_of_frames
 
         robot = self.robot
-        rng = np.random.default_rng(seed)
-        lo, hi = np.maximum(robot.urdf_lower, -np.pi), np.minimum(robot.urdf_upper, np.pi)
-        U = rng.uniform(lo, hi, (n, 7))
+        U = sample_configurations(robot.urdf_lower, robot.urdf_upper, n, seed)
         f = robot.chain.frames(U)
         w = manipulability_of_frames(robot, f)
         regular = w > 1e-4 * w.max()

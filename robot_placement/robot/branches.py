@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import RobotNotFoundError
-from ..kinematics import Chain, Frames, cross, joint_axis
+from ..kinematics import Chain, Frames, cross, joint_axis, sample_configurations
 
 # a default branch test whose value is below this fraction of the arm's reach (or its square) at most
 # of DEGENERATE_SAMPLES random configurations is identically zero for this arm: it is left out
@@ -90,9 +90,7 @@ def default_branch_tests(model: pin.Model, chain: Chain | None = None) -> tuple[
         BranchTest("wrist", "joint_sign", (5,), None, "wp", "wn"),
     )
     chain = Chain(model, model.nframes - 1) if chain is None else chain
-    lo = np.maximum(model.lowerPositionLimit, -np.pi)
-    hi = np.minimum(model.upperPositionLimit, np.pi)
-    U = lo + np.random.default_rng(0).random((DEGENERATE_SAMPLES, model.nv)) * (hi - lo)
+    U = sample_configurations(model.lowerPositionLimit, model.upperPositionLimit, DEGENERATE_SAMPLES, 0)
     f = chain.frames(U)
     scale = max(chain.reach, 1e-300)
     keep = []
