@@ -1,6 +1,6 @@
 """Maps: the task time over a grid of base positions (the paper's Fig. 4-6).
 
-Darker is faster in the plots (:mod:`robot_placement.plots`); points where the
+Darker is faster in the plots (:mod:`robot_placement.views.plots`); points where the
 robot cannot reach every pose within its joint limits are marked unreachable.
 """
 

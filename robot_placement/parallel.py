@@ -7,7 +7,7 @@ client is used.
 A :class:`~robot_placement.task.Task` pickles (Pinocchio models pickle exactly), but a robot from
 example-robot-data carries its visual meshes (176 MB for the UR5); :func:`portable_task` drops
 them, which leaves about 200 kB. The task is scattered once to every worker and the bases are
-sent in pieces of whole ``objective.CHUNK`` batches. The evaluation's numbers do not depend on how
+sent in pieces of whole ``evaluation.evaluator.CHUNK`` batches. The evaluation's numbers do not depend on how
 the bases are batched (``tests/test_fast_core.py::test_batching_does_not_change_the_numbers``), so
 the times are bit for bit those of one process.
 """

@@ -169,8 +169,8 @@ def test_every_public_name_is_in_the_api_reference(site):
     def anchor(name):
         obj = getattr(robot_placement, name)
         module = getattr(obj, "__module__", "") or ""
-        if module.rsplit(".", 1)[-1] == name:  # `optimize`: griffe documents the submodule under that name
-            return f"{module}.{obj.__qualname__}"
+        if name in module.split(".")[1:]:  # `optimize`: the function of the package of that name
+            return f"robot_placement.{name}.{obj.__qualname__}"
         return f"robot_placement.{name}"
 
     missing = [name for name in robot_placement.__all__ if f'id="{anchor(name)}"' not in html]
@@ -179,9 +179,10 @@ def test_every_public_name_is_in_the_api_reference(site):
 
 def test_every_api_module_has_a_page(site):
     modules = _config()["extra"]["api_modules"]
-    assert {"ik", "maps", "optimize", "plots", "viz", "report"} <= set(modules)
+    assert {"ik", "maps", "optimize", "views.plots", "views.viz", "views.report", "evaluation", "robot"} <= set(modules)
     for mod in modules:
-        exists = (ROOT / "robot_placement" / f"{mod}.py").is_file() or (ROOT / "robot_placement" / mod).is_dir()
+        path = ROOT / "robot_placement" / mod.replace(".", "/")
+        exists = path.with_suffix(".py").is_file() or path.is_dir()
         if not exists:
             continue
         html = _page(site, f"api/{mod}")

@@ -114,7 +114,11 @@ class MissingDocstrings(griffe.Extension):
                 member = member.members[name]
             self._check(member, f"{pkg.path}.{name}", seen)
         for mod in self.modules:
-            if mod in pkg.members and pkg.members[mod].is_module:
-                self._check_module(pkg.members[mod], seen)
+            module = pkg
+            for part in mod.split("."):  # a dotted name: a submodule of a subpackage (views.plots)
+                member = module.members.get(part) if module is not None else None
+                module = member if member is not None and not member.is_alias and member.is_module else None
+            if module is not None:
+                self._check_module(module, seen)
         for item in self.missing:
             logger.warning(f"no docstring: {item}; the API reference would leave it out")

@@ -74,7 +74,7 @@ def plot_convergence(*results, ax=None):
 def limiting_joint_grid(task, tmap: TimeMap) -> np.ndarray:
     """The joint (1-based) limiting the longest move at each point of a map, shape (nv, nu); 0 where unreachable.
 
-    Evaluates the map's grid again (:func:`robot_placement.objective.evaluate_many` on the map's branch).
+    Evaluates the map's grid again (:func:`robot_placement.evaluation.evaluate_many` on the map's branch).
     """
     from ..evaluation import evaluate_many
     from ..poses import vector_from_pose
