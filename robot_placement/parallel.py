@@ -8,7 +8,7 @@ A :class:`~robot_placement.task.Task` pickles (Pinocchio models pickle exactly),
 example-robot-data carries its visual meshes (176 MB for the UR5); :func:`portable_task` drops
 them, which leaves about 200 kB. The task is scattered once to every worker and the bases are
 sent in pieces of whole ``evaluation.evaluator.CHUNK`` batches. The evaluation's numbers do not depend on how
-the bases are batched (``tests/test_fast_core.py::test_batching_does_not_change_the_numbers``), so
+the bases are batched (``tests/evaluation/test_fast_core.py::test_batching_does_not_change_the_numbers``), so
 the times are bit for bit those of one process.
 """
 
@@ -109,7 +109,7 @@ def single_blas_thread():
     round differently with 1 and 2 BLAS threads, its iterates then differ in their last bits, and
     where the optimum is degenerate (a free yaw that changes no joint time, the S-800's flat valley)
     that ends at another point. On one thread a serial run, a run with ``OPENBLAS_NUM_THREADS=1``
-    and a Dask worker give the same bits (``tests/test_optimize_reproducible.py``). The evaluation
+    and a Dask worker give the same bits (``tests/optimize/test_optimize_reproducible.py``). The evaluation
     itself (:meth:`~robot_placement.objective.Evaluator.evaluate_many`) does not depend on the
     thread count. Machines whose OpenBLAS picks another kernel (another CPU family) may still
     round differently.

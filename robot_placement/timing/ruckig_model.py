@@ -5,7 +5,7 @@ trajectory from rest to rest under per-joint velocity, acceleration and jerk lim
 synchronizes the joints to the slowest one. Per-joint times are single-DOF ruckig runs;
 for rest-to-rest moves every duration above a joint's least one is feasible, so the
 synchronized duration (``Trajectory.duration`` of the multi-DOF run) is their maximum
-(checked in tests/test_time_models.py).
+(checked in tests/timing/test_time_models.py).
 """
 
 from __future__ import annotations

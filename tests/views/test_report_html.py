@@ -10,7 +10,7 @@ from robot_placement.cli import main
 from robot_placement.optimize import optimize
 from robot_placement.paper import task_path
 
-from . import browser
+from .. import browser
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ import robot_placement as rp
 from robot_placement.optimize import optimize
 from robot_placement.paper import task_path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RUNS = [("ur5_cycle", "minimax"), ("ur5_cycle", "global"), ("s800_paper", "paper"), ("s800_paper", "minimax")]
 ELSEWHERE = [("s800_paper", "minimax"), ("s800_paper", "global")]  # in another process (the S-800 loads fast)
 TASKS: dict[str, rp.Task] = {}

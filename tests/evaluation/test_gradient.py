@@ -6,7 +6,7 @@ import pytest
 import robot_placement as rp
 from robot_placement.objective import Evaluator
 
-from .conftest import ur5_task
+from ..conftest import ur5_task
 
 
 def fd_gradient(ev: Evaluator, x, branch, h=1e-6):

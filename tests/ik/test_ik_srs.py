@@ -16,7 +16,7 @@ import robot_placement as rp
 from robot_placement.poses import pose_to_mm_deg
 from robot_placement.task import task_from_dict
 
-VENDOR = Path(__file__).parent / "data" / "vendor"
+VENDOR = Path(__file__).resolve().parents[1] / "data" / "vendor"
 ROBOTS = ("motoman_sia20d", "kuka_lbr_iiwa_14_r820")
 
 

@@ -10,7 +10,7 @@ import pytest
 import robot_placement as rp
 from robot_placement.robots import data_dir
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 
 def dh(theta, d, a, alpha):

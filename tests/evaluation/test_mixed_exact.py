@@ -22,7 +22,7 @@ import pytest
 from robot_placement.objective import Evaluator, targets_in_base
 from robot_placement.task import task_from_dict
 
-VENDOR = Path(__file__).resolve().parent / "data" / "vendor"
+VENDOR = Path(__file__).resolve().parents[1] / "data" / "vendor"
 ARMS = {
     "ur5": ("ur5", [120, 120, 150, 200, 200, 200], None),
     "kuka_kr6r900sixx": (str(VENDOR / "kuka_kr6r900sixx.urdf"), [300, 300, 300, 400, 400, 500], None),

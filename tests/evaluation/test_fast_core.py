@@ -34,7 +34,7 @@ from robot_placement.ik import residual, solve_branches
 from robot_placement.objective import Evaluator
 from robot_placement.paper import task_path
 
-from .chain_urdf import IRB2400_JOINTS, IRB2400_TOOL, chain_urdf
+from ..chain_urdf import IRB2400_JOINTS, IRB2400_TOOL, chain_urdf
 
 IRB2400 = IRB2400_JOINTS
 # the same arm with axis 6 moved 1 mm off the wrist centre (along y, perpendicular to the axis): not OPW

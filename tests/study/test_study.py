@@ -27,7 +27,7 @@ from robot_placement.poses import pose_from_vector, pose_to_mm_deg, vector_from_
 
 distributed = pytest.importorskip("distributed")
 
-DATA = Path(__file__).resolve().parent / "data" / "study"
+DATA = Path(__file__).resolve().parents[1] / "data" / "study"
 TASKS = DATA / "tasks"
 
 

@@ -15,7 +15,7 @@ import robot_placement as rp
 from robot_placement.poses import pose_from_vector, pose_to_mm_deg
 from robot_placement.task import task_from_dict
 
-VENDOR = Path(__file__).parent / "data" / "vendor"
+VENDOR = Path(__file__).resolve().parents[1] / "data" / "vendor"
 QS = [[0, 40, 0, -70, 0, 50, 0], [50, 30, 10, -90, 20, 40, 30], [-40, 50, -10, -60, -20, 60, -30]]
 
 

@@ -23,7 +23,7 @@ from robot_placement.optimize.problem import Problem
 from robot_placement.paper import task_path
 from robot_placement.poses import vector_from_pose
 
-from .conftest import assert_jacobian
+from ..conftest import assert_jacobian
 
 # tasks with every group present: the S-800's controller map couples J2/J3 (URDF limits bind),
 # the UR5's joints are +-360 deg (the controller limits are the URDF's)

@@ -29,7 +29,7 @@ from robot_placement.robot import MeshNotFoundWarning, RobotDataMissingError, de
 from robot_placement.robot.branches import branch_value
 from robot_placement.task import task_from_dict
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TASKS = ROOT / "robot_placement" / "tasks"
 
 # -- a ROS-Industrial-style URDF: base_link, link_1..6, tool0, axes z y y x y x, meshes as package:// ----

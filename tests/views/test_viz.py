@@ -13,7 +13,7 @@ from robot_placement.optimize import optimize
 from robot_placement.paper import task_path
 from robot_placement.trajectory import bang_bang, joint_trajectory, task_trajectory
 
-from . import browser
+from .. import browser
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,7 @@ from robot_placement.ik import ClosedFormSolver, IKSolutions, same_configuration
 from robot_placement.ik.ur import detect_ur, solve_ur
 from robot_placement.kinematics import joint_axis
 
-VENDOR = Path(__file__).resolve().parent / "data" / "vendor"
+VENDOR = Path(__file__).resolve().parents[1] / "data" / "vendor"
 
 # file stem -> (IK family the toolkit must choose, number of joints, source package)
 ARMS = {
@@ -165,7 +165,7 @@ def test_round_trip_through_the_closed_form(name):
 @pytest.mark.parametrize("name", ["kuka_lbr_iiwa_14_r820", "motoman_sia20d"])
 def test_seven_axis_arms_load_and_solve_with_the_srs_closed_form(name):
     """The 7-axis arms get the SRS closed form (arm angle as parameter); it reaches FK targets of random
-    configurations (tests/test_ik_srs.py: each configuration found again at its own arm angle)."""
+    configurations (tests/ik/test_ik_srs.py: each configuration found again at its own arm angle)."""
     robot = load(name)
     assert robot.ik_name == "srs" and "Shimizu" in robot.ik_note
     ref = Reference(robot)

@@ -21,7 +21,7 @@ from robot_placement.paper import task_path
 from robot_placement.poses import BASE_DOFS, vector_from_pose
 from robot_placement.sensitivity import manipulability_index
 
-URDF = Path(__file__).resolve().parent / "data" / "vendor" / "fanuc_m10ia.urdf"
+URDF = Path(__file__).resolve().parents[1] / "data" / "vendor" / "fanuc_m10ia.urdf"
 # joint configurations [deg] whose tool0 poses make the cycles; on the first, an IK branch that reaches
 # every pose only in a 40 mm corner of the box holds the optimum (no Sobol seed falls there)
 CYCLES = {

@@ -13,7 +13,7 @@ import pytest
 import robot_placement as rp
 from robot_placement.ik.opw import OPWParameters, detect_opw, solve_opw
 
-from .chain_urdf import IRB2400_JOINTS, IRB2400_TOOL, chain_urdf
+from ..chain_urdf import IRB2400_JOINTS, IRB2400_TOOL, chain_urdf
 
 PI = np.pi
 HALF = PI / 2
