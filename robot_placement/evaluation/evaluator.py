@@ -6,8 +6,6 @@ option, the fastest option per base, and for one base the gradient (eq. 9, 12).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pinocchio as pin
 
@@ -18,7 +16,8 @@ from ..sensitivity import SINGULAR_RATIO, joint_sensitivity, move_time_gradient
 from ..task import Task, check_planar_base
 from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
 from .dp import select_wraps
-from .results import Evaluation, Evaluations, Move
+from .redundancy import select_redundant
+from .results import OPTION_FIELDS, Evaluation, Evaluations, Move, Option
 from .selection import best_slots, bound_costs, exact_mixed
 from .wraps import Candidates, along_path, candidates, lanes_of, to_controller
 
@@ -29,20 +28,6 @@ CHUNK = 2048  # bases per batch, at least (bounds the memory of the mixed-branch
 # per pose and branch searched: numpy's cost per call is spread over more bases while the arrays
 # stay cache-sized (a batch of 6-joint arms gets slower beyond CHUNK bases)
 BATCH_VALUES = 16384
-
-
-@dataclass(frozen=True, eq=False)
-class _Option:
-    """One way of choosing the poses' solutions (a branch, or mixed), for M bases."""
-
-    time: np.ndarray  # (M,) [s]
-    q: np.ndarray  # (M, N, nv) URDF [rad]
-    labels: np.ndarray  # (M, N) branch index per pose
-    singular: np.ndarray  # (M, N) bool
-    suspect: np.ndarray  # (M,) bool: unchecked solutions that need the checked path
-
-
-_OPTION_FIELDS = ("time", "q", "labels", "singular", "suspect")
 
 
 def targets_in_base(task: Task, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -81,18 +66,18 @@ def _choose(arrays: list[np.ndarray], first: np.ndarray) -> np.ndarray:
     return out
 
 
-def _scatter(o: _Option | None, at: np.ndarray, shape: tuple[int, ...]) -> _Option:
+def _scatter(o: Option | None, at: np.ndarray, shape: tuple[int, ...]) -> Option:
     """An option of the bases ``at`` (None: there are none) as one of all, unreachable at the others.
 
     Args:
         shape: (M, N, S, nv) of all the bases' IK solutions.
     """
     M, N, _, nv = shape
-    out = _Option(
+    out = Option(
         np.full(M, np.inf), np.zeros((M, N, nv)), np.full((M, N), -1), np.zeros((M, N), bool), np.zeros(M, bool)
     )
     if o is not None:
-        for name in _OPTION_FIELDS:
+        for name in OPTION_FIELDS:
             getattr(out, name)[at] = getattr(o, name)
     return out
 
@@ -227,7 +212,7 @@ class Evaluator:
         # and the gradient there is not meaningful either
         return total, q, self._singular(q[None])[0] | flagged
 
-    def _option(self, c: Candidates, sols: IKSolutions, label: int | None, R, p) -> _Option:
+    def _option(self, c: Candidates, sols: IKSolutions, label: int | None, R, p) -> Option:
         """Stage 4 for one option: ``label`` a branch index, or None for mixed."""
         task = self.task
         M, N, S = c.ok.shape
@@ -274,7 +259,7 @@ class Evaluator:
             again = redo | settled
             if again.any():
                 pose_labels[again] = self.task.robot.branch_index(q[again])
-        return _Option(time, q, pose_labels, singular, suspect)
+        return Option(time, q, pose_labels, singular, suspect)
 
     def _check(self, q: np.ndarray, label: int | None, R, p) -> tuple[np.ndarray, np.ndarray]:
         """For unchecked (fast-mode) solutions: FK of the configurations used, (M, N, nv).
@@ -340,21 +325,19 @@ class Evaluator:
             finally:
                 self._fast_off = False
             for b, o in options.items():
-                for name in _OPTION_FIELDS:
+                for name in OPTION_FIELDS:
                     getattr(o, name)[idx] = getattr(again[b], name)
         return options, sols
 
-    def _select(self, sols: IKSolutions, labels: list[int | None], R, p) -> list[_Option]:
+    def _select(self, sols: IKSolutions, labels: list[int | None], R, p) -> list[Option]:
         """Stages 3-4: wrap candidates, then each option (a branch index, or None for mixed)."""
         if getattr(self.solver, "redundant", False):  # the arm angle of each pose is optimized too
-            from ..redundancy import select_redundant
-
             return select_redundant(self, sols, labels, R, p)
         c = candidates(self.task.robot, self.lanes, sols.u, sols.valid)
         return [self._option(c, sols, label, R, p) for label in labels]
 
     @staticmethod
-    def _pick(options: dict[str, _Option], branch: str) -> tuple[np.ndarray, list[str]]:
+    def _pick(options: dict[str, Option], branch: str) -> tuple[np.ndarray, list[str]]:
         """Stage 5: per base, the option used; the first branch (in branch order) within 1e-9 of the fastest.
 
         Exact ties (the two wrist branches of a spherical wrist) must not be decided by rounding.
@@ -411,7 +394,7 @@ class Evaluator:
             else:
                 first, singles = self._pick(options, branch)
                 stack = [options[b] for b in singles]
-                t, q, lab, sing = (_choose([getattr(o, f) for o in stack], first) for f in _OPTION_FIELDS[:4])
+                t, q, lab, sing = (_choose([getattr(o, f) for o in stack], first) for f in OPTION_FIELDS[:4])
                 br = np.array([names.index(b) for b in singles])[first]
             ok = np.isfinite(t)
             sl = slice(a, a + len(Xc))

@@ -53,7 +53,7 @@ class Evaluation:
         ik: the IK solver used (``planar2r``, ``opw``, ``ur``, ``srs`` or ``damped``).
         time_model: the task's time model (:mod:`robot_placement.timing`), or None.
         arm_angles: the arm angle of each pose [rad], shape (N,), for a redundant arm solved with its
-            arm angle as parameter (``srs``; optimized with the base, :mod:`robot_placement.redundancy`), else None.
+            arm angle as parameter (``srs``; optimized with the base, :mod:`.redundancy`), else None.
     """
 
     time: float
@@ -125,3 +125,17 @@ class Evaluations:
     branch_names: tuple[str, ...] = ()
     branch_times: np.ndarray | None = None
     arm_angles: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Option:
+    """One way of choosing the poses' solutions (a branch, or mixed) for M bases: the selection stage's result."""
+
+    time: np.ndarray  # (M,) [s]
+    q: np.ndarray  # (M, N, nv) URDF [rad]
+    labels: np.ndarray  # (M, N) branch index per pose
+    singular: np.ndarray  # (M, N) bool
+    suspect: np.ndarray  # (M,) bool: unchecked solutions that need the checked path
+
+
+OPTION_FIELDS = ("time", "q", "labels", "singular", "suspect")

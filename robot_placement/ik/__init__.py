@@ -10,7 +10,8 @@ module each:
   wrist (Brandstötter, Angerer, Hofbaur 2014): FANUC, KUKA, ABB, Staubli, ...;
 * :mod:`.ur`: closed form of the Universal Robots family (Hawkins 2013);
 * :mod:`.srs`: closed form of 7R SRS arms with the arm angle as parameter (Shimizu et al. 2008): KUKA LBR
-  iiwa, Motoman SIA, ...; the evaluation optimizes the arm angle per pose (:mod:`robot_placement.redundancy`);
+  iiwa, Motoman SIA, ...; the evaluation optimizes the arm angle per pose
+  (:mod:`robot_placement.evaluation.redundancy`);
 * :mod:`.damped`: damped least squares with a branch search, for every other arm.
 
 :func:`select_solver` detects a family from the Pinocchio model and accepts it

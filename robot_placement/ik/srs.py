@@ -433,7 +433,7 @@ class SRSSolver:
     ``solve_many`` returns ``S = 8 n_psi`` slots per target (slot ``8 i + k``: solution k at
     ``arm_angle_grid(n_psi)[i]``), each checked by FK (1e-9 m / 1e-9 rad) and labelled by the robot's branch
     tests; :meth:`solve_at` gives the 8 solutions at any arm angles (the continuous polish of the redundancy,
-    :mod:`robot_placement.redundancy`).
+    :mod:`robot_placement.evaluation.redundancy`).
     """
 
     name = "srs"
@@ -468,7 +468,7 @@ class SRSSolver:
     def solve_many(self, R, p, warm=None, wanted=None, checked: bool = True):
         """See :meth:`robot_placement.ik.IKSolver.solve_many`.
 
-        With ``checked`` False (the redundancy's grid, :mod:`robot_placement.redundancy`): no FK check, no
+        With ``checked`` False (the redundancy's grid, :mod:`robot_placement.evaluation.redundancy`): no FK check, no
         manipulability, branches from the joint signs, and on a near-SRS arm the solutions of its nearest SRS
         geometry (no Newton steps; off their targets by about the offsets); the caller solves and checks the
         configurations it uses.
@@ -481,8 +481,7 @@ class SRSSolver:
         branch, w = np.full((n, S), -1), np.zeros((n, S))
         step = max(1, SOLVE_BATCH // S)  # FK of large stacks is slower per configuration (cache)
         if not checked:  # compiled (redundancy_kernel.grid_solutions), the arithmetic of solve_srs
-            from .. import redundancy_kernel
-            from ..redundancy import geometry_arrays
+            from . import srs_kernel as redundancy_kernel  # numba: compiled on first use
 
             geo = geometry_arrays(self.params)
             redundancy_kernel.grid_solutions(geo, np.ascontiguousarray(R), np.ascontiguousarray(p), self.n_psi, u, ok)
@@ -540,3 +539,10 @@ def make_srs_solver(robot) -> tuple[SRSSolver | None, str]:
     if problem:
         return None, f"srs: detected but FK verification failed: {problem}"
     return solver, ""
+
+
+def geometry_arrays(params) -> tuple:
+    """An SRS arm's geometry as the kernels' arguments: (Z, P, R0, sc) (:mod:`robot_placement.ik.srs_kernel`)."""
+    P = np.ascontiguousarray([params.S, params.E0, params.W0, params.w_tip, params.e_local], dtype=float)
+    sc = np.array([params.a, params.b, params.phi0, params.offset, 1.0 if params.polish else 0.0])
+    return (np.ascontiguousarray(params.z, dtype=float), P, np.ascontiguousarray(params.R0, dtype=float), sc)

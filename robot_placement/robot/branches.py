@@ -57,10 +57,6 @@ def default_branch_tests(model: pin.Model, chain: Chain | None = None) -> tuple[
     Args:
         chain: the model's chain (built here when None).
     """
-    if model.nv == 7:  # an SRS arm (iiwa, SIA): the signs of sin(u2), sin(u4), sin(u6); else none
-        from ..ik.srs import srs_branch_tests
-
-        return srs_branch_tests(model)
     if model.nv != 6:
         return ()
     # The elbow's far end is the wrist centre (joint 5) for a spherical wrist,

@@ -6,6 +6,7 @@ import numpy as np
 
 from ..ik import select_solver
 from ..ik.damped import make_seeds
+from ..ik.srs import srs_branch_tests
 from ..sensitivity import manipulability_index
 from .model import RobotModel
 
@@ -18,8 +19,10 @@ class Robot(RobotModel):
     See :class:`~robot_placement.robot.model.RobotModel` for the attributes.
     """
 
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
+    def __init__(self, name, model, tip, *, branch_tests=None, **kwargs):
+        if branch_tests is None and model.nv == 7:  # an SRS arm (iiwa, SIA): sin(u2), sin(u4), sin(u6); else none
+            branch_tests = srs_branch_tests(model)
+        super().__init__(name, model, tip, branch_tests=branch_tests, **kwargs)
         self._ik = None
         self._seeds: dict[str, np.ndarray] | None = None
         self._w_ref: float | None = None

@@ -1,4 +1,4 @@
-"""The optimized redundancy of SRS arms (robot_placement.redundancy): continuity in the base, and brute force.
+"""The optimized redundancy of SRS arms (evaluation.redundancy): continuity in the base, and brute force.
 
 References: a 2 deg grid over every pose's arm angle (each branch, an exact min-plus search written here), and the
 time's own steps along a 0.5 mm line of bases.

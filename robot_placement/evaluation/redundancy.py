@@ -44,8 +44,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .evaluation.wraps import along_path, candidates
-from .ik.srs import arm_angle_grid, solve_srs_at
+from ..ik import POSITION_TOL, ROTATION_TOL
+from ..ik.srs import arm_angle_grid, geometry_arrays, solve_srs_at
+from .results import Option
+from .wraps import along_path, candidates
 
 GRID_MARGIN = 0.05  # [-] starts and candidates within this of the grid's best cycle are solved / polished
 CANDIDATES = 5  # polished sequences per option and base, at most
@@ -376,16 +378,9 @@ def polish(task, solve: _Solve, R, p, psi, fam, label: np.ndarray, h0: float):
 
 def _kernel():
     """The compiled kernels (numba, a dependency; imported on first use, not with the package)."""
-    from . import redundancy_kernel
+    from ..ik import srs_kernel as redundancy_kernel  # numba: compiled on first use
 
     return redundancy_kernel
-
-
-def geometry_arrays(params) -> tuple:
-    """An SRS arm's geometry as the kernels' arguments: (Z, P, R0, sc) (:mod:`robot_placement.redundancy_kernel`)."""
-    P = np.ascontiguousarray([params.S, params.E0, params.W0, params.w_tip, params.e_local], dtype=float)
-    sc = np.array([params.a, params.b, params.phi0, params.offset, 1.0 if params.polish else 0.0])
-    return (np.ascontiguousarray(params.z, dtype=float), P, np.ascontiguousarray(params.R0, dtype=float), sc)
 
 
 def _compiled_arrays(task, solver):
@@ -412,8 +407,6 @@ def _compiled_arrays(task, solver):
 
 def _select_compiled(evaluator, sols, labels, R, p, arrays):
     """:func:`select_redundant` with stages 1-2 compiled (one kernel call for every base, option and candidate)."""
-    from .evaluation.evaluator import _Option
-    from .ik import POSITION_TOL, ROTATION_TOL
 
     ev, task = evaluator, evaluator.task
     robot, solver = task.robot, evaluator.solver
@@ -501,7 +494,7 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
         if reach.any():
             singular[reach] = ev._singular(q[reach])
         pose_labels = np.where(reach[:, None], robot.branch_index(q), -1)
-        out.append(_Option(time, q, pose_labels, singular, np.zeros(M, dtype=bool)))
+        out.append(Option(time, q, pose_labels, singular, np.zeros(M, dtype=bool)))
     return out
 
 
@@ -519,8 +512,6 @@ def select_redundant(evaluator, sols, labels, R, p):
     arrays = _compiled_arrays(evaluator.task, evaluator.solver)
     if arrays is not None:
         return _select_compiled(evaluator, sols, labels, R, p, arrays)
-    from .evaluation.evaluator import _Option
-    from .ik import POSITION_TOL, ROTATION_TOL
 
     ev, task = evaluator, evaluator.task
     robot, solver = task.robot, evaluator.solver
@@ -577,5 +568,5 @@ def select_redundant(evaluator, sols, labels, R, p):
         if reach.any():
             singular[reach] = ev._singular(q[reach])
         pose_labels = np.where(reach[:, None], robot.branch_index(q), -1)
-        out.append(_Option(time, q, pose_labels, singular, np.zeros(M, dtype=bool)))
+        out.append(Option(time, q, pose_labels, singular, np.zeros(M, dtype=bool)))
     return out

@@ -1,7 +1,7 @@
 """Compiled kernels of the redundancy optimization (numba): SRS solutions, grid DP, polish, per base.
 
 The arithmetic is that of :func:`robot_placement.ik.srs.solve_srs_at` (Shimizu's closed form, Paden-Kahan
-subproblems) and of the stages described in :mod:`robot_placement.redundancy`, written per scalar with
+subproblems) and of the stages described in :mod:`robot_placement.evaluation.redundancy`, written per scalar with
 3-vectors and 3x3 matrices as tuples (no allocation per solution): one call handles every base, pose,
 option and candidate. Time models of the trapezoid family (``paper``, ``trapezoid``, ``fanuc``: per joint
 ``t = 2 sqrt(d / a)`` for ``d <= d_v`` else ``d / v + v / a``, ``v = inf`` for ``paper``) are evaluated here;
@@ -586,7 +586,7 @@ def _all_at(geo, chain, lim, tim, TR, Tp, PRE, psi, fam, label, exact, cycle, U,
 
 @njit(cache=True)
 def _valley(geo, chain, lim, tim, TR, Tp, PRE, psi, fam, label, exact, cycle, h, F0, gain, fw_steps, U, Qs, work):
-    """A step along the valley of F's kinks (:func:`robot_placement.redundancy._valley_step`); psi updated in place.
+    """A step along the valley of F's kinks (``evaluation.redundancy._valley_step``); psi updated in place.
 
     The joints within a step h of their move's slowest give F's h-subdifferential ``sum_m conv{grad t_i,m}``
     (``dt_i/dpsi_k = t_i'(dq_i) dq_i/dpsi_k``, ``dq/dpsi`` by a forward difference); its least-norm element
@@ -694,7 +694,7 @@ def polish(
     geo, chain, lim, tim, TR, Tp, PRE, psi, fam, label, cycle, h0, h_stop, gain, exact_span, max_levels, fw_steps
 ):
     """The arm angles psi (N,) of one candidate refined in place on its families (module
-    :mod:`robot_placement.redundancy`, stage 2): the product lattice ``psi_k + h OFFSETS`` (its best point by a
+    ``evaluation.redundancy``, stage 2): the product lattice ``psi_k + h OFFSETS`` (its best point by a
     dynamic programme), else a valley step, else the span h shrinks 4x, from h0 until it is below ``h_stop``;
     a level counts as a descent only where it lowers F by more than the fraction ``gain``.
     Near-SRS arms: the real chain below a span of ``exact_span``.
@@ -903,7 +903,7 @@ def optimize_bases(
     out_psi, out_fam, out_u, out_F, out_grid, out_level,
 ):  # fmt: skip
     """Every base's options: each option's grid candidates (stage 1), their polish (stage 2, in two rounds),
-    then the exact solutions at the polished arm angles (:mod:`robot_placement.redundancy`).
+    then the exact solutions at the polished arm angles (:mod:`robot_placement.evaluation.redundancy`).
 
     Rounds: options whose grid time is within ``option_margin`` of the best option's get every candidate
     polished down to a span of ``h_coarse`` (level 1); of those, options within ``cross_margin`` of the best
@@ -970,7 +970,7 @@ def optimize_bases(
                 for k in range(N):
                     slots[o, j, k] = cand[j, k]
             out_grid[mb, o] = c[0] if n else np.inf
-        # which options and candidates are refined how far (module docstring of robot_placement.redundancy)
+        # which options and candidates are refined how far (module docstring of robot_placement.evaluation.redundancy)
         best_grid = np.inf
         for o in range(n_opt):
             best_grid = min(best_grid, out_grid[mb, o])
