@@ -703,8 +703,8 @@ def test_solver_choice(name, expected):
     robot = rp.load_robot(name)
     assert robot.ik_name == expected
     assert robot.ik_note
-    if name == "panda":
-        assert "7" in robot.ik_note  # a 7-joint arm: no closed form family
+    if name == "panda":  # a 7-joint arm that is not SRS: the note says why the SRS closed form does not fit
+        assert "srs" in robot.ik_note and "do not meet" in robot.ik_note
 
 
 def test_near_opw_urdf_falls_back_to_damped(urdf_dir, robots):

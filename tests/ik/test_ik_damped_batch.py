@@ -16,7 +16,7 @@ import pinocchio as pin
 import pytest
 
 import robot_placement as rp
-from robot_placement.ik import damped, lm_kernel
+from robot_placement.ik import damped, lm_kernel, same_configuration
 from robot_placement.poses import pose_from_vector
 
 
@@ -183,7 +183,18 @@ def assert_searches_agree(robot, R, p, warm=None, wanted=None, allowed_misses=0)
         d = [many[i][b] - u for b, u in ref.items() if b in many[i]]
         d = [np.where(robot.revolute, np.angle(np.exp(1j * x)), x) for x in d]
         e = max((float(np.abs(x).max()) for x in d), default=0.0)
-        if set(ref) != set(many[i]) or e > 1e-9:
+        if set(ref) != set(many[i]):
+            differ += 1
+            continue
+        if e > 1e-9 and robot.nv <= robot.task_dim:
+            # a non-redundant arm near a singularity: two runs that differ in rounding end on two points
+            # of the IK's tolerance (1e-9 m / 1e-9 rad) apart along the singular direction; the same
+            # solution when the difference is what that tolerance allows there (ik.same_configuration)
+            u_ref = np.array([ref[b] for b in ref])  # (B, nv): each branch's solution, and the other search's
+            u_many = np.array([many[i][b] for b in ref])[:, None, :]
+            if same_configuration(robot, robot.chain.frames(u_ref), u_ref, u_many).all():
+                e = 0.0
+        if e > 1e-9:
             differ += 1
             continue
         du = max(du, e)
