@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from .evaluation import Evaluator
 from .exceptions import TaskError, UnreachableError
+from .parallel import evaluate_times
 from .poses import BASE_DOFS, vector_from_pose
 from .task import Task
 
@@ -102,8 +103,6 @@ def time_map(
     X[:, iu] = np.tile(u, n)
     X[:, iv] = np.repeat(v, n)
     if client is not None:
-        from .parallel import evaluate_times
-
         [flat] = evaluate_times(client, task, [X], branch=branch, ik=ik, progress=progress)
         times = flat.reshape(n, n)
     else:

@@ -22,7 +22,8 @@ from .evaluation import Evaluator
 from .exceptions import TaskError
 from .files import write_durable
 from .maps import TimeMap, map_branch
-from .poses import BASE_DOFS, dof_unit, dof_unit_name, vector_from_pose
+from .parallel import evaluate_times, local_client
+from .poses import BASE_DOFS, dof_unit, dof_unit_name, pose_from_vector, vector_from_pose, vector_to_mm_deg
 from .task import Task
 
 MAX_N_3D = 201  # grid points per axis of a 3-D map: 201^3 = 8.1e6 cells (65 MB of times)
@@ -67,8 +68,6 @@ class TimeMap3D:
         """The 2-D map over the first two DOFs at the third DOF's ``k``-th value."""
         x0 = vector_from_pose(self.base)
         x0[BASE_DOFS.index(self.axes[2])] = self.values[2][k]
-        from .poses import pose_from_vector
-
         return TimeMap(
             (self.axes[0], self.axes[1]),
             self.values[0],
@@ -153,8 +152,6 @@ def time_map_3d(
     values = tuple(np.linspace(*limits[a], n) for a in axes)
     blocks = grid_3d(x0, tuple(axes), values)
     if client is not None:
-        from .parallel import evaluate_times
-
         flat = evaluate_times(client, task, blocks, branch=branch, ik=ik, progress=progress, what="3-D map")
     else:
         show = progress if progress is not None else False
@@ -177,8 +174,6 @@ def time_map_3d(
 def save_npz(tmap: TimeMap3D, path: str | Path) -> Path:
     """Write a 3-D map as ``.npz``: ``times`` [s], ``reachable``, ``axes``, one array per axis [mm or deg],
     ``branch``, ``base`` (x, y, z [mm], w, p, r [deg]). Returns the path written."""
-    from .poses import vector_to_mm_deg
-
     path = Path(path)
     arrays = {a: v / dof_unit(a) for a, v in zip(tmap.axes, tmap.values, strict=True)}
     with open(path, "wb") as f:
@@ -242,8 +237,6 @@ def cli_map_3d(task: Task, axes, n: int, base, ik, workers: int | None, out: str
     """
     import io
     import os
-
-    from .parallel import local_client
 
     check_map_3d(task, axes, n)  # before a cluster starts
     with local_client(workers) as client:

@@ -27,7 +27,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
+from ..exceptions import TaskError
 from ..kinematics import sample_configurations
 from .damped import (
     POSITION_TOL,
@@ -41,6 +43,10 @@ from .damped import (
     solve_branches_many,
     solve_ik,
 )
+from .opw import detect_opw, solve_opw
+from .planar2r import detect_planar2r, solve_planar2r
+from .srs import make_srs_solver
+from .ur import detect_ur, solve_ur
 
 IK_NAMES = ("planar2r", "opw", "ur", "srs", "damped")
 VERIFY_SAMPLES = 200
@@ -128,8 +134,6 @@ class DampedSolver(IKSolver):
 
     def solve_many(self, R, p, warm=None, wanted=None, checked: bool = True) -> IKSolutions:
         """See :meth:`IKSolver.solve_many`; ``checked`` is accepted for the batched call (always checked)."""
-        import pinocchio as pin
-
         robot = self.robot
         names = robot.branch_names
         R, p = np.asarray(R, dtype=float), np.asarray(p, dtype=float)
@@ -184,8 +188,6 @@ class ClosedFormSolver(IKSolver):
         ok = valid & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
         near = valid & ~ok & (dp <= 1e-6 * robot.chain.reach) & (dR <= 1e-6)
         if near.any():
-            import pinocchio as pin
-
             u = u.copy()
             for i, s in zip(*np.nonzero(near), strict=True):
                 res = solve_ik(robot, pin.SE3(R[i], p[i]), u[i, s], max_iterations=5)
@@ -226,14 +228,9 @@ def _beyond_reach(robot, p: np.ndarray) -> np.ndarray:
 def _families(robot):
     """(name, detect, solve) of the closed forms that could fit this robot's shape."""
     if robot.task_space == "planar":
-        from .planar2r import detect_planar2r, solve_planar2r
-
         return [("planar2r", detect_planar2r, solve_planar2r)]
     if robot.nv != 6:
         return []
-    from .opw import detect_opw, solve_opw
-    from .ur import detect_ur, solve_ur
-
     return [("opw", detect_opw, solve_opw), ("ur", detect_ur, solve_ur)]
 
 
@@ -317,8 +314,6 @@ def select_solver(robot) -> IKSolver:
     """The fastest solver that fits the robot: a verified closed form, else the damped IK."""
     reasons = []
     if robot.nv == 7 and robot.task_space == "pose":
-        from .srs import make_srs_solver
-
         srs, why = make_srs_solver(robot)
         if srs is not None:
             return srs
@@ -341,8 +336,6 @@ def select_solver(robot) -> IKSolver:
 
 def solver_named(robot, name: str | None) -> IKSolver:
     """The robot's own solver for None, or a damped one for ``"damped"`` (to compare the paths)."""
-    from ..exceptions import TaskError
-
     if name is None or name == robot.ik.name:
         return robot.ik
     if name == "damped":

@@ -13,6 +13,7 @@ import os
 import sys
 import tempfile
 import warnings
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -82,8 +83,6 @@ def captured_stderr():
 def check_urdf_xml(urdf: Path) -> dict[str, str]:
     """What Pinocchio's URDF parser accepts silently: a link with two parents, a zero or
     non-numeric joint axis, a joint name used twice. Returns {joint: the joint it mimics}."""
-    import xml.etree.ElementTree as ET
-
     try:
         root = ET.parse(urdf).getroot()
     except (ET.ParseError, OSError, ValueError):
@@ -167,8 +166,6 @@ def visual_model(model: pin.Model, urdf: Path, dirs: tuple[str, ...], name: str)
     A URDF whose meshes are not all found is still a valid robot for kinematics and timing, so this warns
     once (:class:`MeshNotFoundWarning`, naming the first missing mesh and how to point at it) instead of failing.
     """
-    import xml.etree.ElementTree as ET
-
     try:
         root = ET.parse(urdf).getroot()
     except (ET.ParseError, OSError, ValueError):

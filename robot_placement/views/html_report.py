@@ -20,9 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..maps import time_map
 from ..poses import BASE_DOFS, DEG, dof_unit, dof_unit_name, pose_to_mm_deg
 from ..task import Task
+from .plots import plot_convergence, plot_joint_times, plot_limiting_joint_map, plot_time_map
 from .report import faster
+from .viz import iframe_srcdoc, scene_html
 
 MAP_N = 61  # grid points per axis of the report's maps
 STYLE = """
@@ -143,9 +146,6 @@ def _figures(task: Task, result, n: int) -> str:
 
     if "matplotlib.pyplot" not in sys.modules:
         matplotlib.use("Agg")  # files only: no display is needed
-    from ..maps import time_map
-    from .plots import plot_convergence, plot_joint_times, plot_limiting_joint_map, plot_time_map
-
     parts = []
     axes = _map_axes(task)
     if axes is None:
@@ -192,8 +192,6 @@ def report_html(task: Task, result, command: str | None = None, n: int = MAP_N, 
     out.append(_moves_table(opt, "optimal base: joint motion and per-joint times (limiting joint marked)"))
     out.append(_figures(task, result, n))
     if view:
-        from .viz import iframe_srcdoc, scene_html
-
         out.append(
             "<h2>3D view</h2><p class='muted'>The base glides along the optimizer's iterates, then the task plays "
             "in real time at the optimal base (colour) and the initial base (ghost). Drag to orbit; "

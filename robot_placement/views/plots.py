@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..evaluation import evaluate_many
 from ..maps import TimeMap
-from ..poses import BASE_DOFS, dof_unit, dof_unit_name
+from ..poses import BASE_DOFS, dof_unit, dof_unit_name, vector_from_pose
 
 UNREACHABLE_COLOR = "#5a0000"
 
@@ -76,9 +77,6 @@ def limiting_joint_grid(task, tmap: TimeMap) -> np.ndarray:
 
     Evaluates the map's grid again (:func:`robot_placement.evaluation.evaluate_many` on the map's branch).
     """
-    from ..evaluation import evaluate_many
-    from ..poses import vector_from_pose
-
     a, b = tmap.axes
     ia, ib = BASE_DOFS.index(a), BASE_DOFS.index(b)
     nu, nv = len(tmap.u), len(tmap.v)

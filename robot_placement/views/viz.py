@@ -35,6 +35,7 @@ import pinocchio as pin
 
 from ..evaluation import Evaluation, Evaluator
 from ..exceptions import RobotPlacementError, UnreachableError
+from ..poses import vector_from_pose
 from ..task import Task
 from ..trajectory import task_duration, task_trajectory
 from .report import faster
@@ -276,8 +277,6 @@ class PlacementViewer:
 
     def _first_q(self, base: pin.SE3) -> np.ndarray:
         """The joints at the first tip pose with the base at ``base`` (the neutral pose if unreachable)."""
-        from ..poses import vector_from_pose
-
         try:
             return self._evaluator.evaluate(vector_from_pose(base)).q[0]
         except UnreachableError:
