@@ -49,8 +49,31 @@ def ur5_task(robot, cycle=False):
     )
 
 
+def central_differences(f, x, h: float = 1e-6, relative: bool = False) -> np.ndarray:
+    """The one finite-difference harness of the tests: ``(f(x + h e_k) - f(x - h e_k)) / 2h`` for every k.
+
+    Args:
+        f: x -> values (any shape, flattened); it may raise where a step is unusable (a kink, an
+            unreachable pose): the caller decides what that means.
+        x: the point, any shape.
+        h: the step; with ``relative`` it is ``h * max(1, |x_k|)`` for each coordinate.
+
+    Returns:
+        the Jacobian, shape (f(x).size, x.size).
+    """
+    x = np.asarray(x, dtype=float)
+    cols = []
+    for k in range(x.size):
+        step = h * max(1.0, abs(float(x.flat[k]))) if relative else h
+        d = np.zeros(x.size)
+        d[k] = step
+        d = d.reshape(x.shape)
+        cols.append((np.ravel(f(x + d)) - np.ravel(f(x - d))) / (2 * step))
+    return np.array(cols).T
+
+
 def assert_jacobian(f, J: np.ndarray, x: np.ndarray, step: float = 1e-6, rel: float = 1e-6) -> None:
-    """Check an analytic Jacobian against central finite differences (one harness for every derivative).
+    """Check an analytic Jacobian against :func:`central_differences` (steps relative to x).
 
     Args:
         f: x -> values, shape (n,) -> (m,).
@@ -59,14 +82,8 @@ def assert_jacobian(f, J: np.ndarray, x: np.ndarray, step: float = 1e-6, rel: fl
         step: the difference step, relative to max(1, |x_i|) for each coordinate.
         rel: tolerance relative to the Jacobian's own scale (its largest entry, row by row at least).
     """
-    x = np.asarray(x, dtype=float)
     J = np.asarray(J, dtype=float)
-    fd = np.empty_like(J)
-    for i in range(x.size):
-        h = step * max(1.0, abs(x[i]))
-        e = np.zeros_like(x)
-        e[i] = h
-        fd[:, i] = (np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * h)
+    fd = central_differences(f, x, step, relative=True)
     scale = np.maximum(np.abs(J).max(axis=1, keepdims=True), np.abs(J).max() * 1e-3) + 1e-300
     err = np.abs(fd - J) / scale
     worst = np.unravel_index(int(np.argmax(err)), err.shape)

@@ -21,6 +21,8 @@ from hypothesis import strategies as st
 import robot_placement as rp
 from robot_placement.objective import Evaluator
 
+from .conftest import central_differences
+
 ROBOTS = ("planar2", "s800", "ur5", "panda")
 SETTINGS = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 
@@ -101,23 +103,25 @@ def test_gradient_matches_central_differences(robots, args):
     except rp.UnreachableError:
         assume(False)
     assume(not e.singular_poses)
-    h = 1e-6
     lim = [m.limiting_joint for m in e.moves]
-    fd = np.zeros(6)
-    dofs = (0, 1, 5) if task.planar else range(6)
-    for d in dofs:
-        dx = np.zeros(6)
-        dx[d] = h
-        try:
-            ep, em = ev.evaluate(x + dx, branch=e.branch), ev.evaluate(x - dx, branch=e.branch)
-        except rp.UnreachableError:
-            assume(False)
+    dofs = [0, 1, 5] if task.planar else list(range(6))
+
+    def time(y):
+        z = x.copy()
+        z[dofs] = y
+        out = ev.evaluate(z, branch=e.branch)
         # a kink (another limiting joint) or a jump of branch or wrap inside the step: not differentiable
-        assume([m.limiting_joint for m in ep.moves] == lim and [m.limiting_joint for m in em.moves] == lim)
-        assume(abs(ep.time - em.time) < 1e-3 * max(e.time, 1e-9))
-        fd[d] = (ep.time - em.time) / (2 * h)
+        if [m.limiting_joint for m in out.moves] != lim or abs(out.time - e.time) >= 1e-3 * max(e.time, 1e-9):
+            raise ArithmeticError
+        return out.time
+
+    try:
+        fd = np.zeros(6)
+        fd[dofs] = central_differences(time, x[dofs], 1e-6)[0]
+    except (ArithmeticError, rp.UnreachableError):
+        assume(False)
     scale = max(np.max(np.abs(fd)), 1e-9)
-    np.testing.assert_allclose(e.gradient[list(dofs)], fd[list(dofs)], rtol=0, atol=1e-4 * scale)
+    np.testing.assert_allclose(e.gradient[dofs], fd[dofs], rtol=0, atol=1e-4 * scale)
 
 
 method_args = st.tuples(st.sampled_from(("planar2", "s800", "ur5")), st.integers(0, 10_000), st.integers(2, 4))

@@ -6,25 +6,27 @@ import pytest
 import robot_placement as rp
 from robot_placement.objective import Evaluator
 
-from ..conftest import ur5_task
+from ..conftest import central_differences, ur5_task
+
+
+class _Kink(ArithmeticError):
+    """A step crosses a kink of the max in eq. 2 (the limiting joint changes): no derivative there."""
 
 
 def fd_gradient(ev: Evaluator, x, branch, h=1e-6):
-    """Central differences; None where a step crosses a kink (the limiting joint changes)."""
-    base = ev.evaluate(x, branch=branch)
-    lim = [m.limiting_joint for m in base.moves]
-    g = np.zeros(6)
-    for j in range(6):
-        d = np.zeros(6)
-        d[j] = h
-        try:
-            ep, em = ev.evaluate(x + d, branch=branch), ev.evaluate(x - d, branch=branch)
-        except rp.UnreachableError:
-            return None
-        if [m.limiting_joint for m in ep.moves] != lim or [m.limiting_joint for m in em.moves] != lim:
-            return None
-        g[j] = (ep.time - em.time) / (2 * h)
-    return g
+    """Central differences of the task time (:func:`central_differences`); None across a kink or out of reach."""
+    lim = [m.limiting_joint for m in ev.evaluate(x, branch=branch).moves]
+
+    def time(y):
+        e = ev.evaluate(y, branch=branch)
+        if [m.limiting_joint for m in e.moves] != lim:
+            raise _Kink
+        return e.time
+
+    try:
+        return central_differences(time, x, h)[0]
+    except (_Kink, rp.UnreachableError):
+        return None
 
 
 def check_gradient(task, lo, hi, n=50, seed=0):

@@ -11,6 +11,8 @@ from robot_placement.optimize import optimize
 from robot_placement.paper import task_path
 from robot_placement.sensitivity import manipulability_gradient
 
+from ..conftest import central_differences
+
 
 def planar_task(accel=(100, 100)):
     task = rp.load_task(task_path("planar2_paper"))
@@ -149,14 +151,8 @@ def test_joint_jacobians_against_finite_differences(s800_task):
     ev = Evaluator(s800_task)
     x = np.array([0.1, -0.2, 0.3, 0.05, -0.05, 0.2])
     e = ev.evaluate(x, gradient=True)
-    h = 1e-6
-    for j in range(6):
-        d = np.zeros(6)
-        d[j] = h
-        fd = (ev.evaluate(x + d, branch=e.branch).q_controller - ev.evaluate(x - d, branch=e.branch).q_controller) / (
-            2 * h
-        )
-        np.testing.assert_allclose(e.joint_jacobians[:, :, j], fd, atol=1e-6)
+    fd = central_differences(lambda y: ev.evaluate(y, branch=e.branch).q_controller, x, 1e-6)  # (n * nv, 6)
+    np.testing.assert_allclose(e.joint_jacobians.reshape(-1, 6), fd, atol=1e-6)
 
 
 @pytest.mark.parametrize("name", ["s800", "planar2"])
@@ -166,12 +162,7 @@ def test_manipulability_gradient_against_finite_differences(name):
     for _ in range(10):
         u = rng.uniform(-2, 2, robot.nv)
         w, g = manipulability_gradient(robot, u)
-        fd = np.array(
-            [
-                (manipulability_gradient(robot, u + h)[0] - manipulability_gradient(robot, u - h)[0]) / 2e-6
-                for h in np.eye(robot.nv) * 1e-6
-            ]
-        )
+        fd = central_differences(lambda v: manipulability_gradient(robot, v)[0], u, 1e-6)[0]
         np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-7)
         if name == "planar2":
             assert w == pytest.approx(0.01 * abs(np.sin(u[1])), rel=1e-12)

@@ -21,6 +21,8 @@ from robot_placement.paper import task_path
 from robot_placement.poses import BASE_DOFS, vector_from_pose
 from robot_placement.sensitivity import manipulability_index
 
+from ..conftest import central_differences
+
 URDF = Path(__file__).resolve().parents[1] / "data" / "vendor" / "fanuc_m10ia.urdf"
 # joint configurations [deg] whose tool0 poses make the cycles; on the first, an IK branch that reaches
 # every pose only in a 40 mm corner of the box holds the optimum (no Sobol seed falls there)
@@ -128,9 +130,6 @@ def test_a_piece_is_the_exact_time_and_gradient_of_its_selection(m10ia):
     at = piece.evaluate(z)
     assert at.time == pytest.approx(ev.time, rel=1e-12)  # the evaluator's own selection, continued
     np.testing.assert_allclose(at.joint_jacobians, ev.joint_jacobians, rtol=1e-9, atol=1e-12)
-    h = 1e-6
+    fd = central_differences(lambda zz: piece.evaluate(zz).q_controller, z, 1e-6)  # (n * nv, k)
     for i, dof in enumerate(prob.free):
-        dz = np.zeros(3)
-        dz[i] = h
-        fd = (piece.evaluate(z + dz).q_controller - piece.evaluate(z - dz).q_controller) / (2 * h)
-        np.testing.assert_allclose(at.joint_jacobians[:, :, dof], fd, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(at.joint_jacobians[:, :, dof].ravel(), fd[:, i], rtol=1e-6, atol=1e-6)

@@ -22,6 +22,8 @@ from robot_placement.timing import (
 )
 from robot_placement.timing.ruckig_model import jerk_motion, jerk_time
 
+from ..conftest import central_differences as central_fd
+
 A = np.deg2rad([80.0, 70.0, 90.0, 150.0, 160.0, 200.0])  # rad/s^2
 V = np.deg2rad([40.0, 30.0, 35.0, 120.0, 100.0, 150.0])  # rad/s: reached by moves above ~20 deg
 J = np.deg2rad([400.0, 300.0, 500.0, 1500.0, 1200.0, 2000.0])  # rad/s^3
@@ -42,17 +44,6 @@ def models():
 def load(name):
     """A shipped task, loaded once (tasks are frozen; tests replace their time model)."""
     return rp.load_task(task_path(name))
-
-
-def central_fd(f, x, h):
-    """Central differences of f at x, step h per coordinate: the Jacobian, shape (f(x).size, x.size)."""
-    x = np.asarray(x, dtype=float)
-    cols = []
-    for k in range(x.size):
-        d = np.zeros(x.size)
-        d[k] = h
-        cols.append((np.ravel(f(x + d.reshape(x.shape))) - np.ravel(f(x - d.reshape(x.shape)))) / (2 * h))
-    return np.array(cols).T
 
 
 def sample_dq(n=40, seed=0):
