@@ -119,7 +119,6 @@ class Evaluator:
         self._use_warm = robot.nv <= robot.task_dim and not self.solver.batched
         self._warm: list[dict[str, np.ndarray]] = [{} for _ in task.poses]
         self._w_singular = SINGULAR_RATIO * robot.reference_manipulability
-        self._fast_off = False
         self.evaluations = 0
         self.gradient_evaluations = 0
 
@@ -278,7 +277,7 @@ class Evaluator:
             suspect |= any_short(robot.branch_index(q, f) != label, 1)
         return singular, suspect
 
-    def _options(self, X: np.ndarray, branch: str, compare_mixed: bool):
+    def _options(self, X: np.ndarray, branch: str, compare_mixed: bool, allow_fast: bool = True):
         """Stages 1-4 for bases X (M, 6): the options by name, and the branches searched."""
         robot = self.task.robot
         names = robot.branch_names
@@ -289,10 +288,7 @@ class Evaluator:
         R, p = targets_in_base(self.task, X)
         # one branch: the closed form's fast mode (no FK of the slots not used), checked afterwards
         fast = (
-            len(wanted) == 1
-            and branch != MIXED
-            and getattr(self.solver, "label_map", None) is not None
-            and not self._fast_off
+            len(wanted) == 1 and branch != MIXED and getattr(self.solver, "label_map", None) is not None and allow_fast
         )
         redundant = getattr(self.solver, "redundant", False)  # its grid: checked where used (redundancy.py)
         sols = self._solve(R, p, None if branch in ("auto", MIXED) else wanted, checked=not (fast or redundant))
@@ -319,11 +315,7 @@ class Evaluator:
             redo |= o.suspect
         if redo.any():
             idx = np.nonzero(redo)[0]
-            self._fast_off = True
-            try:
-                again, _ = self._options(X[idx], branch, compare_mixed)
-            finally:
-                self._fast_off = False
+            again, _ = self._options(X[idx], branch, compare_mixed, allow_fast=False)  # every solution checked
             for b, o in options.items():
                 for name in OPTION_FIELDS:
                     getattr(o, name)[idx] = getattr(again[b], name)
