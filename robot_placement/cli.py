@@ -180,6 +180,7 @@ def _cmd_map(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
+    # Long on purpose: the reproduction table, one block per figure of the paper beside the paper's numbers.
     from .optimize import optimize
     from .paper import CASES, OPTIMIZATIONS, evaluate_case, measured_predictions, optimization_task
     from .poses import pose_to_mm_deg
@@ -349,6 +350,7 @@ def _optimizing(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    # Long on purpose: the command line's whole grammar in one place (it is the documented contract).
     parser = _Parser(
         prog="robot-placement", description="Where to mount a robot so that its moves take the least time."
     )

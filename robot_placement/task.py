@@ -247,6 +247,8 @@ def _parse_time_model(tm: Mapping, robot: Robot) -> TimeModel:
 def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") -> Task:
     """Build a :class:`Task` from the parsed task file (mm, deg).
 
+    Long on purpose: one check per task-file key, in the file's order, each with its own fix-it message.
+
     Args:
         spec: the YAML mapping.
         base_dir: folder that relative URDF paths are resolved against.

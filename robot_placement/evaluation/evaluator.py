@@ -2,6 +2,10 @@
 
 Targets in the base frame (eq. 4-5), every IK solution (eq. 3), their wraps, the selection per
 option, the fastest option per base, and for one base the gradient (eq. 9, 12).
+
+Above 500 lines on purpose: the stages are methods of one :class:`Evaluator` because they share its
+cached state (the solver, the lanes, the damped IK's warm starts); the stages' pure parts live in
+the sibling modules.
 """
 
 from __future__ import annotations
@@ -519,6 +523,8 @@ class Evaluator:
 def evaluate(task: Task, base: pin.SE3 | None = None, gradient: bool = False, ik: str | None = None) -> Evaluation:
     """Move time of a task with the robot's base at ``base``.
 
+    Long on purpose: one base through the same stages as :meth:`evaluate_many`, then its moves and gradient.
+
     Args:
         task: the task (see :func:`robot_placement.load_task`).
         base: base pose in the world frame; None for the task's initial base.
@@ -542,6 +548,8 @@ def evaluate(task: Task, base: pin.SE3 | None = None, gradient: bool = False, ik
 
 def evaluate_many(task: Task, bases, *, branch: str | None = None, ik: str | None = None, progress=None) -> Evaluations:
     """The task at many base poses at once (the batched form of :func:`evaluate`, same rules and numbers).
+
+    Long on purpose: the batches' results are written into the preallocated output arrays in one loop.
 
     Args:
         task: the task.

@@ -38,6 +38,9 @@ optimal arm angles are interior and F is smooth in them, dt/dx_b is the partial 
 any other completion of the base motion (the pseudo-inverse sensitivity) differs from it by
 ``dF/dpsi = 0``; at a kink of F (two joints' times equal in a move, the usual optimum) the gradient is one
 of the one-sided ones.
+
+Above 500 lines on purpose: the redundancy stage (grid, candidates, polish, the compiled and the
+numpy paths) is one stage of the evaluation.
 """
 
 from __future__ import annotations

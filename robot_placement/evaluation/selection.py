@@ -145,6 +145,8 @@ def _slot_lane_dp(c: Candidates, time_model, moves, mask, labels, group: tuple[i
 def exact_mixed(c: Candidates, time_model, moves, mask, labels, costs: list[np.ndarray], sel: Selection) -> Selection:
     """Make a ``mixed`` selection least over every slot sequence and every wrap (in place).
 
+    Long on purpose: the pruning and the growing lane set are one fixed-point loop over the same rows.
+
     The Viterbi of :func:`best_slots` minimizes the lane bound, a lower bound of the task
     time of every slot sequence; where its slots reach the bound (no lane failed) their
     time is the least of all. Elsewhere, with T the time of those slots:

@@ -140,7 +140,11 @@ def to_controller(u: np.ndarray, C: np.ndarray) -> np.ndarray:
 
 
 def candidates(robot, lanes: Lanes, u: np.ndarray, valid: np.ndarray) -> Candidates:
-    """Wrap options of IK solutions u [rad], shape (M, N, S, nv), valid shape (M, N, S)."""
+    """Wrap options of IK solutions u [rad], shape (M, N, S, nv), valid shape (M, N, S).
+
+    Long on purpose: one pass over the batch that builds only the arrays a lane needs (see docs/evaluation.md,
+    Speed).
+    """
     u = np.asarray(u, dtype=float)
     # the shifts are counted from (-pi, pi]; solvers may return any 2-pi representation
     u = wrap_angles(u) if robot.revolute.all() else np.where(robot.revolute, wrap_angles(u), u)
@@ -276,6 +280,8 @@ class Selection:
 
 def along_path(c: Candidates, time_model, moves, slots: np.ndarray) -> Selection:
     """Bound, exactness and wraps of the task for given slots, shape (M, N) (moves: the task's chain).
+
+    Long on purpose: the per-lane programme and the product programme of failing lanes share the slots' views.
 
     Each lane first looks for shifts reaching its least motion in every move (the
     natural choice, and exact when every lane finds one). Where one lane cannot (a

@@ -23,6 +23,9 @@ Two drivers run the same search (:func:`_search`) and the same iteration:
   with the reference's to rounding, not bit for bit: one robot always takes one of the two
   (:class:`robot_placement.ik.DampedSolver`), so that an evaluation never depends on how many bases it
   was called with.
+
+Above 500 lines on purpose: the damped search (seeds, the LM loop, branches, flips) is one solver;
+its compiled loop is :mod:`.lm_kernel`.
 """
 
 from __future__ import annotations

@@ -102,6 +102,8 @@ def _log3_near_pi(a0, a1, a2, b0, b1, b2, c0, c1, c2, tr, w):
 def _frames(PR, Pp, axes, aligned, revolute, ntip, FR, Fp, u, Og, Z, Rt, pt):
     """Joint origins Og, axes Z (ntip, 3) and the tip pose Rt (3, 3), pt (3,) of configuration u.
 
+    Long on purpose: compiled, written out joint by joint in Pinocchio's and Eigen's order (the same bits).
+
     The running rotation and origin are kept in scalars (registers), not arrays.
 
     Args:
@@ -210,7 +212,10 @@ def _residual(planar, Rt, pt, TR, Tp, r, Re, pe, w):
 
 @njit(cache=True, error_model="numpy")
 def _jacobian(planar, revolute, ntip, Og, Z, Rt, pt, Re, pe, w, theta, J):
-    """dr/du of :func:`_residual` into J (m, nv): ``-J_xy`` (planar) or ``-Jlog6(err^-1) J_local``."""
+    """dr/du of :func:`_residual` into J (m, nv): ``-J_xy`` (planar) or ``-Jlog6(err^-1) J_local``.
+
+    Long on purpose: compiled, written out joint by joint in Pinocchio's and Eigen's order (the same bits).
+    """
     J[:, :] = 0.0
     if planar:  # -J_xy of the base-aligned Jacobian: z x (p_tip - o_j), or z
         for j in range(ntip):
@@ -356,6 +361,8 @@ def lm_runs(
     PR, Pp, axes, aligned, revolute, ntip, FR, Fp, lo, hi, bounded, planar, TR, Tp, U0, max_iterations, damping
 ):
     """LM runs from seeds U0 (n, nv) [rad] to targets (TR (n, 3, 3), Tp (n, 3) [m]) in the base frame.
+
+    Long on purpose: a compiled (numba) loop; its stages are fused so that no array is allocated per iteration.
 
     Args:
         PR, Pp: joint placements (rotations (nv, 3, 3), translations (nv, 3) [m]); axes (nv, 3); aligned

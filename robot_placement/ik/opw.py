@@ -141,6 +141,9 @@ def _check_model(model: pin.Model, tip_id: int) -> None:
 def detect_opw(model: pin.Model, tip_id: int) -> OPWParameters:
     """OPW parameters of a 6R arm, from its geometry at u = 0.
 
+    Long on purpose: one test per geometric condition of the OPW family, in the paper's order, each with its own
+    reason for the note.
+
     Structural conditions (each checked with ANGLE_TOL [rad] for angles and LENGTH_TOL times the arm's size
     for distances; the size is the length of the polyline through the joint origins and the tip):
     axis 1 perpendicular to axis 2, axes 2 and 3 parallel and distinct, axis 4 perpendicular to axis 3,
@@ -287,6 +290,9 @@ def detect_opw(model: pin.Model, tip_id: int) -> OPWParameters:
 
 def solve_opw(params: OPWParameters, R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The 8 OPW inverse kinematics solutions of a batch of tip poses (no loop over the poses).
+
+    Long on purpose: the closed form step for step as Brandstötter et al. write it; split, its equations would be
+    scattered.
 
     Steps (the paper's inverse kinematics, in equivalent forms that stay accurate near singularities):
 

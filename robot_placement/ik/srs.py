@@ -37,6 +37,9 @@ Arms whose axes miss these points by a little (the kuka_experimental iiwa's URDF
 offsets at joints 2 and 4) are solved on the nearest SRS geometry, then a few Newton steps on the
 real chain solve ``pose(u) = target`` together with ``psi(u) = psi`` (7 equations, 7 unknowns), so
 that every returned solution reaches its target to 1e-9 of the reach at the requested arm angle.
+
+Above 500 lines on purpose: the SRS family's detection, closed form and solver belong together (one
+family, one module, like :mod:`.opw` and :mod:`.ur`).
 """
 
 from __future__ import annotations
@@ -110,6 +113,8 @@ def _angle_between(u: np.ndarray, v: np.ndarray) -> float:
 
 def detect_srs(model: pin.Model, tip_id: int) -> SRSParameters:
     """SRS parameters of a 7R arm, from its geometry at u = 0.
+
+    Long on purpose: one test per geometric condition of an SRS arm, each with its own reason for the note.
 
     Conditions (lengths relative to the arm's size, the polyline through the joint origins and the tip):
     seven revolute joints in one chain with the tip after joint 7; axes 1, 2, 3 meet in one point S,
@@ -280,6 +285,8 @@ def solve_srs_at(
     params: SRSParameters, R: np.ndarray, p: np.ndarray, psi: np.ndarray, chain=None, family=None, newton: bool = True
 ):
     """Solutions of tip poses at given arm angles (Shimizu's closed form; no loop over the poses).
+
+    Long on purpose: Shimizu et al.'s closed form step for step (shoulder, elbow, wrist subproblems).
 
     Args:
         params: from :func:`detect_srs`.

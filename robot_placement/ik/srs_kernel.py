@@ -9,6 +9,9 @@ a move's constant overhead does not change the optimal arm angles and is left ou
 
 Compiled on first use and cached on disk (numba's ``cache=True``); ``import robot_placement`` does not
 import numba.
+
+Above 500 lines on purpose: numba caches a module's kernels together, and these call each other (one
+compiled unit).
 """
 
 from __future__ import annotations

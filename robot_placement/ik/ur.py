@@ -136,6 +136,9 @@ def _sign_toward(d: float, tie: float, tol: float) -> float:
 def detect_ur(model: pin.Model, tip_id: int) -> URParameters:
     """Recognize a UR-family arm and recover its DH parameters, eq. (1)-(2).
 
+    Long on purpose: one test per geometric condition of the UR family (Hawkins 2013), each with its own reason for
+    the note.
+
     From the joint axes ``w_i`` (unit, base frame) and points ``o_i`` on them at u = 0:
 
     * DH frame 0 has ``z0 = +-w1`` (sign such that d1 >= 0) and its origin at the foot
@@ -279,6 +282,9 @@ def _free_theta6(p5, R06, c1, s1, d1: float, d5: float, mid: float) -> np.ndarra
 
 def solve_ur(params: URParameters, R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """All closed-form IK solutions of a UR-family arm for a batch of tip poses (Hawkins 2013).
+
+    Long on purpose: the closed form step for step as Hawkins (2013) writes it; split, its equations would be
+    scattered.
 
     With the flange pose ``T06 = T_base_ur^-1 T_tip T_flange_tip^-1`` in DH frame 0 (axes
     x6, y6, z6, origin p6) and ``z1 = (s1, -c1, 0)`` the direction of axis 2:

@@ -144,6 +144,10 @@ class _Continuation:
 def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, stall: int = STALL_ITERATIONS):
     """SLSQP on the epigraph form (see the module docstring), piece by piece; ``stall``: the stall stop.
 
+    Long on purpose: the rounds, SLSQP's closures and the stationarity check share one state (the piece, the
+    history, the iteration budget); the constraint rows are :mod:`.constraints`' objects and the end is
+    :func:`_best_visited`.
+
     Times are normalized by the initial task time t0: the variables are
     ``s_j = tau_j / u`` with ``u = TIME_UNIT t0``, the objective ``sum_j s_j``
     and the time constraints ``d_i(u s_j) -+ dq_ij >= 0`` (rad), with ``d_i``
@@ -303,10 +307,24 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
             break
     bar.close()
     ev = prob.evaluate(z, branch, gradient=True)
-    # SLSQP's iterates are not monotone in the task time (its merit function also weighs the
-    # constraints), and it may end on an infeasible point: keep the best feasible point it visited.
-    # Feasible is the problem solved here (the guard, which includes the margin); only when no
-    # point keeps the guard (a start next to a singularity) the margin alone, if one is set
+    best = _best_visited(prob, z, ev, history, times, on)
+    if best is None:
+        return None
+    z, ev = best
+    return z, ev, used, history, times, message
+
+
+def _best_visited(prob: Problem, z: np.ndarray, ev, history: list, times: list, on: list):
+    """The end point, or the best feasible point visited when it is faster or the end is infeasible.
+
+    SLSQP's iterates are not monotone in the task time (its merit function also weighs the
+    constraints), and it may end on an infeasible point. Feasible is the problem solved here (the
+    guard, which includes the margin); only when no point keeps the guard (a start next to a
+    singularity) the margin alone, if one is set.
+
+    Returns:
+        (z, evaluation with its gradient), or None when no visited point is feasible.
+    """
     level = prob.guard
     feasible = [(t, i) for i, t in enumerate(times) if respects_margin(prob, prob.evaluate(history[i], on[i]), level)]
     if not feasible:
@@ -316,9 +334,8 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
         if not feasible:
             return None
         i = min(feasible)[1]
-        z = history[i]
-        ev = prob.evaluate(z, on[i], gradient=True)
-    return z, ev, used, history, times, message
+        return history[i], prob.evaluate(history[i], on[i], gradient=True)
+    return z, ev
 
 
 def _feasible(constraints, z: np.ndarray, s: np.ndarray, n_time: int, tol: float = 1e-9) -> bool:

@@ -23,6 +23,7 @@ def _robot_from_urdf(
     controller: Mapping | None = None,
     data_file: Path | None = None,
 ) -> Robot:
+    # Long on purpose: one check per URDF property the toolkit relies on, each with its own fix-it message.
     mimics = check_urdf_xml(urdf)
     with captured_stderr() as native:
         try:

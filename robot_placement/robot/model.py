@@ -78,6 +78,7 @@ class RobotModel:
         velocity_limit: np.ndarray | None = None,
         data_file: Path | None = None,
     ):
+        # Long on purpose: one validation per attribute, each with its own fix-it message.
         if model.nq != model.nv:
             raise RobotNotFoundError(
                 f"robot {name!r} has joints with nq != nv (continuous or free-flyer joints); "

@@ -70,6 +70,8 @@ def run(
 ) -> StudyResult:
     """Run a study: every item on Dask, results in ``out``.
 
+    Long on purpose: the cluster, the resume from item files and the final files are one transaction.
+
     Args:
         study_or_path: a :class:`Study` or the path of a study file.
         client: a ``distributed.Client``; None starts a ``LocalCluster`` of ``workers`` processes

@@ -20,6 +20,9 @@ Example::
     export_html(rp.optimize(task), "view.html")      # a file to send
     with PlacementViewer(task, open=True) as viewer:  # live; prints nothing, see viewer.url
         viewer.animate(result)
+
+Above 500 lines on purpose: one scene (robot, ghost, poses, path, labels, animation) drawn by one
+viewer class; the pieces share its meshcat handle.
 """
 
 from __future__ import annotations
