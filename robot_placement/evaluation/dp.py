@@ -12,6 +12,11 @@ import numpy as np
 MAX_DP_CELLS = 2_000_000
 
 
+def is_cycle(moves, n_poses: int) -> bool:
+    """True when the task's moves close a cycle: ``(0, 1), ..., (N - 2, N - 1), (N - 1, 0)``."""
+    return len(moves) == n_poses and n_poses > 1 and moves[-1] == (n_poses - 1, 0)
+
+
 def backtrack(back: list[np.ndarray], start: np.ndarray, last: np.ndarray) -> np.ndarray:
     """The states of every pose from a programme's back-pointers, shape (M, N).
 
@@ -122,7 +127,7 @@ def viterbi(cost, mask: np.ndarray, labels: np.ndarray, moves, starts: np.ndarra
         the state of each pose, shape (M, N).
     """
     M, N, P = mask.shape
-    cycle = len(moves) == N and N > 1 and moves[-1] == (N - 1, 0)
+    cycle = is_cycle(moves, N)
     big = int(labels.max(initial=0)) + 1
     key = np.where(mask, labels, big)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .dp import viterbi
+from .dp import is_cycle, viterbi
 from .wraps import MAX_JOINT_LANES, Candidates, Selection, along_path, joint_time, move_bound
 
 PRODUCT_DP_VALUES = 1 << 22  # bases x states^3 of one batch of the slot-and-lane programme (32 MB a float array)
@@ -69,7 +69,7 @@ def _through(costs: list[np.ndarray], mask: np.ndarray, moves) -> np.ndarray:
     the move overhead is not included.
     """
     M, N, S = mask.shape
-    cycle = len(moves) == N and N > 1 and moves[-1] == (N - 1, 0)
+    cycle = is_cycle(moves, N)
     close = costs[-1] if cycle else None
     costs = costs[:-1] if cycle else costs
     fwd = [np.where(np.eye(S, dtype=bool)[None] & mask[:, 0, None, :], 0.0, np.inf)]  # (M, s0, s)

@@ -35,7 +35,7 @@ import numpy as np
 
 from ..kinematics import wrap_angles
 from .arrays import all_short, any_short, at_slots, reduce_short
-from .dp import lane_dp, lanes_min_dp
+from .dp import is_cycle, lane_dp, lanes_min_dp
 
 TOL = 1e-9  # [rad] limit tolerance, as the IK's
 MAX_TURNS = 3  # shifts of at most 3 turns each way are considered for one joint
@@ -295,7 +295,7 @@ def along_path(c: Candidates, time_model, moves, slots: np.ndarray) -> Selection
     """
     lanes = c.lanes
     M, N = slots.shape
-    cycle = len(moves) == N and N > 1 and moves[-1] == (N - 1, 0)
+    cycle = is_cycle(moves, N)
     ds = [move_bound(c, pa, pb, slots[:, pa], slots[:, pb]) for pa, pb in moves]  # (M, nv) each
     usable = all_short(at_slots(c.ok, slots), 1)
     q = at_slots(c.u, slots)

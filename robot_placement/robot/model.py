@@ -20,6 +20,7 @@ It holds no IK solver: the solvers (:mod:`robot_placement.ik`) read it, and
 from __future__ import annotations
 
 import itertools
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +45,7 @@ class RobotModel:
     Attributes:
         name: short name (``"s800"``, ``"ur5"``, a URDF stem).
         model: Pinocchio model of the arm chain, nq = nv revolute/prismatic joints.
-        data: Pinocchio data, scratch space for this robot (not thread safe).
+        data: Pinocchio data, scratch space for this robot, one per thread.
         tip: name of the tip frame.
         tip_id: Pinocchio frame id of the tip.
         task_space: ``"pose"`` or ``"planar"``.
@@ -92,7 +93,7 @@ class RobotModel:
             )
         self.name = name
         self.model = model
-        self.data = model.createData()
+        self._local = threading.local()  # Pinocchio data per thread (see data)
         self.tip = tip
         self.tip_id = model.getFrameId(tip)
         self.task_space = task_space
@@ -126,6 +127,27 @@ class RobotModel:
         self.data_file = data_file
         self.space = SPACES[task_space]
         self.task_dim = self.space.dim
+
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio data, scratch space of this robot for the calling thread (each thread has its own).
+
+        FK and Jacobians write into it; one per thread, so that threads sharing a robot (a threaded
+        Dask worker, a notebook's background view) do not overwrite each other's kinematics.
+        """
+        data = getattr(self._local, "data", None)
+        if data is None:
+            data = self._local.data = self.model.createData()
+        return data
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        del state["_local"]  # thread-local scratch: made anew where the robot is unpickled
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._local = threading.local()
 
     def __repr__(self) -> str:
         return (

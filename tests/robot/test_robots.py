@@ -71,3 +71,35 @@ def test_missing_urdf_path():
 def test_import_does_not_start_meshcat():
     code = "import sys, robot_placement; assert 'meshcat' not in sys.modules; assert 'matplotlib' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_each_thread_has_its_own_pinocchio_data():
+    """FK in one thread does not overwrite another's: each thread gets its own scratch data (and a pickle its own)."""
+    import pickle
+    import threading
+
+    robot = rp.load_robot("s800")
+    rng = np.random.default_rng(3)
+    U = rng.uniform(-1.0, 1.0, (200, robot.nv))
+    serial = [robot.tip_pose(u).homogeneous for u in U]
+    results: dict[int, list] = {}
+    barrier = threading.Barrier(2)
+
+    def work(k):
+        barrier.wait()
+        results[k] = [robot.tip_pose(u).homogeneous for u in U[k::2]]
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for k in range(2):
+        np.testing.assert_array_equal(np.array(results[k]), np.array(serial[k::2]))
+    other = []
+    t = threading.Thread(target=lambda: other.append(robot.data))
+    t.start()
+    t.join()
+    assert other[0] is not robot.data
+    copy = pickle.loads(pickle.dumps(robot))
+    np.testing.assert_array_equal(copy.tip_pose(U[0]).homogeneous, serial[0])
