@@ -47,10 +47,24 @@ class TimeMap:
     @property
     def best(self) -> tuple[float, float, float]:
         """(time [s], u, v) of the fastest grid point; raises TaskError if none is reachable."""
-        if not self.reachable.any():
-            raise TaskError("no point of the map reaches every pose; widen the map or move the poses")
-        j, i = np.unravel_index(int(np.argmin(self.times)), self.times.shape)
-        return float(self.times[j, i]), float(self.u[i]), float(self.v[j])
+        return grid_best(self.times, self.reachable, (self.u, self.v))
+
+
+def grid_best(times: np.ndarray, reachable: np.ndarray, grids) -> tuple[float, ...]:
+    """(time [s], the value of each DOF [m or rad]) of the fastest point of a 2-D or 3-D map.
+
+    Args:
+        times: task times [s], indexed with the last DOF first (``[j, i]`` for (u, v), ``[k, j, i]``).
+        reachable: where every pose is reached, the shape of ``times``.
+        grids: the values of each DOF, in the map's axis order.
+
+    Raises:
+        TaskError: no point of the map is reachable.
+    """
+    if not reachable.any():
+        raise TaskError("no point of the map reaches every pose; widen the map or move the poses")
+    idx = np.unravel_index(int(np.argmin(times)), times.shape)
+    return (float(times[idx]), *(float(g[i]) for g, i in zip(grids, reversed(idx), strict=True)))
 
 
 def time_map(

@@ -21,7 +21,7 @@ import pinocchio as pin
 from .evaluation import Evaluator
 from .exceptions import TaskError
 from .files import write_durable
-from .maps import TimeMap, map_branch
+from .maps import TimeMap, grid_best, map_branch
 from .parallel import evaluate_times, local_client
 from .poses import BASE_DOFS, dof_unit, dof_unit_name, pose_from_vector, vector_from_pose, vector_to_mm_deg
 from .task import Task
@@ -58,11 +58,7 @@ class TimeMap3D:
     @property
     def best(self) -> tuple[float, float, float, float]:
         """(time [s], value of each DOF [m or rad]) of the fastest grid point; TaskError if none is reachable."""
-        if not self.reachable.any():
-            raise TaskError("no point of the map reaches every pose; widen the map or move the poses")
-        k, j, i = np.unravel_index(int(np.argmin(self.times)), self.times.shape)
-        u, v, w = self.values
-        return float(self.times[k, j, i]), float(u[i]), float(v[j]), float(w[k])
+        return grid_best(self.times, self.reachable, self.values)
 
     def slice(self, k: int) -> TimeMap:
         """The 2-D map over the first two DOFs at the third DOF's ``k``-th value."""
