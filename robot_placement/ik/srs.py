@@ -50,8 +50,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..kinematics import cross, joint_axis, sample_configurations, wrap_angles
+from .lm_rules import POSITION_TOL, ROTATION_TOL
+from .solutions import IKSolutions, manipulability_of_frames
 
-__all__ = ["SRSParameters", "arm_angles", "detect_srs", "solve_srs", "solve_srs_at", "srs_branch_tests"]
+__all__ = ["SRSParameters", "arm_angles", "detect_srs", "solve_srs", "solve_srs_at"]
 
 ANGLE_TOL = 1e-9  # [rad] exact structural angle conditions
 LENGTH_TOL = 1e-9  # [-] exact structural distances, relative to the arm's size
@@ -180,25 +182,6 @@ def detect_srs(model: pin.Model, tip_id: int) -> SRSParameters:
         e_local=e_local,
         offset=offset,
         polish=offset > LENGTH_TOL * size,
-    )
-
-
-def srs_branch_tests(model: pin.Model, tip_id: int | None = None) -> tuple:
-    """The branch tests of an SRS arm: signs of sin(u_2), sin(u_4), sin(u_6) (Shimizu's GC2, GC4, GC6); () otherwise.
-
-    For one arm angle the 8 solutions differ in these signs (shoulder ``(u1 + pi, -u2, u3 + pi)``, elbow
-    ``(u3 + pi, -u4, u5 + pi)``... as their subproblems' two roots), so a branch is one of them.
-    """
-    from ..robot.branches import BranchTest
-
-    try:
-        detect_srs(model, model.nframes - 1 if tip_id is None else tip_id)
-    except ValueError:
-        return ()
-    return (
-        BranchTest("shoulder", "joint_sign", (2,), None, "sp", "sn"),
-        BranchTest("elbow", "joint_sign", (4,), None, "ep", "en"),
-        BranchTest("wrist", "joint_sign", (6,), None, "wp", "wn"),
     )
 
 
@@ -459,8 +442,6 @@ class SRSSolver:
         u = np.where(valid[..., None], u, 0.0)
         f = robot.chain.frames(u)
         dp, dR = robot.space.errors(f.tip_R, f.tip_p, R, p)
-        from . import POSITION_TOL, ROTATION_TOL
-
         ok = valid & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
         return u, ok, f
 
@@ -480,8 +461,6 @@ class SRSSolver:
         geometry (no Newton steps; off their targets by about the offsets); the caller solves and checks the
         configurations it uses.
         """
-        from . import IKSolutions, manipulability_of_frames
-
         R, p = np.asarray(R, float), np.asarray(p, float)
         n, S = len(p), 8 * self.n_psi
         u, ok = np.zeros((n, S, 7)), np.zeros((n, S), dtype=bool)
@@ -512,8 +491,6 @@ class SRSSolver:
         an arm polished by Newton steps those within ``STRETCHED`` of the stretched elbow too (there the offsets
         move the solution across the elbow sign of the nearest SRS geometry).
         """
-        from . import manipulability_of_frames
-
         robot = self.robot
         U = sample_configurations(robot.urdf_lower, robot.urdf_upper, n, seed)
         f = robot.chain.frames(U)

@@ -6,8 +6,9 @@ import numpy as np
 
 from ..ik import select_solver
 from ..ik.damped import make_seeds
-from ..ik.srs import srs_branch_tests
+from ..ik.srs import detect_srs
 from ..sensitivity import manipulability_index
+from .branches import BranchTest
 from .model import RobotModel
 
 
@@ -21,7 +22,7 @@ class Robot(RobotModel):
 
     def __init__(self, name, model, tip, *, branch_tests=None, **kwargs):
         if branch_tests is None and model.nv == 7:  # an SRS arm (iiwa, SIA): sin(u2), sin(u4), sin(u6); else none
-            branch_tests = srs_branch_tests(model)
+            branch_tests = _srs_branch_tests(model)
         super().__init__(name, model, tip, branch_tests=branch_tests, **kwargs)
         self._ik = None
         self._seeds: dict[str, np.ndarray] | None = None
@@ -57,3 +58,20 @@ class Robot(RobotModel):
         if self._w_ref is None:
             self._w_ref = max(manipulability_index(self, u) for g in self.seeds.values() for u in g)
         return self._w_ref
+
+
+def _srs_branch_tests(model, tip_id: int | None = None) -> tuple:
+    """The branch tests of an SRS arm: signs of sin(u_2), sin(u_4), sin(u_6) (Shimizu's GC2, GC4, GC6); () otherwise.
+
+    For one arm angle the 8 solutions differ in these signs (shoulder ``(u1 + pi, -u2, u3 + pi)``, elbow
+    ``(u3 + pi, -u4, u5 + pi)``... as their subproblems' two roots), so a branch is one of them.
+    """
+    try:
+        detect_srs(model, model.nframes - 1 if tip_id is None else tip_id)
+    except ValueError:
+        return ()
+    return (
+        BranchTest("shoulder", "joint_sign", (2,), None, "sp", "sn"),
+        BranchTest("elbow", "joint_sign", (4,), None, "ep", "en"),
+        BranchTest("wrist", "joint_sign", (6,), None, "wp", "wn"),
+    )
