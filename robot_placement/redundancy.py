@@ -15,19 +15,27 @@ base, so the task time of a base x_b is
    exactly by branch and bound over the start slot of pose 1: a backward pass gives, for every start s,
    a lower bound ``L(s)`` (the cheapest open path from s, closed to any slot of pose 1); the starts are
    solved exactly (a forward pass each) in the order of ``L`` until ``L(s)`` exceeds the best cycle
-   found by ``GRID_MARGIN``. Every start solved gives the best sequence through it.
+   found by :func:`grid_margin`. Every start solved gives the best sequence through it.
 2. **Polish** (local, continuous): from the best sequence and up to ``CANDIDATES - 1`` others within
-   ``GRID_MARGIN`` of it whose arm angles differ by 2 grid steps or more at some pose (other basins), a
+   :func:`grid_margin` of it whose arm angles differ by 2 grid steps or more at some pose (other basins), a
    pattern search on the product lattice ``psi_k + h {0, -1, 1, -1/2, 1/2}`` of all poses at once: the
    same dynamic programme picks the lattice point of least F (so the coupling of neighbouring poses
    through a move's maximum, a kink of F, is followed along any diagonal, where a coordinate descent
    stalls); h stays while F decreases and shrinks 4x when the current point is the lattice's best,
    down to ``PSI_TOL``. The candidates' results are compared exactly.
 
-The time is then the minimum of F to the resolution of the polish (F is Lipschitz in psi and in the base,
-so its minimum over psi is continuous in the base), except where two basins differ in the grid by more
-than ``GRID_MARGIN`` but less after their polish (not seen on the tested cycles), or where the optimum
-moves across a joint limit's boundary between families.
+Rounds (compiled path): the candidates of all options in ascending grid cost c are polished coarsely while
+``c (1 - GRID_GAIN) <= T_a`` (T_a the least coarse time so far, an upper bound of the optimum), then to
+``PSI_TOL`` where their coarse time ``T_c`` has ``T_c (1 - FINE_GAIN) <= T_a``. ``GRID_GAIN`` and
+``FINE_GAIN`` bound the relative drop of a candidate's time from the grid, and from the coarse round, to
+the end; where they hold, a candidate left out cannot end below the best polished one (its time, an upper
+bound, is then above the chosen time). They are measured, not proven (docs/method.md section 3b: drops of
+at most 25.5 % and 8.3 % on random cycles); ``GRID_GAIN = FINE_GAIN = 1`` polishes everything.
+
+The time is then the minimum of F over the candidates to the resolution of the polish (F is Lipschitz in
+psi and in the base, so its minimum over psi is continuous in the base), except where a basin is not
+among an option's ``CANDIDATES`` best on the grid, or where the optimum moves across a joint limit's
+boundary between families.
 
 Near-SRS arms (the iiwa URDF's 0.29 mm offsets): the grid and the polish down to a span of
 ``EXACT_SPAN`` use the nearest SRS geometry (no Newton steps: joint angles off by ~1e-3 rad), the
@@ -47,7 +55,6 @@ import numpy as np
 from .evaluation.wraps import along_path, candidates
 from .ik.srs import arm_angle_grid, solve_srs_at
 
-GRID_MARGIN = 0.05  # [-] starts and candidates within this of the grid's best cycle are solved / polished
 CANDIDATES = 5  # polished sequences per option and base, at most
 ROUND = 8  # starts solved exactly per round of the branch and bound
 OFFSETS = np.array([0.0, -1.0, 1.0, -0.5, 0.5])  # the polish lattice (centre first: ties keep it)
@@ -61,10 +68,15 @@ BATCH_VALUES = 400_000  # joint values per batch of the grid's move costs
 COMPILED_KINDS = ("paper", "trapezoid", "fanuc")  # time models the compiled kernels evaluate
 # compiled path, the rounds of the polish (redundancy_kernel.optimize_bases)
 MIXED_BB_MARGIN = 0.0  # mixed beside single branches: the grid's branch and bound up to the best cycle only
-OPTION_MARGIN = 0.15  # options within this of the best option's grid time are polished
 COARSE_SHRINKS = 2  # the coarse round stops at the initial span / SHRINK**COARSE_SHRINKS
-CROSS_MARGIN = 0.05  # options within this of the best coarse time are polished to PSI_TOL
-CAND_MARGIN = 0.01  # of an option's candidates, those within this of its best coarse time
+GRID_GAIN = 0.4  # [-] bound on a candidate's relative drop from its grid cost to its end (measured: <= 0.255)
+FINE_GAIN = 0.15  # [-] bound on its relative drop from the coarse round to the end (measured: <= 0.083)
+
+
+def grid_margin() -> float:
+    """Starts and candidates within this of an option's best grid cycle are solved and taken [-]:
+    ``1 / (1 - GRID_GAIN) - 1``, the costs whose lower bound ``c (1 - GRID_GAIN)`` can be at most the best cycle."""
+    return 1.0 / (1.0 - GRID_GAIN) - 1.0 if GRID_GAIN < 1.0 else np.inf
 
 
 def _move_costs(time_model, Qa, oka, Qb, okb) -> np.ndarray:
@@ -191,7 +203,7 @@ def grid_candidates(task, sols, label: int | None, n_psi: int):
     costs, paths = np.full((M, K), np.inf), np.zeros((M, K, N), dtype=int)
     for a in range(0, M, per):
         sl = slice(a, a + per)
-        costs[sl], paths[sl] = best_sequences(task.time_model, Qc[sl], okc[sl], cycle, GRID_MARGIN)
+        costs[sl], paths[sl] = best_sequences(task.time_model, Qc[sl], okc[sl], cycle, grid_margin())
     slots = np.take_along_axis(order[:, None], np.swapaxes(paths, 1, 2)[:, None], axis=3)  # (M, 1, N, K)
     slots = np.swapaxes(slots[:, 0], 1, 2)  # (M, K, N): slot of each pose, per start
     # the candidates: the best sequence, then the best ones at 2 grid steps or more from those taken
@@ -201,8 +213,9 @@ def grid_candidates(task, sols, label: int | None, n_psi: int):
     free = np.isfinite(costs)
     best = costs.min(axis=1)
     rows = np.arange(M)
+    margin = grid_margin()
     for c in range(CANDIDATES):
-        masked = np.where(free & (costs <= best[:, None] * (1.0 + GRID_MARGIN)), costs, np.inf)
+        masked = np.where(free & (costs <= best[:, None] * (1.0 + margin)), costs, np.inf)
         j = np.argmin(masked, axis=1)
         found = np.isfinite(masked[rows, j])
         out_slots[:, c] = slots[rows, j]
@@ -426,21 +439,23 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
     out_u = np.zeros((M, n_opt, C, N, nv))
     out_F = np.full((M, n_opt, C), np.inf)
     out_grid = np.full((M, n_opt), np.inf)
+    out_gcost = np.full((M, n_opt, C), np.inf)
     out_level = np.zeros((M, n_opt), dtype=np.int64)
     h0 = np.pi / solver.n_psi
     # mixed beside single branches: its grid optimum only (any single branch's sequence is a mixed one, taken below)
     singles = any(label is not None for label in labels)
+    margin = grid_margin()
     tune = np.array(
         [
-            GRID_MARGIN,
-            MIXED_BB_MARGIN if singles else GRID_MARGIN,
-            OPTION_MARGIN,
-            CROSS_MARGIN,
-            CAND_MARGIN,
+            margin,
+            MIXED_BB_MARGIN if singles else margin,
+            GRID_GAIN,
+            FINE_GAIN,
             h0 / SHRINK**COARSE_SHRINKS,
             PSI_TOL,
+            EXACT_SPAN,
+            GAIN,
         ]
-        + [EXACT_SPAN, GAIN]
     )
     _kernel().optimize_bases(
         geo,
@@ -463,9 +478,11 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
         out_u,
         out_F,
         out_grid,
+        out_gcost,
         out_level,
     )
     evaluator.last_levels = out_level  # how far each option was refined (tests, diagnostics)
+    evaluator.last_candidates = (out_gcost, out_F)  # each candidate's grid cost and final F [s] (diagnostics)
     # the final configurations: FK checked, on their option's branch, wraps chosen (along_path)
     m, o, c = np.nonzero(np.isfinite(out_F))
     u = out_u[m, o, c]  # (n, N, nv)
@@ -542,11 +559,11 @@ def select_redundant(evaluator, sols, labels, R, p):
     q_all = np.zeros((n, N, nv))
     if n:
         psi, fam, cost = np.concatenate(psi0), np.concatenate(fam0), np.concatenate(grid_cost)
-        # polished: the rows within GRID_MARGIN of their base's best on the grid (any option); the others
+        # polished: the rows within grid_margin() of their base's best on the grid (any option); the others
         # keep their grid arm angles (their option's time is then an upper bound, and not the fastest)
         best = np.full(M, np.inf)
         np.minimum.at(best, base, cost)
-        fine = cost <= best[base] * (1.0 + GRID_MARGIN)
+        fine = cost <= best[base] * (1.0 + grid_margin())
         solve = _Solve(solver)
         at = base[fine]
         psi[fine] = polish(task, solve, R[at], p[at], psi[fine], fam[fine], lab[fine], np.pi / solver.n_psi)

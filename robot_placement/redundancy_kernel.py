@@ -900,28 +900,32 @@ def _grid_option(Qg, LABg, opt, cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V,
 @njit(cache=True)
 def optimize_bases(
     geo, chain, lim, tim, TR, Tp, Ug, OKg, opts, n_psi, cycle, n_cand, tune, max_levels, fw_steps,
-    out_psi, out_fam, out_u, out_F, out_grid, out_level,
+    out_psi, out_fam, out_u, out_F, out_grid, out_gcost, out_level,
 ):  # fmt: skip
     """Every base's options: each option's grid candidates (stage 1), their polish (stage 2, in two rounds),
     then the exact solutions at the polished arm angles (:mod:`robot_placement.redundancy`).
 
-    Rounds: options whose grid time is within ``option_margin`` of the best option's get every candidate
-    polished down to a span of ``h_coarse`` (level 1); of those, options within ``cross_margin`` of the best
-    coarse time get their candidates within ``cand_margin`` of their own best polished on to ``psi_tol``
-    (level 2). The others keep their grid (level 0) or coarse arm angles: their times are upper bounds.
+    Rounds: the candidates of every option in ascending grid cost c are polished down to a span of ``h_coarse``
+    (level 1) while ``c (1 - grid_gain) <= T_a``, ``T_a`` the least coarse time so far (an upper bound of the
+    optimum; the first candidate is always polished); then every candidate polished so with a coarse time
+    ``T_c (1 - fine_gain) <= T_a`` is polished on to ``psi_tol`` (level 2). ``grid_gain`` and ``fine_gain``
+    bound the relative drop of a candidate's time from the grid to the end, and from the coarse round to the
+    end: where they hold, a candidate left out cannot end below the best one polished. The others keep their
+    grid (level 0) or coarse arm angles: their times are upper bounds.
 
     Args:
         TR, Tp: targets in the base frames (M, N, 3, 3), (M, N, 3).
         Ug, OKg: the grid, :func:`grid_solutions` of the targets, (M, N, S, 7) and (M, N, S).
         opts: the options (O,): a branch label, or -1 for mixed.
         n_cand: candidates per option, at most.
-        tune: (grid margin, mixed branch-and-bound margin, option_margin, cross_margin, cand_margin, h_coarse,
-            psi_tol, exact_span, gain).
+        tune: (grid margin, mixed branch-and-bound margin, grid_gain, fine_gain, h_coarse, psi_tol,
+            exact_span, gain).
         out_psi (M, O, C, N), out_fam (M, O, C, N), out_u (M, O, C, N, 7), out_F (M, O, C) (inf: none),
-        out_grid (M, O), out_level (M, O): filled.
+        out_grid (M, O), out_gcost (M, O, C) (each candidate's grid cost), out_level (M, O; 0 grid, 1 coarse,
+        2 fine for the option's most refined candidate): filled.
     """
-    margin, mixed_margin, option_margin, cross_margin, cand_margin = tune[0], tune[1], tune[2], tune[3], tune[4]
-    h_coarse, psi_tol, exact_span, gain = tune[5], tune[6], tune[7], tune[8]
+    margin, mixed_margin, grid_gain, fine_gain = tune[0], tune[1], tune[2], tune[3]
+    h_coarse, psi_tol, exact_span, gain = tune[4], tune[5], tune[6], tune[7]
     Z, P, R0, sc = geo
     M, N = Tp.shape[0], Tp.shape[1]
     S = 8 * n_psi
@@ -947,6 +951,10 @@ def optimize_bases(
     sp_fam = np.zeros((n_opt, n_cand, N), dtype=np.int64)
     span = np.zeros((n_opt, n_cand))
     FA = np.full((n_opt, n_cand), np.inf)
+    flat = np.empty(n_opt * n_cand)
+    coarse = np.zeros((n_opt, n_cand), dtype=np.bool_)
+    flat_o = np.zeros(n_opt * n_cand, dtype=np.int64)
+    flat_j = np.zeros(n_opt * n_cand, dtype=np.int64)
     U = np.empty((N, 7))
     Qs = np.empty((N, 7))
     h0 = math.pi / n_psi
@@ -970,11 +978,10 @@ def optimize_bases(
                 for k in range(N):
                     slots[o, j, k] = cand[j, k]
             out_grid[mb, o] = c[0] if n else np.inf
-        # which options and candidates are refined how far (module docstring of robot_placement.redundancy)
-        best_grid = np.inf
-        for o in range(n_opt):
-            best_grid = min(best_grid, out_grid[mb, o])
-        best_a = np.inf
+        # which candidates are refined how far (module docstring of robot_placement.redundancy): a candidate is
+        # polished while its lower bound (grid cost (1 - grid_gain), coarse time (1 - fine_gain)) is at most the
+        # best coarse time found, an upper bound of the optimum; the candidates in ascending grid cost
+        nc = 0
         for o in range(n_opt):
             out_level[mb, o] = 0
             for j in range(n_cand):
@@ -985,41 +992,45 @@ def optimize_bases(
                     sp_fam[o, j, k] = slots[o, j, k] % 8
                 span[o, j] = h0
                 FA[o, j] = gcost[o, j]
-            if not out_grid[mb, o] <= best_grid * (1.0 + option_margin):
-                continue
-            out_level[mb, o] = 1
-            for j in range(ncand[o]):
-                FA[o, j], span[o, j], _ = polish(
-                    geo,
-                    chain,
-                    lim,
-                    tim,
-                    TR[mb],
-                    Tp[mb],
-                    PRE,
-                    sp_psi[o, j],
-                    sp_fam[o, j],
-                    opts[o],
-                    cycle,
-                    h0,
-                    h_coarse,
-                    gain,
-                    exact_span,
-                    max_levels,
-                    fw_steps,
-                )
-                best_a = min(best_a, FA[o, j])
+                out_gcost[mb, o, j] = gcost[o, j]
+                coarse[o, j] = False
+                flat[nc] = gcost[o, j]
+                flat_o[nc], flat_j[nc] = o, j
+                nc += 1
+        order = np.argsort(flat[:nc], kind="mergesort")
+        best_a = np.inf
+        for r in range(nc):
+            o, j = flat_o[order[r]], flat_j[order[r]]
+            if not gcost[o, j] * (1.0 - grid_gain) <= best_a:
+                break
+            out_level[mb, o] = max(out_level[mb, o], 1)
+            coarse[o, j] = True
+            FA[o, j], span[o, j], _ = polish(
+                geo,
+                chain,
+                lim,
+                tim,
+                TR[mb],
+                Tp[mb],
+                PRE,
+                sp_psi[o, j],
+                sp_fam[o, j],
+                opts[o],
+                cycle,
+                h0,
+                h_coarse,
+                gain,
+                exact_span,
+                max_levels,
+                fw_steps,
+            )
+            best_a = min(best_a, FA[o, j])
         for o in range(n_opt):
             if out_level[mb, o] == 0:
                 continue
-            best_o = np.inf
             for j in range(ncand[o]):
-                best_o = min(best_o, FA[o, j])
-            if not best_o <= best_a * (1.0 + cross_margin):
-                continue
-            out_level[mb, o] = 2
-            for j in range(ncand[o]):
-                if FA[o, j] <= best_o * (1.0 + cand_margin):
+                if coarse[o, j] and FA[o, j] * (1.0 - fine_gain) <= best_a:
+                    out_level[mb, o] = 2
                     polish(
                         geo,
                         chain,

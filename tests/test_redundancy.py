@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 
 import robot_placement as rp
+from robot_placement import redundancy
+from robot_placement.objective import Evaluator
 from robot_placement.poses import pose_from_vector, pose_to_mm_deg
 from robot_placement.task import task_from_dict
 
@@ -139,7 +141,50 @@ def test_map_has_no_jumps_and_does_not_depend_on_the_call(name):
         # no jump: every step within 2x the map's typical step in that direction (a wrong basin costs ~1 %)
         assert step.max() <= 2.0 * np.median(step) + 1e-7 * t.max(), (axis, np.round(step * 1e3, 4))
     # the same numbers one base at a time, and in another order
-    ev = rp.objective.Evaluator(task)
+    ev = Evaluator(task)
     for i in (0, 24, 48):
         assert ev.evaluate(X[i]).time == t.ravel()[i]
     assert np.array_equal(rp.evaluate_many(task, X[::-1]).time, t.ravel()[::-1])
+
+
+def _random_cycle(name, n_poses, seed):
+    """A cycle through the tips of random configurations within 70 % of the joint ranges."""
+    robot = rp.load_robot(VENDOR / f"{name}.urdf")
+    rng = np.random.default_rng(seed)
+    poses = []
+    for _ in range(n_poses):
+        xyz, wpr = pose_to_mm_deg(robot.tip_pose(rng.uniform(0.7 * robot.urdf_lower, 0.7 * robot.urdf_upper)))
+        poses.append({"xyz": [float(v) for v in xyz], "wpr": [float(v) for v in wpr]})
+    spec = {
+        "robot": str(robot.urdf_path),
+        "poses": poses,
+        "cycle": True,
+        "time_model": {"kind": "paper", "accel": [150, 150, 200, 200, 250, 250, 300]},
+    }
+    return task_from_dict(spec)
+
+
+@pytest.mark.parametrize("name", ["motoman_sia20d", "kuka_lbr_iiwa_14_r820"])
+def test_pruning_does_not_change_the_chosen_time(name, monkeypatch):
+    """Candidates left unpolished by the bounds GRID_GAIN and FINE_GAIN: the chosen time is that of polishing all."""
+    rng = np.random.default_rng(3)
+    X = np.zeros((12, 6))
+    X[:, :2] = rng.uniform(-0.1, 0.1, (12, 2))
+    X[:, 5] = rng.uniform(-np.pi / 6, np.pi / 6, 12)
+    pruned = 0
+    for task in (_cycle(name), _random_cycle(name, 4, 11)):
+        ev = Evaluator(task)
+        res = ev.evaluate_many(X, chunk=len(X))
+        pruned += int(np.sum(ev.last_levels < 2))
+        with monkeypatch.context() as m:
+            m.setattr(redundancy, "GRID_GAIN", 1.0)
+            m.setattr(redundancy, "FINE_GAIN", 1.0)
+            m.setattr(redundancy, "MIXED_BB_MARGIN", np.inf)
+            ref = Evaluator(task).evaluate_many(X, chunk=len(X))
+        assert np.array_equal(np.isfinite(res.time), np.isfinite(ref.time))
+        ok = np.isfinite(ref.time)
+        assert ok.sum() >= 6
+        np.testing.assert_allclose(res.time[ok], ref.time[ok], rtol=1e-9, atol=0)
+        # an option left coarse or on the grid has an upper bound as its time, never below the chosen one
+        assert np.all(res.branch_times[ok] >= res.time[ok, None] * (1 - 1e-9))
+    assert pruned > 0  # the bounds did leave candidates out
