@@ -596,3 +596,73 @@ def select_redundant(evaluator, sols, labels, R, p):
         pose_labels = np.where(reach[:, None], robot.branch_index(q), -1)
         out.append(_Option(time, q, pose_labels, singular, np.zeros(M, dtype=bool)))
     return out
+
+
+CONTINUE_SPAN = 2e-2  # [rad] a continued polish (minimax's pieces) starts at this span
+
+
+def families_of(solver, R, p, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The arm angle and the SRS family (0-7) of configurations u (N, 7) at targets R (N, 3, 3), p (N, 3).
+
+    The family is the one whose solution at u's own arm angle is nearest u (largest wrapped joint difference).
+    """
+    psi = solver.arm_angles(u)
+    sol, ok = solve_srs_at(solver.params, R[:, None], p[:, None], psi[:, None], solver.robot.chain, None)  # (N, 8, 7)
+    d = np.abs(np.angle(np.exp(1j * (sol.reshape(len(u), 8, 7) - u[:, None])))).max(axis=2)
+    fam = np.argmin(np.where(ok.reshape(len(u), 8), d, np.inf), axis=1)
+    return psi, fam
+
+
+def can_continue(task, solver) -> bool:
+    """Whether :func:`continue_polish` applies: an SRS solver and a time model the compiled kernels evaluate."""
+    return getattr(solver, "redundant", False) and _compiled_arrays(task, solver) is not None
+
+
+def continue_polish(evaluator, R, p, psi: np.ndarray, fam: np.ndarray):
+    """The arm angles of one base polished from psi (N,) on fixed families (a piece of :mod:`..optimize.minimax`).
+
+    F(psi; x_b) is minimized over psi near the given one (the pattern search and valley step of stage 2 from a
+    span of ``CONTINUE_SPAN``, families fixed, any branch, inside the joint limits): the piece's time is the
+    local minimum over the arm angles, and by the envelope theorem its gradient in the base is F's partial at
+    the polished psi.
+
+    Args:
+        R, p: targets in the base frame (N, 3, 3), (N, 3) [m].
+
+    Returns:
+        (u (N, 7) on the real chain, psi (N,)), or None where a pose has no usable solution at the end or the
+        compiled kernels do not apply (then the caller evaluates as a whole).
+    """
+    task, solver = evaluator.task, evaluator.solver
+    arrays = _compiled_arrays(task, solver)
+    if arrays is None:
+        return None
+    geo, chain, lim, tim = arrays
+    psi = np.array(psi, dtype=float)
+    U = np.zeros((len(psi), 7))
+    F = _kernel().continue_polish(
+        geo,
+        chain,
+        lim,
+        tim,
+        np.ascontiguousarray(R, dtype=float),
+        np.ascontiguousarray(p, dtype=float),
+        psi,
+        np.ascontiguousarray(fam, dtype=np.int64),
+        _is_cycle(task),
+        CONTINUE_SPAN,
+        PSI_TOL,
+        GAIN,
+        EXACT_SPAN,
+        MAX_LEVELS,
+        FW_STEPS,
+        U,
+    )
+    if not np.isfinite(F):
+        return None
+    from .ik import POSITION_TOL, ROTATION_TOL
+
+    dp, dR = task.robot.space.frame_errors(task.robot.chain.frames(U), R, p)
+    if not (np.all(dp <= POSITION_TOL) and np.all(dR <= ROTATION_TOL)):
+        return None
+    return U, psi

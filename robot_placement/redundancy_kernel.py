@@ -1075,3 +1075,24 @@ def optimize_bases(
                     out_fam[mb, o, j, k] = sp_fam[o, j, k]
                     for i in range(7):
                         out_u[mb, o, j, k, i] = U[k, i]
+
+
+@njit(cache=True)
+def continue_polish(
+    geo, chain, lim, tim, TR, Tp, psi, fam, cycle, h0, psi_tol, gain, exact_span, max_levels, fw_steps, U
+):  # fmt: skip
+    """One base's arm angles psi (N,) on fixed families fam (N,), polished in place from a span h0 down to psi_tol
+    (:func:`polish`, any branch); U (N, 7) the solutions at the end, on the real chain.
+
+    Returns:
+        F at the end [s] (inf where a pose has no usable solution there).
+    """
+    Z, P, R0, sc = geo
+    N = len(psi)
+    PRE = np.zeros((N, PRE_SIZE))
+    for k in range(N):
+        setup(Z, P, R0, sc, TR[k], Tp[k], PRE[k])
+    polish(geo, chain, lim, tim, TR, Tp, PRE, psi, fam, -1, cycle, h0, psi_tol, gain, exact_span, max_levels, fw_steps)
+    Qs = np.empty((N, 7))
+    work = np.zeros((4, 7, 7))
+    return _all_at(geo, chain, lim, tim, TR, Tp, PRE, psi, fam, -1, True, cycle, U, Qs, work)

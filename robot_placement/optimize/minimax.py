@@ -62,6 +62,13 @@ class _Continuation:
         self.turn = np.where(robot.revolute, 2.0 * np.pi, 0.0)
         self.ref = self._centred(ref.q)
         self._cache: dict[bytes, _Piece | None] = {}
+        # a redundant (SRS) arm: each pose keeps its family, its arm angle polished from the reference's
+        self.redundant = getattr(prob.evaluator.solver, "redundant", False)
+        if self.redundant:
+            from ..redundancy import families_of
+
+            R, p = targets_in_base(prob.task, ref.base_vector[None])
+            self.psi, self.fam = families_of(prob.evaluator.solver, R[0], p[0], ref.q)
 
     def _centred(self, q: np.ndarray) -> np.ndarray:
         """q with each revolute joint turned by the whole turns (the same at every pose) that keep it farthest inside.
@@ -115,6 +122,8 @@ class _Continuation:
         x = prob.full(z)
         R, p = targets_in_base(task, x[None])
         solver = prob.evaluator.solver
+        if self.redundant:
+            return self._store(zb, self._redundant(R[0], p[0], x))
         if solver.name == "damped":  # the search of each pose's branch, started at the reference
             names = robot.branch_names
             warm = [{names[b]: u} for b, u in zip(self.labels, self.ref, strict=True)]
@@ -135,10 +144,30 @@ class _Continuation:
             S = np.array([joint_sensitivity(robot, q[k], targets[k], x) for k in range(len(targets))])
             time = sum(task.time_model.move_time(q_c[j] - q_c[i])[0] for i, j in task.moves)
             out = _Piece(float(time), q, q_c, S)
+        return self._store(zb, out)
+
+    def _store(self, zb: bytes, out: _Piece | None) -> _Piece | None:
         if len(self._cache) > 4096:
             self._cache.clear()
         self._cache[zb] = out
         return out
+
+    def _redundant(self, R: np.ndarray, p: np.ndarray, x: np.ndarray) -> _Piece | None:
+        """The piece of a redundant arm at targets R, p (base pose x): every pose on its family, the arm angles
+        polished from the reference's (:func:`robot_placement.redundancy.continue_polish`), the wraps nearest the
+        reference; the Jacobians are eq. 12's pseudo-inverse completion, exact for the time where F is stationary
+        in the arm angles (the envelope theorem)."""
+        from ..redundancy import continue_polish
+
+        robot, task = self.robot, self.prob.task
+        out = continue_polish(self.prob.evaluator, R, p, self.psi, self.fam)
+        if out is None:
+            return None
+        q = self._nearest(out[0], self.ref)
+        q_c = robot.to_controller(q)
+        S = np.array([joint_sensitivity(robot, q[k], pin.SE3(R[k], p[k]), x) for k in range(len(q))])
+        time = sum(task.time_model.move_time(q_c[j] - q_c[i])[0] for i, j in task.moves)
+        return _Piece(float(time), q, q_c, S)
 
 
 def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, stall: int = STALL_ITERATIONS):
@@ -193,8 +222,11 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
     n_time = groups[0].size  # the time rows come first (TimeEpigraph)
     n_con = sum(g.size for g in groups)
     # pieces need every solution at a base (a closed form, or one per branch for a non-redundant arm);
-    # a redundant arm's IK has a continuum of solutions, and it is optimized on the evaluator's choice
-    use_pieces = robot.nv <= robot.task_dim
+    # a redundant arm's IK has a continuum of solutions: on the SRS closed form a piece keeps each pose's
+    # family and polishes its arm angle (compiled time models), else the arm is optimized on the evaluator's choice
+    from ..redundancy import can_continue
+
+    use_pieces = robot.nv <= robot.task_dim or can_continue(task, prob.evaluator.solver)
 
     def make_constraints(evaluate):
         last = {"J": None}
