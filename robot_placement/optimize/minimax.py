@@ -23,6 +23,7 @@ TIME_UNIT = 0.7
 MAX_ROUNDS = 6  # minimax: pieces optimized one after the other (a new selection at the end of each)
 DESCENT_TRUST = 1e-2  # minimax's stationarity check: first trust region, a fraction of the bounds' span
 MAX_TURNS = 3  # minimax's pieces: whole turns tried per joint when centring a selection in the limits
+LAZY_BEST = 4  # minimax on a redundant arm: iterates of least piece time evaluated fully at the end
 DESCENT_TOL = 1e-8  # minimax's stationarity check: a decrease of less than this fraction of t0 is none
 
 
@@ -226,7 +227,8 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
     # family and polishes its arm angle (compiled time models), else the arm is optimized on the evaluator's choice
     from ..redundancy import can_continue
 
-    use_pieces = robot.nv <= robot.task_dim or can_continue(task, prob.evaluator.solver)
+    lazy = robot.nv > robot.task_dim and can_continue(task, prob.evaluator.solver)
+    use_pieces = robot.nv <= robot.task_dim or lazy
 
     def make_constraints(evaluate):
         last = {"J": None}
@@ -271,12 +273,14 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
             nonlocal used
             used += 1
             bar.step()
-            ev = prob.evaluate(zz[:k], branch)
+            own = evaluate(zz[:k])
+            # a redundant arm's iterates are kept at their piece's time (a full evaluation each would cost
+            # the whole arm-angle search; the best few are evaluated fully at the end)
+            ev = own if lazy else prob.evaluate(zz[:k], branch)
             if ev is not None:
                 history.append(zz[:k].copy())
                 times.append(ev.time)
                 on.append(branch)
-            own = evaluate(zz[:k])
             if own is not None:
                 round_times.append(own.time)
             # SLSQP may crawl where the guard keeps the arm off a singularity: stop once the
@@ -319,7 +323,7 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
             if step is None:
                 break
             z = step
-            ev = prob.evaluate(z, branch)
+            ev = evaluate(z) if lazy else prob.evaluate(z, branch)
             if ev is not None:
                 history.append(z.copy())
                 times.append(ev.time)
@@ -340,10 +344,18 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
     # Feasible is the problem solved here (the guard, which includes the margin); only when no
     # point keeps the guard (a start next to a singularity) the margin alone, if one is set
     level = prob.guard
-    feasible = [(t, i) for i, t in enumerate(times) if respects_margin(prob, prob.evaluate(history[i], on[i]), level)]
+    if lazy:  # a redundant arm: the LAZY_BEST iterates of least piece time, at their true time
+        best = sorted(range(len(times)), key=lambda i: times[i])[:LAZY_BEST]
+        for i in best:
+            e = prob.evaluate(history[i], on[i])
+            if e is not None:
+                times[i] = e.time
+    else:
+        best = range(len(times))
+    feasible = [(times[i], i) for i in best if respects_margin(prob, prob.evaluate(history[i], on[i]), level)]
     if not feasible:
         level = None
-        feasible = [(t, i) for i, t in enumerate(times) if respects_margin(prob, prob.evaluate(history[i], on[i]))]
+        feasible = [(times[i], i) for i in best if respects_margin(prob, prob.evaluate(history[i], on[i]))]
     if ev is None or not respects_margin(prob, ev, level) or (feasible and min(feasible)[0] < ev.time):
         if not feasible:
             return None
