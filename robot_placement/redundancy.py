@@ -598,7 +598,7 @@ def select_redundant(evaluator, sols, labels, R, p):
     return out
 
 
-CONTINUE_SPAN = 2e-2  # [rad] a continued polish (minimax's pieces) starts at this span
+CONTINUE_SPAN = 5e-3  # [rad] a continued polish (minimax's pieces) starts at this span
 
 
 def families_of(solver, R, p, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -634,10 +634,13 @@ def continue_polish(evaluator, R, p, psi: np.ndarray, fam: np.ndarray):
         compiled kernels do not apply (then the caller evaluates as a whole).
     """
     task, solver = evaluator.task, evaluator.solver
-    arrays = _compiled_arrays(task, solver)
-    if arrays is None:
+    cached = evaluator.__dict__.get("_kernel_arrays")  # (solver, arrays): the evaluator's task is fixed
+    if cached is None or cached[0] is not solver:
+        cached = (solver, _compiled_arrays(task, solver))
+        evaluator._kernel_arrays = cached
+    if cached[1] is None:
         return None
-    geo, chain, lim, tim = arrays
+    geo, chain, lim, tim = cached[1]
     psi = np.array(psi, dtype=float)
     U = np.zeros((len(psi), 7))
     F = _kernel().continue_polish(
