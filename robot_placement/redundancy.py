@@ -55,7 +55,7 @@ import numpy as np
 from .evaluation.wraps import along_path, candidates
 from .ik.srs import arm_angle_grid, solve_srs_at
 
-CANDIDATES = 5  # polished sequences per option and base, at most
+CANDIDATES = 5  # polished sequences per option and base, at most (10: times within 1.9e-5 on random cycles)
 ROUND = 8  # starts solved exactly per round of the branch and bound
 OFFSETS = np.array([0.0, -1.0, 1.0, -0.5, 0.5])  # the polish lattice (centre first: ties keep it)
 SHRINK = 4.0
