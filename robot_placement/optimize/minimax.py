@@ -9,6 +9,7 @@ import pinocchio as pin
 from scipy.optimize import linprog, minimize
 
 from ..evaluation import MIXED, Evaluation, targets_in_base
+from ..evaluation.redundancy import can_continue, continue_polish, families_of
 from ..sensitivity import joint_sensitivity
 from .constraints import Layout, groups_of, stack
 from .problem import Problem, respects_margin
@@ -23,6 +24,7 @@ TIME_UNIT = 0.7
 MAX_ROUNDS = 6  # minimax: pieces optimized one after the other (a new selection at the end of each)
 DESCENT_TRUST = 1e-2  # minimax's stationarity check: first trust region, a fraction of the bounds' span
 MAX_TURNS = 3  # minimax's pieces: whole turns tried per joint when centring a selection in the limits
+LAZY_BEST = 4  # minimax on a redundant arm: iterates of least piece time evaluated fully at the end
 DESCENT_TOL = 1e-8  # minimax's stationarity check: a decrease of less than this fraction of t0 is none
 
 
@@ -62,6 +64,11 @@ class _Continuation:
         self.turn = np.where(robot.revolute, 2.0 * np.pi, 0.0)
         self.ref = self._centred(ref.q)
         self._cache: dict[bytes, _Piece | None] = {}
+        # a redundant (SRS) arm: each pose keeps its family, its arm angle polished from the reference's
+        self.redundant = getattr(prob.evaluator.solver, "redundant", False)
+        if self.redundant:
+            R, p = targets_in_base(prob.task, ref.base_vector[None])
+            self.psi, self.fam = families_of(prob.evaluator.solver, R[0], p[0], ref.q)
 
     def _centred(self, q: np.ndarray) -> np.ndarray:
         """q with each revolute joint turned by the whole turns (the same at every pose) that keep it farthest inside.
@@ -115,6 +122,8 @@ class _Continuation:
         x = prob.full(z)
         R, p = targets_in_base(task, x[None])
         solver = prob.evaluator.solver
+        if self.redundant:
+            return self._store(zb, self._redundant(R[0], p[0], x))
         if solver.name == "damped":  # the search of each pose's branch, started at the reference
             names = robot.branch_names
             warm = [{names[b]: u} for b, u in zip(self.labels, self.ref, strict=True)]
@@ -135,10 +144,28 @@ class _Continuation:
             S = np.array([joint_sensitivity(robot, q[k], targets[k], x) for k in range(len(targets))])
             time = sum(task.time_model.move_time(q_c[j] - q_c[i])[0] for i, j in task.moves)
             out = _Piece(float(time), q, q_c, S)
+        return self._store(zb, out)
+
+    def _store(self, zb: bytes, out: _Piece | None) -> _Piece | None:
         if len(self._cache) > 4096:
             self._cache.clear()
         self._cache[zb] = out
         return out
+
+    def _redundant(self, R: np.ndarray, p: np.ndarray, x: np.ndarray) -> _Piece | None:
+        """The piece of a redundant arm at targets R, p (base pose x): every pose on its family, the arm angles
+        polished from the reference's (:func:`robot_placement.evaluation.redundancy.continue_polish`), the wraps
+        nearest the reference; the Jacobians are eq. 12's pseudo-inverse completion, exact for the time where F is
+        stationary in the arm angles (the envelope theorem)."""
+        robot, task = self.robot, self.prob.task
+        out = continue_polish(self.prob.evaluator, R, p, self.psi, self.fam)
+        if out is None:
+            return None
+        q = self._nearest(out[0], self.ref)
+        q_c = robot.to_controller(q)
+        S = np.array([joint_sensitivity(robot, q[k], pin.SE3(R[k], p[k]), x) for k in range(len(q))])
+        time = sum(task.time_model.move_time(q_c[j] - q_c[i])[0] for i, j in task.moves)
+        return _Piece(float(time), q, q_c, S)
 
 
 def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, stall: int = STALL_ITERATIONS):
@@ -197,8 +224,10 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
     n_time = groups[0].size  # the time rows come first (TimeEpigraph)
     n_con = sum(g.size for g in groups)
     # pieces need every solution at a base (a closed form, or one per branch for a non-redundant arm);
-    # a redundant arm's IK has a continuum of solutions, and it is optimized on the evaluator's choice
-    use_pieces = robot.nv <= robot.task_dim
+    # a redundant arm's IK has a continuum of solutions: on the SRS closed form a piece keeps each pose's
+    # family and polishes its arm angle (compiled time models), else the arm is optimized on the evaluator's choice
+    lazy = robot.nv > robot.task_dim and can_continue(task, prob.evaluator.solver)
+    use_pieces = robot.nv <= robot.task_dim or lazy
 
     def make_constraints(evaluate):
         last = {"J": None}
@@ -243,12 +272,14 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
             nonlocal used
             used += 1
             bar.step()
-            ev = prob.evaluate(zz[:k], branch)
+            own = evaluate(zz[:k])
+            # a redundant arm's iterates are kept at their piece's time (a full evaluation each would cost
+            # the whole arm-angle search; the best few are evaluated fully at the end)
+            ev = own if lazy else prob.evaluate(zz[:k], branch)
             if ev is not None:
                 history.append(zz[:k].copy())
                 times.append(ev.time)
                 on.append(branch)
-            own = evaluate(zz[:k])
             if own is not None:
                 round_times.append(own.time)
             # SLSQP may crawl where the guard keeps the arm off a singularity: stop once the
@@ -291,7 +322,7 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
             if step is None:
                 break
             z = step
-            ev = prob.evaluate(z, branch)
+            ev = evaluate(z) if lazy else prob.evaluate(z, branch)
             if ev is not None:
                 history.append(z.copy())
                 times.append(ev.time)
@@ -307,29 +338,38 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
             break
     bar.close()
     ev = prob.evaluate(z, branch, gradient=True)
-    best = _best_visited(prob, z, ev, history, times, on)
+    best = _best_visited(prob, z, ev, history, times, on, lazy)
     if best is None:
         return None
     z, ev = best
     return z, ev, used, history, times, message
 
 
-def _best_visited(prob: Problem, z: np.ndarray, ev, history: list, times: list, on: list):
+def _best_visited(prob: Problem, z: np.ndarray, ev, history: list, times: list, on: list, lazy: bool):
     """The end point, or the best feasible point visited when it is faster or the end is infeasible.
 
     SLSQP's iterates are not monotone in the task time (its merit function also weighs the
     constraints), and it may end on an infeasible point. Feasible is the problem solved here (the
     guard, which includes the margin); only when no point keeps the guard (a start next to a
-    singularity) the margin alone, if one is set.
+    singularity) the margin alone, if one is set. With ``lazy`` (a redundant arm, whose iterates were
+    kept at their piece's time) only the ``LAZY_BEST`` of least time are evaluated, at their true time.
 
     Returns:
         (z, evaluation with its gradient), or None when no visited point is feasible.
     """
     level = prob.guard
-    feasible = [(t, i) for i, t in enumerate(times) if respects_margin(prob, prob.evaluate(history[i], on[i]), level)]
+    if lazy:  # a redundant arm: the LAZY_BEST iterates of least piece time, at their true time
+        best = sorted(range(len(times)), key=lambda i: times[i])[:LAZY_BEST]
+        for i in best:
+            e = prob.evaluate(history[i], on[i])
+            if e is not None:
+                times[i] = e.time
+    else:
+        best = range(len(times))
+    feasible = [(times[i], i) for i in best if respects_margin(prob, prob.evaluate(history[i], on[i]), level)]
     if not feasible:
         level = None
-        feasible = [(t, i) for i, t in enumerate(times) if respects_margin(prob, prob.evaluate(history[i], on[i]))]
+        feasible = [(times[i], i) for i in best if respects_margin(prob, prob.evaluate(history[i], on[i]))]
     if ev is None or not respects_margin(prob, ev, level) or (feasible and min(feasible)[0] < ev.time):
         if not feasible:
             return None
