@@ -657,8 +657,6 @@ def continue_polish(evaluator, R, p, psi: np.ndarray, fam: np.ndarray):
     )
     if not np.isfinite(F):
         return None
-    from .ik import POSITION_TOL, ROTATION_TOL
-
     dp, dR = task.robot.space.frame_errors(task.robot.chain.frames(U), R, p)
     if not (np.all(dp <= POSITION_TOL) and np.all(dR <= ROTATION_TOL)):
         return None
