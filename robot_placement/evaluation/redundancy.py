@@ -505,17 +505,29 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
                 np.concatenate([t_rows, time_rows[single]]),
                 (np.concatenate([q_at, q_rows[single]])),
             )
-        time, q = np.full(M, np.inf), np.zeros((M, N, nv))
-        np.minimum.at(time, rows, t_rows)
-        win = np.isfinite(t_rows) & (t_rows == time[rows])
-        q[rows[win]] = q_at[win]
-        reach = np.isfinite(time)
-        singular = np.zeros((M, N), dtype=bool)
-        if reach.any():
-            singular[reach] = ev._singular(q[reach])
-        pose_labels = np.where(reach[:, None], robot.branch_index(q), -1)
-        out.append(Option(time, q, pose_labels, singular, np.zeros(M, dtype=bool)))
+        out.append(_fastest_option(ev, M, rows, t_rows, q_at))
     return out
+
+
+def _fastest_option(ev, M: int, rows: np.ndarray, t_rows: np.ndarray, q_rows: np.ndarray) -> Option:
+    """One option from candidates of M bases: per base the fastest candidate, its singular poses and branches.
+
+    Args:
+        rows: the base of each candidate, shape (C,); t_rows: their task times [s], shape (C,);
+        q_rows: their configurations [rad], shape (C, N, nv).
+    """
+    robot = ev.task.robot
+    N, nv = q_rows.shape[1:]
+    time, q = np.full(M, np.inf), np.zeros((M, N, nv))
+    np.minimum.at(time, rows, t_rows)
+    win = np.isfinite(t_rows) & (t_rows == time[rows])
+    q[rows[win]] = q_rows[win]
+    reach = np.isfinite(time)
+    singular = np.zeros((M, N), dtype=bool)
+    if reach.any():
+        singular[reach] = ev._singular(q[reach])
+    pose_labels = np.where(reach[:, None], robot.branch_index(q), -1)
+    return Option(time, q, pose_labels, singular, np.zeros(M, dtype=bool))
 
 
 def select_redundant(evaluator, sols, labels, R, p):
@@ -577,18 +589,7 @@ def select_redundant(evaluator, sols, labels, R, p):
     for at in rows:
         sl = slice(start, start + len(at))
         start += len(at)
-        time, q = np.full(M, np.inf), np.zeros((M, N, nv))
-        t_rows, q_rows = time_all[sl], q_all[sl]
-        # per base, the fastest of its candidates
-        np.minimum.at(time, at, t_rows)
-        win = np.isfinite(t_rows) & (t_rows == time[at])
-        q[at[win]] = q_rows[win]
-        reach = np.isfinite(time)
-        singular = np.zeros((M, N), dtype=bool)
-        if reach.any():
-            singular[reach] = ev._singular(q[reach])
-        pose_labels = np.where(reach[:, None], robot.branch_index(q), -1)
-        out.append(Option(time, q, pose_labels, singular, np.zeros(M, dtype=bool)))
+        out.append(_fastest_option(ev, M, at, time_all[sl], q_all[sl]))
     return out
 
 
