@@ -57,6 +57,7 @@ import numpy as np
 
 from ..ik import POSITION_TOL, ROTATION_TOL
 from ..ik.srs import arm_angle_grid, geometry_arrays, solve_srs_at
+from .dp import is_cycle
 from .results import Option
 from .wraps import along_path, candidates
 
@@ -174,8 +175,8 @@ def best_sequences(time_model, Q: np.ndarray, ok: np.ndarray, cycle: bool, margi
 
 
 def _is_cycle(task) -> bool:
-    N = len(task.poses)
-    return len(task.moves) == N and N > 1 and tuple(task.moves[-1]) == (N - 1, 0)
+    """Whether the task's moves close a cycle (:func:`.dp.is_cycle`)."""
+    return is_cycle(task.moves, len(task.poses))
 
 
 def _limits_ok(robot, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
