@@ -5,8 +5,9 @@ more than one branch it maps ``branch: mixed`` on a grid of its box twice in the
 with :func:`robot_placement.wraps.exact_mixed` (today's code, exact over every slot sequence and
 wrap) and with that pass switched off (the selection before issue 15: the slots of least lane
 bound, wrapped exactly for those slots only). It prints the cells per second of both, their
-ratio, the share of cells whose time the exact pass lowered and the largest decrease, and the
-load average beside each line (a busy machine slows both sides alike; the ratio is the figure).
+ratio (the best of three alternating runs of each), the share of cells whose time the exact pass
+lowered and the largest decrease, and the load average beside each line (a busy machine slows both
+sides alike; the ratio is the figure).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import robot_placement as rp
 from robot_placement.evaluation import evaluator
 from robot_placement.paper import task_path
 
+REPEATS = 3  # each side runs this often, alternating with the other; the best rate of each is printed
 TASKS = (("s800_paper", 101), ("ur5_cycle", 101), ("ur10_ceiling", 101), ("abb_irb2400_floor", 101))
 
 
@@ -43,8 +45,9 @@ def main() -> None:
         if len(task.robot.branch_names) < 2:
             continue
         rp.time_map(task, n=3, branch="mixed", progress=False)  # load and verify the solver once
-        fast_exact, t_exact = _rate(task, n, True)
-        fast_bound, t_bound = _rate(task, n, False)
+        runs = [(_rate(task, n, True), _rate(task, n, False)) for _ in range(REPEATS)]  # paired, alternating
+        fast_exact, t_exact = max(r[0] for r in runs)
+        fast_bound, t_bound = max(r[1] for r in runs)
         ok = np.isfinite(t_exact) & np.isfinite(t_bound)
         drop = t_bound[ok] - t_exact[ok]
         if np.any(drop < -1e-12 * t_bound[ok]):
