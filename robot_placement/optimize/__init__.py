@@ -34,6 +34,7 @@ One module per method (:mod:`.paper`, :mod:`.minimax`, :mod:`.global_`), the pro
 from __future__ import annotations
 
 from .api import optimize
+from .global_ import GlobalOptions
 from .problem import GUARD, METHODS, OptimizationResult
 
-__all__ = ["GUARD", "METHODS", "OptimizationResult", "optimize"]
+__all__ = ["GUARD", "METHODS", "GlobalOptions", "OptimizationResult", "optimize"]

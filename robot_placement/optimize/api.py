@@ -11,7 +11,7 @@ from ..exceptions import InfeasibleError, TaskError
 from ..parallel import single_blas_thread
 from ..poses import pose_from_vector, vector_from_pose
 from ..task import Task
-from .global_ import global_search
+from .global_ import GlobalOptions, global_search
 from .minimax import minimax
 from .paper import paper_descent
 from .problem import METHODS, OptimizationResult, Problem, improvement_pct, respects_margin
@@ -109,7 +109,7 @@ def _optimize(
         if out is None:
             raise InfeasibleError("no iterate from the initial base keeps the singularity margin; try --method global")
     else:
-        *out, optima = global_search(prob, seed, n_seeds, polish_per_branch, max_iterations)
+        *out, optima = global_search(prob, seed, GlobalOptions(n_seeds, polish_per_branch), max_iterations)
     z, ev, iterations, history, times, message = out
     if initial_ok and ev.time > initial.time:
         z, ev, message = z0, initial, message + "; no improvement on the initial base"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.stats import qmc
 
@@ -10,20 +12,37 @@ from ..exceptions import InfeasibleError, TaskError
 from .minimax import minimax
 from .problem import Problem
 
-SHORT_POLISH_ITERATIONS = 8
-FULL_POLISHES = 4
-STALL_ITERATIONS_FULL_POLISH = 10  # global's final polishes: patience costs little there
-NEIGHBOURS = 6  # global: a seed faster than this many nearest feasible seeds stands for a basin
-MAX_POLISHES = 12  # global: basin seeds polished (besides the best of every branch)
+
+@dataclass(frozen=True)
+class GlobalOptions:
+    """The global method's settings (:func:`robot_placement.optimize.optimize` builds one from its arguments).
+
+    Attributes:
+        n_seeds: Sobol seeds over the bounds.
+        polish_per_branch: the best seeds of every branch polished, besides the basins'.
+        neighbours: a seed faster than this many nearest feasible seeds stands for a basin.
+        max_polishes: basin seeds polished (besides the best of every branch).
+        short_polish_iterations: SLSQP iterations of each first, short polish.
+        full_polishes: the best short polishes polished again to the end.
+        stall_iterations_full_polish: the stall stop of those final polishes (patience costs little there).
+    """
+
+    n_seeds: int = 256
+    polish_per_branch: int = 2
+    neighbours: int = 6
+    max_polishes: int = 12
+    short_polish_iterations: int = 8
+    full_polishes: int = 4
+    stall_iterations_full_polish: int = 10
 
 
-def _polish_starts(prob: Problem, seeds: np.ndarray, branches, polish_per_branch: int):
+def _polish_starts(prob: Problem, seeds: np.ndarray, branches, options: GlobalOptions):
     """The seeds worth polishing, as (time [s], seed index, branch), from one batched evaluation.
 
     Every seed is scored on every branch (:func:`evaluate_many`). A seed starts a polish on a
-    branch when it is the fastest of its ``NEIGHBOURS`` nearest feasible seeds there (it stands
+    branch when it is the fastest of its ``options.neighbours`` nearest feasible seeds there (it stands
     for a basin; a seed's time alone is a poor predictor of its basin's optimum), at most
-    ``MAX_POLISHES`` of them, fastest first, plus the best ``polish_per_branch`` seeds of every
+    ``options.max_polishes`` of them, fastest first, plus the best ``options.polish_per_branch`` seeds of every
     branch. A branch whose time at a seed equals another's (the wrist flip of a spherical wrist
     does not change |dq|) is the same problem there and is polished once.
     """
@@ -48,10 +67,10 @@ def _polish_starts(prob: Problem, seeds: np.ndarray, branches, polish_per_branch
         if not feasible.size:
             continue
         Df = D[np.ix_(feasible, feasible)]
-        near = np.argsort(Df, axis=1)[:, 1 : NEIGHBOURS + 1]
+        near = np.argsort(Df, axis=1)[:, 1 : options.neighbours + 1]
         basin = np.all(t[feasible][:, None] <= t[feasible][near], axis=1)
         order = feasible[np.argsort(t[feasible], kind="stable")]
-        best = set(order[:polish_per_branch].tolist())
+        best = set(order[: options.polish_per_branch].tolist())
         for i in order:
             if i in best or basin[np.searchsorted(feasible, i)]:
                 candidates.append((float(t[i]), int(i), b))
@@ -61,13 +80,13 @@ def _polish_starts(prob: Problem, seeds: np.ndarray, branches, polish_per_branch
     for t, i, b in candidates:
         if any(j == i and abs(t - u) <= 1e-9 * t for u, j, _ in starts):
             continue
-        if len(starts) < MAX_POLISHES or per_branch[b] < polish_per_branch:
+        if len(starts) < options.max_polishes or per_branch[b] < options.polish_per_branch:
             starts.append((t, i, b))
             per_branch[b] += 1
     return starts
 
 
-def global_search(prob: Problem, seed: int, n_seeds: int, polish_per_branch: int, max_iterations: int):
+def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iterations: int):
     """Sobol seeds over the bounds on every branch, then minimax from the best of each branch."""
     if not (np.all(np.isfinite(prob.lo)) and np.all(np.isfinite(prob.hi))):
         missing = [
@@ -78,9 +97,9 @@ def global_search(prob: Problem, seed: int, n_seeds: int, polish_per_branch: int
         raise TaskError(f"method global needs base.bounds for every free DOF; add bounds for {', '.join(missing)}")
     branches = prob.task.robot.branch_names if prob.task.branch == "auto" else (prob.task.branch,)
     k = prob.free.size
-    pts = qmc.Sobol(d=k, scramble=True, seed=seed).random(n_seeds)
+    pts = qmc.Sobol(d=k, scramble=True, seed=seed).random(options.n_seeds)
     seeds = np.vstack([prob.x0[prob.free], prob.lo + pts * (prob.hi - prob.lo)])
-    starts = _polish_starts(prob, seeds, branches, polish_per_branch)
+    starts = _polish_starts(prob, seeds, branches, options)
     if not starts:
         raise InfeasibleError(
             f"no base pose among {len(seeds)} seeds inside base.bounds reaches every pose within the joint "
@@ -92,13 +111,13 @@ def global_search(prob: Problem, seed: int, n_seeds: int, polish_per_branch: int
     # two rounds: a short polish of every start, then a full one of the best few
     short = []
     for _, i, b in sorted(starts, key=lambda s: s[0]):
-        out = minimax(prob, seeds[i], b, SHORT_POLISH_ITERATIONS)
+        out = minimax(prob, seeds[i], b, options.short_polish_iterations)
         if out is not None:
             iterations += out[2]
             short.append((out[1].time, out[0], b))
     short.sort(key=lambda s: s[0])
-    for _, z_short, b in short[:FULL_POLISHES]:
-        out = minimax(prob, z_short, b, max_iterations, STALL_ITERATIONS_FULL_POLISH)
+    for _, z_short, b in short[: options.full_polishes]:
+        out = minimax(prob, z_short, b, max_iterations, options.stall_iterations_full_polish)
         if out is None:
             continue
         z, ev, it, h, t, _ = out
