@@ -5,6 +5,8 @@ import pytest
 
 import robot_placement as rp
 from robot_placement.paper import task_path
+from robot_placement.poses import pose_to_mm_deg
+from robot_placement.task import task_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -47,6 +49,30 @@ def ur5_task(robot, cycle=False):
         cycle=cycle,
         name="ur5 documented poses",
     )
+
+
+ACCEL_7R = [150, 150, 200, 200, 250, 250, 300]  # deg/s^2: the 7-axis test arms' accelerations
+
+
+def task_through(robot, configurations, cycle: bool, accel=ACCEL_7R):
+    """A task (paper time model) whose poses are the robot's tip poses at the configurations [rad], in file units.
+
+    Args:
+        robot: a robot loaded from a URDF (the task file names its path).
+        configurations: URDF joint values [rad], one per pose.
+        accel: joint accelerations [deg/s^2].
+    """
+    poses = []
+    for q in configurations:
+        xyz, wpr = pose_to_mm_deg(robot.tip_pose(q))
+        poses.append({"xyz": [float(v) for v in xyz], "wpr": [float(v) for v in wpr]})
+    spec = {
+        "robot": str(robot.urdf_path),
+        "poses": poses,
+        "cycle": cycle,
+        "time_model": {"kind": "paper", "accel": list(accel)},
+    }
+    return task_from_dict(spec)
 
 
 def central_differences(f, x, h: float = 1e-6, relative: bool = False) -> np.ndarray:

@@ -17,23 +17,14 @@ from robot_placement.objective import Evaluator
 from robot_placement.poses import pose_from_vector, pose_to_mm_deg
 from robot_placement.task import task_from_dict
 
+from ..conftest import task_through
+
 VENDOR = Path(__file__).resolve().parents[1] / "data" / "vendor"
 QS = [[0, 40, 0, -70, 0, 50, 0], [50, 30, 10, -90, 20, 40, 30], [-40, 50, -10, -60, -20, 60, -30]]
 
 
 def _cycle(name):
-    robot = rp.load_robot(VENDOR / f"{name}.urdf")
-    poses = []
-    for q in np.deg2rad(QS):
-        xyz, wpr = pose_to_mm_deg(robot.tip_pose(q))
-        poses.append({"xyz": [float(v) for v in xyz], "wpr": [float(v) for v in wpr]})
-    spec = {
-        "robot": str(robot.urdf_path),
-        "poses": poses,
-        "cycle": True,
-        "time_model": {"kind": "paper", "accel": [150, 150, 200, 200, 250, 250, 300]},
-    }
-    return task_from_dict(spec)
+    return task_through(rp.load_robot(VENDOR / f"{name}.urdf"), np.deg2rad(QS), cycle=True)
 
 
 @pytest.mark.parametrize("name", ["motoman_sia20d", "kuka_lbr_iiwa_14_r820"])
@@ -152,17 +143,8 @@ def _random_cycle(name, n_poses, seed):
     """A cycle through the tips of random configurations within 70 % of the joint ranges."""
     robot = rp.load_robot(VENDOR / f"{name}.urdf")
     rng = np.random.default_rng(seed)
-    poses = []
-    for _ in range(n_poses):
-        xyz, wpr = pose_to_mm_deg(robot.tip_pose(rng.uniform(0.7 * robot.urdf_lower, 0.7 * robot.urdf_upper)))
-        poses.append({"xyz": [float(v) for v in xyz], "wpr": [float(v) for v in wpr]})
-    spec = {
-        "robot": str(robot.urdf_path),
-        "poses": poses,
-        "cycle": True,
-        "time_model": {"kind": "paper", "accel": [150, 150, 200, 200, 250, 250, 300]},
-    }
-    return task_from_dict(spec)
+    qs = [rng.uniform(0.7 * robot.urdf_lower, 0.7 * robot.urdf_upper) for _ in range(n_poses)]
+    return task_through(robot, qs, cycle=True)
 
 
 @pytest.mark.parametrize("name", ["motoman_sia20d", "kuka_lbr_iiwa_14_r820"])

@@ -13,8 +13,8 @@ import pinocchio as pin
 import pytest
 
 import robot_placement as rp
-from robot_placement.poses import pose_to_mm_deg
-from robot_placement.task import task_from_dict
+
+from ..conftest import task_through
 
 VENDOR = Path(__file__).resolve().parents[1] / "data" / "vendor"
 ROBOTS = ("motoman_sia20d", "kuka_lbr_iiwa_14_r820")
@@ -86,17 +86,7 @@ def test_arm_angle_is_the_requested_one():
 
 
 def _task(robot, qs_deg, cycle):
-    poses = []
-    for q in np.deg2rad(qs_deg):
-        xyz, wpr = pose_to_mm_deg(robot.tip_pose(q))
-        poses.append({"xyz": [float(v) for v in xyz], "wpr": [float(v) for v in wpr]})
-    spec = {
-        "robot": str(robot.urdf_path),
-        "poses": poses,
-        "cycle": cycle,
-        "time_model": {"kind": "paper", "accel": [150, 150, 200, 200, 250, 250, 300]},
-    }
-    return task_from_dict(spec)
+    return task_through(robot, np.deg2rad(qs_deg), cycle)
 
 
 def test_optimized_redundancy_beats_damped_and_matches_brute_force(robot):
