@@ -39,6 +39,45 @@ class Rows:
 
 
 @dataclass(frozen=True)
+class SparseRows:
+    """Rows ``c >= 0`` of which each touches the free base DOFs z and at most one move's scaled time s_j.
+
+    The epigraph's structure (each move's rows read the base and its own s_j only) kept as it is, so
+    that a solver sees O(moves) non-zeros instead of a dense (rows, k + moves) block
+    (:mod:`.sequential_lp`).
+
+    Attributes:
+        c: values, shape (m,).
+        Jz: d c / d z, shape (m, k).
+        move: the move whose s_j the row reads, -1 for none, shape (m,).
+        Js: d c / d s_move (0 where ``move`` is -1), shape (m,).
+    """
+
+    c: np.ndarray
+    Jz: np.ndarray
+    move: np.ndarray
+    Js: np.ndarray
+
+    def dense(self, n_moves: int) -> Rows:
+        """The same rows as :class:`Rows` (Jacobian over (z, s), shape (m, k + n_moves))."""
+        m, k = self.Jz.shape
+        J = np.zeros((m, k + n_moves))
+        J[:, :k] = self.Jz
+        on = self.move >= 0
+        J[np.nonzero(on)[0], k + self.move[on]] = self.Js[on]
+        return Rows(self.c, J)
+
+
+def sparse_of(rows: Rows, k: int) -> SparseRows:
+    """:class:`Rows` of a group that has no ``sparse_rows`` as :class:`SparseRows` (at most one s_j per row)."""
+    Js = rows.J[:, k:]
+    if np.any(np.count_nonzero(Js, axis=1) > 1):
+        raise ValueError("a constraint row reads more than one move time; it cannot be written as SparseRows")
+    move = np.where(np.any(Js != 0, axis=1), np.argmax(Js != 0, axis=1), -1)
+    return SparseRows(rows.c, rows.J[:, :k], move, np.where(move >= 0, Js[np.arange(len(move)), move], 0.0))
+
+
+@dataclass(frozen=True)
 class Layout:
     """What every group needs to know of the problem.
 
@@ -96,6 +135,21 @@ class TimeEpigraph:
         )
         return Rows(c, J)
 
+    def sparse_rows(self, ev, s: np.ndarray) -> SparseRows:
+        """:meth:`rows` as :class:`SparseRows`: row (i, j) reads z and s_j only."""
+        L = self.layout
+        S = ev.joint_jacobians[:, :, L.free]
+        dq = ev.q_controller[L.ends] - ev.q_controller[L.starts]  # (nm, nv)
+        dS = (S[L.ends] - S[L.starts]).reshape(-1, L.k)  # (nm nv, k)
+        cap, dcap = self.unit_model.motion_caps(self.theta_u, s)
+        move = np.repeat(np.arange(L.n_moves), self.nv)
+        return SparseRows(
+            np.concatenate([(cap - dq).ravel(), (cap + dq).ravel()]),
+            np.concatenate([-dS, dS]),
+            np.concatenate([move, move]),
+            np.concatenate([dcap.ravel(), dcap.ravel()]),
+        )
+
 
 class _JointLimits:
     """Lower and upper limits of one kind of joint value at every pose (a mask says which bind).
@@ -118,6 +172,12 @@ class _JointLimits:
         c = np.concatenate([(q - self.lower).ravel()[self.lo], (self.upper - q).ravel()[self.hi]])
         J = np.concatenate([np.concatenate([Sf, zeros], 1)[self.lo], np.concatenate([-Sf, zeros], 1)[self.hi]])
         return Rows(c, J)
+
+    def sparse_rows(self, ev, s: np.ndarray) -> SparseRows:
+        """:meth:`rows` as :class:`SparseRows` (no row reads a move time)."""
+        q, Sf = self.values(ev)
+        c = np.concatenate([(q - self.lower).ravel()[self.lo], (self.upper - q).ravel()[self.hi]])
+        return SparseRows(c, np.concatenate([Sf[self.lo], -Sf[self.hi]]), np.full(c.size, -1), np.zeros(c.size))
 
 
 class ControllerLimits(_JointLimits):
@@ -168,6 +228,24 @@ class ManipulabilityMargin:
             J.append(np.concatenate([dw_du @ (robot.C_inv @ S[p]), np.zeros(nm)]))
         return Rows(np.array(c), np.array(J))
 
+    def sparse_rows(self, ev, s: np.ndarray, poses=None) -> SparseRows:
+        """:meth:`rows` as :class:`SparseRows`, of the poses ``poses`` only (None: every pose).
+
+        A caller that knows every pose's manipulability (the batched Jacobians give it) asks for the
+        poses near the margin only: each row costs ``nv`` Pinocchio calls (:func:`manipulability_gradient`).
+        """
+        robot = self.robot
+        poses = range(self.layout.n_poses) if poses is None else poses
+        S = ev.joint_jacobians[:, :, self.layout.free]
+        c, Jz = [], []
+        for p in poses:
+            w, dw_du = manipulability_gradient(robot, ev.q[p])
+            c.append(w - self.margin)
+            Jz.append(dw_du @ (robot.C_inv @ S[p]))
+        m = len(c)
+        Jz = np.array(Jz).reshape(m, self.layout.k)
+        return SparseRows(np.array(c, dtype=float), Jz, np.full(m, -1), np.zeros(m))
+
 
 def groups_of(layout: Layout, robot, unit_model, theta_u: float, margin: float) -> list:
     """The constraint groups of minimax, in row order (a group with no rows is left out)."""
@@ -184,3 +262,10 @@ def stack(groups: list, ev, s: np.ndarray) -> Rows:
     """Every group's rows at one evaluation, one below the other."""
     parts = [g.rows(ev, s) for g in groups]
     return Rows(np.concatenate([p.c for p in parts]), np.concatenate([p.J for p in parts], axis=0))
+
+
+def stack_sparse(groups: list, ev, s: np.ndarray, k: int) -> SparseRows:
+    """Every group's rows at one evaluation as :class:`SparseRows` (a group without ``sparse_rows`` through
+    :func:`sparse_of`; k free base DOFs), one below the other, in :func:`stack`'s order."""
+    parts = [g.sparse_rows(ev, s) if hasattr(g, "sparse_rows") else sparse_of(g.rows(ev, s), k) for g in groups]
+    return SparseRows(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("c", "Jz", "move", "Js")))

@@ -202,6 +202,10 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
     optimizes the new piece (on its branch), at most ``MAX_ROUNDS`` rounds and
     ``max_iterations`` SLSQP iterations in all.
     """
+    from .sequential_lp import SPARSE_MOVES, sequential_lp  # it builds on this module's pieces
+
+    if len(prob.task.moves) >= SPARSE_MOVES:  # SLSQP's subproblem is dense in the moves: the sparse one
+        return sequential_lp(prob, z0, branch, max_iterations, stall)
     task, robot = prob.task, prob.task.robot
     reselect = "auto" if task.branch == "auto" else branch  # the choice made again after each piece
     ev0 = prob.evaluate(z0, branch, gradient=True)
