@@ -124,11 +124,12 @@ def test_reduced_programme_matches_the_full_programme(s800_100):
         assert step.rows < T.c.size + P.c.size  # rows were dropped
 
 
-def _guarded_time(task, x):
+def _guarded_time(evaluator, x):
     """The evaluated time at x, or None where a pose is unreachable or below minimax's guard (not a point of its
     problem: 1e-2 of the arm's reference manipulability, :data:`robot_placement.optimize.GUARD`)."""
+    task = evaluator.task
     try:
-        ev = Evaluator(task).evaluate(x)
+        ev = evaluator.evaluate(x)
     except rp.UnreachableError:
         return None
     guard = GUARD * task.robot.reference_manipulability
@@ -155,6 +156,7 @@ def _check_no_descent(task, result, rel_step=1e-4):
     hi = np.array([task.bounds[d][1] for d in task.free])
     t = result.optimal.time
     checked = 0
+    evaluator = Evaluator(task)
     for d in itertools.product((-1, 0, 1), repeat=len(free)):
         if not any(d):
             continue
@@ -163,7 +165,7 @@ def _check_no_descent(task, result, rel_step=1e-4):
             continue
         xx = x.copy()
         xx[free] = z
-        t_d = _guarded_time(task, xx)
+        t_d = _guarded_time(evaluator, xx)
         if t_d is not None:
             checked += 1
             assert t_d >= t * (1 - 1e-9), f"descent along {d}"
@@ -214,3 +216,19 @@ def test_minimax_on_100_poses_mixed_is_stationary():
     result = rp.optimize(task, "minimax")
     assert result.optimal.time < result.initial.time
     assert _check_no_descent(task, result) >= 6
+
+
+def _dense_grid_best(task, n=5):
+    free = [BASE_DOFS.index(d) for d in task.free]
+    X = np.tile(vector_from_pose(task.base), (n ** len(free), 1))
+    X[:, free] = np.array(list(itertools.product(*[np.linspace(*task.bounds[d], n) for d in task.free])))
+    return float(np.min(Evaluator(task).evaluate_many(X).time))
+
+
+def test_global_on_100_poses_reaches_the_best_cell_of_a_dense_grid(s800_100):
+    """The S-800 box has two basins (minimax from the reference ends in the slower one); global's seeds find the
+    other, and its sequential-LP polishes end at most at the best cell of a dense grid of the whole box x 1.001."""
+    best = _dense_grid_best(s800_100)
+    local = rp.optimize(s800_100, "minimax").optimal.time
+    assert local > best * 1.001  # the task tells a local method from a global one
+    assert rp.optimize(s800_100, "global", n_seeds=32).optimal.time <= best * 1.001
