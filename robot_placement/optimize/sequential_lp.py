@@ -143,8 +143,7 @@ class BatchedContinuation(_Continuation):
         if not self.batched:
             piece = super().evaluate(z)
             out = None if piece is None else BatchedPiece(*_fields(piece), manipulability_of(self.robot, piece.q))
-            self._cache[zb] = out
-            return out
+            return self._store(zb, out)
         prob, robot, task = self.prob, self.robot, self.prob.task
         prob.evaluator.evaluations += 1  # an IK of every pose, with the Jacobians
         prob.evaluator.gradient_evaluations += 1
