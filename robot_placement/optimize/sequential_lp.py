@@ -9,7 +9,8 @@ linearized epigraph within a trust region (the programme of :func:`.minimax._des
     minimize  sum_j ds_j   over (dz, ds)
     s.t.      c + J (dz, ds) >= min(c, 0),   lo <= z + dz <= hi,   |dz_i| <= delta span_i,
 
-at ``(z, s(z))``, s the scaled move times (the epigraph is tight there), and takes the step when
+at ``(z, s(z))`` (a limit or guard row violated within ``FEASIBLE_TOL`` is asked back to half of it),
+s the scaled move times (the epigraph is tight there), and takes the step when
 the piece's time drops by at least ``ACCEPT`` of the programme's prediction, keeping the joint
 limits and the guard (a second-order correction first when a limit row was met by curvature);
 the trust region grows on good steps and shrinks by 4 on bad ones. Each move's rows read the
@@ -60,6 +61,7 @@ ACCEPT = 0.1  # a step is taken when the piece's time drops by this fraction of 
 GOOD = 0.75  # above this fraction (and on the trust region's edge) the trust region doubles
 NEAR_GUARD = 2.0  # manipulability rows for the poses below this factor of the guard (each row costs nv calls)
 FEASIBLE_TOL = 1e-9  # a limit or guard row may be violated by this much (minimax's _feasible)
+SECOND_ORDER_PASSES = 3  # corrections of a step that met a limit or the guard by curvature, at most
 LP_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 
 
@@ -235,8 +237,13 @@ def trust_region_step(
     col[free_moves] = k + np.arange(free_moves.size)
     keep = ~sub
     a_t, g_t, m_t = a[keep], g[keep], move[keep]
-    # plain rows: c + Jz dz >= min(c, 0) + extra, kept where the box can violate them
-    c_p = np.maximum(plain.c, 0.0) - (0.0 if extra is None else extra)
+    # plain rows: c + Jz dz >= target + extra, kept where the box can violate them; the target is 0 for a kept
+    # row, half the tolerance for a row violated within it (so that the steps along an active limit do not
+    # end a rounding beyond the tolerance, one after the other), and min(c, 0) for a row violated beyond it
+    # (a start off the guard: not made worse)
+    c = plain.c
+    target = np.where(c < -10 * FEASIBLE_TOL, c, np.maximum(np.minimum(c, 0.0), -0.5 * FEASIBLE_TOL))
+    c_p = c - target - (0.0 if extra is None else extra)
     reach = c_p + np.sum(np.minimum(plain.Jz * dlo, plain.Jz * dhi), axis=1)
     live = reach < 0.0
     Jp, cp = plain.Jz[live], c_p[live]
@@ -389,19 +396,22 @@ def sequential_lp(prob: Problem, z0: np.ndarray, branch: str, max_iterations: in
                 break
             z_new = np.clip(z + step.dz, prob.lo, prob.hi)
             new = evaluate(z_new)
-            if new is not None and not rows.feasible(new, scaled_times(new)):
-                # a limit or the guard met by the rows' curvature: the step again, each row asked for
-                # what its linearization overestimated (a second-order correction); a pose that broke
+            for _ in range(SECOND_ORDER_PASSES):
+                if new is None or rows.feasible(new, scaled_times(new)):
+                    break
+                # a limit or the guard met by the rows' curvature: the step again, each row asked for what its
+                # linearization overestimated at the last trial (a second-order correction); a pose that broke
                 # the guard without a row of its own gets one from now on
                 forced = np.union1d(forced, rows.below_guard(new))
                 miss = plain.c + plain.Jz @ (z_new - z) - rows.values(new, scaled_times(new), poses)
                 corrected = trust_region_step(time_rows, plain, s, dlo, dhi, np.maximum(miss, 0.0))
+                if corrected is None:
+                    new = None
+                    break
+                z_new = np.clip(z + corrected.dz, prob.lo, prob.hi)
+                new = evaluate(z_new)
+            if new is not None and not rows.feasible(new, scaled_times(new)):
                 new = None
-                if corrected is not None:
-                    z_new = np.clip(z + corrected.dz, prob.lo, prob.hi)
-                    new = evaluate(z_new)
-                    if new is not None and not rows.feasible(new, scaled_times(new)):
-                        new = None
             ratio = (piece.time - new.time) / (step.decrease * per_s) if new is not None else -np.inf
             if ratio < ACCEPT:
                 delta /= 4.0
