@@ -23,7 +23,13 @@ from .files import write_durable
 from .poses import dof_unit, pose_from_mm_deg
 
 # the optimizers (optimize.METHODS, a test keeps them equal), named here without importing scipy at start-up
-METHODS = ("paper", "minimax", "global")
+METHODS = ("paper", "minimax", "global", "auto")
+METHOD_HELP = (
+    "auto (default): the best base found in about a second, global (with fewer seeds) when every free DOF "
+    "has base.bounds, else minimax from the initial base on every IK branch; minimax: local from the initial "
+    "base on its branch (a note names a faster branch); global: Sobol seeds over base.bounds, then minimax from "
+    "the best of every branch; paper: the paper's steepest descent (eq. 7)"
+)
 
 EXIT_BAD_INPUT = 2
 EXIT_BUG = 1
@@ -341,9 +347,8 @@ def _optimizing(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--method",
         choices=METHODS,
-        default="minimax",
-        help="minimax (local from the initial base, default), global (Sobol seeds over base.bounds, then minimax "
-        "from the best of every branch) or paper (the paper's steepest descent, eq. 7)",
+        default="auto",
+        help=METHOD_HELP,
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the global method's Sobol sequence")
     p.add_argument("--base", help="initial base X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's")

@@ -11,6 +11,7 @@ from ..exceptions import InfeasibleError, TaskError
 from ..parallel import single_blas_thread
 from ..poses import pose_from_vector, vector_from_pose
 from ..task import Task
+from . import auto
 from .global_ import GlobalOptions, global_search
 from .minimax import minimax
 from .paper import paper_descent
@@ -19,22 +20,24 @@ from .problem import METHODS, OptimizationResult, Problem, improvement_pct, resp
 
 def optimize(
     task: Task,
-    method: str = "minimax",
+    method: str = "auto",
     *,
     base: pin.SE3 | None = None,
     seed: int = 0,
     min_manipulability: float | None = None,
     alpha: float = 1e4,
     dof_alpha_scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3),
-    n_seeds: int = 256,
-    polish_per_branch: int = 2,
+    n_seeds: int | None = None,
+    polish_per_branch: int | None = None,
     max_iterations: int | None = None,
 ) -> OptimizationResult:
     """Find the base pose that minimizes the task time.
 
     Args:
         task: the task; ``task.free`` and ``task.bounds`` say which base DOFs move and how far.
-        method: ``"minimax"`` (local, default), ``"paper"`` (eq. 7) or ``"global"``.
+        method: ``"auto"`` (default: ``global`` with fewer seeds when every free DOF has bounds, else
+            ``minimax`` from the initial base on every branch it reaches; :mod:`.auto`), ``"minimax"``
+            (local, on the initial base's branch), ``"paper"`` (eq. 7) or ``"global"``.
         base: initial base pose; None for ``task.base``.
         seed: seed of the global method's Sobol sequence.
         min_manipulability: singularity margin, the least Yoshikawa manipulability
@@ -43,8 +46,8 @@ def optimize(
         alpha: the paper's initial step (eq. 7) in mm^2/s (a gradient in s/mm times alpha is mm).
         dof_alpha_scale: per-DOF factors on alpha for x y z w p r (small for
             orientation, so that it stays nearly fixed, as in the paper).
-        n_seeds: global: number of Sobol seeds.
-        polish_per_branch: global: seeds polished per IK branch.
+        n_seeds: global: number of Sobol seeds; None for 256 (``auto``: 128).
+        polish_per_branch: global: seeds polished per IK branch; None for 2 (``auto``: 1).
         max_iterations: iteration cap of the local methods; None for 1000 accepted
             steps (paper) or 200 SLSQP iterations (minimax and each global polish).
 
@@ -85,6 +88,9 @@ def _optimize(
     x0 = vector_from_pose(task.base if base is None else base)
     prob = Problem(task, x0, min_manipulability)
     z0 = x0[prob.free]
+    requested = method
+    if method == "auto":
+        method = "global" if auto.has_bounds(prob) else "minimax"
     initial = prob.evaluate(z0, task.branch, gradient=True) if task.branch != "auto" else None
     if task.branch == "auto":
         initial = prob.evaluate(z0, "auto", gradient=True)
@@ -102,18 +108,48 @@ def _optimize(
     optima = None
     if max_iterations is None:
         max_iterations = 1000 if method == "paper" else 200
-    if method == "paper":
+    if requested == "auto" and method == "minimax":
+        out = auto.best_branch_run(prob, z0, auto.reachable_branches(prob, z0), max_iterations)
+        if out is None:
+            raise InfeasibleError("no iterate from the initial base keeps the singularity margin; try --method global")
+    elif method == "paper":
         out = paper_descent(prob, initial.branch, alpha, np.asarray(dof_alpha_scale, float), max_iterations)
-    elif method == "minimax":
+    elif method == "minimax":  # as asked
         out = minimax(prob, z0, initial.branch, max_iterations)
         if out is None:
             raise InfeasibleError("no iterate from the initial base keeps the singularity margin; try --method global")
     else:
-        *out, optima = global_search(prob, seed, GlobalOptions(n_seeds, polish_per_branch), max_iterations)
+        defaults = auto.AUTO_GLOBAL if requested == "auto" else GlobalOptions()
+        options = GlobalOptions(
+            defaults.n_seeds if n_seeds is None else n_seeds,
+            defaults.polish_per_branch if polish_per_branch is None else polish_per_branch,
+        )
+        *out, optima = global_search(prob, seed, options, max_iterations)
+        if requested == "auto" and initial is not None:  # the initial base's basins too, on every branch
+            local_run = auto.best_branch_run(prob, z0, auto.reachable_branches(prob, z0), max_iterations)
+            if local_run is not None:
+                optima = sorted([*optima, (local_run[0], local_run[1])], key=lambda o: o[1].time)
+                if local_run[1].time < out[1].time:
+                    out[:2] = local_run[:2]
+                    out[3:5] = local_run[3:5]
+                out[2] += local_run[2]
+                out[5] += ", and minimax from the initial base on every branch"
     z, ev, iterations, history, times, message = out
     if initial_ok and ev.time > initial.time:
         z, ev, message = z0, initial, message + "; no improvement on the initial base"
     local = tuple(e for _, e in optima) if optima else (ev,)
+    evaluations, gradient_evaluations = prob.evaluator.evaluations, prob.evaluator.gradient_evaluations
+    wall_time_s = _time.perf_counter() - t_start
+    # the notes: measured after the run's own counts and wall time, so that these stay the method's
+    flat = auto.flat_dofs(prob, z, ev) if method == "global" else []
+    if optima:
+        local = auto.distinct_optima(list(local), prob.free, flat)
+        if flat:
+            message = f"{len(local)} distinct local optima ({message})"
+    notes = [n for n in (auto.flat_note(prob, flat),) if n] + auto.bound_notes(prob, z, ev, flat)
+    if requested == "minimax" and task.branch == "auto":
+        note = auto.faster_branch_note(task, x0, min_manipulability, ev, max_iterations)
+        notes += [note] if note else []
     return OptimizationResult(
         method=method,
         initial=initial,
@@ -122,12 +158,14 @@ def _optimize(
         improvement_pct=improvement_pct(initial, ev),
         branch=ev.branch,
         iterations=iterations,
-        evaluations=prob.evaluator.evaluations,
-        gradient_evaluations=prob.evaluator.gradient_evaluations,
-        wall_time_s=_time.perf_counter() - t_start,
+        evaluations=evaluations,
+        gradient_evaluations=gradient_evaluations,
+        wall_time_s=wall_time_s,
         history=np.array([prob.full(h) for h in history]),
         history_times=np.array(times),
         local_optima=local,
         message=message,
         task=task,
+        notes=tuple(notes),
+        requested_method=requested,
     )

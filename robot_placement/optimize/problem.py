@@ -13,7 +13,7 @@ from ..poses import BASE_DOFS, DEG, MM, vector_from_pose
 from ..sensitivity import manipulability_index, reference_manipulability
 from ..task import Task
 
-METHODS = ("paper", "minimax", "global")
+METHODS = ("paper", "minimax", "global", "auto")
 UNIT = np.array([MM] * 3 + [DEG] * 3)  # [m/mm, rad/deg]
 GUARD = 1e-2
 
@@ -23,7 +23,7 @@ class OptimizationResult:
     """Outcome of :func:`optimize`.
 
     Attributes:
-        method: ``paper``, ``minimax`` or ``global``.
+        method: the method run: ``paper``, ``minimax`` or ``global`` (``auto`` runs one of the last two).
         initial: the task evaluated at the initial base; None when it reaches no pose set
             (possible for ``global`` only).
         optimal: the task evaluated at the optimal base (never slower than ``initial``
@@ -41,6 +41,9 @@ class OptimizationResult:
         local_optima: distinct optima found (global), best first; ``(optimal,)`` otherwise.
         message: how the run ended.
         task: the task optimized (so that a view or a report needs only the result).
+        notes: what the user should know about the optimum, as sentences (a faster branch, a DOF
+            the time does not depend on, a bound reached; :mod:`.auto`).
+        requested_method: the method asked for (``auto``, or the same as ``method``).
     """
 
     method: str
@@ -58,6 +61,8 @@ class OptimizationResult:
     local_optima: tuple[Evaluation, ...]
     message: str
     task: Task | None = None
+    notes: tuple[str, ...] = ()
+    requested_method: str | None = None
 
 
 def improvement_pct(initial: Evaluation | None, optimal: Evaluation) -> float | None:

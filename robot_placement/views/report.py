@@ -106,8 +106,12 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
 
 
 def optimization_to_dict(result) -> dict:
-    """The JSON object of ``robot-placement optimize --json``."""
-    return {
+    """The JSON object of ``robot-placement optimize --json``.
+
+    ``requested_method`` (``auto``) only when it differs from ``method`` (the method run);
+    ``notes`` only when there is something to say.
+    """
+    out = {
         "method": result.method,
         "initial": None if result.initial is None else evaluation_to_dict(result.initial),
         "optimal": evaluation_to_dict(result.optimal),
@@ -120,6 +124,12 @@ def optimization_to_dict(result) -> dict:
         "message": result.message,
         "local_optima": [evaluation_to_dict(e) for e in result.local_optima],
     }
+    requested = getattr(result, "requested_method", None)
+    if requested and requested != result.method:
+        out["requested_method"] = requested
+    if getattr(result, "notes", ()):
+        out["notes"] = list(result.notes)
+    return out
 
 
 def faster(pct: float) -> str:
@@ -138,8 +148,10 @@ def format_optimization(result, title: str = "") -> str:
     """Human-readable summary of an optimization."""
     lines = [title] if title else []
     change = change_text(result)
+    requested = getattr(result, "requested_method", None)
+    method = f"{requested} ({result.method})" if requested and requested != result.method else result.method
     lines.append(
-        f"method {result.method}: {change}, {result.iterations} iterations, "
+        f"method {method}: {change}, {result.iterations} iterations, "
         f"{result.evaluations} evaluations, {result.wall_time_s:.3f} s ({result.message})"
     )
     if result.initial is not None:
@@ -153,4 +165,5 @@ def format_optimization(result, title: str = "") -> str:
                 f"  {e.time:.4f} s  xyz = ({', '.join(f'{v:.1f}' for v in xyz)}) mm  "
                 f"wpr = ({', '.join(f'{v + 0.0:.1f}' for v in wpr)}) deg  {e.branch}"
             )
+    lines += [f"note: {n}" for n in getattr(result, "notes", ())]
     return "\n".join(lines)
