@@ -2,9 +2,9 @@
 
 ``auto`` gives the best base the toolkit finds in about a second: minimax from the initial base on
 every IK branch it reaches (:func:`best_branch_run`) and, when every free DOF has bounds, the
-global method with fewer seeds than ``global``'s default (:data:`AUTO_GLOBAL`); the fastest kept. The notes
-would otherwise miss: a branch faster than the one minimax kept, a DOF the time does not depend
-on, an optimum on a bound of the base region.
+global method with fewer seeds than ``global``'s default (:data:`AUTO_GLOBAL`); the fastest kept. The
+notes say what a user would otherwise miss: a branch faster than the one minimax kept, a DOF the
+time does not depend on, an optimum on a bound of the base region.
 """
 
 from __future__ import annotations
