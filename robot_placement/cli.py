@@ -146,7 +146,7 @@ def _cmd_map(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")  # files only: no display is needed
-    from .maps import time_map
+    from .maps import branch_label, time_map
     from .optimize import optimize
     from .views.plots import plot_time_map
 
@@ -165,10 +165,12 @@ def _cmd_map(args) -> int:
         from .maps3d import cli_map_3d
 
         return cli_map_3d(task, axes, args.n, base, args.ik, args.workers, out, fmt)
+    from .maps import map_branch_option
     from .parallel import local_client
 
+    branch = map_branch_option(task, args.branch)
     with local_client(args.workers) as client:  # None: in this process
-        tmap = time_map(task, axes, n=args.n, base=base, ik=args.ik, client=client)
+        tmap = time_map(task, axes, n=args.n, base=base, branch=branch, ik=args.ik, client=client)
     fig = plot_time_map(tmap, result)
     image = io.BytesIO()
     fig.savefig(image, format=fmt, dpi=110, bbox_inches="tight")
@@ -178,7 +180,7 @@ def _cmd_map(args) -> int:
         raise TaskError(f"cannot write {out}: {e.strerror or e}; give a writable --out path") from None
     t, u, v = tmap.best
     print(
-        f"wrote {out}: {args.n}x{args.n} grid over {axes[0]}-{axes[1]}, branch {tmap.branch}, "
+        f"wrote {out}: {args.n}x{args.n} grid over {axes[0]}-{axes[1]}, branch {branch_label(tmap.branch)}, "
         f"{100 * tmap.reachable.mean():.0f} % reachable, best grid point {t:.4f} s at "
         f"{axes[0]} = {u / dof_unit(axes[0]):.1f}, {axes[1]} = {v / dof_unit(axes[1]):.1f}"
     )
@@ -386,7 +388,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, default=41, help=f"grid points per axis, 2..{MAX_MAP_N} (default 41)")
     p.add_argument("--ik", choices=("damped",), help="force the damped IK (to compare with the closed form)")
     p.add_argument("--base", help="pose of the other DOFs X,Y,Z,W,P,R (mm, deg); default: the task's")
-    p.add_argument("--optimize", choices=METHODS, help="also optimize and draw the path")
+    p.add_argument(
+        "--branch",
+        help="IK branch of the map: auto (the fastest at each point), mixed (each pose on its own) or a branch "
+        "name; default the task's branch",
+    )
+    p.add_argument("--optimize", choices=METHODS, help="also optimize and draw the path (" + METHOD_HELP + ")")
     p.add_argument("--seed", type=int, default=0, help="seed of the global method")
     p.add_argument("--workers", type=int, help="evaluate the grid on a local Dask cluster of N worker processes")
     p.set_defaults(func=_cmd_map)

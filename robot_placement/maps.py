@@ -142,6 +142,35 @@ def map_branch(ev: Evaluator, x0: np.ndarray, branch: str | None) -> str:
     return branch
 
 
+def map_branch_option(task: Task, branch: str | None) -> str:
+    """The branch of ``map --branch``: the one given (auto, mixed or a name of the robot's), else the task's.
+
+    Raises:
+        TaskError: an unknown branch name, with the closest names of the robot's.
+    """
+    branch = task.branch if branch is None else branch.strip()
+    names = task.robot.branch_names
+    if branch not in ("auto", "mixed", *names):
+        import difflib
+
+        close = difflib.get_close_matches(branch, names, n=3, cutoff=0.5)
+        hint = f"did you mean {' or '.join(repr(c) for c in close)}? " if close else ""
+        raise TaskError(
+            f"--branch {branch!r} is not a branch of {task.robot.name}; {hint}use auto, mixed or one of "
+            f"{', '.join(names)}"
+        )
+    return branch
+
+
+def branch_label(branch: str) -> str:
+    """A map's branch in words, for its legend and the command line's line: ``auto`` says what it means."""
+    if branch == "auto":
+        return "auto (the fastest at each point)"
+    if branch == "mixed":
+        return "mixed (each pose on its fastest branch)"
+    return branch
+
+
 @contextlib.contextmanager
 def progress_bar(ev: Evaluator, X: np.ndarray, show: bool | None, what: str):
     """A tqdm bar over the bases of X when ``show`` (None: on a terminal, when the run is estimated above 2 s).

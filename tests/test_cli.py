@@ -129,7 +129,8 @@ def test_optimize_json(capsys):
     d = json.loads(out)
     assert code == 0
     assert {"method", "initial", "optimal", "improvement_pct", "iterations", "evaluations", "wall_time_s"} <= set(d)
-    assert d["method"] == "minimax" and d["optimal"]["time"] < d["initial"]["time"]
+    # the default method is auto (issue 21): global when the task has bounds, as the S-800 task has
+    assert d["method"] == "global" and d["requested_method"] == "auto" and d["optimal"]["time"] < d["initial"]["time"]
     assert d["improvement_pct"] == pytest.approx(100 * (1 - d["optimal"]["time"] / d["initial"]["time"]), abs=1e-4)
     assert isinstance(d["local_optima"], list) and d["local_optima"]
 

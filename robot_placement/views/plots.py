@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..evaluation import evaluate_many
-from ..maps import TimeMap
+from ..maps import TimeMap, branch_label
 from ..poses import BASE_DOFS, dof_unit, dof_unit_name, vector_from_pose
 
 UNREACHABLE_COLOR = "#5a0000"
@@ -52,11 +52,30 @@ def plot_time_map(tmap: TimeMap, result=None, ax=None, levels: int = 30):
         opt = result.optimal.base_vector
         ax.plot(opt[ia] / dof_unit(a), opt[ib] / dof_unit(b), "*", color="tab:red", ms=12,
                 label=f"optimum {result.optimal.time:.4f} s")  # fmt: skip
-        ax.legend(loc="best", fontsize=8)
+    _mark_initial(ax, tmap, result)
+    ax.legend(loc="best", fontsize=8)
     ax.set_xlabel(f"base {a} [{dof_unit_name(a)}]")
     ax.set_ylabel(f"base {b} [{dof_unit_name(b)}]")
-    ax.set_title(f"task time over the base {a}-{b}, branch {tmap.branch} (dark red: unreachable)", fontsize=9)
+    ax.set_title(
+        f"task time over the base {a}-{b}, branch {branch_label(tmap.branch)}\n"
+        f"{100 * tmap.reachable.mean():.0f} % reachable (dark red: unreachable)",
+        fontsize=9,
+    )
     return fig
+
+
+def _mark_initial(ax, tmap: TimeMap, result) -> None:
+    """The initial base on a map: the optimization's (global's iterates start at a seed), else the map's slice base."""
+    a, b = tmap.axes
+    ia, ib = BASE_DOFS.index(a), BASE_DOFS.index(b)
+    if result is not None and result.initial is not None:
+        x0, t0 = result.initial.base_vector, result.initial.time
+    elif result is not None:
+        return  # the initial base reaches no solution: nothing to mark
+    else:
+        x0, t0 = vector_from_pose(tmap.base), None
+    label = "initial base" + (f" {t0:.4f} s" if t0 is not None else "")
+    ax.plot(x0[ia] / dof_unit(a), x0[ib] / dof_unit(b), "s", mfc="white", mec="black", ms=8, label=label)
 
 
 def plot_convergence(*results, ax=None):
@@ -122,10 +141,13 @@ def plot_limiting_joint_map(task, tmap: TimeMap, result=None, ax=None):
                 label=f"{result.method} iterates")  # fmt: skip
         opt = result.optimal.base_vector
         ax.plot(opt[ia] / dof_unit(a), opt[ib] / dof_unit(b), "*", color="white", mec="black", ms=14, label="optimum")
-        ax.legend(loc="best", fontsize=8)
+    _mark_initial(ax, tmap, result)
+    ax.legend(loc="best", fontsize=8)
     ax.set_xlabel(f"base {a} [{dof_unit_name(a)}]")
     ax.set_ylabel(f"base {b} [{dof_unit_name(b)}]")
-    ax.set_title(f"limiting joint of the longest move, branch {tmap.branch} (dark red: unreachable)", fontsize=9)
+    ax.set_title(
+        f"limiting joint of the longest move, branch {branch_label(tmap.branch)} (dark red: unreachable)", fontsize=9
+    )
     return fig
 
 
