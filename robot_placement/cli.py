@@ -461,9 +461,11 @@ def main(argv: list[str] | None = None) -> int:
             # inputs are validated; numerical warnings (e.g. from a singular pose) must not
             # break the one-line error contract of the command line
             warnings.simplefilter("ignore")
-            from .exceptions import MeshNotFoundWarning  # a URDF without its meshes: one stderr line, then on
+            # a URDF without its meshes, poses that look like radians or metres: one stderr line, then on
+            from .exceptions import MeshNotFoundWarning, UnitSlipWarning
 
             warnings.simplefilter("once", MeshNotFoundWarning)
+            warnings.simplefilter("once", UnitSlipWarning)
             warnings.showwarning = _warning_line
             return args.func(args)
     except RobotPlacementError as e:

@@ -82,6 +82,10 @@ class MeshNotFoundWarning(UserWarning):
     """A URDF's visual meshes could not be found: the robot is loaded for kinematics and timing only."""
 
 
+class UnitSlipWarning(UserWarning):
+    """A task file's poses look like radians or metres where it takes degrees and mm (:mod:`.units`)."""
+
+
 class UnreachableError(RobotPlacementError):
     """A tip pose has no inverse-kinematics solution within the joint limits.
 

@@ -290,6 +290,7 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
     if not isinstance(raw_poses, Sequence) or isinstance(raw_poses, (str, bytes)):
         raise TaskError("poses must be a list of poses")
     poses = tuple(parse_pose(p, planar, f"poses[{i}]") for i, p in enumerate(raw_poses))
+    _warn_unit_slips(raw_poses, robot)
 
     cycle = spec.get("cycle", False)
     if not isinstance(cycle, bool):
@@ -329,6 +330,17 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         bounds=bounds,
         name=str(spec.get("name", name)),
     )
+
+
+def _warn_unit_slips(raw_poses, robot: Robot) -> None:
+    """A :class:`UnitSlipWarning` for poses that look like radians or metres (:func:`.units.unit_slips`)."""
+    import warnings
+
+    from .exceptions import UnitSlipWarning
+    from .units import unit_slips
+
+    for message in unit_slips(raw_poses, robot):
+        warnings.warn(f"poses: {message}", UnitSlipWarning, stacklevel=3)
 
 
 def load_task(path: str | Path) -> Task:

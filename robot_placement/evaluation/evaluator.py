@@ -500,8 +500,11 @@ class Evaluator:
             valid = valid & (labels == robot.branch_names.index(branch))
         for k in range(valid.shape[0]):
             if not valid[k].any():
+                from ..units import distance_text  # the pose and its distance from the shoulder, against the reach
+
+                far = distance_text(robot, self.task.poses[k], pose_from_vector(x_b))
                 return UnreachableError(
-                    f"pose {k + 1} is out of reach{on} {where}; move the base closer or drop the pose",
+                    f"pose {k + 1} is out of reach{on} {where} (it is {far}); move the base closer or drop the pose",
                     pose_index=k,
                     reason="out of reach",
                 )

@@ -60,18 +60,23 @@ def optimize(
     # base found, then differ in their last bits, and a degenerate optimum moves): every optimizer
     # runs on one BLAS thread, so that a laptop, a CI runner and a Dask worker give the same bits
     with single_blas_thread():
-        return _optimize(
-            task,
-            method,
-            base,
-            seed,
-            min_manipulability,
-            alpha,
-            dof_alpha_scale,
-            n_seeds,
-            polish_per_branch,
-            max_iterations,
-        )
+        try:
+            return _optimize(
+                task,
+                method,
+                base,
+                seed,
+                min_manipulability,
+                alpha,
+                dof_alpha_scale,
+                n_seeds,
+                polish_per_branch,
+                max_iterations,
+            )
+        except InfeasibleError as e:
+            if min_manipulability is None:
+                raise
+            raise e.reworded(f"{e}; {auto.margin_text(task, base, min_manipulability)}") from None
 
 
 def _optimize(

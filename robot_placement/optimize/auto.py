@@ -172,3 +172,26 @@ def bound_notes(prob: Problem, z: np.ndarray, ev: Evaluation, flat: list[int]) -
                     f"(widen base.bounds.{dof})"
                 )
     return notes
+
+
+def margin_text(task, base, min_manipulability: float) -> str:
+    """The scale of a singularity margin: the least manipulability at the initial base and the arm's range.
+
+    ``sqrt(det(J J^T))`` of the task Jacobian (SI units: m^3 for a 6-axis arm's mixed rows) at the
+    initial base's poses, and the range ``0`` (singular) to the largest over the IK seeds.
+    """
+    from ..evaluation import evaluate
+    from ..exceptions import UnreachableError
+    from ..sensitivity import manipulability_index, reference_manipulability
+
+    top = reference_manipulability(task.robot)
+    try:
+        ev = evaluate(task, base)
+        least = min(manipulability_index(task.robot, u) for u in ev.q)
+        at = f"the least over the poses at the initial base is {least:.4g}, "
+    except UnreachableError:
+        at = ""
+    return (
+        f"min_manipulability {min_manipulability:g}: {at}and the arm's lies between 0 (singular) and about "
+        f"{top:.4g} (sqrt(det(J J^T)), SI units); give a value in that range"
+    )

@@ -140,10 +140,24 @@ def load_robot(
     names = _erd_names()
     if key in names:
         return _robot_from_erd(key, tip, controller)
+    close = close_names(key, [*BUILTIN, *names])
+    hint = f"did you mean {' or '.join(repr(c) for c in close)}? " if close else ""
     raise RobotNotFoundError(
-        f"unknown robot {key!r}; use {', '.join(BUILTIN)}, a path to a .urdf file, or an example-robot-data "
-        f"name: {', '.join(names)}"
+        f"unknown robot {key!r}; {hint}use {', '.join(BUILTIN)}, a path to a .urdf file, or one of the "
+        f"{len(names)} example-robot-data names, such as ur5, ur10 or panda"
     )
+
+
+def close_names(key: str, names) -> list[str]:
+    """At most three of ``names`` close to ``key``: equal but for case, ``_`` and ``-`` first, then by difflib."""
+    import difflib
+
+    def norm(s: str) -> str:
+        return s.lower().replace("_", "").replace("-", "")
+
+    same = [n for n in names if norm(n) == norm(key)]
+    near = difflib.get_close_matches(key.lower(), names, n=3, cutoff=0.6)
+    return list(dict.fromkeys(same + near))[:3]
 
 
 def _robot_from_erd(name: str, tip: str | None, controller: Mapping | None = None) -> Robot:
