@@ -88,3 +88,11 @@ def test_robot_name_suggestions(capsys, tmp_path):
     code, _, err = _run(capsys, tmp_path, text.replace("robot: ur10", "robot: ur_10"), "evaluate")
     assert code == 2 and "did you mean 'ur10'?" in err
     assert len(err) < 400  # a few names, not the 70 of example-robot-data
+
+
+def test_accelerations_message_names_the_task_key_not_site_packages(capsys, tmp_path):
+    text = UR10_TASK.format(a="600, -600, 300", b="600, 600, 300", w1="180, 0, 0", w2="180, 0, 90")
+    text = "\n".join(line for line in text.splitlines() if not line.startswith("time_model"))
+    code, _, err = _run(capsys, tmp_path, text, "evaluate")
+    assert code == 2 and "time_model.accel (deg/s^2)" in err
+    assert "site-packages" not in err and "dist-packages" not in err

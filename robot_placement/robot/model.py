@@ -20,6 +20,7 @@ It holds no IK solver: the solvers (:mod:`robot_placement.ik`) read it, and
 from __future__ import annotations
 
 import itertools
+import os
 import threading
 from pathlib import Path
 
@@ -168,6 +169,8 @@ class RobotModel:
             a :class:`RobotDataMissingError` to raise.
         """
         side = self.data_file or (self.urdf_path.with_suffix(".yaml") if self.urdf_path else None)
+        if side is not None and _installed(Path(side)):  # never suggest writing into an installed package
+            side = None
         if what == "accel":
             task_key = task_key or "time_model.accel"
             where = f" or accel_deg_s2 (one per joint) in a data file beside the URDF ({side})" if side else ""
@@ -289,3 +292,9 @@ class RobotModel:
         q_c = cand @ self.C.T
         ok = np.all(q_c >= self.lower - tol, axis=1) & np.all(q_c <= self.upper + tol, axis=1)
         return cand[ok]
+
+
+def _installed(path: Path) -> bool:
+    """True for a file inside an installed package (site-packages, dist-packages) or a folder one cannot write."""
+    parts = set(path.parts)
+    return bool(parts & {"site-packages", "dist-packages"}) or not os.access(path.parent, os.W_OK)

@@ -178,7 +178,8 @@ def run_item(item: Item) -> tuple[dict, str | None]:
             result = optimize(task, item.method, seed=item.seed, n_seeds=item.n_seeds)
             page, report_error = _item_report(task, result) if item.reports else (None, "")
     except RobotPlacementError as e:
-        return _row(item, status="error", wall_s=time.perf_counter() - t0, error=one_line(e, limit=None)), None
+        error = study_terms(one_line(e, limit=None))
+        return _row(item, status="error", wall_s=time.perf_counter() - t0, error=error), None
     except Exception as e:  # noqa: BLE001 - a bug must not stop the study; the row says so
         msg = one_line(f"internal error ({type(e).__name__}: {e}); this is a bug, please report it", limit=None)
         return _row(item, status="error", wall_s=time.perf_counter() - t0, error=msg), None
@@ -199,3 +200,16 @@ def run_item(item: Item) -> tuple[dict, str | None]:
     for k, v in zip(("w_deg", "p_deg", "r_deg"), wpr, strict=True):
         row[k] = float(v) + 0.0
     return row, page
+
+
+def study_terms(message: str) -> str:
+    """An error's fix in the study file's words: ``--method global`` -> ``methods: [global]`` and so on.
+
+    The messages of the optimizer are written for the command line; a study sets the same things
+    with its own keys (docs/study.md).
+    """
+    import re
+
+    message = re.sub(r"(?:use |try )?--method (\w+)", r"add \1 to the study's methods (methods: [\1])", message)
+    message = message.replace("give a --base", "move base.initial in the task file")
+    return message.replace("--min-manipulability", "the task's singularity margin")

@@ -183,7 +183,8 @@ def run_cli(study: str, out: str, workers: int | None = None, scheduler: str | N
     else:
         result = run(spec, out=out, workers=workers)
     print(
-        f"wrote {Path(out) / 'results.csv'} and {Path(out) / 'index.html'}: {len(result.rows)} items, "
+        f"wrote {Path(out) / 'results.csv'} and {Path(out) / 'index.html'}: {len(result.rows)} "
+        f"item{'' if len(result.rows) == 1 else 's'}, "
         f"{result.done} ok, {result.error} error, {result.skipped} already done, {result.computed} computed "
         f"in {result.wall_s:.1f} s"
     )

@@ -61,6 +61,11 @@ def _fmt(v, nd: int) -> str:
     return "" if v is None else f"{v:.{nd}f}"
 
 
+def _count(n: int, noun: str) -> str:
+    """``1 task``, ``2 tasks``."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def index_html(rows: Sequence[Mapping], title: str = "placement study") -> str:
     """A self-contained page: per task, the items sorted by time, the fastest highlighted."""
     tasks: dict[str, list[Mapping]] = {}
@@ -73,11 +78,13 @@ def index_html(rows: Sequence[Mapping], title: str = "placement study") -> str:
         "body{font-family:system-ui,sans-serif;margin:2em;color:#222}table{border-collapse:collapse;margin:0 0 2em}"
         "th,td{padding:3px 8px;border-bottom:1px solid #ddd;text-align:right;font-variant-numeric:tabular-nums}"
         "th{background:#f4f4f4}td.l,th.l{text-align:left}td{white-space:nowrap}tr.best td{background:#e3f4e1;"
-        "font-weight:600}tr.error td{color:#999}td.err{color:#a00;text-align:left;white-space:normal;min-width:30em}"
+        "font-weight:600}tr.error td{color:#999}td.err{color:#a00;text-align:left;white-space:normal;"
+        "min-width:20em;max-width:40em;overflow-wrap:anywhere}"
         ".muted{color:#777}",
         "</style></head><body>",
         f"<h1>{html.escape(title)}</h1>",
-        f"<p class='muted'>{len(rows)} items over {len(tasks)} tasks: {n_ok} ok, {len(rows) - n_ok} error. "
+        f"<p class='muted'>{_count(len(rows), 'item')} over {_count(len(tasks), 'task')}: {n_ok} ok, "
+        f"{len(rows) - n_ok} error. "
         "Per task the items are sorted by task time; the fastest is highlighted. Base in mm and deg.</p>",
     ]
     head = ["robot", "mount", "method", "time [s]", "initial [s]", "gain %", "x", "y", "z", "w", "p", "r", "branch",
