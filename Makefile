@@ -12,10 +12,24 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -e '.[test,docs]'
 	touch $(STAMP)
 
-demo: $(STAMP)
-	$(BIN)/robot-placement reproduce
-	$(BIN)/robot-placement report robot_placement/tasks/s800_paper.yaml --out out/s800_paper
-	$(BIN)/robot-placement report robot_placement/tasks/planar2_paper.yaml --out out/planar2_paper
+# the demo needs the runtime package only (no test or docs tools), installed quietly, one line per step
+DEMO_STAMP := $(VENV)/.demo-installed
+PIP_QUIET := --quiet --disable-pip-version-check --no-warn-script-location
+
+$(DEMO_STAMP): pyproject.toml
+	@echo "demo: installing robot-placement into $(VENV) (the runtime only; a few minutes the first time)"
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	@$(BIN)/python -m pip install $(PIP_QUIET) --upgrade pip
+	@$(BIN)/python -m pip install $(PIP_QUIET) -e .
+	@touch $(DEMO_STAMP)
+
+demo: $(DEMO_STAMP)
+	@echo "demo: the paper's examples beside ours (robot-placement reproduce)"
+	@$(BIN)/robot-placement reproduce
+	@echo "demo: the S-800 report (robot-placement report robot_placement/tasks/s800_paper.yaml)"
+	@$(BIN)/robot-placement report robot_placement/tasks/s800_paper.yaml --out out/s800_paper
+	@echo "demo: the planar arm's report (robot-placement report robot_placement/tasks/planar2_paper.yaml)"
+	@$(BIN)/robot-placement report robot_placement/tasks/planar2_paper.yaml --out out/planar2_paper
 	@echo "open out/s800_paper/index.html and out/planar2_paper/index.html in a browser"
 
 lint: $(STAMP)

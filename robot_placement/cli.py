@@ -99,7 +99,7 @@ def _cmd_evaluate(args) -> int:
     if args.json:
         print(json.dumps(evaluation_to_dict(ev)))
     else:
-        print(format_evaluation(ev, title=f"task {task.name or args.task}: {task.robot.name}"))
+        print(format_evaluation(ev, title=f"task {task.name or args.task}: {task.robot.name}", free=task.free))
     return 0
 
 
@@ -187,6 +187,20 @@ def _cmd_map(args) -> int:
     return 0
 
 
+REPRODUCE_NOTES = (
+    "How to read these tables",
+    "  J5's sign: on the S-800 our dq of J5 has the paper's size and the other sign. The paper's configuration",
+    "    is on the other wrist branch (J5 -> -J5, J4 and J6 turned by 180 deg); eq. 1 depends on |dq_i| only,",
+    "    so the time is the same on both (the % beside 'ours' compares our time with the paper's).",
+    "  The paper method's gap: ours (eq. 7) stops, as the paper's does, on a kink of eq. 2 where two joints take",
+    "    equally long, but at another point of it: the paper gives no step schedule beyond 'decreased'. Neither",
+    "    point is a local minimum; minimax and global go on from there to the times in their rows.",
+    "  error %: the last table's measured column is the S-800's time on its controller (the paper's measurement);",
+    "    error % is 100 (fanuc - measured) / measured, the fanuc model's prediction against it. Eq. 1-2 leaves",
+    "    out the controller's velocity limits and filter.",
+)
+
+
 def _cmd_reproduce(args) -> int:
     # Long on purpose: the reproduction table, one block per figure of the paper beside the paper's numbers.
     from .optimize import optimize
@@ -268,6 +282,7 @@ def _cmd_reproduce(args) -> int:
             f"{m['case']:<32}{m['measured']:>9.3f}{m['paper_model']:>9.3f}{m['model']:>9.3f}"
             f"{m['model_error_pct']:>+9.1f}"
         )
+    print("\n" + "\n".join(REPRODUCE_NOTES))
     return 0
 
 
@@ -368,7 +383,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="move time, joint motion and gradient at one base pose")
     p.add_argument("task", help="task file (YAML, mm and deg)")
     p.add_argument("--base", help="base pose X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's initial base")
-    p.add_argument("--gradient", action="store_true", help="also print d time / d base (s/mm, s/deg)")
+    p.add_argument("--gradient", action="store_true", help="also print d time / d base of the free DOFs (s/mm, s/deg)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--ik", choices=("damped",), help="force the damped IK instead of the robot's closed form")
     p.set_defaults(func=_cmd_evaluate)

@@ -96,3 +96,40 @@ def test_accelerations_message_names_the_task_key_not_site_packages(capsys, tmp_
     code, _, err = _run(capsys, tmp_path, text, "evaluate")
     assert code == 2 and "time_model.accel (deg/s^2)" in err
     assert "site-packages" not in err and "dist-packages" not in err
+
+
+def test_text_output_units_and_free_gradient(capsys):
+    task = str(task_path("ur10_ceiling"))  # free: x, y and the yaw r
+    assert main(["evaluate", task, "--gradient"]) == 0
+    out = capsys.readouterr().out
+    assert "(dq [deg], t_i [s])" in out
+    [line] = [s for s in out.splitlines() if s.startswith("gradient")]
+    assert [p.split(":")[0] for p in line.split()[1::3]] == ["x", "y", "r"]  # not z, w, p: they do not move
+    assert "s/mm" in line and "s/deg" in line
+
+
+def test_method_has_help_text():
+    from robot_placement.cli import build_parser
+
+    parser = build_parser()
+    for command in ("optimize", "show", "report"):
+        sub = parser._subparsers._group_actions[0].choices[command]
+        [action] = [a for a in sub._actions if "--method" in a.option_strings]
+        assert action.default == "auto" and "auto" in action.help and "global" in action.help
+
+
+def test_reproduce_explains_its_tables():
+    from robot_placement.cli import REPRODUCE_NOTES
+    from robot_placement.paper import CASES, measured_predictions
+
+    text = "\n".join(REPRODUCE_NOTES)
+    assert "J5" in text and "other wrist branch" in text and "error % is 100 (fanuc - measured) / measured" in text
+    # the explanations are true of the numbers: the paper's S-800 J5 is ours in size, with the other sign ...
+    [s800] = [c for c in CASES if c.label == "S-800, base at origin"]
+    from robot_placement.paper import evaluate_case
+
+    ours = np.rad2deg(evaluate_case(s800).moves[0].dq[4])
+    assert ours == pytest.approx(-s800.dq_deg[4], abs=0.01)
+    # ... and error % is the fanuc model against the measurement
+    for m in measured_predictions():
+        assert m["model_error_pct"] == pytest.approx(100 * (m["model"] - m["measured"]) / m["measured"], rel=1e-9)

@@ -70,8 +70,12 @@ def evaluation_to_dict(ev: Evaluation) -> dict:
     return out
 
 
-def format_evaluation(ev: Evaluation, title: str = "") -> str:
-    """Human-readable summary of an evaluation."""
+def format_evaluation(ev: Evaluation, title: str = "", free: tuple[str, ...] | None = None) -> str:
+    """Human-readable summary of an evaluation: dq [deg] and t_i [s] per move, the gradient [s/mm, s/deg].
+
+    Args:
+        free: the base DOFs the gradient is printed for (the task's free ones); None for all six.
+    """
     xyz, wpr = (np.asarray(_r(v, 4)) for v in pose_to_mm_deg(ev.base))
     nv = ev.q.shape[1]
     lines = []
@@ -82,6 +86,7 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
         f"wpr = ({', '.join(f'{v:.2f}' for v in wpr)}) deg   branch {ev.branch}"
     )
     head = "move          " + "".join(f"{'J' + str(i + 1):>9}" for i in range(nv)) + "   time [s]  limit"
+    head += "   (dq [deg], t_i [s])"
     lines.append(head)
     for m in ev.moves:
         dq = "".join(f"{v:9.2f}" for v in np.rad2deg(m.dq))
@@ -100,7 +105,11 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
     lines += [f"note: {n}" for n in ev.notes]
     if ev.gradient is not None:
         g = gradient_mm_deg(ev.gradient)
-        parts = [f"{k}: {v:.4g} {u}" for k, v, u in zip("xyzwpr", g, GRADIENT_UNITS, strict=True)]
+        parts = [
+            f"{k}: {v:.4g} {u}"
+            for k, v, u in zip("xyzwpr", g, GRADIENT_UNITS, strict=True)
+            if free is None or k in free
+        ]
         lines.append("gradient  " + "  ".join(parts))
     return "\n".join(lines)
 
@@ -154,9 +163,10 @@ def format_optimization(result, title: str = "") -> str:
         f"method {method}: {change}, {result.iterations} iterations, "
         f"{result.evaluations} evaluations, {result.wall_time_s:.3f} s ({result.message})"
     )
+    free = None if getattr(result, "task", None) is None else result.task.free
     if result.initial is not None:
-        lines.append(format_evaluation(result.initial, "initial"))
-    lines.append(format_evaluation(result.optimal, "optimal"))
+        lines.append(format_evaluation(result.initial, "initial", free))
+    lines.append(format_evaluation(result.optimal, "optimal", free))
     if len(result.local_optima) > 1:
         lines.append("local optima:")
         for e in result.local_optima:
