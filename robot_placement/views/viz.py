@@ -52,7 +52,8 @@ SEARCH_SECONDS = 2.5  # the glide along the iterates lasts about this long [s]
 SEARCH_STEP = (0.1, 0.4)  # least and largest time per iterate [s]
 HOLD_SECONDS = 0.6  # pause between the glide and the task [s]
 END_SECONDS = 1.0  # pause at the end [s]
-GHOST_COLOR = (0.25, 0.5, 1.0, 0.35)  # RGBA of the robot at the initial base
+GHOST_COLOR = (0.2, 0.45, 1.0, 0.5)  # RGBA of the robot at the initial base: a saturated, half-clear blue
+PEDESTAL_COLOR = 0x8C8C8C
 STICK_COLOR = (1.0, 0.55, 0.0, 1.0)  # RGBA of a robot drawn without meshes
 PATH_COLOR = 0xD62728
 BOUNDS_COLOR = 0x2CA02C
@@ -145,11 +146,17 @@ class _Drawing:
         vm = robot.visual_model
         self.meshes = vm is not None and len(vm.geometryObjects) > 0
         if self.meshes:
+            from .mesh_lod import GHOST_LOD_CELL, LOD_CELL, lighter_geometry
+
             vm = vm.copy()
+            cell = (LOD_CELL if color is None else GHOST_LOD_CELL) * robot.chain.reach
             for obj in vm.geometryObjects:
                 if "BVH" in type(obj.geometry).__name__:  # a mesh Pinocchio has loaded (already scaled)
                     obj.meshPath = ""
                     obj.meshScale = np.ones(3)
+                    lighter = lighter_geometry(obj.geometry, cell)  # the view needs fewer triangles
+                    if lighter is not None:
+                        obj.geometry = lighter
             self.visual_model = vm
             self.viz = MeshcatVisualizer(robot.model, None, vm)
             self.viz.initViewer(viewer=vis)
@@ -346,19 +353,25 @@ class PlacementViewer:
 
         png, aspect = text_png(text, color)
         sprite, material = _sprite_classes()
-        obj = sprite(material(map=g.ImageTexture(image=g.PngImage(png)), transparent=True))
+        # depthTest off: a label is drawn over the robots and the box, never hidden behind them
+        obj = sprite(material(map=g.ImageTexture(image=g.PngImage(png)), transparent=True, depthTest=False))
         T = _translation(position)
         T[:3, :3] = np.diag([height * aspect, height, 1.0])
         self.meshcat[node].set_object(obj)
         self.meshcat[node].set_transform(T)
 
-    def _camera(self) -> None:
-        """The camera looking at the scene's centre from the front left, above."""
+    def _camera(self, bases=()) -> None:
+        """The camera looking at the scene's centre from the front, above; across the line between two bases.
+
+        With the initial and the optimal base given, the camera looks at right angles to the line
+        between them (from the front side of it), so that neither robot hides the other.
+        """
         d = (1.0 if self.task.planar else 1.25) * self.size
         if self.task.planar:
             eye = np.array([0.1, -0.35, 1.0]) * d
         else:
             eye = np.array([0.55, -0.8, 0.45]) * d
+            eye[:2] = camera_side(bases, eye[:2], self.size)
         # meshcat's camera lives in a y-up frame: (x, z, -y) of the world
         self.meshcat["/Cameras/default/rotated/<object>"].set_property("position", [eye[0], eye[2], -eye[1]])
 
@@ -402,7 +415,23 @@ class PlacementViewer:
         if init is not None:
             self._label(f"{SCENE_NODE}/time_initial", f"initial base (ghost): {init.time:.3f} s",
                         top + up, h, "#1f4e9c")  # fmt: skip
-        self._camera()
+        self._camera([b for b in (None if init is None else init.base, opt.base) if b is not None])
+        for name, base in (("pedestal_optimal", opt.base), ("pedestal_initial", None if init is None else init.base)):
+            if base is not None:
+                self._pedestal(f"{SCENE_NODE}/{name}", base)
+
+    def _pedestal(self, node: str, base: pin.SE3) -> None:
+        """A grey column from the floor up to a base mounted above it, upright (nothing for a ceiling mount)."""
+        import meshcat.geometry as g
+
+        height = float(base.translation[2])
+        if self.task.planar or height <= 0.01 * self.size or base.rotation[2, 2] < 0.5:
+            return
+        side = 0.12 * self.task.robot.chain.reach
+        self.meshcat[node].set_object(
+            g.Box([side, side, height]), g.MeshLambertMaterial(color=PEDESTAL_COLOR, opacity=0.45)
+        )
+        self.meshcat[node].set_transform(_translation(base.translation - [0.0, 0.0, height / 2]))
 
     def keyframes(self, result, fps: int = FPS) -> list[Keyframe]:
         """The keys of :meth:`animate`.
@@ -481,6 +510,26 @@ class PlacementViewer:
         from IPython.display import HTML
 
         return HTML(iframe_srcdoc(self.static_html(), height))
+
+
+def camera_side(bases, default: np.ndarray, size: float) -> np.ndarray:
+    """The camera's horizontal offset [m]: ``default`` turned to right angles with the line between two bases.
+
+    Args:
+        bases: the initial and the optimal base (``pin.SE3``), or fewer (then ``default`` is kept).
+        default: the horizontal offset from the scene's centre to the eye [m], shape (2,).
+        size: the scene's size [m]; bases closer than 5 % of it keep ``default``.
+
+    Returns:
+        the offset, as long as ``default``, on the side of the line that ``default`` is on.
+    """
+    if len(bases) < 2:
+        return default
+    v = np.asarray(bases[-1].translation[:2] - bases[0].translation[:2], float)
+    if np.linalg.norm(v) < 0.05 * size:
+        return default
+    h = np.array([-v[1], v[0]]) / np.linalg.norm(v)
+    return np.linalg.norm(default) * (h if np.dot(h, default) >= 0 else -h)
 
 
 def iframe_srcdoc(html: str, height: int = 480) -> str:

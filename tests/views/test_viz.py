@@ -202,3 +202,28 @@ def test_show_html_leaves_no_meshcat_server(tmp_path):
         return found
 
     assert marked() == [], "robot-placement show --html left a meshcat server running"
+
+
+def test_ghost_is_in_view_from_the_default_camera(scene, tmp_path):
+    """Issue 21: the S-800's optimum lies along the old camera's line of sight from the ghost, which hid it.
+
+    The camera now looks across the line between the two bases: the ghost covers several times the
+    pixels it did (1977 before, 6638 after on 800 x 600), and the robot is in the picture too.
+    """
+    *_, page = scene
+    browser.chromium()
+    img = browser.screenshot(page, tmp_path / "ghost.png", 600)
+    assert browser.ghost_blue(img).sum() > 4000, f"the ghost is hidden ({browser.ghost_blue(img).sum()} pixels)"
+    assert browser.yellow(img).sum() > 1000
+
+
+def test_camera_looks_across_the_two_bases():
+    from robot_placement.views.viz import camera_side
+
+    default = np.array([0.55, -0.8])
+    a, b = rp.pose_from_mm_deg([0, 0, 0]), rp.pose_from_mm_deg([357.1, -423.2, 754.7])
+    side = camera_side([a, b], default, 2.0)
+    v = b.translation[:2] - a.translation[:2]
+    assert abs(np.dot(side, v)) < 1e-12 * np.linalg.norm(v)  # at right angles to the line between the bases
+    assert np.linalg.norm(side) == pytest.approx(np.linalg.norm(default)) and np.dot(side, default) > 0
+    np.testing.assert_array_equal(camera_side([a], default, 2.0), default)  # one base: the default view

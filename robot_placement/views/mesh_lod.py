@@ -1,0 +1,77 @@
+"""Lighter meshes for the 3D view: vertex clustering of a robot's visual meshes (the view only).
+
+A vendor mesh holds far more triangles than a view of the whole cell needs (the UR10's wrist
+alone 37,000): every triangle is sent twice (the robot and its ghost) and base64-encoded in the
+exported page. :func:`cluster` merges the vertices within one cell of a grid ``cell`` [m] wide into
+their mean and drops the triangles that collapse; a cell of a few millimetres keeps the outline
+of a link while cutting its triangles five- to tenfold. Kinematics and timing never see these meshes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+LOD_CELL = 0.004  # the robot's meshes: cells of this fraction of the arm's reach (5 mm on a UR10)
+GHOST_LOD_CELL = 0.008  # the ghost (translucent, behind): coarser
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A triangle mesh.
+
+    Attributes:
+        vertices: [m], shape (V, 3), float32.
+        faces: vertex indices, shape (F, 3), uint32, counter-clockwise seen from outside as given.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+
+
+def cluster(vertices: np.ndarray, faces: np.ndarray, cell: float) -> Mesh:
+    """Vertex clustering: one vertex per occupied grid cell of size ``cell`` [m] (the mean of its vertices).
+
+    Triangles whose corners fall into fewer than three cells are dropped, and so are repeats of a
+    triangle (the first kept, its winding as given); vertices no triangle uses are removed.
+    """
+    v = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    if not cell > 0 or len(f) == 0:
+        return Mesh(v.astype(np.float32), f.astype(np.uint32))
+    keys = np.floor(v / cell).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    centres = np.zeros((len(counts), 3))
+    np.add.at(centres, inverse, v)
+    centres /= counts[:, None]
+    g = inverse[f]
+    g = g[(g[:, 0] != g[:, 1]) & (g[:, 1] != g[:, 2]) & (g[:, 0] != g[:, 2])]
+    if len(g):
+        _, first = np.unique(np.sort(g, axis=1), axis=0, return_index=True)
+        g = g[np.sort(first)]
+    used, compact = np.unique(g, return_inverse=True)
+    return Mesh(centres[used].astype(np.float32), compact.reshape(-1, 3).astype(np.uint32))
+
+
+def lighter_geometry(geometry, cell: float):
+    """A coal ``BVHModelOBBRSS`` of ``geometry`` (a loaded BVH mesh) clustered by :func:`cluster`; None to keep it.
+
+    None when the clustering would keep at least 80 % of the triangles (not worth a copy).
+    """
+    import coal
+
+    n = geometry.num_tris
+    if n == 0:
+        return None
+    faces = np.array([[t[i] for i in range(3)] for t in map(geometry.tri_indices, range(n))], dtype=np.int64)
+    mesh = cluster(np.asarray(geometry.vertices()), faces, cell)
+    if len(mesh.faces) >= 0.8 * n or len(mesh.faces) == 0:
+        return None
+    out = coal.BVHModelOBBRSS()
+    out.beginModel(len(mesh.faces), len(mesh.vertices))
+    out.addVertices(mesh.vertices.astype(float))
+    out.addTriangles(mesh.faces.astype(np.int64))
+    out.endModel()
+    return out
