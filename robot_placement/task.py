@@ -42,6 +42,7 @@ from .robot import Robot, load_robot
 from .timing import KIND_PARAMETERS, TIME_MODEL_KINDS, TimeModel, make_time_model
 
 TASK_KEYS = {
+    "visual",
     "robot",
     "tip",
     "poses",
@@ -281,9 +282,13 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
     controller = spec.get("controller")
     if controller is not None and not isinstance(controller, Mapping):
         raise TaskError(f"controller must be a mapping such as {{j2_j3_interaction: true}}, got {controller!r}")
-    robot = load_robot(
-        robot_ref, tip=None if tip is None else str(tip), package_dirs=package_dirs, controller=controller
-    )
+    visual = spec.get("visual", True)
+    if not isinstance(visual, bool):
+        raise TaskError(f"visual must be true or false (false: kinematics only, no meshes), got {visual!r}")
+    with _meshes_wanted(visual):
+        robot = load_robot(
+            robot_ref, tip=None if tip is None else str(tip), package_dirs=package_dirs, controller=controller
+        )
     planar = robot.task_space == "planar"
 
     raw_poses = spec["poses"]
@@ -330,6 +335,21 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         bounds=bounds,
         name=str(spec.get("name", name)),
     )
+
+
+def _meshes_wanted(visual: bool):
+    """A context: with ``visual: false`` (a kinematics-only task) a URDF's missing meshes are not warned about."""
+    import contextlib
+    import warnings
+
+    from .exceptions import MeshNotFoundWarning
+
+    if visual:
+        return contextlib.nullcontext()
+    stack = contextlib.ExitStack()
+    stack.enter_context(warnings.catch_warnings())
+    warnings.simplefilter("ignore", MeshNotFoundWarning)
+    return stack
 
 
 def _warn_unit_slips(raw_poses, robot: Robot) -> None:

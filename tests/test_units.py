@@ -133,3 +133,17 @@ def test_reproduce_explains_its_tables():
     # ... and error % is the fanuc model against the measurement
     for m in measured_predictions():
         assert m["model_error_pct"] == pytest.approx(100 * (m["model"] - m["measured"]) / m["measured"], rel=1e-9)
+
+
+def test_shipped_abb_task_does_not_warn_about_meshes(capsys, tmp_path):
+    abb = task_path("abb_irb2400_floor")
+    assert main(["evaluate", str(abb)]) == 0
+    assert capsys.readouterr().err == ""  # visual: false, a kinematics-only task
+    # the same task asking for its meshes warns once, naming what is missing
+    text = abb.read_text().replace("visual: false", "visual: true")
+    (tmp_path / "abb.yaml").write_text(text)
+    assert main(["evaluate", str(tmp_path / "abb.yaml")]) == 0
+    assert "mesh file(s) not found" in capsys.readouterr().err
+    (tmp_path / "bad.yaml").write_text(text.replace("visual: true", "visual: 3"))
+    assert main(["evaluate", str(tmp_path / "bad.yaml")]) == 2
+    assert "visual must be true or false" in capsys.readouterr().err

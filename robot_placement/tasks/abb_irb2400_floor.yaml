@@ -1,11 +1,13 @@
 # An ABB IRB 2400-12/1.55 on the floor (base.mount: floor: x, y and the yaw R free), from ROS-Industrial's URDF
-# (urdf/abb_irb2400.urdf, Apache-2.0; its meshes are not shipped, so loading it warns once).
+# (urdf/abb_irb2400.urdf, Apache-2.0; its meshes are not shipped: visual: false says the task is kinematics-only,
+# so loading it does not warn; the 3D view draws simple shapes).
 # The URDF has no data file: the accelerations are given here (assumed, not ABB's), and the J2/J3 interaction
 # of this arm's controller (abb_driver's J23_coupled, true for the IRB 2400) is one line.
 # The tool0 poses are those of the joint configurations noted, with the base at the origin.
 name: abb_irb2400_floor
 robot: abb_irb2400                     # urdf/abb_irb2400.urdf, shipped (no data file)
 tip: tool0
+visual: false                          # kinematics only: ROS-Industrial's meshes are not shipped
 poses:
   - {xyz: [1111.525, 0.000, 1062.408], wpr: [180.000, 10.000, 180.000]}    # q = [0, 20, 0, 0, 60, 0] deg
   - {xyz: [776.288, 680.455, 1383.103], wpr: [170.938, 43.202, -130.938]}  # q = [40, 10, -10, 20, 50, -20] deg
