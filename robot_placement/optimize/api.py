@@ -133,6 +133,7 @@ def _optimize(
         if requested == "auto" and initial is not None:  # the initial base's basins too, on every branch
             local_run = auto.best_branch_run(prob, z0, auto.reachable_branches(prob, z0), max_iterations)
             if local_run is not None:
+                prob.mark(local_run[1].time)
                 optima = sorted([*optima, (local_run[0], local_run[1])], key=lambda o: o[1].time)
                 if local_run[1].time < out[1].time:
                     out[:2] = local_run[:2]
@@ -173,4 +174,5 @@ def _optimize(
         task=task,
         notes=tuple(notes),
         requested_method=requested,
+        convergence=np.array(prob.trace, dtype=float).reshape(-1, 2) if method == "global" else None,
     )

@@ -100,6 +100,8 @@ def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iteratio
     pts = qmc.Sobol(d=k, scramble=True, seed=seed).random(options.n_seeds)
     seeds = np.vstack([prob.x0[prob.free], prob.lo + pts * (prob.hi - prob.lo)])
     starts = _polish_starts(prob, seeds, branches, options)
+    if starts:
+        prob.mark(starts[0][0])  # the best seed (the starts are sorted by time)
     if not starts:
         raise InfeasibleError(
             f"no base pose among {len(seeds)} seeds inside base.bounds reaches every pose within the joint "
@@ -113,6 +115,7 @@ def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iteratio
     for _, i, b in sorted(starts, key=lambda s: s[0]):
         out = minimax(prob, seeds[i], b, options.short_polish_iterations)
         if out is not None:
+            prob.mark(out[1].time)
             iterations += out[2]
             short.append((out[1].time, out[0], b))
     short.sort(key=lambda s: s[0])
@@ -121,6 +124,7 @@ def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iteratio
         if out is None:
             continue
         z, ev, it, h, t, _ = out
+        prob.mark(ev.time)
         iterations += it
         if not any(e.branch == ev.branch and np.linalg.norm(zz - z) < 1e-3 for zz, e in optima):
             optima.append((z, ev))

@@ -44,6 +44,8 @@ class OptimizationResult:
         notes: what the user should know about the optimum, as sentences (a faster branch, a DOF
             the time does not depend on, a bound reached; :mod:`.auto`).
         requested_method: the method asked for (``auto``, or the same as ``method``).
+        convergence: the global method's best time against evaluations, shape (K, 2): (evaluations
+            so far, best time so far [s]) after the seeds and after each polish; None for the local methods.
     """
 
     method: str
@@ -63,6 +65,7 @@ class OptimizationResult:
     task: Task | None = None
     notes: tuple[str, ...] = ()
     requested_method: str | None = None
+    convergence: np.ndarray | None = None
 
 
 def improvement_pct(initial: Evaluation | None, optimal: Evaluation) -> float | None:
@@ -110,7 +113,15 @@ class Problem:
         # |q2| >= 0.6 deg); a user margin above the guard replaces it.
         self.guard = max(min_manipulability or 0.0, GUARD * reference_manipulability(task.robot))
         self.evaluator = Evaluator(task)
+        # (evaluations so far, best time so far [s]) after each stage of a run (the global method's seeds
+        # and polishes), for the convergence plot; a stage appends with :meth:`mark`
+        self.trace: list[tuple[int, float]] = []
         self._cache: dict[tuple[bytes, str, bool], Evaluation | None] = {}
+
+    def mark(self, time: float) -> None:
+        """Append (evaluations so far, the least of ``time`` [s] and the best so far) to :attr:`trace`."""
+        best = min(time, self.trace[-1][1]) if self.trace else time
+        self.trace.append((self.evaluator.evaluations, float(best)))
 
     def full(self, z: np.ndarray) -> np.ndarray:
         x = self.x0.copy()

@@ -23,7 +23,7 @@ import numpy as np
 from ..maps import time_map
 from ..poses import BASE_DOFS, DEG, dof_unit, dof_unit_name, pose_to_mm_deg
 from ..task import Task
-from .plots import plot_convergence, plot_joint_times, plot_limiting_joint_map, plot_time_map
+from .plots import plot_convergence, plot_joint_time_heatmap, plot_limiting_joint_map, plot_time_map
 from .report import faster
 from .viz import iframe_srcdoc, scene_html
 
@@ -160,7 +160,7 @@ def _figures(task: Task, result, n: int) -> str:
             f"branch {html.escape(tmap.branch)}; {100 * tmap.reachable.mean():.0f} % of it reachable.</p>"
         )
     parts.append("<h2>Joint times and convergence</h2><div class='figs'>")
-    parts.append(_img(plot_joint_times(result.initial, result.optimal), "joint times"))
+    parts.append(_img(plot_joint_time_heatmap(result.initial, result.optimal), "joint times"))
     parts.append(_img(plot_convergence(result), "convergence"))
     parts.append("</div>")
     return "".join(parts)

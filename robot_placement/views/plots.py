@@ -64,6 +64,29 @@ def plot_time_map(tmap: TimeMap, result=None, ax=None, levels: int = 30):
     return fig
 
 
+def plot_search_convergence(result, ax=None):
+    """The global method's best time against evaluations: after the seeds, then after each polish.
+
+    The last step reaches ``result.evaluations`` (the count the report's text gives) and the title
+    gives ``result.iterations`` (SLSQP iterations summed over the polishes), as the text does.
+    """
+    fig, ax = _figure(ax, (6, 4))
+    c = np.asarray(result.convergence, dtype=float)
+    x = np.append(c[:, 0], result.evaluations)
+    y = np.append(c[:, 1], c[-1, 1])
+    ax.step(x, y, where="post", color="tab:blue", label="best so far")
+    ax.plot(c[:1, 0], c[:1, 1], "s", color="tab:green", label="best seed")
+    ax.plot(c[1:, 0], c[1:, 1], "o", ms=4, color="tab:blue", label="after a polish")
+    if result.initial is not None:
+        ax.axhline(result.initial.time, color="0.5", ls="--", lw=1, label=f"initial {result.initial.time:.4f} s")
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel("best task time [s]")
+    ax.set_title(f"{result.method}: {result.evaluations} evaluations, {result.iterations} iterations", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
 def _mark_initial(ax, tmap: TimeMap, result) -> None:
     """The initial base on a map: the optimization's (global's iterates start at a seed), else the map's slice base."""
     a, b = tmap.axes
@@ -79,11 +102,17 @@ def _mark_initial(ax, tmap: TimeMap, result) -> None:
 
 
 def plot_convergence(*results, ax=None):
-    """Task time against iterate number for one or more optimizations; returns the figure."""
+    """Task time against iterate number for one or more optimizations; returns the figure.
 
+    A global result (one with ``convergence``) alone is drawn as its best time against evaluations
+    over the seeds and the polishes (:func:`plot_search_convergence`).
+    """
+    if len(results) == 1 and getattr(results[0], "convergence", None) is not None:
+        return plot_search_convergence(results[0], ax=ax)
     fig, ax = _figure(ax, (6, 4))
     for r in results:
         ax.plot(np.arange(len(r.history_times)), r.history_times, "o-", ms=3, label=r.method)
+    ax.xaxis.get_major_locator().set_params(integer=True)  # iterates are whole
     ax.set_xlabel("iterate")
     ax.set_ylabel("task time [s]")
     ax.legend()
@@ -190,6 +219,60 @@ def plot_joint_times(initial, optimal, ax=None):
     ax.legend(fontsize=8)
     ax.grid(True, axis="y", alpha=0.3)
     fig.tight_layout()
+    return fig
+
+
+def joint_time_table(evaluation) -> tuple[np.ndarray, np.ndarray]:
+    """(t_i per move [s], shape (moves, joints); the limiting joint of each move, shape (moves,)) of an evaluation."""
+    times = np.array([m.joint_times for m in evaluation.moves], dtype=float)
+    return times, np.array([m.limiting_joint for m in evaluation.moves], dtype=int)
+
+
+def plot_joint_time_heatmap(initial, optimal, ax=None):
+    """The joint times t_i of every move (eq. 1) as a heat map, one panel per base; the limiting joint boxed.
+
+    One cell per move and joint, its time written in it; the figure grows with the moves and the
+    joints (about 0.65 in per joint and 0.4 in per move and panel), so that the labels keep their
+    size for 4 moves x 6 joints as for 30 x 7.
+
+    Args:
+        initial: the ``Evaluation`` at the initial base, or None (one panel).
+        optimal: the ``Evaluation`` at the optimal base.
+        ax: a matplotlib axes for the optimal panel alone; new figure (both panels) when None.
+
+    Returns:
+        the matplotlib figure.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    evs = [(e, name) for e, name in ((initial, "initial base"), (optimal, "optimal base")) if e is not None]
+    if ax is not None:
+        evs, axes, fig = [(optimal, "optimal base")], [ax], ax.figure
+    nv, n_moves = optimal.q.shape[1], len(optimal.moves)
+    vmax = max(float(np.max(joint_time_table(e)[0])) for e, _ in evs) or 1.0
+    if ax is None:
+        width, height = 1.6 + 0.65 * nv, 0.9 + 0.4 * n_moves
+        fig, axes = plt.subplots(1, len(evs), figsize=(min(width * len(evs), 16.0), min(height, 24.0)), squeeze=False)
+        axes = list(axes[0])
+    small = n_moves * nv <= 400  # the times are written in the cells up to 400 of them
+    for a, (e, name) in zip(axes, evs, strict=True):
+        times, limiting = joint_time_table(e)
+        im = a.imshow(times, cmap="Greys", vmin=0.0, vmax=vmax, aspect="auto", interpolation="nearest")
+        for j in range(n_moves):
+            a.add_patch(Rectangle((limiting[j] - 0.5, j - 0.5), 1, 1, fill=False, ec="tab:red", lw=2))
+            if small:
+                for i in range(nv):
+                    dark = times[j, i] > 0.55 * vmax
+                    a.text(i, j, f"{times[j, i]:.2f}", ha="center", va="center", fontsize=8,
+                           color="white" if dark else "black", weight="bold" if i == limiting[j] else None)  # fmt: skip
+        a.set_xticks(range(nv), [f"J{i + 1}" for i in range(nv)], fontsize=8)
+        labels = [f"{m.start + 1}->{m.end + 1}" for m in e.moves]
+        step = max(1, n_moves // 30)  # at most 30 move labels
+        a.set_yticks(range(0, n_moves, step), labels[::step], fontsize=8)
+        a.set_title(f"{name}: {e.time:.4f} s", fontsize=9)
+    axes[0].set_ylabel("move")
+    fig.colorbar(im, ax=axes, label="joint time t_i [s] (red box: limiting joint)", shrink=0.9)
     return fig
 
 
