@@ -227,3 +227,13 @@ def test_camera_looks_across_the_two_bases():
     assert abs(np.dot(side, v)) < 1e-12 * np.linalg.norm(v)  # at right angles to the line between the bases
     assert np.linalg.norm(side) == pytest.approx(np.linalg.norm(default)) and np.dot(side, default) > 0
     np.testing.assert_array_equal(camera_side([a], default, 2.0), default)  # one base: the default view
+
+
+def test_ur10_page_is_at_most_2_5_mb(tmp_path):
+    """Issue 21: the UR10's view was 6.9 MB (116,000 triangles sent twice); clustered meshes bring it to about 2 MB."""
+    from robot_placement.viz import export_html
+
+    task = rp.load_task(task_path("ur10_ceiling"))
+    page = export_html(optimize(task, "minimax"), tmp_path / "ur10.html")
+    assert page.stat().st_size <= 2.5e6, f"{page.stat().st_size / 1e6:.2f} MB"
+    assert "MeshCat.Viewer" in page.read_text()
