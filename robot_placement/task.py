@@ -78,6 +78,8 @@ class Task:
             x y z (x y for a planar robot).
         bounds: DOF -> (lower, upper) [m or rad] in the world frame.
         name: a label for reports.
+        given_wpr: the poses' w, p, r [deg] as the task file gives them (reports show these: at
+            p = +-90 deg many triples are one rotation), or None when built in Python.
     """
 
     robot: Robot
@@ -89,6 +91,7 @@ class Task:
     free: tuple[str, ...] | None = None
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     name: str = ""
+    given_wpr: tuple[tuple[float, float, float], ...] | None = None
 
     def __post_init__(self):
         if self.free is None:
@@ -334,6 +337,7 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         free=tuple(free),
         bounds=bounds,
         name=str(spec.get("name", name)),
+        given_wpr=None if planar else tuple(tuple(number_list(p.get("wpr", [0, 0, 0]), 3, "wpr")) for p in raw_poses),
     )
 
 

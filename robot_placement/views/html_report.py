@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..maps import time_map
-from ..poses import BASE_DOFS, DEG, dof_unit, dof_unit_name, pose_to_mm_deg
+from ..poses import BASE_DOFS, DEG, dof_unit, dof_unit_name, pose_from_mm_deg, pose_to_mm_deg
 from ..task import Task
 from .plots import plot_convergence, plot_joint_time_heatmap, plot_limiting_joint_map, plot_time_map
 from .report import faster
@@ -78,8 +78,15 @@ def _table(head: list[str], rows: list[list[str]], left: int = 1) -> str:
 def _task_section(task: Task) -> str:
     robot = task.robot
     rows = []
+    given = getattr(task, "given_wpr", None)
     for k, pose in enumerate(task.poses):
         xyz, wpr = pose_to_mm_deg(pose)
+        if given is not None and len(given) == len(task.poses):
+            # the user's angles, not an equivalent triple (at p = +-90 deg there are many), while they
+            # still give this pose's rotation (a task copied with other poses keeps the old angles)
+            R = pose_from_mm_deg([0.0, 0.0, 0.0], given[k]).rotation
+            if np.allclose(R, pose.rotation, atol=1e-9):
+                wpr = given[k]
         rows.append([str(k + 1)] + [_f(v) for v in xyz] + [_f(v) for v in wpr])
     poses = _table(["pose", "x [mm]", "y [mm]", "z [mm]", "w [deg]", "p [deg]", "r [deg]"], rows)
     tm = task.time_model

@@ -78,3 +78,20 @@ def test_global_convergence_is_best_time_against_evaluations():
     assert max(np.max(np.asarray(line.get_xdata())) for line in ax.get_lines()) == result.evaluations
     text = format_optimization(result)
     assert f"{result.iterations} iterations" in ax.get_title() and f"{result.iterations} iterations" in text
+
+
+def test_pose_table_keeps_the_given_angles():
+    from robot_placement.poses import pose_to_mm_deg
+    from robot_placement.task import task_from_dict
+    from robot_placement.views.html_report import _task_section
+
+    given = [30.0, 90.0, 40.0]  # gimbal lock: w and r about the same axis, many triples are this rotation
+    spec = {
+        "robot": "s800",
+        "poses": [{"xyz": [900, 0, 500], "wpr": given}, {"xyz": [900, 200, 500], "wpr": [180, 0, 180]}],
+    }
+    task = task_from_dict(spec)
+    assert not np.allclose(pose_to_mm_deg(task.poses[0])[1], given)  # the rotation's own triple is another one
+    page = _task_section(task)
+    first = page.split("<tr>")[2]  # the header, then pose 1
+    assert all(f">{v:.2f}<" in first or f">{v:.1f}<" in first or f">{v:g}<" in first for v in given), first
