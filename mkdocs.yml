@@ -54,8 +54,9 @@ markdown_extensions:
       check_paths: true
   - pymdownx.superfences
 
+# MathJax 3 bundled with the site (docs/hooks/mathjax.py copies it from jrl-cmakemodules): formulas render offline
 extra_javascript:
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+  - assets/mathjax/tex-svg.js
 
 extra:
   # The submodules that get an API page (docs/api/<name>.md, or a generated one when the module
@@ -64,6 +65,7 @@ extra:
 
 hooks:
   - docs/hooks/site.py
+  - docs/hooks/mathjax.py
 
 plugins:
   - search

@@ -319,3 +319,16 @@ def test_cli_reference_lists_every_subcommand_and_option(site):
         check(sub, sections[name], f"robot-placement {name}")
         if helps.get(name):
             assert " ".join(helps[name].split()[1:4]) in " ".join(_text(sections[name]).split())
+
+
+def test_formulas_render_offline(site, tmp_path):
+    """Issue 21: MathJax is bundled with the site; with the network off a page's formulas still render."""
+    from . import browser
+
+    page = site / "theory" / "index.html"
+    assert (site / "assets" / "mathjax" / "tex-svg.js").is_file() and "cdn.jsdelivr" not in page.read_text()
+    browser.chromium()
+    # an unreachable proxy for everything but file:// pages: no network at all
+    out = browser.run(page, tmp_path / "profile", "--proxy-server=127.0.0.1:9", "--dump-dom", budget_ms=5000).stdout
+    formulas = out.count('class="arithmatex"')
+    assert formulas > 10 and out.count("<mjx-container") >= formulas  # every formula typeset (SVG)
