@@ -1,0 +1,40 @@
+"""The default method ``auto`` against ``minimax`` and ``global`` on the shipped tasks (issue 21).
+
+``python benchmarks/bench_auto.py [TASK ...]`` prints, per task, each method's time found [s],
+wall time [s] and wall-time ratio against ``minimax`` in the same process, with the load average
+(os.getloadavg()) beside each figure: on a shared machine the wall times scale with it, the ratios less.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT = ["s800_paper", "planar2_paper", "ur5_cycle", "ur10_ceiling", "abb_irb2400_floor", "s800_fanuc"]
+
+
+def main(names: list[str]) -> None:
+    warnings.simplefilter("ignore")
+    sys.path.insert(0, str(ROOT))
+    from robot_placement.optimize import optimize
+    from robot_placement.task import load_task
+
+    print(f"{'task':<20}{'method':<9}{'time [s]':>10}{'wall [s]':>10}{'x minimax':>11}{'load':>7}")
+    for name in names:
+        task = load_task(ROOT / "robot_placement" / "tasks" / f"{name}.yaml")
+        base = None
+        for method in ("minimax", "auto", "global"):
+            t0 = time.perf_counter()
+            r = optimize(task, method)
+            wall = time.perf_counter() - t0
+            base = wall if method == "minimax" else base
+            print(f"{name:<20}{method:<9}{r.optimal.time:>10.4f}{wall:>10.3f}{wall / base:>11.2f}"
+                  f"{os.getloadavg()[0]:>7.1f}", flush=True)  # fmt: skip
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:] or DEFAULT)
