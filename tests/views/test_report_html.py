@@ -24,7 +24,7 @@ def report(tmp_path_factory):
 def test_report_content(report, capsys):
     text = report.read_text()
     task = rp.load_task(task_path("planar2_paper"))
-    result = optimize(task, "minimax")
+    result = optimize(task)  # the report runs the default method, auto (issue 21)
     assert f"{result.initial.time:.4f} s" in text and f"{result.optimal.time:.4f} s" in text
     assert f"{result.improvement_pct:.1f} % faster" in text
     assert f"robot_placement {rp.__version__}" in text and "robot-placement report" in text
