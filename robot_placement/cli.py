@@ -102,7 +102,14 @@ def _cmd_optimize(args) -> int:
     from .views.report import format_optimization, optimization_to_dict
 
     task, base = _task_and_base(args)
-    result = optimize(task, args.method, base=base, seed=args.seed, min_manipulability=args.min_manipulability)
+    result = optimize(
+        task,
+        args.method,
+        base=base,
+        seed=args.seed,
+        min_manipulability=args.min_manipulability,
+        **_robust_options(args, task),
+    )
     if args.json:
         print(json.dumps(optimization_to_dict(result)))
     else:
@@ -320,7 +327,7 @@ def _cmd_report(args) -> int:
     if isinstance(args.n, bool) or not 2 <= args.n <= 201:
         raise TaskError(f"--n {args.n} is outside 2..201 grid points per axis of the report's maps")
     task, base = _task_and_base(args)
-    result = optimize(task, args.method, base=base, seed=args.seed)
+    result = optimize(task, args.method, base=base, seed=args.seed, **_robust_options(args, task))
     try:
         path = write_report(task, result, args.out, command=_command_line(args), n=args.n)
     except OSError as e:
@@ -333,6 +340,31 @@ def _cmd_study(args) -> int:
     from .study import run_cli
 
     return run_cli(args.study, args.out, workers=args.workers, scheduler=args.scheduler)
+
+
+def _robust_options(args, task) -> dict:
+    """optimize()'s ``tolerance`` and ``robust`` from ``--tolerance MM,DEG`` and ``--robust`` (None: the task's)."""
+    from .robustness import parse_tolerance_option
+
+    tol = getattr(args, "tolerance", None)
+    return {
+        "tolerance": None if tol is None else parse_tolerance_option(tol, task.planar),
+        "robust": True if getattr(args, "robust", False) else None,
+    }
+
+
+def _robust_arguments(p: argparse.ArgumentParser) -> None:
+    """--tolerance and --robust of optimize and report (docs/robustness.md)."""
+    p.add_argument(
+        "--tolerance",
+        help="installation tolerance MM,DEG (e.g. 5,0.5) or x,y,z,w,p,r: the box the robustness is computed over "
+        "(default: base.tolerance of the task, else +-5 mm, +-0.5 deg)",
+    )
+    p.add_argument(
+        "--robust",
+        action="store_true",
+        help="minimize the certified worst-case time over the tolerance box, every base of it usable",
+    )
 
 
 def _optimizing(p: argparse.ArgumentParser) -> None:
@@ -372,6 +404,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         help="singularity margin: least manipulability sqrt(det(J J^T)) at every pose (SI units)",
     )
+    _robust_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_optimize)
     p = sub.add_parser("map", help="plot the task time over a grid of base positions (PNG)")
@@ -404,16 +437,17 @@ def build_parser() -> argparse.ArgumentParser:
     _optimizing(p)
     p.add_argument("--out", required=True, help="folder to write index.html into (created if missing)")
     p.add_argument("--n", type=int, default=61, help="grid points per axis of the maps, 2..201 (default 61)")
+    _robust_arguments(p)
     p.set_defaults(func=_cmd_report)
     return parser
 
 
 def _join_negative_values(argv: list[str]) -> list[str]:
-    """Let ``--base -10,5`` through (argparse would take -10,5 for an option)."""
+    """Let ``--base -10,5`` through (argparse would take -10,5 for an option); ``--tolerance -1,0`` too (refused by name)."""
     out, i = [], 0
     while i < len(argv):
-        if argv[i] == "--base" and i + 1 < len(argv) and argv[i + 1].startswith("-"):
-            out.append(f"--base={argv[i + 1]}")
+        if argv[i] in ("--base", "--tolerance") and i + 1 < len(argv) and argv[i + 1].startswith("-"):
+            out.append(f"{argv[i]}={argv[i + 1]}")
             i += 2
             continue
         out.append(argv[i])

@@ -54,7 +54,8 @@ TASK_KEYS = {
     "robot_package_dirs",
     "controller",
 }
-BASE_KEYS = {"initial", "free", "bounds", "mount"}
+BASE_KEYS = {"initial", "free", "bounds", "mount", "tolerance", "robust"}
+TOLERANCE_KEYS = {"xyz_mm", "wpr_deg"}
 TIME_MODEL_KEYS = {"kind", "accel", "velocity", "jerk", "filter_s", "min_accel_time_s"}
 PLANAR_DOFS = ("x", "y", "r")
 
@@ -77,6 +78,9 @@ class Task:
             x y z (x y for a planar robot).
         bounds: DOF -> (lower, upper) [m or rad] in the world frame.
         name: a label for reports.
+        tolerance: half-widths of the installation tolerance box (x, y, z, w, p, r) [m, rad], shape (6,),
+            or None for the default +-5 mm / +-0.5 deg (:mod:`robot_placement.robustness`).
+        robust: optimize the certified worst case over the tolerance box (``base.robust``).
     """
 
     robot: Robot
@@ -88,6 +92,8 @@ class Task:
     free: tuple[str, ...] | None = None
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     name: str = ""
+    tolerance: np.ndarray | None = None
+    robust: bool = False
 
     def __post_init__(self):
         if self.free is None:
@@ -318,6 +324,16 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
             raise TaskError(f"base.bounds.{dof} must have lower < upper, got [{lo:g}, {hi:g}]")
         bounds[dof] = (lo * dof_unit(dof), hi * dof_unit(dof))
 
+    tolerance = None
+    if base_spec.get("tolerance") is not None:
+        from .robustness import tolerance_vector
+
+        tol = _mapping(base_spec, "tolerance", TOLERANCE_KEYS, "base.tolerance")
+        tolerance = tolerance_vector(tol.get("xyz_mm", [5.0] * 3), tol.get("wpr_deg", [0.5] * 3), planar)
+    robust = base_spec.get("robust", False)
+    if not isinstance(robust, bool):
+        raise TaskError(f"base.robust must be true or false, got {robust!r}")
+
     return Task(
         robot=robot,
         poses=poses,
@@ -328,6 +344,8 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         free=tuple(free),
         bounds=bounds,
         name=str(spec.get("name", name)),
+        tolerance=tolerance,
+        robust=robust,
     )
 
 

@@ -29,6 +29,8 @@ def optimize(
     n_seeds: int = 256,
     polish_per_branch: int = 2,
     max_iterations: int | None = None,
+    tolerance: np.ndarray | None = None,
+    robust: bool | None = None,
 ) -> OptimizationResult:
     """Find the base pose that minimizes the task time.
 
@@ -47,6 +49,11 @@ def optimize(
         polish_per_branch: global: seeds polished per IK branch.
         max_iterations: iteration cap of the local methods; None for 1000 accepted
             steps (paper) or 200 SLSQP iterations (minimax and each global polish).
+        tolerance: half-widths of the installation tolerance box (x, y, z, w, p, r) [m, rad]
+            (:func:`robot_placement.robustness.tolerance_vector`); None for ``task.tolerance``
+            (default +-5 mm / +-0.5 deg). The result's ``robustness`` is computed over it.
+        robust: minimize the certified worst case over the box (:mod:`.robust`, after the
+            method's nominal optimum); None for ``task.robust``.
 
     Raises:
         InfeasibleError: no base inside the bounds reaches every pose (global),
@@ -57,18 +64,67 @@ def optimize(
     # base found, then differ in their last bits, and a degenerate optimum moves): every optimizer
     # runs on one BLAS thread, so that a laptop, a CI runner and a Dask worker give the same bits
     with single_blas_thread():
-        return _optimize(
+        return _with_robustness(
             task,
+            tolerance,
+            robust,
             method,
-            base,
             seed,
-            min_manipulability,
-            alpha,
-            dof_alpha_scale,
-            n_seeds,
-            polish_per_branch,
-            max_iterations,
+            _optimize,
+            (
+                task,
+                method,
+                base,
+                seed,
+                min_manipulability,
+                alpha,
+                dof_alpha_scale,
+                n_seeds,
+                polish_per_branch,
+                max_iterations,
+            ),
         )
+
+
+def _with_robustness(task: Task, tolerance, robust, method: str, seed: int, run, args) -> OptimizationResult:
+    """``run(*args)``, then the robust search (``robust``) or the robustness of its optimum."""
+    from dataclasses import replace
+
+    from ..robustness import check_tolerance, task_tolerance
+
+    robust = task.robust if robust is None else bool(robust)
+    delta = task_tolerance(task) if tolerance is None else np.asarray(tolerance, float)
+    if robust and not task.free:
+        raise TaskError("--robust (base.robust) needs free DOFs to move; name them in base.free (x y z w p r)")
+    if robust and not np.any(delta > 0):
+        raise TaskError("--robust needs a tolerance: give base.tolerance (or --tolerance) with a positive half-width")
+    if robust or tolerance is not None or task.tolerance is not None:
+        check_tolerance(task, delta)
+    t_start = _time.perf_counter()
+    result = run(*args)
+    if not robust:
+        from ..robustness import robustness
+
+        rb = robustness(task, result.optimal, delta)
+        return replace(result, robustness=rb)
+    from .robust import candidate_starts, robust_search
+
+    prob = Problem(task, vector_from_pose(result.base), None)
+    starts = list(result.local_optima)
+    if method == "global":  # the basins of the worst case are not the nominal time's: Sobol centres too
+        starts += candidate_starts(prob, result.optimal, delta, seed)
+    z, ev, rb, count, message = robust_search(prob, starts, delta)
+    return replace(
+        result,
+        optimal=ev,
+        base=pose_from_vector(prob.full(z)),
+        improvement_pct=improvement_pct(result.initial, ev),
+        branch=ev.branch,
+        evaluations=result.evaluations + prob.evaluator.evaluations + count,
+        wall_time_s=_time.perf_counter() - t_start,
+        message=f"{result.message}; {message} (nominal optimum {result.optimal.time:.6g} s)",
+        robustness=rb,
+    )
 
 
 def _optimize(

@@ -41,6 +41,8 @@ class OptimizationResult:
         local_optima: distinct optima found (global), best first; ``(optimal,)`` otherwise.
         message: how the run ended.
         task: the task optimized (so that a view or a report needs only the result).
+        robustness: the optimum's robustness over the installation tolerance
+            (:class:`robot_placement.robustness.Robustness`), or None.
     """
 
     method: str
@@ -58,6 +60,7 @@ class OptimizationResult:
     local_optima: tuple[Evaluation, ...]
     message: str
     task: Task | None = None
+    robustness: object = None
 
 
 def improvement_pct(initial: Evaluation | None, optimal: Evaluation) -> float | None:

@@ -25,6 +25,7 @@ from ..poses import BASE_DOFS, DEG, dof_unit, dof_unit_name, pose_to_mm_deg
 from ..task import Task
 from .plots import plot_convergence, plot_joint_times, plot_limiting_joint_map, plot_time_map
 from .report import faster
+from .robustness_view import robustness_section
 from .viz import iframe_srcdoc, scene_html
 
 MAP_N = 61  # grid points per axis of the report's maps
@@ -191,6 +192,7 @@ def report_html(task: Task, result, command: str | None = None, n: int = MAP_N, 
         out.append(_moves_table(init, "initial base: joint motion and per-joint times (limiting joint marked)"))
     out.append(_moves_table(opt, "optimal base: joint motion and per-joint times (limiting joint marked)"))
     out.append(_figures(task, result, n))
+    out.append(robustness_section(task, result, _img))
     if view:
         out.append(
             "<h2>3D view</h2><p class='muted'>The base glides along the optimizer's iterates, then the task plays "

@@ -119,6 +119,7 @@ def optimization_to_dict(result) -> dict:
         "wall_time_s": round(result.wall_time_s, 6),
         "message": result.message,
         "local_optima": [evaluation_to_dict(e) for e in result.local_optima],
+        **({} if getattr(result, "robustness", None) is None else {"robustness": result.robustness.to_dict()}),
     }
 
 
@@ -153,4 +154,6 @@ def format_optimization(result, title: str = "") -> str:
                 f"  {e.time:.4f} s  xyz = ({', '.join(f'{v:.1f}' for v in xyz)}) mm  "
                 f"wpr = ({', '.join(f'{v + 0.0:.1f}' for v in wpr)}) deg  {e.branch}"
             )
+    if getattr(result, "robustness", None) is not None:
+        lines.append(result.robustness.text())
     return "\n".join(lines)

@@ -1,0 +1,845 @@
+"""Robustness of a base over an installation tolerance: the certified worst case, feasibility, distances to events.
+
+An installed base errs by up to ``delta_k`` in each of its six DOFs (the tolerance box
+``x_c + [-delta, delta]``, default +-5 mm and +-0.5 deg). The robot runs the program taught at
+the optimum: every pose keeps the IK solution chosen there (its branch label, the 2 pi wrap
+nearest the taught configuration), :class:`Program`. Three answers, all for that program:
+
+* **Feasibility** (:func:`base_status`, the one function deciding whether a base is usable): every
+  pose has a solution on its branch (else the *edge of reach*, or a *singularity* where the
+  branch ends while other solutions exist), inside the joint limits, away from a singularity
+  (manipulability above ``SINGULAR_RATIO`` of the arm's reference). A later "collides" status
+  goes here.
+* **The certified worst case** (:func:`certify_box`): an upper bound of the task time over the
+  box. On a cell (centre c, half-widths h) sampled at c and its 2k face centres c +- h_l e_l,
+  every joint motion ``dq_ij`` of move j and joint i (controller angles, eq. 12 Jacobians G)
+  obeys ``|dq_ij(c + d) - dq_ij(c) - G_ij(c) d| <= r_ij = SAFETY sum_k h_k V_ijk``, with
+  ``V_ijk = sum_l max_+- |G_ijk(c +- h_l e_l) - G_ijk(c)|`` the gradient's variation over the
+  cell measured at the face centres (a Lipschitz bound of the gradient, times SAFETY = 1.5). Joint times
+  are concave nondecreasing in ``|dq|`` (eq. 1: ``2 sqrt(|dq|/a)``), so the tangent at
+  ``y0 = |dq_ij(c)|`` bounds them from above: ``t_i(y) <= t_i(y0) + t_i'(y0) (y - y0)``; where
+  ``dq_ij`` keeps its sign over the cell, each move time is then at most a max of affine
+  functions of d, the task time a convex function of d, and its maximum over the cell is at a
+  vertex: the bound is the largest of the 2^k vertex values (exact to first order). Where the
+  sign may change, or the model is not concave over the interval, the joint's time is bounded by
+  ``t_i(|dq_ij(c)| + |G_ij| h + r_ij)`` (monotone). A cell is smooth when every sample is
+  feasible and the linear bounds keep the joints inside their limits and the manipulability
+  above the singular level; otherwise it is split in two along its widest relative side, up to
+  ``MAX_CELLS`` cells. A sample that is not feasible makes the whole box infeasible (with that
+  base as the witness); a box not certified within the cell budget is reported as not feasible.
+* **Distances to events** (:func:`event_distances`): along each free DOF, both ways, the first
+  base (scanned in ``SCAN_STEPS`` steps up to ``SCAN_RANGE`` tolerances, then its bracket refined
+  8-fold per round: a bisection in batches) where the program stops being feasible, where the
+  task's own selection (``branch: auto`` / ``mixed``) chooses another branch (a *branch switch*), or where the base region (``base.bounds``) ends.
+
+SI inside (m, rad, s); mm and degrees in :meth:`Robustness.to_dict` and the notes.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, replace
+from itertools import product
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .evaluation import Evaluation, targets_in_base
+from .evaluation.evaluator import Evaluator
+from .exceptions import TaskError
+from .ik import manipulability_of_frames, solver_named
+from .poses import BASE_DOFS, DEG, MM
+
+if TYPE_CHECKING:
+    from .task import Task
+
+DEFAULT_TOLERANCE_MM_DEG = (5.0, 0.5)  # the installation error of a base: +-5 mm, +-0.5 deg on every DOF
+SAFETY = 1.5  # the measured variation of the gradient over a cell is inflated by half in the remainder bound
+MAX_CELLS = 64  # cells a box may be split into before it is reported as not certified
+SCAN_STEPS = 8  # steps of the outward scan along each DOF (event distances)
+SCAN_RANGE = 4.0  # the scan's reach, in tolerances of that DOF
+REFINE_ROUNDS, REFINE_POINTS = 4, 7  # the bracket of an event refined 8-fold per round: 1/4 tolerance / 8^4
+SINGULAR_RATIO = 1e-6  # manipulability below this fraction of the arm's reference: singular (as the evaluator)
+
+OK, REACH, SINGULAR, LIMIT = 0, 1, 2, 3  # feasibility codes of :func:`base_status` (a "collides" code comes later)
+EVENT_TEXT = {
+    REACH: "edge of reach",
+    SINGULAR: "singularity",
+    LIMIT: "joint limit",
+    "switch": "branch switch",
+    "bound": "bound of the base region",
+}
+KIND_KEY = {REACH: "reach", SINGULAR: "singularity", LIMIT: "joint_limit", "switch": "branch_switch", "bound": "bound"}
+
+
+def tolerance_vector(xyz_mm, wpr_deg, planar: bool, where: str = "base.tolerance") -> np.ndarray:
+    """Half-widths of the tolerance box (x, y, z, w, p, r) [m, rad] from mm and degrees.
+
+    A planar arm's base moves only in x, y and r: its z, w, p half-widths are 0.
+
+    Raises:
+        TaskError: a negative, non-finite or non-numeric half-width (one line, naming ``where``).
+    """
+    values = []
+    for part, unit, key in ((xyz_mm, MM, "xyz_mm"), (wpr_deg, DEG, "wpr_deg")):
+        if isinstance(part, (int, float)) and not isinstance(part, bool):
+            part = [part] * 3
+        if not isinstance(part, (list, tuple, np.ndarray)) or len(part) != 3:
+            raise TaskError(f"{where}.{key} must be 3 non-negative numbers (or one for all), got {part!r}")
+        for v in part:
+            try:
+                f = float(v)
+            except (TypeError, ValueError):
+                raise TaskError(f"{where}.{key} must be non-negative numbers, got {v!r}") from None
+            if isinstance(v, bool) or not np.isfinite(f) or f < 0:
+                raise TaskError(f"{where}.{key} must be non-negative finite numbers, got {v!r}; e.g. [5, 5, 5]")
+            values.append(f * unit)
+    delta = np.array(values)
+    if planar:
+        delta[[2, 3, 4]] = 0.0
+    return delta
+
+
+def default_tolerance(planar: bool) -> np.ndarray:
+    """The default box, +-5 mm and +-0.5 deg on every DOF (x, y, r for a planar arm) [m, rad]."""
+    mm, deg = DEFAULT_TOLERANCE_MM_DEG
+    return tolerance_vector([mm] * 3, [deg] * 3, planar)
+
+
+def parse_tolerance_option(text: str, planar: bool) -> np.ndarray:
+    """``--tolerance MM,DEG`` (or six numbers x,y,z,w,p,r) of the command line as half-widths [m, rad]."""
+    parts = [s for s in str(text).replace(" ", "").split(",") if s != ""]
+    if len(parts) not in (2, 6):
+        raise TaskError(f"--tolerance {text!r}: give MM,DEG (e.g. 5,0.5) or six numbers x,y,z,w,p,r (mm, deg)")
+    try:
+        v = [float(s) for s in parts]
+    except ValueError:
+        raise TaskError(f"--tolerance {text!r} must be numbers, e.g. 5,0.5 (mm, deg)") from None
+    xyz, wpr = ([v[0]] * 3, [v[1]] * 3) if len(v) == 2 else (v[:3], v[3:])
+    return tolerance_vector(xyz, wpr, planar, where="--tolerance")
+
+
+def check_tolerance(task: Task, delta: np.ndarray) -> None:
+    """A tolerance no wider than the base region along any free DOF (else one line naming the DOF)."""
+    for dof, (lo, hi) in task.bounds.items():
+        k = BASE_DOFS.index(dof)
+        if dof in task.free and 2.0 * delta[k] > hi - lo:
+            unit, name = (MM, "mm") if dof in "xyz" else (DEG, "deg")
+            raise TaskError(
+                f"the tolerance +-{delta[k] / unit:g} {name} along {dof} is wider than base.bounds.{dof} "
+                f"[{lo / unit:g}, {hi / unit:g}] {name}; give a smaller base.tolerance (or --tolerance)"
+            )
+
+
+# -- the program kept ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class ProgramAt:
+    """The program at M bases.
+
+    Attributes:
+        q: URDF joint values [rad], shape (M, N, nv) (meaningless where not ``solved``).
+        q_controller: controller angles [rad], shape (M, N, nv).
+        solved: the pose has a solution on its branch, shape (M, N).
+        any_solution: the pose has a solution on some branch, shape (M, N).
+        manipulability: sqrt(det(J J^T)) of the task Jacobian, shape (M, N) (0 where not solved).
+        S: d q_c / d x_b (eq. 12) [rad/m, rad/rad], shape (M, N, nv, 6), or None.
+    """
+
+    q: np.ndarray
+    q_controller: np.ndarray
+    solved: np.ndarray
+    any_solution: np.ndarray
+    manipulability: np.ndarray
+    S: np.ndarray | None
+
+
+class Program:
+    """The program taught at a base: each pose's IK solution (branch label, wrap), continued to other bases.
+
+    Cached state: the solver and the reference configurations.
+
+    Args:
+        task: the task.
+        ref: the task evaluated at the taught base (its ``q`` are the taught configurations).
+    """
+
+    def __init__(self, task: Task, ref: Evaluation):
+        robot = task.robot
+        self.task, self.robot, self.ref = task, robot, ref
+        self.solver = solver_named(robot, None)
+        self.labels = np.asarray(robot.branch_index(ref.q)).reshape(-1)
+        self.turn = np.where(robot.revolute, 2.0 * np.pi, 0.0)
+        self.q_ref = np.asarray(ref.q, float)
+        self.branch = ref.branch
+        self.pose_branches = tuple(ref.pose_branches) or (ref.branch,) * len(task.poses)
+        self.batched = bool(self.solver.batched) and not getattr(self.solver, "redundant", False)
+        self._piece = None
+        self.w_singular = SINGULAR_RATIO * robot.reference_manipulability
+
+    def _fallback_piece(self):
+        """minimax's continuation (damped or redundant IK): one base at a time, slower, the same program."""
+        if self._piece is None:
+            from .optimize.minimax import _Continuation
+            from .optimize.problem import Problem
+
+            free = ("x", "y", "r") if self.task.planar else BASE_DOFS
+            task = replace(self.task, free=free, bounds={})
+            self._prob = Problem(task, self.ref.base_vector, None)
+            self._piece = _Continuation(self._prob, self.ref)
+        return self._piece
+
+    def solve(self, X: np.ndarray):
+        """Every IK solution of every pose at bases X (M, 6), for :meth:`at`: (target positions (M, N, 3), solutions)."""
+        R, p = targets_in_base(self.task, X)
+        return p, self.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3))
+
+    def at(self, X: np.ndarray, jacobians: bool = True, solved=None) -> ProgramAt:
+        """The program at bases X (M, 6) [m, rad]; Jacobians (eq. 12) when ``jacobians``.
+
+        Args:
+            solved: :meth:`solve` of X, when already computed (programs of other branches share it).
+        """
+        X = np.atleast_2d(np.asarray(X, float))
+        if not self.batched:
+            return self._at_fallback(X)
+        robot, task = self.robot, self.task
+        M, N, nv = len(X), len(task.poses), robot.nv
+        p, sols = self.solve(X) if solved is None else solved
+        S_ = sols.valid.shape[1]
+        u = sols.u.reshape(M, N, S_, nv)
+        valid = sols.valid.reshape(M, N, S_)
+        branch = sols.branch.reshape(M, N, S_)
+        on = valid & (branch == self.labels[None, :, None])
+        ref = self.q_ref[None, :, None, :]
+        k = np.round(np.divide(ref - u, self.turn, out=np.zeros_like(u), where=self.turn > 0))
+        near = u + k * self.turn
+        dist = np.where(on, np.max(np.abs(near - ref), axis=-1), np.inf)
+        pick = np.argmin(dist, axis=-1)
+        q = np.take_along_axis(near, pick[..., None, None], axis=2)[:, :, 0]
+        solved = on.any(axis=-1)
+        q = np.where(solved[..., None], q, self.q_ref[None])  # a placeholder where unsolved (masked)
+        frames = robot.chain.frames(q)
+        w = np.where(solved, manipulability_of_frames(robot, frames), 0.0)
+        S = None
+        if jacobians:
+            S = self._sensitivities(X, frames, p)
+        return ProgramAt(q, robot.to_controller(q), solved, valid.any(axis=-1), w, S)
+
+    def _sensitivities(self, X: np.ndarray, frames, p: np.ndarray) -> np.ndarray:
+        """d q_c / d x_b of every pose at every base (:func:`~robot_placement.sensitivity.joint_sensitivity`, batched)."""
+        from .poses import base_twist_jacobian
+
+        robot = self.robot
+        rows = robot.space.rows
+        J = robot.chain.jacobians(frames)[..., rows, :]  # (M, N, m, nv)
+        M, N = p.shape[:2]
+        A = np.broadcast_to(np.eye(6), (M, N, 6, 6)).copy()
+        skew = np.zeros((M, N, 3, 3))
+        skew[..., 0, 1], skew[..., 0, 2] = -p[..., 2], p[..., 1]
+        skew[..., 1, 0], skew[..., 1, 2] = p[..., 2], -p[..., 0]
+        skew[..., 2, 0], skew[..., 2, 1] = -p[..., 1], p[..., 0]
+        A[..., :3, 3:] = -skew
+        B = np.array([base_twist_jacobian(x) for x in X])  # (M, 6, 6)
+        rhs = (A @ B[:, None])[..., rows, :]  # (M, N, m, 6)
+        if J.shape[-1] == J.shape[-2]:
+            try:
+                du = -np.linalg.solve(J, rhs)
+            except np.linalg.LinAlgError:  # an exactly singular pose (the cell is not certified there)
+                du = -np.linalg.pinv(J) @ rhs
+        else:
+            du = -np.linalg.pinv(J) @ rhs
+        return np.einsum("ab,mnbk->mnak", robot.C, du)
+
+    def _at_fallback(self, X: np.ndarray) -> ProgramAt:
+        from .sensitivity import manipulability_index
+
+        piece = self._fallback_piece()
+        robot, N, nv = self.robot, len(self.task.poses), self.robot.nv
+        M = len(X)
+        q = np.tile(self.q_ref, (M, 1, 1))
+        S = np.zeros((M, N, nv, 6))
+        solved = np.zeros((M, N), bool)
+        w = np.zeros((M, N))
+        free = self._prob.free
+        for m, x in enumerate(X):
+            out = piece.evaluate(x[free])
+            if out is None:
+                continue
+            q[m], solved[m] = out.q, True
+            S[m] = out.joint_jacobians
+            w[m] = [manipulability_index(robot, u) for u in out.q]
+        # without a closed form, an unsolved pose counts as out of reach
+        return ProgramAt(q, robot.to_controller(q), solved, solved.copy(), w, S)
+
+
+def base_status(prog: Program, P: ProgramAt) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Whether each base of P is usable with the program kept: the one feasibility test of the package's robustness.
+
+    Returns:
+        code (M,): OK, REACH, SINGULAR or LIMIT (the first failing pose's); pose (M,) and joint (M,) of it
+        (-1 where OK or not a joint limit).
+    """
+    robot = prog.robot
+    M, N = P.solved.shape
+    tol = 1e-9
+    u, qc = P.q, P.q_controller
+    over = (
+        (u < robot.urdf_lower - tol)
+        | (u > robot.urdf_upper + tol)
+        | (qc < robot.lower - tol)
+        | (qc > robot.upper + tol)
+    )  # (M, N, nv)
+    code_pose = np.full((M, N), OK)
+    code_pose[P.solved & (P.manipulability < prog.w_singular)] = SINGULAR
+    code_pose[P.solved & over.any(axis=-1)] = LIMIT
+    code_pose[~P.solved] = np.where(P.any_solution[~P.solved], SINGULAR, REACH)
+    bad = code_pose != OK
+    pose = np.where(bad.any(axis=1), np.argmax(bad, axis=1), -1)
+    code = np.where(pose >= 0, code_pose[np.arange(M), np.maximum(pose, 0)], OK)
+    joint = np.full(M, -1)
+    lim = code == LIMIT
+    joint[lim] = np.argmax(over[np.nonzero(lim)[0], pose[lim]], axis=-1)
+    return code, pose, joint
+
+
+# -- the certificate ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class CellBounds:
+    """:func:`cell_bounds` of C cells.
+
+    Attributes:
+        worst: certified upper bound of the task time over each cell [s] (inf unless ``status`` is 0).
+        status: 0 certified, 1 infeasible (a sample is not usable), 2 not certified (split it).
+        margin: how far the cell is from being certified (> 0: certified), for the robust search [1].
+        witness: the first sample that is not usable, shape (C, 6), NaN where none.
+        event: its :func:`base_status` code, (C,); pose: its pose, (C,); joint: its joint, (C,).
+        sampled: the largest task time of the program at the samples [s], (C,) (inf if one is not usable).
+    """
+
+    worst: np.ndarray
+    status: np.ndarray
+    margin: np.ndarray
+    witness: np.ndarray
+    event: np.ndarray
+    pose: np.ndarray
+    joint: np.ndarray
+    sampled: np.ndarray
+
+
+def _samples(centers: np.ndarray, h: np.ndarray, dofs: np.ndarray) -> np.ndarray:
+    """Each cell's centre and its face centres c +- h_l e_l (l in ``dofs``), shape (C, 1 + 2k, 6)."""
+    k = len(dofs)
+    out = np.repeat(centers[:, None, :], 1 + 2 * k, axis=1)
+    for a, d in enumerate(dofs):
+        out[:, 1 + 2 * a, d] -= h[:, d]
+        out[:, 2 + 2 * a, d] += h[:, d]
+    return out
+
+
+def cell_samples(centers: np.ndarray, h: np.ndarray, dofs: np.ndarray) -> np.ndarray:
+    """The bases :func:`cell_bounds` samples, shape (C (1 + 2k), 6) (for a shared :meth:`Program.solve`)."""
+    return _samples(centers, h, dofs).reshape(-1, 6)
+
+
+def _pair_variation(F: np.ndarray) -> np.ndarray:
+    """sum_l max_+- |F(c +- h_l e_l) - F(c)| over the sample axis 1 (centre first, then pairs), shape F[:, 0]."""
+    C, s = F.shape[:2]
+    k = (s - 1) // 2
+    if k == 0:
+        return np.zeros_like(F[:, 0])
+    D = np.abs(F[:, 1:] - F[:, :1]).reshape(C, k, 2, *F.shape[2:])
+    return D.max(axis=2).sum(axis=1)
+
+
+def cell_bounds(prog: Program, centers: np.ndarray, h: np.ndarray, dofs: np.ndarray, solved=None) -> CellBounds:
+    """The certificate of each cell (centres (C, 6), half-widths (C, 6) [m, rad]) over the DOFs ``dofs`` (module doc).
+
+    Args:
+        solved: :meth:`Program.solve` of the cells' samples (:func:`cell_samples`), when already computed.
+    """
+    task, robot, tm = prog.task, prog.robot, prog.task.time_model
+    C, k = len(centers), len(dofs)
+    X = _samples(centers, h, dofs)
+    s = X.shape[1]
+    P = prog.at(X.reshape(-1, 6), solved=solved)
+    code, pose, joint = base_status(prog, P)
+    code, pose, joint = code.reshape(C, s), pose.reshape(C, s), joint.reshape(C, s)
+    N, nv = len(task.poses), robot.nv
+    qc = P.q_controller.reshape(C, s, N, nv)
+    u = P.q.reshape(C, s, N, nv)
+    S = P.S.reshape(C, s, N, nv, 6)[..., dofs]  # (C, s, N, nv, k)
+    w = P.manipulability.reshape(C, s, N)
+    hk = h[:, dofs]  # (C, k)
+    starts = np.array([i for i, _ in task.moves])
+    ends = np.array([j for _, j in task.moves])
+    usable = np.all(code == OK, axis=1)
+
+    def linear(F, G):
+        """(value at c, |G(c)| h, remainder r) of a quantity F (C, s, ...) with gradient G (C, s, ..., k)."""
+        V = _pair_variation(G)  # (C, ..., k)
+        hb = hk.reshape(C, *([1] * (G.ndim - 3)), k)
+        lin = np.sum(np.abs(G[:, 0]) * hb, axis=-1)
+        r = 0.5 * SAFETY * np.sum(V * hb, axis=-1)  # the remainder's integral of t (G(c + t d) - G(c)) d
+        return F[:, 0], lin, r
+
+    # feasibility over the cell: the joints inside their limits, the manipulability above the singular level
+    q0, qlin, qr = linear(qc, S)
+    Su = np.einsum("ab,csnbk->csnak", robot.C_inv, S)
+    u0, ulin, ur = linear(u, Su)
+    ext_q, ext_u = qlin + qr, ulin + ur
+    span_q = np.where(np.isfinite(robot.upper - robot.lower), robot.upper - robot.lower, 2 * np.pi)
+    span_u = np.where(np.isfinite(robot.urdf_upper - robot.urdf_lower), robot.urdf_upper - robot.urdf_lower, 2 * np.pi)
+    room = np.minimum(
+        np.min((np.minimum(q0 - robot.lower, robot.upper - q0) - ext_q) / span_q, axis=(1, 2)),
+        np.min((np.minimum(u0 - robot.urdf_lower, robot.urdf_upper - u0) - ext_u) / span_u, axis=(1, 2)),
+    )
+    w_low = w[:, 0] - SAFETY * _pair_variation(w)
+    w_room = np.min((w_low - prog.w_singular) / robot.reference_manipulability, axis=1)
+    margin = np.minimum(room, w_room)
+    smooth = usable & (margin > 0)
+
+    # the time: tangents of the concave joint times at |dq(c)|, their maximum at a vertex of the cell
+    dq = qc[:, :, ends] - qc[:, :, starts]  # (C, s, nm, nv)
+    G = S[:, :, ends] - S[:, :, starts]  # (C, s, nm, nv, k)
+    a, lin, r = linear(dq, G)
+    y0 = np.abs(a)
+    ext = lin + r
+    y_lo, y_hi = y0 - ext, y0 + ext
+    t0 = tm.joint_times(y0)
+    slope0 = tm.joint_time_slopes(y0)
+    probe = [tm.joint_time_slopes(np.maximum(y_lo + f * (y_hi - y_lo), 0.0)) for f in np.linspace(0.0, 1.0, 5)]
+    concave = np.all([probe[i] >= probe[i + 1] * (1 - 1e-12) - 1e-15 for i in range(4)], axis=0)
+    concave &= (probe[0] >= slope0 * (1 - 1e-12)) & (slope0 >= probe[-1] * (1 - 1e-12))
+    tangent = (y_lo > 0) & concave
+    const = np.where(tangent, t0 + slope0 * r, tm.joint_times(np.maximum(y_hi, 0.0)))
+    coef = np.where(tangent[..., None], (slope0 * np.sign(a))[..., None] * G[:, 0], 0.0)  # (C, nm, nv, k)
+    V = np.array(list(product((-1.0, 1.0), repeat=k))) if k else np.zeros((1, 0))  # (2^k, k)
+    D = V[None] * hk[:, None, :]  # (C, 2^k, k)
+    vals = const[:, None] + np.einsum("cjik,cvk->cvji", coef, D)  # (C, 2^k, nm, nv)
+    task_t = np.sum(vals.max(axis=-1) + tm.move_overhead_s, axis=-1)  # (C, 2^k)
+    worst = np.where(smooth, task_t.max(axis=1), np.inf)
+    # a certificate is never below a sample it was built from
+    sample_t = np.sum(tm.joint_times(np.abs(dq)).max(axis=-1) + tm.move_overhead_s, axis=-1)  # (C, s)
+    sampled = np.where(usable, sample_t.max(axis=1), np.inf)
+    worst = np.where(smooth, np.maximum(worst, sampled), np.inf)
+    status = np.where(smooth, 0, np.where(usable, 2, 1))
+    first = np.argmax(code != OK, axis=1)
+    idx = np.arange(C)
+    witness = np.where((~usable)[:, None], X[idx, first], np.nan)
+    ev = np.where(usable, OK, code[idx, first])
+    return CellBounds(
+        worst, status, margin, witness, ev, np.where(usable, -1, pose[idx, first]), joint[idx, first], sampled
+    )
+
+
+@dataclass(frozen=True)
+class BoxCertificate:
+    """:func:`certify_box`'s answer.
+
+    Attributes:
+        worst_time: certified upper bound of the task time over the box [s]; inf when not feasible.
+        feasible: every base of the box keeps every pose usable with the program (certified).
+        certified: the box was decided (feasible and bounded, or a witness found) within ``MAX_CELLS``.
+        sampled_worst: the largest time of the program at the bases sampled [s] (a lower bound of the worst case).
+        cells: cells the box was split into.
+        witness: a base of the box that is not usable (x, y, z, w, p, r) [m, rad], or None.
+        witness_event: its event code (REACH, SINGULAR, LIMIT), or OK; witness_pose, witness_joint: 0-based or -1.
+    """
+
+    worst_time: float
+    feasible: bool
+    certified: bool
+    sampled_worst: float
+    cells: int
+    witness: np.ndarray | None
+    witness_event: int
+    witness_pose: int
+    witness_joint: int
+
+
+def certify_box(prog: Program, center: np.ndarray, delta: np.ndarray, max_cells: int = MAX_CELLS) -> BoxCertificate:
+    """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module)."""
+    dofs = np.nonzero(delta > 0)[0]
+    pending_c, pending_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
+    worst, sampled, cells = -np.inf, -np.inf, 1
+    while len(pending_c):
+        cb = cell_bounds(prog, pending_c, pending_h, dofs)
+        bad = np.nonzero(cb.status == 1)[0]
+        if bad.size:
+            i = bad[0]
+            return BoxCertificate(
+                np.inf, False, True, np.inf, cells, cb.witness[i], int(cb.event[i]), int(cb.pose[i]), int(cb.joint[i])
+            )
+        done = cb.status == 0
+        if done.any():
+            worst = max(worst, float(cb.worst[done].max()))
+        sampled = max(sampled, float(cb.sampled.max()))
+        split = np.nonzero(~done)[0]
+        if not split.size:
+            break
+        if cells + split.size > max_cells:
+            return BoxCertificate(np.inf, False, False, sampled, cells, None, OK, -1, -1)
+        new_c, new_h = [], []
+        for i in split:
+            rel = np.where(delta > 0, pending_h[i] / np.where(delta > 0, delta, 1.0), 0.0)
+            d = int(np.argmax(rel))
+            h = pending_h[i].copy()
+            h[d] /= 2.0
+            for sgn in (-1.0, 1.0):
+                c = pending_c[i].copy()
+                c[d] += sgn * h[d]
+                new_c.append(c)
+                new_h.append(h)
+        cells += split.size
+        pending_c, pending_h = np.array(new_c), np.array(new_h)
+    return BoxCertificate(worst, True, True, sampled, cells, None, OK, -1, -1)
+
+
+# -- distances to events ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Event:
+    """The nearest event along one free DOF in one direction.
+
+    Attributes:
+        dof: ``x`` .. ``r``; direction: +1 or -1.
+        distance: from the base to the event [m or rad]; None when none lies within the scan (``reach``).
+        kind: ``reach``, ``singularity``, ``joint_limit``, ``branch_switch`` or ``bound``; ``""`` when none.
+        pose: the pose concerned (0-based), or -1; joint: the joint (0-based) of a joint limit, or -1.
+        reach: how far the scan looked [m or rad].
+    """
+
+    dof: str
+    direction: int
+    distance: float | None
+    kind: str
+    pose: int
+    joint: int
+    reach: float
+
+
+def program_time(prog: Program, P: ProgramAt) -> np.ndarray:
+    """The program's task time at each base of P [s], shape (M,) (inf where a pose is not solved)."""
+    tm = prog.task.time_model
+    starts = np.array([i for i, _ in prog.task.moves])
+    ends = np.array([j for _, j in prog.task.moves])
+    dq = P.q_controller[:, ends] - P.q_controller[:, starts]
+    t = np.sum(tm.move_times(dq), axis=-1)
+    return np.where(P.solved.all(axis=1), t, np.inf)
+
+
+SWITCH_WINDOW = 0.1  # a branch slower than the program by more than this fraction at the base cannot overtake it near
+
+
+def rival_programs(prog: Program, evaluator: Evaluator, x: np.ndarray) -> tuple[Program, ...]:
+    """The other branches that may become faster than the program near x (``branch: auto``), as programs of their own.
+
+    A branch whose time at x exceeds the program's by more than ``SWITCH_WINDOW`` is left out: over the scan
+    (a few tolerances) the times change by a few per cent at most.
+    """
+    task = prog.task
+    if task.branch != "auto":
+        return ()
+    res = evaluator.evaluate_many(np.asarray(x, float)[None], branch="auto")
+    t_own = float(prog.ref.time)
+    rivals = []
+    for b, t in zip(res.branch_names, res.branch_times[0], strict=True):
+        if b == prog.branch or not np.isfinite(t) or t > t_own * (1 + SWITCH_WINDOW):
+            continue
+        try:
+            rivals.append(Program(task, evaluator.evaluate(x, branch=b)))
+        except Exception:  # noqa: BLE001 - the branch is not reachable there after all: it cannot overtake
+            continue
+    return tuple(rivals)
+
+
+def _events_at(prog: Program, rivals, evaluator: Evaluator, X: np.ndarray):
+    """Event code at each base (OK, REACH, SINGULAR, LIMIT, or 'switch'), with pose and joint."""
+    solved = prog.solve(X) if prog.batched else None
+    P = prog.at(X, jacobians=False, solved=solved)
+    code, pose, joint = base_status(prog, P)
+    kinds = code.astype(object)
+    if prog.task.branch == "auto" and rivals:
+        own = program_time(prog, P)
+        for rv in rivals:
+            faster = (program_time(rv, rv.at(X, jacobians=False, solved=solved)) < own * (1 - 1e-9)) & (code == OK)
+            for m in np.nonzero(faster)[0]:
+                if _is_ok(kinds[m]):
+                    kinds[m], pose[m] = "switch", -1
+    elif prog.task.branch == "mixed":
+        ok = np.nonzero(code == OK)[0]
+        if ok.size:
+            res = evaluator.evaluate_many(X[ok], branch="mixed")
+            want = np.array(prog.pose_branches)
+            for m, row in zip(ok, res.pose_branches, strict=True):
+                diff = np.nonzero(np.asarray(row) != want)[0]
+                if diff.size:
+                    kinds[m], pose[m] = "switch", int(diff[0])
+    return kinds, pose, joint
+
+
+def _is_ok(code) -> bool:
+    return not isinstance(code, str) and code == OK
+
+
+def event_distances(prog: Program, evaluator: Evaluator, center: np.ndarray, delta: np.ndarray) -> tuple[Event, ...]:
+    """Along each free DOF, both ways: the distance to the nearest event, by a scan then bisection (see the module)."""
+    task = prog.task
+    dirs = []
+    for dof in task.free:
+        d = BASE_DOFS.index(dof)
+        tol = delta[d] if delta[d] > 0 else (5 * MM if dof in "xyz" else 0.5 * DEG)
+        for sgn in (-1, 1):
+            dirs.append((dof, d, sgn, SCAN_RANGE * tol))
+    if not dirs:
+        return ()
+    rivals = rival_programs(prog, evaluator, center)
+    steps = np.arange(1, SCAN_STEPS + 1) / SCAN_STEPS
+    X = np.repeat(np.asarray(center, float)[None], len(dirs) * SCAN_STEPS, axis=0)
+    for a, (_, d, sgn, reach) in enumerate(dirs):
+        X[a * SCAN_STEPS : (a + 1) * SCAN_STEPS, d] += sgn * reach * steps
+    kinds, _, _ = _events_at(prog, rivals, evaluator, X)
+    lo = np.zeros(len(dirs))
+    hi = np.full(len(dirs), np.nan)
+    for a, (_, _, _, reach) in enumerate(dirs):
+        row = kinds[a * SCAN_STEPS : (a + 1) * SCAN_STEPS]
+        first = next((i for i, c in enumerate(row) if not _is_ok(c)), None)
+        if first is not None:
+            hi[a] = reach * steps[first]
+            lo[a] = reach * steps[first - 1] if first else 0.0
+    active = np.nonzero(np.isfinite(hi))[0]
+    # the bracket [lo, hi] refined REFINE_POINTS-fold per round, all directions in one batched call
+    for _ in range(REFINE_ROUNDS):
+        if not active.size:
+            break
+        f = np.arange(1, REFINE_POINTS + 1) / (REFINE_POINTS + 1)
+        t = lo[active, None] + f[None] * (hi[active] - lo[active])[:, None]  # (A, P)
+        Xm = np.repeat(np.asarray(center, float)[None], t.size, axis=0)
+        for b, a in enumerate(active):
+            Xm[b * f.size : (b + 1) * f.size, dirs[a][1]] += dirs[a][2] * t[b]
+        km, _, _ = _events_at(prog, rivals, evaluator, Xm)
+        for b, a in enumerate(active):
+            row = km[b * f.size : (b + 1) * f.size]
+            first = next((i for i, c in enumerate(row) if not _is_ok(c)), None)
+            new_lo = t[b, first - 1] if first else lo[a]
+            hi[a] = t[b, first] if first is not None else hi[a]
+            lo[a] = new_lo if first is not None else t[b, -1]
+    out = []
+    if active.size:
+        Xh = np.repeat(np.asarray(center, float)[None], active.size, axis=0)
+        for b, a in enumerate(active):
+            Xh[b, dirs[a][1]] += dirs[a][2] * hi[a]
+        kh, ph, jh = _events_at(prog, rivals, evaluator, Xh)
+        final = {int(a): (kh[b], int(ph[b]), int(jh[b])) for b, a in enumerate(active)}
+    else:
+        final = {}
+    for a, (dof, d, sgn, reach) in enumerate(dirs):
+        dist, kind, pose, joint = None, "", -1, -1
+        if a in final:
+            # the event lies between lo (usable) and hi (not), a bracket of 1/8^REFINE_ROUNDS of a scan step
+            c, pose, joint = final[a]
+            dist, kind = float(hi[a]), KIND_KEY.get(c, "reach") if c != "switch" else "branch_switch"
+            if kind != "joint_limit":
+                joint = -1
+        bound = task.bounds.get(dof)
+        if bound is not None:
+            to_bound = (bound[1] - center[d]) if sgn > 0 else (center[d] - bound[0])
+            to_bound = max(float(to_bound), 0.0)
+            if dist is None or to_bound < dist:
+                dist, kind, pose, joint = to_bound, "bound", -1, -1
+        if dist is not None and dist > reach:  # beyond the scan: an event farther than the bound may be missed
+            dist, kind, pose, joint = None, "", -1, -1
+        out.append(Event(dof, sgn, dist, kind, pose, joint, reach))
+    return tuple(out)
+
+
+# -- the answer -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Robustness:
+    """The robustness of a base over its tolerance box (:func:`robustness`).
+
+    Attributes:
+        tolerance: half-widths of the box (x, y, z, w, p, r) [m, rad], shape (6,).
+        base: the box's centre (x, y, z, w, p, r) [m, rad], shape (6,).
+        nominal_time: the program's time at the centre [s].
+        certificate: the box's :class:`BoxCertificate` (worst case, feasibility).
+        events: the nearest event along each free DOF, both ways.
+        pose_branches: the program's branch of each pose.
+        wall_time_s: the time this took [s].
+    """
+
+    tolerance: np.ndarray
+    base: np.ndarray
+    nominal_time: float
+    certificate: BoxCertificate
+    events: tuple[Event, ...]
+    pose_branches: tuple[str, ...]
+    wall_time_s: float
+
+    @property
+    def worst_time(self) -> float:
+        return self.certificate.worst_time
+
+    @property
+    def feasible(self) -> bool:
+        return self.certificate.feasible
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """One line per event within the tolerance of the base (``0.04 mm from the edge of reach of pose 1 along +x``)."""
+        notes = []
+        for e in self.events:
+            d = BASE_DOFS.index(e.dof)
+            if e.distance is None or not e.distance <= self.tolerance[d] or self.tolerance[d] <= 0:
+                continue
+            notes.append(
+                f"{_length(e.dof, e.distance)} from the {event_words(e)} along {'+' if e.direction > 0 else '-'}{e.dof}"
+            )
+        c = self.certificate
+        if not c.feasible:
+            box = tolerance_text(self.tolerance)
+            if c.witness is not None:
+                notes.append(f"not every base of the box {box} is usable: {_witness_text(self)}")
+            else:
+                notes.append(f"the box {box} could not be certified within {MAX_CELLS} cells (an event lies inside)")
+        return tuple(notes)
+
+    def to_dict(self) -> dict:
+        """The JSON object ``"robustness"`` of ``optimize --json`` (mm, deg, s)."""
+        c = self.certificate
+        unit = np.array([MM] * 3 + [DEG] * 3)
+        return {
+            "tolerance": {
+                "xyz_mm": [round(float(v), 6) for v in self.tolerance[:3] / MM],
+                "wpr_deg": [round(float(v), 6) for v in self.tolerance[3:] / DEG],
+            },
+            "nominal_time_s": round(self.nominal_time, 6),
+            "worst_time_s": None if not np.isfinite(c.worst_time) else round(c.worst_time, 6),
+            "sampled_worst_time_s": None if not np.isfinite(c.sampled_worst) else round(c.sampled_worst, 6),
+            "feasible": bool(c.feasible),
+            "certified": bool(c.certified),
+            "cells": int(c.cells),
+            "witness": None
+            if c.witness is None
+            else {
+                "base": [round(float(v), 6) for v in c.witness / unit],
+                "event": KIND_KEY.get(c.witness_event, ""),
+                "pose": c.witness_pose + 1 if c.witness_pose >= 0 else None,
+                "joint": c.witness_joint + 1 if c.witness_joint >= 0 else None,
+            },
+            "pose_branches": list(self.pose_branches),
+            "events": [
+                {
+                    "dof": e.dof,
+                    "direction": e.direction,
+                    "distance": None if e.distance is None else round(e.distance / (MM if e.dof in "xyz" else DEG), 6),
+                    "unit": "mm" if e.dof in "xyz" else "deg",
+                    "kind": e.kind or None,
+                    "pose": e.pose + 1 if e.pose >= 0 else None,
+                    "joint": e.joint + 1 if e.joint >= 0 else None,
+                    "searched_to": round(e.reach / (MM if e.dof in "xyz" else DEG), 6),
+                }
+                for e in self.events
+            ],
+            "notes": list(self.notes),
+            "wall_time_s": round(self.wall_time_s, 6),
+        }
+
+    def text(self) -> str:
+        """The robustness in a few lines (the text output of optimize)."""
+        c = self.certificate
+        box = tolerance_text(self.tolerance)
+        if c.feasible:
+            head = (
+                f"robustness over {box}: worst case {c.worst_time:.4f} s "
+                f"(certified; nominal {self.nominal_time:.4f} s, "
+                f"+{100 * (c.worst_time / self.nominal_time - 1) if self.nominal_time > 0 else 0:.2f} %), "
+                "every base reaches every pose"
+            )
+        else:
+            head = f"robustness over {box}: not every base of the box reaches every pose (worst case infinite)"
+        lines = [head]
+        near = []
+        for dof in dict.fromkeys(e.dof for e in self.events):
+            es = [e for e in self.events if e.dof == dof and e.distance is not None]
+            if es:
+                e = min(es, key=lambda e: e.distance)
+                near.append(f"{dof} {_length(dof, e.distance)} ({event_words(e)})")
+            else:
+                reach = max(e.reach for e in self.events if e.dof == dof)
+                near.append(f"{dof} > {_length(dof, reach)}")
+        if near:
+            lines.append("  nearest event along " + "; ".join(near))
+        lines += [f"  note: {n}" for n in self.notes]
+        return "\n".join(lines)
+
+
+def _length(dof: str, v: float) -> str:
+    return f"{v / MM:.3g} mm" if dof in "xyz" else f"{v / DEG:.3g} deg"
+
+
+def event_words(e: Event) -> str:
+    """The event in words: ``edge of reach of pose 1``, ``joint limit of J3 of pose 2``; ``""`` when none."""
+    if not e.kind:
+        return ""
+    words = {
+        "reach": "edge of reach",
+        "singularity": "singularity",
+        "joint_limit": "joint limit",
+        "branch_switch": "branch switch",
+        "bound": "bound of the base region",
+    }[e.kind]
+    if e.kind == "joint_limit" and e.joint >= 0:
+        words += f" of J{e.joint + 1}"
+    if e.pose >= 0:
+        words += f" of pose {e.pose + 1}"
+    return words
+
+
+def _witness_text(r: Robustness) -> str:
+    c = r.certificate
+    unit = np.array([MM] * 3 + [DEG] * 3)
+    what = EVENT_TEXT.get(c.witness_event, "an event")
+    if c.witness_event == LIMIT and c.witness_joint >= 0:
+        what += f" of J{c.witness_joint + 1}"
+    off = (c.witness - r.base) / unit
+    parts = [f"{BASE_DOFS[k]} {off[k]:+.3g} {'mm' if k < 3 else 'deg'}" for k in range(6) if abs(off[k]) > 0]
+    return f"pose {c.witness_pose + 1} meets the {what} at the base moved by {', '.join(parts)}"
+
+
+def tolerance_text(delta: np.ndarray) -> str:
+    """The box in words: ``+-5 mm / +-0.5 deg`` when uniform, else per DOF."""
+    lin, ang = delta[:3] / MM, delta[3:] / DEG
+    lin_s = sorted({round(float(v), 6) for v in lin if v > 0})
+    ang_s = sorted({round(float(v), 6) for v in ang if v > 0})
+    if len(lin_s) <= 1 and len(ang_s) <= 1:
+        parts = ([f"+-{lin_s[0]:g} mm"] if lin_s else []) + ([f"+-{ang_s[0]:g} deg"] if ang_s else [])
+        return " / ".join(parts) or "a zero box"
+    return ", ".join(f"{d} +-{v:g}" for d, v in zip(BASE_DOFS, np.concatenate([lin, ang]), strict=True) if v > 0)
+
+
+def robustness(task: Task, ev: Evaluation, delta: np.ndarray | None = None) -> Robustness:
+    """The robustness of the base of ``ev`` over the box ``+-delta`` [m, rad] (None: the task's tolerance).
+
+    The program is ``ev``'s selection (each pose's branch and wrap); see the module for the method.
+    """
+    t_start = _time.perf_counter()
+    delta = task_tolerance(task) if delta is None else np.asarray(delta, float)
+    prog = Program(task, ev)
+    x = np.asarray(ev.base_vector, float)
+    cert = certify_box(prog, x, delta)
+    events = event_distances(prog, Evaluator(task), x, delta)
+    return Robustness(delta, x, float(ev.time), cert, events, prog.pose_branches, _time.perf_counter() - t_start)
+
+
+def task_tolerance(task: Task) -> np.ndarray:
+    """The task's ``base.tolerance`` [m, rad], or the default box."""
+    delta = getattr(task, "tolerance", None)
+    return default_tolerance(task.planar) if delta is None else np.asarray(delta, float)
