@@ -443,7 +443,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _join_negative_values(argv: list[str]) -> list[str]:
-    """Let ``--base -10,5`` through (argparse would take -10,5 for an option); ``--tolerance -1,0`` too (refused by name)."""
+    """Let ``--base -10,5`` and ``--tolerance -1,0`` through (argparse would take -10,5 for an option)."""
     out, i = [], 0
     while i < len(argv):
         if argv[i] in ("--base", "--tolerance") and i + 1 < len(argv) and argv[i + 1].startswith("-"):

@@ -30,7 +30,8 @@ nearest the taught configuration), :class:`Program`. Three answers, all for that
 * **Distances to events** (:func:`event_distances`): along each free DOF, both ways, the first
   base (scanned in ``SCAN_STEPS`` steps up to ``SCAN_RANGE`` tolerances, then its bracket refined
   8-fold per round: a bisection in batches) where the program stops being feasible, where the
-  task's own selection (``branch: auto`` / ``mixed``) chooses another branch (a *branch switch*), or where the base region (``base.bounds``) ends.
+  task's own selection (``branch: auto`` / ``mixed``) chooses another branch (a *branch switch*),
+  or where the base region (``base.bounds``) ends.
 
 SI inside (m, rad, s); mm and degrees in :meth:`Robustness.to_dict` and the notes.
 """
@@ -191,7 +192,7 @@ class Program:
         return self._piece
 
     def solve(self, X: np.ndarray):
-        """Every IK solution of every pose at bases X (M, 6), for :meth:`at`: (target positions (M, N, 3), solutions)."""
+        """Every IK solution of every pose at bases X (M, 6), for :meth:`at`: (positions (M, N, 3), solutions)."""
         R, p = targets_in_base(self.task, X)
         return p, self.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3))
 
@@ -228,7 +229,7 @@ class Program:
         return ProgramAt(q, robot.to_controller(q), solved, valid.any(axis=-1), w, S)
 
     def _sensitivities(self, X: np.ndarray, frames, p: np.ndarray) -> np.ndarray:
-        """d q_c / d x_b of every pose at every base (:func:`~robot_placement.sensitivity.joint_sensitivity`, batched)."""
+        """d q_c / d x_b of every pose at every base (``sensitivity.joint_sensitivity``, batched)."""
         from .poses import base_twist_jacobian
 
         robot = self.robot
@@ -693,7 +694,7 @@ class Robustness:
 
     @property
     def notes(self) -> tuple[str, ...]:
-        """One line per event within the tolerance of the base (``0.04 mm from the edge of reach of pose 1 along +x``)."""
+        """A line per event within the tolerance (``0.04 mm from the edge of reach of pose 1 along +x``)."""
         notes = []
         for e in self.events:
             d = BASE_DOFS.index(e.dof)
