@@ -167,14 +167,27 @@ class Program:
     """
 
     def __init__(self, task: Task, ref: Evaluation):
+        self._setup(task, np.asarray(ref.q, float), ref.branch, tuple(ref.pose_branches), float(ref.time))
+        self.ref = ref
+
+    @classmethod
+    def taught(cls, task: Task, q: np.ndarray, branch: str, time: float) -> Program:
+        """The program of configurations q (N, nv) [rad] on one branch (a rival of :func:`rival_programs`)."""
+        prog = cls.__new__(cls)
+        prog._setup(task, np.asarray(q, float), branch, (), float(time))
+        prog.ref = None
+        return prog
+
+    def _setup(self, task: Task, q: np.ndarray, branch: str, pose_branches: tuple[str, ...], time: float) -> None:
         robot = task.robot
-        self.task, self.robot, self.ref = task, robot, ref
+        self.task, self.robot = task, robot
         self.solver = solver_named(robot, None)
-        self.labels = np.asarray(robot.branch_index(ref.q)).reshape(-1)
+        self.labels = np.asarray(robot.branch_index(q)).reshape(-1)
         self.turn = np.where(robot.revolute, 2.0 * np.pi, 0.0)
-        self.q_ref = np.asarray(ref.q, float)
-        self.branch = ref.branch
-        self.pose_branches = tuple(ref.pose_branches) or (ref.branch,) * len(task.poses)
+        self.q_ref = q
+        self.branch = branch
+        self.time = time
+        self.pose_branches = pose_branches or (branch,) * len(task.poses)
         self.batched = bool(self.solver.batched) and not getattr(self.solver, "redundant", False)
         self._piece = None
         self.w_singular = SINGULAR_RATIO * robot.reference_manipulability
@@ -534,28 +547,40 @@ def program_time(prog: Program, P: ProgramAt) -> np.ndarray:
     return np.where(P.solved.all(axis=1), t, np.inf)
 
 
-SWITCH_WINDOW = 0.1  # a branch slower than the program by more than this fraction at the base cannot overtake it near
+SWITCH_WINDOW = 0.1  # a branch slower than the program by more than this fraction cannot overtake it nearby
 
 
-def rival_programs(prog: Program, evaluator: Evaluator, x: np.ndarray) -> tuple[Program, ...]:
-    """The other branches that may become faster than the program near x (``branch: auto``), as programs of their own.
+def rival_programs(prog: Program, x: np.ndarray) -> tuple[Program, ...]:
+    """The other branches that may become faster than the program near x (``branch: auto``), as programs.
 
-    A branch whose time at x exceeds the program's by more than ``SWITCH_WINDOW`` is left out: over the scan
-    (a few tolerances) the times change by a few per cent at most.
+    Each other branch's program at x takes, at every pose, that branch's solution with the wrap nearest the
+    previous pose's (the first pose's nearest the kept program's): no move turns a joint by a needless 2 pi. A branch slower than the program by more than ``SWITCH_WINDOW`` at x is left out:
+    over the scan (a few tolerances) the times change by a few per cent at most.
     """
-    task = prog.task
-    if task.branch != "auto":
+    task, robot = prog.task, prog.robot
+    if task.branch != "auto" or not prog.batched:
         return ()
-    res = evaluator.evaluate_many(np.asarray(x, float)[None], branch="auto")
-    t_own = float(prog.ref.time)
+    _, sols = prog.solve(np.asarray(x, float)[None])
+    u, valid, branch = sols.u, sols.valid, sols.branch  # (N, S, nv), (N, S), (N, S)
     rivals = []
-    for b, t in zip(res.branch_names, res.branch_times[0], strict=True):
-        if b == prog.branch or not np.isfinite(t) or t > t_own * (1 + SWITCH_WINDOW):
+    for b, name in enumerate(robot.branch_names):
+        if name == prog.branch:
             continue
-        try:
-            rivals.append(Program(task, evaluator.evaluate(x, branch=b)))
-        except Exception:  # noqa: BLE001 - the branch is not reachable there after all: it cannot overtake
+        on = valid & (branch == b)
+        if not on.any(axis=1).all():
             continue
+        # the wraps chained along the poses (the first nearest the kept program's), so that no move turns by 2 pi
+        q = np.empty_like(prog.q_ref)
+        prev = prog.q_ref[0]
+        for n in range(len(q)):
+            k = np.round(np.divide(prev - u[n], prog.turn, out=np.zeros_like(u[n]), where=prog.turn > 0))
+            near = u[n] + k * prog.turn
+            dist = np.where(on[n], np.max(np.abs(near - prev), axis=-1), np.inf)
+            q[n] = prev = near[int(np.argmin(dist))]
+        qc = robot.to_controller(q)
+        t = sum(task.time_model.move_time(qc[j] - qc[i])[0] for i, j in task.moves)
+        if t <= prog.time * (1 + SWITCH_WINDOW):
+            rivals.append(Program.taught(task, q, name, t))
     return tuple(rivals)
 
 
@@ -599,7 +624,7 @@ def event_distances(prog: Program, evaluator: Evaluator, center: np.ndarray, del
             dirs.append((dof, d, sgn, SCAN_RANGE * tol))
     if not dirs:
         return ()
-    rivals = rival_programs(prog, evaluator, center)
+    rivals = rival_programs(prog, center)
     steps = np.arange(1, SCAN_STEPS + 1) / SCAN_STEPS
     X = np.repeat(np.asarray(center, float)[None], len(dirs) * SCAN_STEPS, axis=0)
     for a, (_, d, sgn, reach) in enumerate(dirs):

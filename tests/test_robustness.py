@@ -242,3 +242,28 @@ def test_cli_reports_robustness(capsys):
     assert main(["optimize", path, "--tolerance", "-1,0.5"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--tolerance.xyz_mm must be non-negative" in err[0]
+
+
+def test_branch_switch_distance_agrees_with_bisection():
+    """UR5 cycle (branch auto): where the evaluator's own choice leaves the kept branch, against a bisection."""
+    task = rp.load_task(task_path("ur5_cycle"))
+    r = rp.optimize(task, "minimax")
+    rb = r.robustness
+    switches = [e for e in rb.events if e.kind == "branch_switch"]
+    assert switches
+    x = rb.base
+    ev = Evaluator(task)
+    for e in switches:
+        k = "xyzwpr".index(e.dof)
+
+        def same(t, e=e, k=k):
+            y = np.array(x, float)
+            y[k] += e.direction * t
+            return ev.evaluate(y).branch == r.optimal.branch
+
+        lo, hi = 0.0, 1.5 * e.distance
+        assert same(lo) and not same(hi)
+        while hi - lo > 1e-4 * rb.tolerance[k]:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if same(mid) else (lo, mid)
+        assert abs(e.distance - hi) <= 1e-3 * rb.tolerance[k], (e, hi)

@@ -163,6 +163,18 @@ def _item_report(task, result) -> tuple[str | None, str]:
         return None, one_line(f"report not written (internal error {type(e).__name__}: {e}; a bug)", limit=None)
 
 
+def _robust_columns(result) -> dict:
+    """worst_time_s (the certified worst case over the tolerance box, None when not every base of it is usable)
+    and robust_feasible of a result."""
+    rb = result.robustness
+    if rb is None:
+        return {}
+    return {
+        "worst_time_s": float(rb.worst_time) if np.isfinite(rb.worst_time) else None,
+        "robust_feasible": bool(rb.feasible),
+    }
+
+
 def run_item(item: Item) -> tuple[dict, str | None]:
     """Optimize one item (on a worker); never raises for a bad input.
 
@@ -175,7 +187,7 @@ def run_item(item: Item) -> tuple[dict, str | None]:
         with warnings.catch_warnings(), single_blas_thread():  # the same numbers in any process
             warnings.simplefilter("ignore")
             task = item_task(item)
-            result = optimize(task, item.method, seed=item.seed, n_seeds=item.n_seeds)
+            result = optimize(task, item.method, seed=item.seed, n_seeds=item.n_seeds, robust=item.robust or None)
             page, report_error = _item_report(task, result) if item.reports else (None, "")
     except RobotPlacementError as e:
         return _row(item, status="error", wall_s=time.perf_counter() - t0, error=one_line(e, limit=None)), None
@@ -193,6 +205,7 @@ def run_item(item: Item) -> tuple[dict, str | None]:
         evaluations=int(result.evaluations),
         wall_s=time.perf_counter() - t0,
         error=report_error,
+        **_robust_columns(result),
     )
     for k, v in zip(("x_mm", "y_mm", "z_mm"), xyz, strict=True):
         row[k] = float(v) + 0.0

@@ -18,7 +18,7 @@ from ..mounts import MOUNTS
 from ..optimize import METHODS
 from ..task import BASE_KEYS, number_list
 
-STUDY_KEYS = {"tasks", "robots", "mounts", "methods", "seed", "n_seeds", "reports", "name", "description"}
+STUDY_KEYS = {"tasks", "robots", "mounts", "methods", "seed", "n_seeds", "reports", "name", "description", "robust"}
 ROBOT_KEYS = {"robot", "accel", "tip"}
 COLUMNS = (
     "task",
@@ -39,6 +39,8 @@ COLUMNS = (
     "evaluations",
     "wall_s",
     "error",
+    "worst_time_s",
+    "robust_feasible",
 )
 FORMAT_VERSION = 1  # of the item files; part of every key
 ROTATION_BOUND_DEG = 180.0  # a free rotation without a bound in the task moves within +-180 deg
@@ -95,6 +97,7 @@ class Study:
         reports: write a per-item HTML report (when the package has a report function: it draws maps and
             figures, seconds per item).
         name: a label.
+        robust: optimize the certified worst case over each task's tolerance box (``optimize --robust``).
     """
 
     path: Path | None
@@ -107,6 +110,7 @@ class Study:
     n_seeds: int = 256
     reports: bool = False
     name: str = ""
+    robust: bool = False
 
     def items(self) -> list[Item]:
         """Every combination task x robot x mount x method, in that order (task files read here)."""
@@ -128,6 +132,7 @@ class Study:
                             seed=self.seed,
                             n_seeds=self.n_seeds,
                             reports=self.reports,
+                            robust=self.robust,
                         )
                         out.append(replace(item, key=item_key(item, digest)))
         return out
@@ -155,6 +160,7 @@ class Item:
     seed: int
     n_seeds: int
     reports: bool = False
+    robust: bool = False
 
 
 def _read_task(path: Path) -> tuple[Mapping | None, str | None, str]:
@@ -180,6 +186,7 @@ def item_key(item: Item, digest: str) -> str:
         "method": item.method,
         "seed": item.seed,
         "n_seeds": item.n_seeds if item.method == "global" else None,
+        **({"robust": True} if item.robust else {}),  # the keys of studies without it are unchanged
     }
     text = json.dumps(payload, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
@@ -343,6 +350,9 @@ def study_from_dict(spec: Mapping, base_dir: Path | str = ".", path: Path | None
     reports = spec.get("reports", False)
     if not isinstance(reports, bool):
         raise TaskError(f"reports must be true or false, got {reports!r}")
+    robust = spec.get("robust", False)
+    if not isinstance(robust, bool):
+        raise TaskError(f"robust must be true or false, got {robust!r}")
     for key in ("name", "description"):
         if key in spec and not isinstance(spec[key], str):
             raise TaskError(f"{key} must be a string, got {spec[key]!r}")
@@ -357,6 +367,7 @@ def study_from_dict(spec: Mapping, base_dir: Path | str = ".", path: Path | None
         n_seeds=_int(spec.get("n_seeds", 256), "n_seeds", 1),
         reports=reports,
         name=str(spec.get("name", path.stem if path else "")),
+        robust=robust,
     )
 
 

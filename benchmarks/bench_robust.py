@@ -1,0 +1,101 @@
+"""Benchmark: robustness over an installation tolerance (+-5 mm / +-0.5 deg on all six DOFs), and ``--robust``.
+
+Run ``python benchmarks/bench_robust.py [global]`` (minimax by default; ``global`` takes minutes on 2 busy
+cores). In one process, for the planar paper task, the S-800 paper task, UR5 cycle and UR10 ceiling:
+
+* the cost of the robustness report: ``Robustness.wall_time_s`` beside the optimize it is part of;
+* ``--robust`` against the nominal optimize, wall clock of each in the same process (ratio);
+* the certified worst case of the nominal and of the robust optimum, and the robust optimum's nominal time;
+* an independent reference: 512 Sobol centres over the bounds (seed 0), the 64 of least nominal time each
+  scored by the largest time over 65 box points (centre and the 64 corners, the evaluator re-selecting the
+  branch at each: a sample, not a certificate), the best kept;
+* the certificate against brute force: the maximum over the 3^6 grid of the box of the program's time at the
+  robust optimum (the certificate must not be below it).
+
+The load average is printed beside each figure (others share the machine; ratios are in one process).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from itertools import product
+
+import numpy as np
+from scipy.stats import qmc
+
+import robot_placement as rp
+from robot_placement.evaluation.evaluator import Evaluator
+from robot_placement.paper import task_path
+from robot_placement.parallel import single_blas_thread
+from robot_placement.poses import BASE_DOFS, vector_from_pose
+from robot_placement.robustness import Program, default_tolerance, program_time
+
+TASKS = ("planar2_paper", "s800_paper", "ur5_cycle", "ur10_ceiling")
+
+
+def load() -> str:
+    return f"load {os.getloadavg()[0]:.1f}"
+
+
+def sobol_reference(task, delta: np.ndarray) -> float:
+    """The best of 512 Sobol centres (the 64 fastest) scored by their worst of 65 box points (auto re-selected)."""
+    free = [BASE_DOFS.index(d) for d in task.free]
+    lo = np.array([task.bounds[d][0] for d in task.free])
+    hi = np.array([task.bounds[d][1] for d in task.free])
+    Z = lo + qmc.Sobol(d=len(free), scramble=True, seed=0).random(512) * (hi - lo)
+    X = np.tile(vector_from_pose(task.base), (len(Z), 1))
+    X[:, free] = Z
+    V = np.vstack([np.zeros(6), np.array(list(product((-1.0, 1.0), repeat=6)))]) * delta
+    ev = Evaluator(task)
+    nominal = ev.evaluate_many(X).time
+    best = np.inf
+    for i in np.argsort(nominal)[:64]:
+        if np.isfinite(nominal[i]):
+            best = min(best, float(ev.evaluate_many(X[i] + V).time.max()))
+    return best
+
+
+def grid_max(task, result) -> float:
+    """The program's largest time over the 3^6 grid of the box at the result's base (brute force)."""
+    rb = result.robustness
+    prog = Program(task, result.optimal)
+    X = rb.base + np.array(list(product((-1.0, 0.0, 1.0), repeat=6))) * rb.tolerance
+    return float(program_time(prog, prog.at(X, jacobians=False)).max())
+
+
+def main(method: str = "minimax") -> None:
+    for name in TASKS:
+        task = rp.load_task(task_path(name))
+        delta = default_tolerance(task.planar)
+        t0 = time.perf_counter()
+        nominal = rp.optimize(task, method)
+        t_nominal = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        robust = rp.optimize(task, method, robust=True)
+        t_robust = time.perf_counter() - t0
+        rn, rr = nominal.robustness, robust.robustness
+        print(
+            f"{name} ({method}): optimize {t_nominal:.2f} s of which the robustness report "
+            f"{rn.wall_time_s:.3f} s; --robust {t_robust:.2f} s = {t_robust / t_nominal:.2f}x nominal [{load()}]"
+        )
+        print(
+            f"  worst case (certified) nominal optimum {rn.worst_time:.4f} s -> robust optimum {rr.worst_time:.4f} s; "
+            f"nominal time {nominal.optimal.time:.4f} s -> {robust.optimal.time:.4f} s "
+            f"(+{100 * (robust.optimal.time / nominal.optimal.time - 1):.2f} %) [{load()}]"
+        )
+        moved = (rr.base - rn.base)[[BASE_DOFS.index(d) for d in task.free]]
+        print(f"  the robust base moved by {np.round(moved * 1e3, 2)} mm/mrad along {task.free}")
+        with single_blas_thread():
+            if rr.feasible:
+                print(f"  brute force 3^6 grid at the robust optimum: {grid_max(task, robust):.4f} s [{load()}]")
+            if not task.planar:
+                print(
+                    f"  Sobol reference (64 of 512 by 65 box points): {sobol_reference(task, delta):.4f} s [{load()}]"
+                )
+        sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main(*(sys.argv[1:2] or ["minimax"]))
