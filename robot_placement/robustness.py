@@ -209,11 +209,13 @@ class Program:
         R, p = targets_in_base(self.task, X)
         return p, self.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3))
 
-    def at(self, X: np.ndarray, jacobians: bool = True, solved=None) -> ProgramAt:
+    def at(self, X: np.ndarray, jacobians: bool = True, solved=None, q_ref: np.ndarray | None = None) -> ProgramAt:
         """The program at bases X (M, 6) [m, rad]; Jacobians (eq. 12) when ``jacobians``.
 
         Args:
             solved: :meth:`solve` of X, when already computed (programs of other branches share it).
+            q_ref: taught configurations per base (M, N, nv) [rad] instead of the program's own (one program per
+                base, on the program's branch labels: the robust search's candidates).
         """
         X = np.atleast_2d(np.asarray(X, float))
         if not self.batched:
@@ -226,14 +228,15 @@ class Program:
         valid = sols.valid.reshape(M, N, S_)
         branch = sols.branch.reshape(M, N, S_)
         on = valid & (branch == self.labels[None, :, None])
-        ref = self.q_ref[None, :, None, :]
+        base_ref = self.q_ref[None] if q_ref is None else q_ref
+        ref = base_ref[:, :, None, :]
         k = np.round(np.divide(ref - u, self.turn, out=np.zeros_like(u), where=self.turn > 0))
         near = u + k * self.turn
         dist = np.where(on, np.max(np.abs(near - ref), axis=-1), np.inf)
         pick = np.argmin(dist, axis=-1)
         q = np.take_along_axis(near, pick[..., None, None], axis=2)[:, :, 0]
         solved = on.any(axis=-1)
-        q = np.where(solved[..., None], q, self.q_ref[None])  # a placeholder where unsolved (masked)
+        q = np.where(solved[..., None], q, base_ref)  # a placeholder where unsolved (masked)
         frames = robot.chain.frames(q)
         w = np.where(solved, manipulability_of_frames(robot, frames), 0.0)
         S = None
@@ -369,17 +372,20 @@ def _pair_variation(F: np.ndarray) -> np.ndarray:
     return D.max(axis=2).sum(axis=1)
 
 
-def cell_bounds(prog: Program, centers: np.ndarray, h: np.ndarray, dofs: np.ndarray, solved=None) -> CellBounds:
+def cell_bounds(
+    prog: Program, centers: np.ndarray, h: np.ndarray, dofs: np.ndarray, solved=None, q_ref=None
+) -> CellBounds:
     """The certificate of each cell (centres (C, 6), half-widths (C, 6) [m, rad]) over the DOFs ``dofs`` (module doc).
 
     Args:
         solved: :meth:`Program.solve` of the cells' samples (:func:`cell_samples`), when already computed.
+        q_ref: taught configurations per cell (C, N, nv) [rad] (:meth:`Program.at`), or None.
     """
     task, robot, tm = prog.task, prog.robot, prog.task.time_model
     C, k = len(centers), len(dofs)
     X = _samples(centers, h, dofs)
     s = X.shape[1]
-    P = prog.at(X.reshape(-1, 6), solved=solved)
+    P = prog.at(X.reshape(-1, 6), solved=solved, q_ref=None if q_ref is None else np.repeat(q_ref, s, axis=0))
     code, pose, joint = base_status(prog, P)
     code, pose, joint = code.reshape(C, s), pose.reshape(C, s), joint.reshape(C, s)
     N, nv = len(task.poses), robot.nv
@@ -554,8 +560,9 @@ def rival_programs(prog: Program, x: np.ndarray) -> tuple[Program, ...]:
     """The other branches that may become faster than the program near x (``branch: auto``), as programs.
 
     Each other branch's program at x takes, at every pose, that branch's solution with the wrap nearest the
-    previous pose's (the first pose's nearest the kept program's): no move turns a joint by a needless 2 pi. A branch slower than the program by more than ``SWITCH_WINDOW`` at x is left out:
-    over the scan (a few tolerances) the times change by a few per cent at most.
+    previous pose's (the first pose's nearest the kept program's): no move turns a joint by a needless 2 pi.
+    A branch slower than the program by more than ``SWITCH_WINDOW`` at x is left out: over the scan (a few
+    tolerances) the times change by a few per cent at most.
     """
     task, robot = prog.task, prog.robot
     if task.branch != "auto" or not prog.batched:

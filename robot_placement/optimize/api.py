@@ -68,8 +68,6 @@ def optimize(
             task,
             tolerance,
             robust,
-            method,
-            seed,
             _optimize,
             (
                 task,
@@ -86,7 +84,7 @@ def optimize(
         )
 
 
-def _with_robustness(task: Task, tolerance, robust, method: str, seed: int, run, args) -> OptimizationResult:
+def _with_robustness(task: Task, tolerance, robust, run, args) -> OptimizationResult:
     """``run(*args)``, then the robust search (``robust``) or the robustness of its optimum."""
     from dataclasses import replace
 
@@ -107,13 +105,10 @@ def _with_robustness(task: Task, tolerance, robust, method: str, seed: int, run,
 
         rb = robustness(task, result.optimal, delta)
         return replace(result, robustness=rb)
-    from .robust import candidate_starts, robust_search
+    from .robust import robust_search
 
     prob = Problem(task, vector_from_pose(result.base), None)
-    starts = list(result.local_optima)
-    if method == "global":  # the basins of the worst case are not the nominal time's: Sobol centres too
-        starts += candidate_starts(prob, result.optimal, delta, seed)
-    z, ev, rb, count, message = robust_search(prob, starts, delta)
+    z, ev, rb, count, message = robust_search(prob, list(result.local_optima), delta)
     return replace(
         result,
         optimal=ev,

@@ -22,44 +22,9 @@ from ..robustness import OK, Program, cell_bounds, robustness, tolerance_text
 from .problem import Problem
 
 PENALTY = 10.0  # an unusable box scores this many times the start's time, plus its shortfall
-N_CANDIDATES = 512  # global: Sobol centres over the bounds, their nominal times in one batch
-N_SCORED = 32  # global: the fastest of them scored by their certificate
-N_CANDIDATE_STARTS = 3  # global: the best of them searched from, besides the local optima
-MAX_EVALUATIONS = 200  # Nelder-Mead's objective evaluations per start
-X_TOL = 1e-3  # Nelder-Mead's step tolerance, in tolerances (5 um of a 5 mm box)
+MAX_EVALUATIONS = 150  # Nelder-Mead's objective evaluations per start
+X_TOL = 5e-3  # Nelder-Mead's step tolerance, in tolerances (25 um of a 5 mm box)
 F_TOL = 1e-8  # its value tolerance, relative to the start's time
-
-
-def candidate_starts(prob: Problem, ref: Evaluation, delta: np.ndarray, seed: int) -> list[Evaluation]:
-    """Global: ``N_CANDIDATES`` Sobol centres over the bounds; the ``N_SCORED`` fastest are scored by their certificate.
-
-    The centres' nominal times come from one batched evaluation; each of the fastest is evaluated
-    on its own (its selection is its program) and scored by its one-cell certificate. The best
-    ``N_CANDIDATE_STARTS`` start searches.
-    """
-    from scipy.stats import qmc
-
-    task = prob.task
-    if not (np.all(np.isfinite(prob.lo)) and np.all(np.isfinite(prob.hi))):
-        return []
-    dofs = np.nonzero(delta > 0)[0]
-    pts = qmc.Sobol(d=prob.free.size, scramble=True, seed=seed).random(N_CANDIDATES)
-    Z = prob.lo + pts * (prob.hi - prob.lo)
-    X = np.tile(prob.x0, (len(Z), 1))
-    X[:, prob.free] = Z
-    nominal = prob.evaluator.evaluate_many(X, branch=task.branch).time
-    scored = []
-    for i in np.argsort(nominal, kind="stable")[:N_SCORED]:
-        if not np.isfinite(nominal[i]):
-            break
-        e = prob.evaluate(Z[i], task.branch)
-        if e is None:
-            continue
-        worst = cell_bounds(Program(task, e), X[i][None], delta[None], dofs).worst[0]
-        if np.isfinite(worst):
-            scored.append((float(worst), int(i), e))
-    scored.sort(key=lambda s: s[:2])
-    return [e for _, _, e in scored[:N_CANDIDATE_STARTS]]
 
 
 def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
