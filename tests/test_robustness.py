@@ -169,28 +169,39 @@ def test_event_distances_agree_with_bisection(planar_task):
     assert np.isclose(bounds[("x", 1)], 0.010, rtol=1e-9) and np.isclose(bounds[("y", -1)], 0.012, rtol=1e-9)
 
 
+def _robust(task, nominal):
+    """The robust search from a nominal result (what optimize(robust=True) runs after the method)."""
+    from robot_placement.optimize.problem import Problem
+    from robot_placement.optimize.robust import robust_search
+
+    prob = Problem(task, nominal.optimal.base_vector, None)
+    _, ev, rb, _, _ = robust_search(prob, [nominal.optimal], nominal.robustness.tolerance)
+    return ev, rb
+
+
 def test_planar_robust_optimum_reaches_both_poses_from_every_base(planar_task):
     nominal = rp.optimize(planar_task, "minimax")
-    r = rp.optimize(planar_task, "minimax", robust=True)
-    rb = r.robustness
+    optimal, rb = _robust(planar_task, nominal)
     assert rb.feasible and np.isfinite(rb.worst_time) and rb.worst_time < nominal.robustness.worst_time
     X = _grid_and_random(rb.base, rb.tolerance)
     many = Evaluator(planar_task).evaluate_many(X)
     assert many.reachable.all()
     assert rb.worst_time >= many.time.max()
-    assert r.optimal.time >= nominal.optimal.time - 1e-9  # robustness costs nominal time here
+    assert optimal.time >= nominal.optimal.time - 1e-9  # robustness costs nominal time here
 
 
 def test_s800_robust_optimum_beats_the_nominal_worst_case(s800_task):
     nominal = rp.optimize(s800_task, "minimax")
-    r = rp.optimize(s800_task, "minimax", robust=True)
-    assert r.robustness.feasible
-    assert r.robustness.worst_time < nominal.robustness.worst_time
-    assert r.robustness.worst_time < 1.0071  # the issue's best of 512 Sobol centres scored by 65 box points
-    assert r.optimal.time <= nominal.optimal.time * 1.015
-    X = _grid_and_random(r.robustness.base, r.robustness.tolerance, n_random=100)[::7]
-    many = Evaluator(s800_task).evaluate_many(X, branch=r.optimal.branch)
-    assert r.robustness.worst_time >= many.time.max()
+    optimal, rb = _robust(s800_task, nominal)
+    assert rb.feasible
+    assert rb.worst_time < nominal.robustness.worst_time
+    # the issue's best of 512 Sobol centres scored by their worst of 65 box points (benchmarks/bench_robust.py
+    # measures the same 1.0071 s)
+    assert rb.worst_time < 1.0071
+    assert optimal.time <= nominal.optimal.time * 1.015
+    X = _grid_and_random(rb.base, rb.tolerance, n_random=100)[::7]
+    many = Evaluator(s800_task).evaluate_many(X, branch=optimal.branch)
+    assert rb.worst_time >= many.time.max()
 
 
 def _planar_spec(**base):
