@@ -278,3 +278,20 @@ def test_branch_switch_distance_agrees_with_bisection():
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if same(mid) else (lo, mid)
         assert abs(e.distance - hi) <= 1e-3 * rb.tolerance[k], (e, hi)
+
+
+def test_study_rows_carry_the_robustness_and_robust_items():
+    """A study item with ``robust: true``: its row has the certified worst case, its key differs from the nominal's."""
+    from robot_placement.study import run_item, study_from_dict
+
+    path = task_path("planar2_paper")
+    nominal = study_from_dict({"tasks": [str(path)], "methods": ["minimax"]}).items()[0]
+    robust = study_from_dict({"tasks": [str(path)], "methods": ["minimax"], "robust": True}).items()[0]
+    assert robust.robust and not nominal.robust and robust.key != nominal.key
+    row, _ = run_item(nominal)
+    assert row["status"] == "ok" and row["robust_feasible"] is False and row["worst_time_s"] is None
+    row, _ = run_item(robust)
+    assert row["status"] == "ok" and row["robust_feasible"] is True
+    assert row["worst_time_s"] > row["time_s"] > 0.7382
+    with pytest.raises(TaskError, match="robust must be true or false"):
+        study_from_dict({"tasks": [str(path)], "robust": "yes"})
