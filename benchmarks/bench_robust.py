@@ -6,8 +6,8 @@ cores). In one process, for the planar paper task, the S-800 paper task, UR5 cyc
 * the cost of the robustness report: ``Robustness.wall_time_s`` beside the optimize it is part of;
 * ``--robust`` against the nominal optimize, wall clock of each in the same process (ratio);
 * the certified worst case of the nominal and of the robust optimum, and the robust optimum's nominal time;
-* an independent reference: 512 Sobol centres over the bounds (seed 0), the 64 of least nominal time each
-  scored by the largest time over 65 box points (centre and the 64 corners, the evaluator re-selecting the
+* an independent reference: 512 Sobol centres over the bounds (seed 0), each scored by the largest time
+  over 65 box points (centre and the 64 corners, the evaluator re-selecting the
   branch at each: a sample, not a certificate), the best kept;
 * the certificate against brute force: the maximum over the 3^6 grid of the box of the program's time at the
   robust optimum (the certificate must not be below it).
@@ -39,8 +39,8 @@ def load() -> str:
     return f"load {os.getloadavg()[0]:.1f}"
 
 
-def sobol_reference(task, delta: np.ndarray) -> float:
-    """The best of 512 Sobol centres (the 64 fastest) scored by their worst of 65 box points (auto re-selected)."""
+def sobol_reference(task, delta: np.ndarray, n_scored: int = 512) -> float:
+    """The best of 512 Sobol centres (the ``n_scored`` fastest) scored by their worst of 65 box points (re-selected)."""
     free = [BASE_DOFS.index(d) for d in task.free]
     lo = np.array([task.bounds[d][0] for d in task.free])
     hi = np.array([task.bounds[d][1] for d in task.free])
@@ -51,7 +51,7 @@ def sobol_reference(task, delta: np.ndarray) -> float:
     ev = Evaluator(task)
     nominal = ev.evaluate_many(X).time
     best = np.inf
-    for i in np.argsort(nominal)[:64]:
+    for i in np.argsort(nominal)[:n_scored]:
         if np.isfinite(nominal[i]):
             best = min(best, float(ev.evaluate_many(X[i] + V).time.max()))
     return best

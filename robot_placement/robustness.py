@@ -463,7 +463,8 @@ class BoxCertificate:
     Attributes:
         worst_time: certified upper bound of the task time over the box [s]; inf when not feasible.
         feasible: every base of the box keeps every pose usable with the program (certified).
-        certified: the box was decided (feasible and bounded, or a witness found) within ``MAX_CELLS``.
+        certified: the box was decided (feasible and bounded, or a witness found) within ``MAX_CELLS``; False
+            for a redundant arm, whose bound is an estimate (:func:`robustness`).
         sampled_worst: the largest time of the program at the bases sampled [s] (a lower bound of the worst case).
         cells: cells the box was split into.
         witness: a base of the box that is not usable (x, y, z, w, p, r) [m, rad], or None.
@@ -792,7 +793,7 @@ class Robustness:
         if c.feasible:
             head = (
                 f"robustness over {box}: worst case {c.worst_time:.4f} s "
-                f"(certified; nominal {self.nominal_time:.4f} s, "
+                f"({'certified' if c.certified else 'estimated: a redundant arm'}; nominal {self.nominal_time:.4f} s, "
                 f"+{100 * (c.worst_time / self.nominal_time - 1) if self.nominal_time > 0 else 0:.2f} %), "
                 "every base reaches every pose"
             )
@@ -868,6 +869,10 @@ def robustness(task: Task, ev: Evaluation, delta: np.ndarray | None = None) -> R
     prog = Program(task, ev)
     x = np.asarray(ev.base_vector, float)
     cert = certify_box(prog, x, delta)
+    if getattr(prog.solver, "redundant", False):
+        # a redundant arm's IK polishes its arm angle: eq. 12's minimum-norm Jacobian is not the motion it follows,
+        # so the linear bounds are an estimate there, not a certificate
+        cert = replace(cert, certified=False)
     events = event_distances(prog, Evaluator(task), x, delta)
     return Robustness(delta, x, float(ev.time), cert, events, prog.pose_branches, _time.perf_counter() - t_start)
 

@@ -31,7 +31,8 @@ def test_report_content(report, capsys):
     assert text.count("<table") >= 4  # poses, bases, moves at the initial and the optimal base
     assert 'class="limit"' in text  # the limiting joint highlighted
     images = re.findall(r'<img src="data:image/png;base64,([A-Za-z0-9+/=]+)"', text)
-    assert len(images) == 4  # time map, limiting-joint map, joint times, convergence
+    assert len(images) == 5  # time map, limiting-joint map, joint times, convergence, robustness map
+    assert "<h2>Robustness</h2>" in text
     assert all(base64.b64decode(i)[:8] == b"\x89PNG\r\n\x1a\n" for i in images)
     assert "<iframe srcdoc=" in text and "MeshCat.Viewer" in text  # the 3D view embedded
     assert 'src="http' not in text and "<script src=" not in text  # self-contained
