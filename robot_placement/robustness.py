@@ -67,10 +67,8 @@ EVENT_TEXT = {
     REACH: "edge of reach",
     SINGULAR: "singularity",
     LIMIT: "joint limit",
-    "switch": "branch switch",
-    "bound": "bound of the base region",
 }
-KIND_KEY = {REACH: "reach", SINGULAR: "singularity", LIMIT: "joint_limit", "switch": "branch_switch", "bound": "bound"}
+KIND_KEY = {REACH: "reach", SINGULAR: "singularity", LIMIT: "joint_limit"}
 
 
 def tolerance_vector(xyz_mm, wpr_deg, planar: bool, where: str = "base.tolerance") -> np.ndarray:
@@ -533,6 +531,7 @@ class Event:
         kind: ``reach``, ``singularity``, ``joint_limit``, ``branch_switch`` or ``bound``; ``""`` when none.
         pose: the pose concerned (0-based), or -1; joint: the joint (0-based) of a joint limit, or -1.
         reach: how far the scan looked [m or rad].
+        to_branch: the branch the task's own choice switches to (a branch switch), else ``""``.
     """
 
     dof: str
@@ -542,6 +541,7 @@ class Event:
     pose: int
     joint: int
     reach: float
+    to_branch: str = ""
 
 
 def program_time(prog: Program, P: ProgramAt) -> np.ndarray:
@@ -604,7 +604,7 @@ def _events_at(prog: Program, rivals, evaluator: Evaluator, X: np.ndarray):
             faster = (program_time(rv, rv.at(X, jacobians=False, solved=solved)) < own * (1 - 1e-9)) & (code == OK)
             for m in np.nonzero(faster)[0]:
                 if _is_ok(kinds[m]):
-                    kinds[m], pose[m] = "switch", -1
+                    kinds[m], pose[m] = f"switch:{rv.branch}", -1
     elif prog.task.branch == "mixed":
         ok = np.nonzero(code == OK)[0]
         if ok.size:
@@ -613,7 +613,7 @@ def _events_at(prog: Program, rivals, evaluator: Evaluator, X: np.ndarray):
             for m, row in zip(ok, res.pose_branches, strict=True):
                 diff = np.nonzero(np.asarray(row) != want)[0]
                 if diff.size:
-                    kinds[m], pose[m] = "switch", int(diff[0])
+                    kinds[m], pose[m] = f"switch:{res.pose_branches[list(ok).index(m)][diff[0]]}", int(diff[0])
     return kinds, pose, joint
 
 
@@ -673,11 +673,13 @@ def event_distances(prog: Program, evaluator: Evaluator, center: np.ndarray, del
     else:
         final = {}
     for a, (dof, d, sgn, reach) in enumerate(dirs):
-        dist, kind, pose, joint = None, "", -1, -1
+        dist, kind, pose, joint, to = None, "", -1, -1, ""
         if a in final:
             # the event lies between lo (usable) and hi (not), a bracket of 1/8^REFINE_ROUNDS of a scan step
             c, pose, joint = final[a]
-            dist, kind = float(hi[a]), KIND_KEY.get(c, "reach") if c != "switch" else "branch_switch"
+            switch = isinstance(c, str) and c.startswith("switch:")
+            dist, kind = float(hi[a]), "branch_switch" if switch else KIND_KEY.get(c, "reach")
+            to = c.split(":", 1)[1] if switch else ""
             if kind != "joint_limit":
                 joint = -1
         bound = task.bounds.get(dof)
@@ -688,7 +690,7 @@ def event_distances(prog: Program, evaluator: Evaluator, center: np.ndarray, del
                 dist, kind, pose, joint = to_bound, "bound", -1, -1
         if dist is not None and dist > reach:  # beyond the scan: an event farther than the bound may be missed
             dist, kind, pose, joint = None, "", -1, -1
-        out.append(Event(dof, sgn, dist, kind, pose, joint, reach))
+        out.append(Event(dof, sgn, dist, kind, pose, joint, reach, to if kind == "branch_switch" else ""))
     return tuple(out)
 
 
@@ -779,6 +781,7 @@ class Robustness:
                     "pose": e.pose + 1 if e.pose >= 0 else None,
                     "joint": e.joint + 1 if e.joint >= 0 else None,
                     "searched_to": round(e.reach / (MM if e.dof in "xyz" else DEG), 6),
+                    "to_branch": e.to_branch or None,
                 }
                 for e in self.events
             ],
@@ -832,6 +835,8 @@ def event_words(e: Event) -> str:
     }[e.kind]
     if e.kind == "joint_limit" and e.joint >= 0:
         words += f" of J{e.joint + 1}"
+    if e.to_branch:
+        words += f" to {e.to_branch}"
     if e.pose >= 0:
         words += f" of pose {e.pose + 1}"
     return words
