@@ -54,5 +54,5 @@ def test_report_in_browser(report, tmp_path):
     assert errors == [], errors
     dom = proc.stdout
     assert dom.count("<table") >= 4 and dom.count("<tr") >= 8
-    assert len(re.findall(r'<img src="data:image/png;base64,', dom)) == 4
+    assert len(re.findall(r'<img src="data:image/png;base64,', dom)) == 5  # the four figures and the robustness map
     assert "<iframe" in dom and "3D view" in dom
