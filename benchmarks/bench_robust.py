@@ -1,7 +1,8 @@
 """Benchmark: robustness over an installation tolerance (+-5 mm / +-0.5 deg on all six DOFs), and ``--robust``.
 
-Run ``python benchmarks/bench_robust.py [global]`` (minimax by default; ``global`` takes minutes on 2 busy
-cores). In one process, for the planar paper task, the S-800 paper task, UR5 cycle and UR10 ceiling:
+Run ``python benchmarks/bench_robust.py [minimax|global] [fast]`` (minimax by default; ``global`` takes
+minutes on 2 busy cores; ``fast`` skips the Sobol reference, 33,000 evaluations per task). In one process,
+for the planar paper task, the S-800 paper task, UR5 cycle and UR10 ceiling:
 
 * the cost of the robustness report: ``Robustness.wall_time_s`` beside the optimize it is part of;
 * ``--robust`` against the nominal optimize, wall clock of each in the same process (ratio);
@@ -65,7 +66,7 @@ def grid_max(task, result) -> float:
     return float(program_time(prog, prog.at(X, jacobians=False)).max())
 
 
-def main(method: str = "minimax") -> None:
+def main(method: str = "minimax", reference: bool = True) -> None:
     for name in TASKS:
         task = rp.load_task(task_path(name))
         delta = default_tolerance(task.planar)
@@ -90,7 +91,7 @@ def main(method: str = "minimax") -> None:
         with single_blas_thread():
             if rr.feasible:
                 print(f"  brute force 3^6 grid at the robust optimum: {grid_max(task, robust):.4f} s [{load()}]")
-            if not task.planar:
+            if reference and not task.planar:
                 print(
                     f"  Sobol reference (64 of 512 by 65 box points): {sobol_reference(task, delta):.4f} s [{load()}]"
                 )
@@ -98,4 +99,4 @@ def main(method: str = "minimax") -> None:
 
 
 if __name__ == "__main__":
-    main(*(sys.argv[1:2] or ["minimax"]))
+    main(sys.argv[1] if len(sys.argv) > 1 else "minimax", "fast" not in sys.argv[2:])
