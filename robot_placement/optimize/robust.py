@@ -23,6 +23,7 @@ from .problem import Problem
 
 PENALTY = 10.0  # an unusable box scores this many times the start's time, plus its shortfall
 MAX_EVALUATIONS = 150  # Nelder-Mead's objective evaluations per start
+RESTARTS = 0  # Nelder-Mead restarted at its end point while that lowers the worst case (each restart ~2x the cost)
 X_TOL = 5e-3  # Nelder-Mead's step tolerance, in tolerances (25 um of a 5 mm box)
 F_TOL = 1e-8  # its value tolerance, relative to the start's time
 
@@ -68,20 +69,26 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
             return value
 
         lo, hi = (prob.lo - z0) / scale, (prob.hi - z0) / scale  # the base bounds in y = (z - z0) / scale
-        simplex = np.vstack([np.zeros(len(z0)), np.eye(len(z0))])
-        simplex = np.clip(simplex, lo, hi)
-        res = minimize(
-            objective,
-            np.zeros(len(z0)),
-            method="Nelder-Mead",
-            bounds=list(zip(lo, hi, strict=True)),
-            options={
-                "initial_simplex": simplex,
-                "xatol": X_TOL,
-                "fatol": F_TOL * t_ref,
-                "maxfev": MAX_EVALUATIONS,
-            },
-        )
+        y = np.zeros(len(z0))
+        for _ in range(RESTARTS + 1):
+            # a fresh simplex of one tolerance at the point reached: Nelder-Mead stalls on the kinks of the max
+            simplex = np.clip(y + np.vstack([np.zeros(len(z0)), np.eye(len(z0))]), lo, hi)
+            res = minimize(
+                objective,
+                y,
+                method="Nelder-Mead",
+                bounds=list(zip(lo, hi, strict=True)),
+                options={
+                    "initial_simplex": simplex,
+                    "xatol": X_TOL,
+                    "fatol": F_TOL * t_ref,
+                    "maxfev": MAX_EVALUATIONS,
+                },
+            )
+            gain = objective(y) - objective(res.x)
+            y = res.x
+            if not gain > F_TOL * 10 * t_ref:
+                break
         value = objective(res.x)
         if value < t_ref * PENALTY and (best is None or value < best[0]):
             best = (value, z0 + res.x * scale, ev0)
