@@ -57,8 +57,10 @@ def optimize(
 
     Raises:
         InfeasibleError: no base inside the bounds reaches every pose (global),
-            or the initial base cannot (paper, minimax).
-        TaskError: unknown method, empty ``free``, missing bounds for global.
+            or the initial base cannot (paper, minimax); with ``robust``, no base found keeps every
+            base of its tolerance box usable ("the tightest is ...").
+        TaskError: unknown method, empty ``free``, missing bounds for global; a tolerance wider than
+            ``base.bounds``; ``robust`` without free DOFs or without a tolerance.
     """
     # SLSQP's LAPACK calls round differently with 1 and 2 BLAS threads (its iterates, and so the
     # base found, then differ in their last bits, and a degenerate optimum moves): every optimizer
