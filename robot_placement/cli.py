@@ -1,4 +1,4 @@
-"""Command line: ``robot-placement evaluate|optimize|map|reproduce|show|report``.
+"""Command line: ``robot-placement evaluate|optimize|map|reproduce|show|report|import-cobra``.
 
 Input and output are in mm and degrees. Bad input prints one line on stderr
 naming the problem and the fix, and exits with status 2. Anything else (a bug)
@@ -335,6 +335,12 @@ def _cmd_study(args) -> int:
     return run_cli(args.study, args.out, workers=args.workers, scheduler=args.scheduler)
 
 
+def _cmd_import_cobra(args) -> int:
+    from .cobra import cli_import_cobra
+
+    return cli_import_cobra(args)
+
+
 def _optimizing(p: argparse.ArgumentParser) -> None:
     """The task and the optimizer's options, as optimize, show and report take them (one declaration)."""
     p.add_argument("task", help="task file (YAML, mm and deg)")
@@ -405,6 +411,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="folder to write index.html into (created if missing)")
     p.add_argument("--n", type=int, default=61, help="grid points per axis of the maps, 2..201 (default 61)")
     p.set_defaults(func=_cmd_report)
+    p = sub.add_parser("import-cobra", help="convert a CoBRA base-pose task (JSON) into a task file (YAML)")
+    p.add_argument("task", help="CoBRA task file (JSON: a BPO24 digest or a Timor task)")
+    p.add_argument("--robot", required=True, help="the robot of the task file: ur10, a robot name or a .urdf path")
+    p.add_argument("--out", help="task file to write (default: print it)")
+    p.add_argument("--tip", help="tip frame the goals prescribe (default: the robot's own, tool0 for the UR10)")
+    p.add_argument("--accel", help="joint accelerations A or A1,...,A6 (deg/s^2); default: the robot's")
+    p.add_argument(
+        "--rotation",
+        choices=("task", "free", "fixed", "yaw"),
+        default="task",
+        help="base rotation DOFs: the CoBRA task's (w, p, r when it is free), all three, none or r only",
+    )
+    p.add_argument(
+        "--order", choices=("listed", "free"), default="listed", help="goal order: as listed, or free where allowed"
+    )
+    p.add_argument("--meshes", action="append", help="folder with the mesh obstacles' files (repeatable)")
+    p.set_defaults(func=_cmd_import_cobra)
     return parser
 
 
