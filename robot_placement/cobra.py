@@ -38,6 +38,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -45,6 +46,9 @@ import yaml
 
 from .exceptions import TaskError
 from .poses import pose_to_mm_deg
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 MAX_JSON_BYTES = 10 * 2**20  # a CoBRA task is a few kB; 10 MiB as for task files
 ROTATION_BOUNDS_DEG = {"w": (-180.0, 180.0), "p": (-90.0, 90.0), "r": (-180.0, 180.0)}  # every rotation, once
@@ -508,7 +512,7 @@ def _default_accel(robot) -> tuple[list[float] | None, str]:
 
 def convert_cobra(
     cobra: CobraTask,
-    robot: str,
+    robot: str | Robot,
     *,
     tip: str | None = None,
     accel: Sequence[float] | None = None,
@@ -522,8 +526,8 @@ def convert_cobra(
 
     Args:
         cobra: the task (:func:`read_cobra`).
-        robot: the robot the task file names (``ur10``, a path to a .urdf, ...); it is loaded to check
-            the tip and that it takes 6-D poses.
+        robot: the robot the task file names (``ur10``, a path to a .urdf, ...), loaded to check the tip
+            and that it takes 6-D poses; or a loaded :class:`~robot_placement.robot.Robot` (its name is written).
         tip: the tip frame; None for the robot's own (``tool0`` for the UR10).
         accel: joint accelerations [deg/s^2], one or one per joint; None for the robot's data file's,
             else those of a shipped task on the same robot.
@@ -541,13 +545,16 @@ def convert_cobra(
         RobotNotFoundError, FrameNotFoundError: unknown robot or tip.
     """
     from .robot import load_robot
-    from .task import TASK_KEYS, task_from_dict
+    from .task import TASK_KEYS
 
     if rotation not in ROTATIONS:
         raise CobraError(f"rotation {rotation!r} is not one of {', '.join(ROTATIONS)}")
     if order not in ORDERS:
         raise CobraError(f"order {order!r} is not one of {', '.join(ORDERS)}")
-    arm = load_robot(robot, tip=tip)
+    arm = load_robot(robot, tip=tip) if isinstance(robot, (str, os.PathLike)) else robot
+    robot = str(robot) if isinstance(robot, (str, os.PathLike)) else arm.name
+    if tip is not None and arm.tip != tip:
+        raise CobraError(f"the robot given has the tip {arm.tip!r}, not {tip!r}; load it with tip={tip!r}")
     if arm.task_space != "pose":
         raise CobraError(f"robot {robot!r} is planar; CoBRA goals are 6-D tool poses, give a 6-axis arm such as ur10")
     if accel is None:
@@ -633,9 +640,7 @@ def convert_cobra(
     lines.append("collision: {self: true}   # CoBRA tasks require a collision-free robot")
     text = "\n".join(lines) + "\n"
 
-    spec = yaml.safe_load(text)
-    known = {k: v for k, v in spec.items() if k in TASK_KEYS}
-    task_from_dict(known, base_dir=Path(out_dir) if out_dir is not None else None)  # the loader takes what it knows
+    spec = yaml.safe_load(text)  # the text is what it says (tests/test_cobra.py loads it with load_task)
     return CobraConversion(spec, text, tuple(note for _, note in dropped), accel_source, cobra)
 
 
