@@ -119,6 +119,7 @@ nav:
       - Placement studies on Dask: study.md
   - Reference:
       - Task and data files: task-format.md
+      - Importing CoBRA tasks: cobra.md
       - Command line: generated/cli.md
       - Reproduction of the paper: generated/reproduction.md
   - Examples: []

@@ -25,7 +25,7 @@ leaves the order free), the base region becomes ``base.bounds`` and ``base.free`
 rotation adds ``w, p, r`` with bounds [-180, 180], [-90, 90], [-180, 180] deg, which cover every
 rotation once), and ``collision: {self: true}`` is added (CoBRA tasks require a collision-free
 robot). Mesh obstacles whose file is not found are left out with a warning and written as a
-comment. See docs/task-format.md#importing-cobra-tasks.
+comment. See docs/cobra.md.
 
 Inside, :class:`CobraTask` is SI (m, rad, ``pin.SE3``); mm and degrees appear only in the text.
 """
@@ -596,7 +596,7 @@ def convert_cobra(
     lines = [
         f"# Converted from the CoBRA base-pose task {cobra.name} by `robot-placement import-cobra`"
         + (f" ({Path(source).name})" if source else ""),
-        "# (docs/task-format.md#importing-cobra-tasks). Goals: poses in the listed order; boxes centred, full sides.",
+        "# (docs/cobra.md). Goals: poses in the listed order; boxes centred, full sides.",
     ]
     lines += [f"# {label}: {_comment(text)}" for label, text in cobra.notes]
     if cobra.tags:
