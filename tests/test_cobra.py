@@ -231,13 +231,19 @@ def _timor_task(data) -> dict:
         + [
             {
                 "ID": "post",
-                "collision": {"type": "cylinder", "parameters": {"r": 0.05, "z": 1.5}, "pose": np.eye(4).tolist()},
+                "collision": {
+                    "type": "cylinder",
+                    "parameters": {"r": 0.05, "z": 1.5},
+                    "pose": matrix([0.8, 0.8, 0.75], [0, 0, 0, 1]),
+                },
             },
             {
                 "ID": "ball",
-                "collision": [{"type": "sphere", "parameters": {"r": 0.1}, "pose": matrix([0.3, 0, 0], [0, 0, 0, 1])}],
+                "collision": [
+                    {"type": "sphere", "parameters": {"r": 0.1}, "pose": matrix([0.3, 0.9, 0.2], [0, 0, 0, 1])}
+                ],
             },
-        ],  # fmt: skip
+        ],
         "goals": [
             {"ID": f"goal-{i}", "type": "reach", "goalPose": {"nominal": matrix(g["xyz_m"], g["quat_xyzw"])}}
             for i, g in enumerate(data["goals"])
@@ -264,8 +270,11 @@ def test_timor_task_form(tmp_path, same_ur10):
         ref = box_corners(o["center_xyz"], quaternion_matrix(o["quat_xyzw"]), o["size_xyz"])
         np.testing.assert_allclose(yaml_box_corners(entry), ref, rtol=0, atol=TOL_M)
     post, ball = spec["obstacles"][-2:]
-    assert post == {"name": "post", "cylinder": {"radius": 50, "length": 1500, "xyz": [0, 0, 0], "wpr": [0, 0, 0]}}
-    assert ball == {"name": "ball", "sphere": {"radius": 100, "xyz": [300, 0, 0], "wpr": [0, 0, 0]}}
+    assert post == {
+        "name": "post",
+        "cylinder": {"radius": 50, "length": 1500, "xyz": [800, 800, 750], "wpr": [0, 0, 0]},
+    }
+    assert ball == {"name": "ball", "sphere": {"radius": 100, "xyz": [300, 900, 200], "wpr": [0, 0, 0]}}
     assert "goal 1 (goal-0)" in out.read_text()
 
 
