@@ -13,7 +13,9 @@ Variants, each the best of ``repeat`` runs (the wall clock; other load on the ma
 * ``paths``: the same with ``collision.paths: true`` (the joint-interpolated moves checked too).
 
 ``poses`` and ``paths`` run only when the task loader knows the ``obstacles`` key (issue 17's core);
-before that they print ``-``. The ratios are each variant's time over ``free`` on the same bases in the
+before that they print ``-``. The columns: reach % and best time without obstacles;
+``free %`` and its best time with the poses checked (the bases that reach every pose collision free); the
+wall time and rate of ``free``. The ratios are each variant's time over ``free`` on the same bases in the
 same process; issue 17 asks for at most 1.5x (poses) and 4x (paths). ``spread`` is the slowest over the
 fastest of the ``free`` repeats, the noise the ratios stand on. The load average is printed beside each row.
 """
@@ -59,6 +61,10 @@ def best_of(task, X: np.ndarray, repeat: int):
     return min(times), max(times) / min(times), ev
 
 
+def _best(ev) -> float:
+    return float(np.min(ev.time)) if ev.reachable.any() else float("inf")
+
+
 def variants(path: Path) -> dict:
     """The task of each variant this version can load (``free`` always)."""
     from robot_placement.task import TASK_KEYS, load_task, task_from_dict
@@ -92,7 +98,8 @@ def main(argv=None) -> int:
         f"evaluate_many on {len(files)} CoBRA tasks, {args.robot}: {args.n}^3 grid + {args.rotated} rotated "
         f"bases, best of {args.repeat}"
     )
-    header = f"{'task':<32}{'bases':>6}{'reach %':>8}{'best [s]':>9}{'free [s]':>9}{'bases/s':>8}"
+    header = f"{'task':<32}{'bases':>6}{'reach %':>8}{'best [s]':>9}{'free %':>8}{'best [s]':>9}{'wall [s]':>9}"
+    header += f"{'bases/s':>8}"
     print(header + f"{'spread':>7}{'poses':>7}{'paths':>7}{'load':>6}")
     with tempfile.TemporaryDirectory() as folder:
         for src in files:
@@ -101,14 +108,17 @@ def main(argv=None) -> int:
             tasks = variants(path)
             X = bases(tasks["free"], args.n, args.rotated)
             t_free, spread, ev = best_of(tasks["free"], X, args.repeat)
-            ratios = {}
+            ratios, checked = {}, None
             for name in ("poses", "paths"):
                 if name in tasks:
-                    ratios[name] = best_of(tasks[name], X, args.repeat)[0] / t_free
-            best = float(np.min(ev.time)) if ev.reachable.any() else float("inf")
+                    t, _, ev_name = best_of(tasks[name], X, args.repeat)
+                    ratios[name] = t / t_free
+                    checked = ev_name if name == "poses" else checked
             cells = "".join(f"{ratios[k]:>6.2f}x" if k in ratios else f"{'-':>7}" for k in ("poses", "paths"))
+            free_cells = f"{100 * ev.reachable.mean():>8.1f}{_best(ev):>9.4f}"
+            checked_cells = f"{100 * checked.reachable.mean():>8.1f}{_best(checked):>9.4f}" if checked else f"{'-':>17}"
             print(
-                f"{src.stem:<32}{len(X):>6}{100 * ev.reachable.mean():>8.1f}{best:>9.4f}{t_free:>9.3f}"
+                f"{src.stem:<32}{len(X):>6}{free_cells}{checked_cells}{t_free:>9.3f}"
                 f"{len(X) / t_free:>8.0f}{spread:>7.2f}{cells}{os.getloadavg()[0]:>6.2f}"
             )
     return 0

@@ -553,6 +553,8 @@ def convert_cobra(
         raise CobraError(f"order {order!r} is not one of {', '.join(ORDERS)}")
     arm = load_robot(robot, tip=tip) if isinstance(robot, (str, os.PathLike)) else robot
     robot = str(robot) if isinstance(robot, (str, os.PathLike)) else arm.name
+    if robot.lower().endswith(".urdf"):  # the loader resolves a relative .urdf against the task file's folder
+        robot = os.path.relpath(Path(robot).resolve(), out_dir) if out_dir is not None else str(Path(robot).resolve())
     if tip is not None and arm.tip != tip:
         raise CobraError(f"the robot given has the tip {arm.tip!r}, not {tip!r}; load it with tip={tip!r}")
     if arm.task_space != "pose":

@@ -364,3 +364,21 @@ def test_missing_file_and_unknown_option(tmp_path, capsys):
     assert "cannot read CoBRA task" in capsys.readouterr().err
     assert main(["import-cobra", str(TASKS[0]), "--robot", "ur10", "--rotation", "sideways"]) == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+@pytest.mark.filterwarnings("ignore::robot_placement.exceptions.MeshNotFoundWarning")  # no visual meshes shipped
+def test_urdf_robot_path_is_relative_to_the_task_file(tmp_path, monkeypatch, capsys):
+    """``--robot`` as a .urdf path from the working folder names the same file from the task file's folder."""
+    from robot_placement.robot.data_file import data_dir
+
+    urdf = (data_dir() / "abb_irb2400.urdf").resolve()
+    monkeypatch.chdir(urdf.parent)
+    (tmp_path / "out").mkdir()
+    out = tmp_path / "out" / "irb.yaml"
+    src = DATA / "bpo24_whitman2020_3g3o_72.json"
+    code = main(["import-cobra", str(src), "--robot", urdf.name, "--accel", "100", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    spec = yaml.safe_load(out.read_text())
+    assert (out.parent / spec["robot"]).resolve() == urdf
+    task = load_converted(out)
+    assert task.robot.nv == 6 and len(task.poses) == 3
