@@ -427,6 +427,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--order", choices=("listed", "free"), default="listed", help="goal order: as listed, or free where allowed"
     )
     p.add_argument("--meshes", action="append", help="folder with the mesh obstacles' files (repeatable)")
+    p.add_argument(
+        "--no-obstacles", action="store_true", help="write the obstacles and collision block as comments only"
+    )
     p.set_defaults(func=_cmd_import_cobra)
     return parser
 

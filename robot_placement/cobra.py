@@ -521,6 +521,7 @@ def convert_cobra(
     mesh_dirs: Sequence[str | Path] = (),
     out_dir: str | Path | None = None,
     source: str = "",
+    cell: bool = True,
 ) -> CobraConversion:
     """The task file of a CoBRA task for one robot.
 
@@ -538,6 +539,8 @@ def convert_cobra(
         mesh_dirs: folders where mesh obstacles' files are looked up (the task's folder is not known here).
         out_dir: the folder the task file is written to: mesh paths are written relative to it.
         source: the CoBRA file's name, for the header comment.
+        cell: write ``obstacles`` and ``collision``; False writes them as comments (a task of reach and
+            time only, for a loader without issue 17's keys or to compare with and without the cell).
 
     Raises:
         CobraError: an option that does not fit (a planar robot, an unknown rotation, ``order: free``
@@ -640,6 +643,10 @@ def convert_cobra(
         lines.append(f"# {_comment(note)}; with its file:")
         lines.append(f"#  - {_obstacle_text(o)}")
     lines.append("collision: {self: true}   # CoBRA tasks require a collision-free robot")
+    if not cell:  # reach and time only: the cell kept as comments
+        start = next(i for i, line in enumerate(lines) if line.startswith("obstacles:"))
+        lines[start:] = ["# --no-obstacles: the cell is left out; remove the '# ' of these lines to check it", *(
+            line if line.startswith("#") else f"# {line}" for line in lines[start:])]  # fmt: skip
     text = "\n".join(lines) + "\n"
 
     spec = yaml.safe_load(text)  # the text is what it says (tests/test_cobra.py loads it with load_task)
@@ -656,6 +663,7 @@ def import_cobra(
     rotation: str = "task",
     order: str = "listed",
     mesh_dirs: Sequence[str | Path] = (),
+    cell: bool = True,
 ) -> CobraConversion:
     """Read a CoBRA task file and convert it (:func:`read_cobra`, :func:`convert_cobra`); write it to ``out``.
 
@@ -678,6 +686,7 @@ def import_cobra(
         mesh_dirs=[*mesh_dirs, path.parent],
         out_dir=out_dir,
         source=str(path),
+        cell=cell,
     )
     if out is not None:
         try:
@@ -706,6 +715,7 @@ def cli_import_cobra(args) -> int:
         rotation=args.rotation,
         order=args.order,
         mesh_dirs=args.meshes or (),
+        cell=not args.no_obstacles,
     )
     for note in conversion.left_out:
         print(f"robot-placement: warning: {note}", file=sys.stderr)
@@ -713,8 +723,10 @@ def cli_import_cobra(args) -> int:
         sys.stdout.write(conversion.text)
         return 0
     spec = conversion.spec
+    kept = len(conversion.cobra.obstacles) - len(conversion.left_out)
     print(
-        f"wrote {args.out}: {_count(len(spec['poses']), 'pose')}, {_count(len(spec['obstacles'] or []), 'obstacle')}"
+        f"wrote {args.out}: {_count(len(spec['poses']), 'pose')}, {_count(kept, 'obstacle')}"
+        + (" as comments (--no-obstacles)" if args.no_obstacles else "")
         + (f" ({len(conversion.left_out)} left out)" if conversion.left_out else "")
         + f", base free {' '.join(spec['base']['free'])}, robot {spec['robot']}"
         + f", accelerations {conversion.accel_source}"

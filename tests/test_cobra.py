@@ -382,3 +382,21 @@ def test_urdf_robot_path_is_relative_to_the_task_file(tmp_path, monkeypatch, cap
     assert (out.parent / spec["robot"]).resolve() == urdf
     task = load_converted(out)
     assert task.robot.nv == 6 and len(task.poses) == 3
+
+
+def test_no_obstacles_keeps_the_cell_as_comments(tmp_path, same_ur10, capsys):
+    """--no-obstacles: the same task without the cell's keys; un-commenting its lines gives the full file back."""
+    src = DATA / "bpo24_whitman2020_3g3o_72.json"
+    full, bare = tmp_path / "full.yaml", tmp_path / "bare.yaml"
+    assert main(["import-cobra", str(src), "--robot", "ur10", "--out", str(full)]) == 0
+    assert main(["import-cobra", str(src), "--robot", "ur10", "--out", str(bare), "--no-obstacles"]) == 0
+    assert "3 obstacles as comments" in capsys.readouterr().out
+    spec = yaml.safe_load(bare.read_text())
+    assert not set(CELL_KEYS) & set(spec)
+    task = task_module.load_task(bare)  # today's loader reads it as it is
+    reference = load_converted(full)
+    assert all(a.isApprox(b, 0.0) for a, b in zip(task.poses, reference.poses, strict=True))
+    restored = "\n".join(line[2:] if line.startswith(("# obstacles", "#   - ", "# collision")) else line
+                         for line in bare.read_text().splitlines())  # fmt: skip
+    restored_spec = yaml.safe_load(restored)
+    assert {k: restored_spec[k] for k in CELL_KEYS} == {k: yaml.safe_load(full.read_text())[k] for k in CELL_KEYS}
