@@ -525,6 +525,8 @@ def convert_cobra(
 ) -> CobraConversion:
     """The task file of a CoBRA task for one robot.
 
+    Long on purpose: the task file written top to bottom, one block per key, each with its comment.
+
     Args:
         cobra: the task (:func:`read_cobra`).
         robot: the robot the task file names (``ur10``, a path to a .urdf, ...), loaded to check the tip
@@ -655,7 +657,7 @@ def convert_cobra(
 
 def import_cobra(
     path: str | Path,
-    robot: str,
+    robot: str | Robot,
     out: str | Path | None = None,
     *,
     tip: str | None = None,
