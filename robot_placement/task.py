@@ -37,6 +37,7 @@ import pinocchio as pin
 from .exceptions import BranchNotFoundError, RobotPlacementError, TaskError
 from .files import read_yaml
 from .mounts import apply_mount
+from .order import ORDER_KEYS, VisitOrder, parse_visit_order
 from .poses import BASE_DOFS, dof_unit, pose_from_mm_deg, vector_from_pose
 from .robot import Robot, load_robot
 from .timing import KIND_PARAMETERS, TIME_MODEL_KINDS, TimeModel, make_time_model
@@ -53,6 +54,7 @@ TASK_KEYS = {
     "description",
     "robot_package_dirs",
     "controller",
+    *ORDER_KEYS,
 }
 BASE_KEYS = {"initial", "free", "bounds", "mount"}
 TIME_MODEL_KEYS = {"kind", "accel", "velocity", "jerk", "filter_s", "min_accel_time_s"}
@@ -77,6 +79,8 @@ class Task:
             x y z (x y for a planar robot).
         bounds: DOF -> (lower, upper) [m or rad] in the world frame.
         name: a label for reports.
+        visit_order: the rules of a free visiting order (:mod:`robot_placement.order`), or None for
+            the listed order.
     """
 
     robot: Robot
@@ -88,6 +92,7 @@ class Task:
     free: tuple[str, ...] | None = None
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     name: str = ""
+    visit_order: VisitOrder | None = None
 
     def __post_init__(self):
         if self.free is None:
@@ -97,6 +102,8 @@ class Task:
             raise TaskError(f"a task needs at least 2 poses, got {len(self.poses)}")
         if self.branch not in ("auto", "mixed") and self.branch not in self.robot.branch_names:
             raise BranchNotFoundError(self.robot.name, self.branch, self.robot.branch_names)
+        if self.visit_order is not None:
+            self.visit_order.check(len(self.poses))
         if self.time_model.nv != self.robot.nv:
             raise TaskError(f"the time model has {self.time_model.nv} joints, the robot {self.robot.nv}")
         bad = [d for d in self.free if d not in BASE_DOFS]
@@ -328,6 +335,7 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         free=tuple(free),
         bounds=bounds,
         name=str(spec.get("name", name)),
+        visit_order=parse_visit_order(spec, len(poses)),
     )
 
 

@@ -20,6 +20,7 @@ from ..sensitivity import SINGULAR_RATIO, joint_sensitivity, move_time_gradient
 from ..task import Task, check_planar_base
 from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
 from .dp import select_wraps
+from .order import FreeOrder
 from .redundancy import select_redundant
 from .results import OPTION_FIELDS, Evaluation, Evaluations, Move, Option
 from .selection import best_slots, bound_costs, exact_mixed
@@ -125,6 +126,8 @@ class Evaluator:
         self._w_singular = SINGULAR_RATIO * robot.reference_manipulability
         self.evaluations = 0
         self.gradient_evaluations = 0
+        # order: free: each evaluation also chooses the visiting order (.order)
+        self.free_order = FreeOrder(self) if task.visit_order is not None else None
 
     # -- stages -------------------------------------------------------------
 
@@ -360,6 +363,8 @@ class Evaluator:
         X = check_bases(X)
         task, robot, tm = self.task, self.task.robot, self.task.time_model
         branch = task.branch if branch is None else branch
+        if self.free_order is not None:
+            return self.free_order.evaluate_many(X, branch, progress)
         M, N = len(X), len(task.poses)
         nm = len(task.moves)
         names = robot.branch_names
@@ -440,6 +445,9 @@ class Evaluator:
             raise TaskError(f"the base pose must be 6 finite numbers (x, y, z, w, p, r), got {x_b!r}")
         self.evaluations += 1
         branch = task.branch if branch is None else branch
+        if self.free_order is not None:
+            self.gradient_evaluations += int(gradient)
+            return self.free_order.evaluate(x_b, gradient, branch)
         options, sols = self._options(x_b[None], branch, compare_mixed=branch == "auto")
         branch_times = {b: float(o.time[0]) for b, o in options.items() if b != MIXED and np.isfinite(o.time[0])}
         if branch == MIXED:

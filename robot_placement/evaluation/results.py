@@ -54,6 +54,12 @@ class Evaluation:
         time_model: the task's time model (:mod:`robot_placement.timing`), or None.
         arm_angles: the arm angle of each pose [rad], shape (N,), for a redundant arm solved with its
             arm angle as parameter (``srs``; optimized with the base, :mod:`.redundancy`), else None.
+        order: with ``order: free``, the poses in visiting order (0-based; ``moves`` follow it), else None.
+        order_solver: ``held-karp`` (exact) or ``lkh`` (heuristic) with ``order: free``, else None.
+        order_gap: ``(time - bound) / time`` with a lower bound over every order, 0 when the order is
+            proven fastest (:mod:`.order`), else None.
+        listed_time: with ``order: free``, the time of the listed order at this base [s] (None where it
+            does not reach every pose), else None.
     """
 
     time: float
@@ -72,6 +78,10 @@ class Evaluation:
     ik: str = "damped"
     time_model: object = None
     arm_angles: np.ndarray | None = None
+    order: tuple[int, ...] | None = None
+    order_solver: str | None = None
+    order_gap: float | None = None
+    listed_time: float | None = None
 
     @property
     def notes(self) -> tuple[str, ...]:
@@ -111,6 +121,11 @@ class Evaluations:
             5 % slower than the fastest has an upper bound here (its arm angles are not fully polished).
         arm_angles: the arm angle of each pose [rad], shape (M, N) (NaN where unreachable), for an
             ``srs`` arm, else None.
+        orders: with ``order: free``, each base's poses in visiting order (0-based), shape (M, N), -1
+            where unreachable; ``move_times`` and ``limiting_joint`` follow it. Else None.
+        order_solvers: the order solver of each base (``held-karp``, ``lkh``), shape (M,), or None.
+        order_gaps: each base's gap to a lower bound over every order, shape (M,) (NaN where unreachable),
+            or None.
     """
 
     bases: np.ndarray
@@ -125,6 +140,9 @@ class Evaluations:
     branch_names: tuple[str, ...] = ()
     branch_times: np.ndarray | None = None
     arm_angles: np.ndarray | None = None
+    orders: np.ndarray | None = None
+    order_solvers: np.ndarray | None = None
+    order_gaps: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
