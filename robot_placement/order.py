@@ -14,9 +14,9 @@ over every order:
 
 * up to ``EXACT_MAX_POSES`` poses the exact Held-Karp dynamic programme over (subset of poses
   visited, last node), ``O(2^N V^2)`` for V nodes (numba): the bound is the optimum, gap 0;
-* above, LKH-3 (``elkai``) on the poses with each pose's slot fixed, alternating with the
-  exact Viterbi of the slots along the order (for ``mixed``) until neither improves or the time
-  limit is reached; the lower bound is the Held-Karp 1-tree bound (subgradient ascent) on the
+* above, LKH-3 (``elkai``): for ``mixed`` first on the whole GTSP after the Noon-Bean transform to
+  an ATSP, then on the poses with each pose's slot fixed, alternating with the exact Viterbi of the
+  slots along the order until neither improves or the time limit is reached; the lower bound is the Held-Karp 1-tree bound (subgradient ascent) on the
   symmetric least cost between two poses over their slots, which relaxes every rule, so it is a
   valid bound of the constrained problem. The gap ``(cost - bound) / cost`` is reported.
 
@@ -370,6 +370,87 @@ def _lkh(D: np.ndarray, rule: VisitOrder, cycle: bool, runs: int) -> list[int] |
     return [int(k) for k in path]
 
 
+def _gtsp_lkh(cost: np.ndarray, usable: np.ndarray, rule: VisitOrder, cycle: bool, runs: int) -> list[int] | None:
+    """The poses' order of a GTSP tour by LKH-3 after the Noon-Bean transform to an ATSP.
+
+    Each pose's usable slots form a zero-cost ring; the arc from node u of pose a to node w of pose b
+    costs ``c(next(u), w) + M``: a tour enters a pose at a node v, runs round the ring and leaves from
+    the node before v at the cost of leaving v, so each pose is visited once, at its entry node, and
+    ``M`` (above any tour's real cost) keeps each ring in one piece. The costs are integers of 1/1000 of the largest move (LKH's range);
+    the caller times the order exactly and polishes it.
+    """
+    import elkai
+
+    N, S = usable.shape
+    nodes = [(k, s) for k in range(N) for s in np.nonzero(usable[k])[0]]
+    if not cycle:
+        nodes.append((N, 0))  # the dummy pose of an open path
+    n = len(nodes)
+    if n < 3:
+        return None
+    pose = np.array([k for k, _ in nodes])
+    slot = np.array([s for _, s in nodes])
+    nxt = np.empty(n, dtype=int)  # the next node of each pose's ring
+    for k in np.unique(pose):
+        members = np.nonzero(pose == k)[0]
+        nxt[members] = np.roll(members, -1)
+    real = pose < N
+    finite = cost[usable[:, None, :, None] & usable[None, :, None, :]]
+    finite = finite[np.isfinite(finite)]
+    top = float(finite.max(initial=0.0))
+    if top <= 0:
+        return None
+    unit = top / 1000.0
+    c = np.zeros((n, n))
+    a, w = nxt[:, None], np.arange(n)[None, :]
+    both = real[a] & real[w]
+    pa, pw = np.broadcast_to(pose[a], (n, n)), np.broadcast_to(pose[w], (n, n))
+    sa, sw = np.broadcast_to(slot[a], (n, n)), np.broadcast_to(slot[w], (n, n))
+    c[both] = cost[pa[both], pw[both], sa[both], sw[both]]
+    if not np.isfinite(c).all():
+        return None
+    units = np.rint(c / unit).astype(np.int64)
+    M = 1000 * (N + 1) + 1
+    big = min(2 * (N + 1) * (M + 1000), 20_000_000)
+    src, dst = np.broadcast_to(pose[:, None], (n, n)), np.broadcast_to(pose[None, :], (n, n))
+    W = units + M
+    W[src == dst] = big
+    W[np.arange(n), nxt] = 0  # the ring
+    allowed = src != dst
+    for pa_, pb_ in enumerate(rule.successors(N)):
+        if pb_ >= 0:
+            # a -> b forced: every arc leaving a's ring goes to b, every arc into b's ring comes from a
+            allowed &= ~((src == pa_) & (dst != pb_)) & ~((dst == pb_) & (src != pa_))
+    if not cycle:
+        if rule.start is not None:
+            allowed &= ~((src == N) & (dst != rule.start) & (dst != N))
+        if rule.end is not None:
+            allowed &= ~((dst == N) & (src != rule.end) & (src != N))
+    elif rule.start is not None and rule.end is not None:
+        allowed &= ~((src == rule.end) & (dst != rule.start) & (dst != rule.end))
+    W = np.where(allowed | (src == dst), W, big)
+    W[np.arange(n), nxt] = 0
+    np.fill_diagonal(W, 0)
+    tour = elkai.DistanceMatrix(W.tolist()).solve_tsp(runs=runs)[:-1]
+    order = []
+    for v in tour:
+        if not order or order[-1] != pose[v]:
+            order.append(int(pose[v]))
+    if len(order) > 1 and order[0] == order[-1]:
+        order.pop()
+    if sorted(order) != list(range(N + (0 if cycle else 1))):
+        return None
+    if cycle:
+        a0 = rule.end if (rule.start is None and rule.end is not None) else anchor_of(rule, N, cycle)
+        i = order.index(a0)
+        order = order[i:] + order[:i]
+        if rule.start is None and rule.end is not None:
+            order = order[1:] + order[:1]
+        return order
+    i = order.index(N)
+    return order[i + 1 :] + order[:i]
+
+
 def one_tree_bound(D: np.ndarray, cycle: bool, upper: float, iterations: int = ONE_TREE_ITERATIONS) -> float:
     """The Held-Karp (1-tree) lower bound of a tour, or of an open path, over pose costs D [s], shape (N, N).
 
@@ -435,36 +516,51 @@ def _feasible_order(rule: VisitOrder, n: int, cycle: bool) -> list[int]:
 
 
 def _heuristic(cost, usable, rule: VisitOrder, cycle: bool, options: OrderOptions) -> OrderSolution | None:
-    """LKH-3 on the poses, alternating with the slots' Viterbi, within the time limit."""
+    """LKH-3 on the poses, alternating with the slots' Viterbi, from several starts, within the time limit.
+
+    The starts: the least cost between two poses over their slots, and each slot index used by every
+    pose (for ``mixed``, the slots of one IK branch: a branch kept over the whole task). From each,
+    LKH orders the poses with the slots fixed and the Viterbi chooses the slots along that order, until
+    neither improves.
+    """
     t0 = _time.perf_counter()
     N, S = usable.shape
+    idx = np.arange(N)
     # the least cost between two poses over their slots: LKH's first costs and the bound's
     masked = np.where(usable[:, None, :, None] & usable[None, :, None, :], cost, np.inf)
     D_min = masked.min(axis=(2, 3))
     np.fill_diagonal(D_min, 0.0)
     order = _feasible_order(rule, N, cycle)
-    slots, best = _slots_along(cost, usable, order, cycle)
-    best_order, best_slots = list(order), slots
-    D = D_min
+    best_slots, best = _slots_along(cost, usable, order, cycle)
+    best_order = list(order)
+    starts = [D_min] + [cost[idx[:, None], idx[None, :], s, s] for s in range(S) if S > 1 and usable[:, s].all()]
     timed_out = False
-    for _ in range(8):
-        if _time.perf_counter() - t0 > options.time_limit_s:
-            timed_out = True
-            break
-        tour = _lkh(D, rule, cycle, options.lkh_runs)
-        if tour is None or not rule.keeps(tour, cycle):
-            break
-        slots, total = _slots_along(cost, usable, tour, cycle)
-        if not total < best * (1 - 1e-12):
-            if np.isfinite(best):
+    if S > 1:  # the whole GTSP at once (Noon-Bean), its order then polished as the other starts
+        tour = _gtsp_lkh(cost, usable, rule, cycle, options.lkh_runs)
+        if tour is not None and rule.keeps(tour, cycle):
+            slots, total = _slots_along(cost, usable, tour, cycle)
+            if total < best * (1 - 1e-12):
+                best, best_order, best_slots = total, tour, slots
+            starts.insert(0, cost[idx[:, None], idx[None, :], slots[:, None], slots[None, :]])
+    for D in starts:
+        current = np.inf
+        for _ in range(8):
+            if _time.perf_counter() - t0 > options.time_limit_s:
+                timed_out = True
                 break
-        else:
-            best, best_order, best_slots = total, tour, slots
-        if S == 1:
+            tour = _lkh(np.where(np.eye(N, dtype=bool), 0.0, D), rule, cycle, options.lkh_runs)
+            if tour is None or not rule.keeps(tour, cycle):
+                break
+            slots, total = _slots_along(cost, usable, tour, cycle)
+            if total < best * (1 - 1e-12):
+                best, best_order, best_slots = total, tour, slots
+            if S == 1 or not total < current * (1 - 1e-12):
+                break
+            current = total
+            # the next round: the pose costs at the slots just chosen
+            D = cost[idx[:, None], idx[None, :], slots[:, None], slots[None, :]]
+        if timed_out:
             break
-        # the next round: the pose costs at the slots just chosen
-        D = cost[np.arange(N)[:, None], np.arange(N)[None, :], best_slots[:, None], best_slots[None, :]]
-        D = np.where(np.eye(N, dtype=bool), 0.0, D)
     if not np.isfinite(best):
         return None
     bound = min(one_tree_bound(D_min, cycle, best), best)

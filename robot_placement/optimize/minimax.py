@@ -202,6 +202,10 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
     optimizes the new piece (on its branch), at most ``MAX_ROUNDS`` rounds and
     ``max_iterations`` SLSQP iterations in all.
     """
+    if prob.task.visit_order is not None:  # order: free: rounds of this polish, each for one fixed order
+        from .order import minimax_orders
+
+        return minimax_orders(prob, z0, branch, max_iterations, stall)
     task, robot = prob.task, prob.task.robot
     reselect = "auto" if task.branch == "auto" else branch  # the choice made again after each piece
     ev0 = prob.evaluate(z0, branch, gradient=True)

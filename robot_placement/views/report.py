@@ -36,7 +36,8 @@ def evaluation_to_dict(ev: Evaluation) -> dict:
     ``ik`` names the IK solver (planar2r, opw, ur, srs, damped);
     ``arm_angles_deg``: the arm angle of each pose [deg] for an ``srs`` arm (optimized with the base);
     ``pose_branches`` for ``branch: mixed``; ``singular_poses`` (from 1) and ``notes``
-    only when there is something to say.
+    only when there is something to say; with ``order: free`` (:func:`order_to_dict`) ``order`` (poses
+    from 1, in visiting order), ``order_solver``, ``order_gap`` and ``listed_time`` (s).
     """
     xyz, wpr = pose_to_mm_deg(ev.base)
     out = {
@@ -67,7 +68,32 @@ def evaluation_to_dict(ev: Evaluation) -> dict:
         out["singular_poses"] = [k + 1 for k in ev.singular_poses]
     if ev.notes:
         out["notes"] = list(ev.notes)
+    if ev.order is not None:
+        out.update(order_to_dict(ev))
     return out
+
+
+def order_to_dict(ev: Evaluation) -> dict:
+    """The free-order fields of an evaluation's JSON: poses from 1 in visiting order, solver, gap, listed time."""
+    return {
+        "order": [k + 1 for k in ev.order],
+        "order_solver": ev.order_solver,
+        "order_gap": round(float(ev.order_gap), 9),
+        "listed_time": None if ev.listed_time is None else round(ev.listed_time, 9),
+    }
+
+
+def order_lines(ev: Evaluation) -> list[str]:
+    """The free order of an evaluation as text: the order, its solver and gap, the time saved on the listed one."""
+    solver = "exact" if ev.order_gap == 0.0 else f"gap to the lower bound {100 * ev.order_gap:.2f} %"
+    lines = [f"visiting order: {' '.join(str(k + 1) for k in ev.order)}  ({ev.order_solver}, {solver})"]
+    if ev.listed_time is None:
+        lines.append("listed order: does not reach every pose at this base")
+    else:
+        saved = ev.listed_time - ev.time
+        pct = 100.0 * saved / ev.listed_time if ev.listed_time > 0 else 0.0
+        lines.append(f"listed order {ev.listed_time:.4f} s: {saved:.4f} s saved ({pct:.1f} %)")
+    return lines
 
 
 def format_evaluation(ev: Evaluation, title: str = "") -> str:
@@ -97,6 +123,8 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
     if ev.arm_angles is not None:
         angles = ", ".join(f"{k + 1}: {v:.2f}" for k, v in enumerate(np.rad2deg(ev.arm_angles)))
         lines.append(f"arm angles [deg] (optimized): {angles}")
+    if ev.order is not None:
+        lines += order_lines(ev)
     lines += [f"note: {n}" for n in ev.notes]
     if ev.gradient is not None:
         g = gradient_mm_deg(ev.gradient)
@@ -106,8 +134,8 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
 
 
 def optimization_to_dict(result) -> dict:
-    """The JSON object of ``robot-placement optimize --json``."""
-    return {
+    """The JSON object of ``robot-placement optimize --json`` (``order``: the optimum's, with ``order: free``)."""
+    out = {
         "method": result.method,
         "initial": None if result.initial is None else evaluation_to_dict(result.initial),
         "optimal": evaluation_to_dict(result.optimal),
@@ -120,6 +148,9 @@ def optimization_to_dict(result) -> dict:
         "message": result.message,
         "local_optima": [evaluation_to_dict(e) for e in result.local_optima],
     }
+    if result.optimal.order is not None:
+        out["order"] = [k + 1 for k in result.optimal.order]
+    return out
 
 
 def faster(pct: float) -> str:
