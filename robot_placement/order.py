@@ -14,11 +14,12 @@ over every order:
 
 * up to ``EXACT_MAX_POSES`` poses the exact Held-Karp dynamic programme over (subset of poses
   visited, last node), ``O(2^N V^2)`` for V nodes (numba): the bound is the optimum, gap 0;
-* above, LKH-3 (``elkai``): for ``mixed`` first on the whole GTSP after the Noon-Bean transform to
-  an ATSP, then on the poses with each pose's slot fixed, alternating with the exact Viterbi of the
-  slots along the order until neither improves or the time limit is reached; the lower bound is the Held-Karp 1-tree bound (subgradient ascent) on the
-  symmetric least cost between two poses over their slots, which relaxes every rule, so it is a
-  valid bound of the constrained problem. The gap ``(cost - bound) / cost`` is reported.
+* above, LKH-3 (``elkai``): for ``mixed`` first on the whole GTSP after the Noon-Bean transform
+  to an ATSP, then on the poses with each pose's slot fixed, alternating with the exact Viterbi of
+  the slots along the order until neither improves or the time limit is reached. The lower bound
+  is the Held-Karp 1-tree bound (subgradient ascent) on the symmetric least cost between two poses
+  over their slots; it relaxes every rule, so it bounds the constrained problem too. The gap
+  ``(cost - bound) / cost`` is reported.
 
 Inside, pose numbers are 0-based; the task file's ``start``, ``end`` and ``groups`` are 1-based.
 """
@@ -244,21 +245,45 @@ def solve_order(
 # -- exact: Held-Karp over (subset of poses, last node) ---------------------------------------------
 
 
-def _exact(cost: np.ndarray, usable: np.ndarray, rule: VisitOrder, cycle: bool) -> OrderSolution | None:
-    """Held-Karp over every node; a cycle is cut at its anchor and run once per slot of the anchor."""
+def held_karp_work(pose: np.ndarray, rule: VisitOrder, cycle: bool) -> float:
+    """The arcs Held-Karp relaxes for nodes of poses ``pose`` (V,): ``2^N V^2`` (times the anchor's nodes, cycle)."""
+    N = int(pose.max()) + 1
+    V = len(pose)
+    runs = int(np.sum(pose == _cycle_anchor(rule, N))) if cycle else 1
+    return float(2**N) * V * V * runs
+
+
+def _cycle_anchor(rule: VisitOrder, n: int) -> int:
+    """The pose a cycle's Held-Karp starts from: ``end`` when only it is given (written last), else the anchor."""
+    return rule.end if (rule.start is None and rule.end is not None) else anchor_of(rule, n, True)
+
+
+def solve_nodes(
+    C: np.ndarray, pose: np.ndarray, rule: VisitOrder, cycle: bool
+) -> tuple[tuple[int, ...], np.ndarray, float] | None:
+    """Exact Held-Karp over nodes: one node of every pose, least total arc cost.
+
+    Args:
+        C: arc costs between nodes [s], shape (V, V) (inf: no arc; arcs within a pose are not read).
+        pose: the pose of each node, shape (V,), every pose 0..N-1 present, non-decreasing.
+
+    Returns:
+        (order (0-based poses), the node of each pose (N,), cost [s]), or None when no path is finite.
+    """
     from .order_kernel import held_karp  # numba: compiled on first use, not with the package
 
-    N, S = usable.shape
-    pose, slot = np.nonzero(usable)
-    C = cost[pose[:, None], pose[None, :], slot[:, None], slot[None, :]].astype(float)
+    N = int(pose.max()) + 1
+    if np.any(np.diff(pose) < 0):
+        raise ValueError("solve_nodes: the nodes must be sorted by pose")
+    C = np.array(C, dtype=float)
     C[pose[:, None] == pose[None, :]] = np.inf
     cl = pose.astype(np.int64)
     succ, pred = rule.successors(N), rule.predecessors(N)
     best, path = np.inf, None
     if cycle:
         # with only an end, cut the cycle after it: the path starts at end, and end is written last
-        anchor = rule.end if (rule.start is None and rule.end is not None) else anchor_of(rule, N, cycle)
-        end = rule.end if rule.start is not None else -1
+        anchor = _cycle_anchor(rule, N)
+        end = rule.end if rule.start is not None else None
         for v in np.nonzero(cl == anchor)[0]:
             starts = np.zeros(len(cl), dtype=np.bool_)
             starts[v] = True
@@ -274,9 +299,21 @@ def _exact(cost: np.ndarray, usable: np.ndarray, rule: VisitOrder, cycle: bool) 
     order = [int(pose[v]) for v in path]
     if cycle and rule.start is None and rule.end is not None:
         order = order[1:] + order[:1]
-    slots = np.zeros(N, dtype=int)
-    slots[pose[path]] = slot[path]
-    return OrderSolution(tuple(order), tuple(int(s) for s in slots), float(best), float(best), "held-karp", 0.0)
+    nodes = np.zeros(N, dtype=int)
+    nodes[pose[path]] = path
+    return tuple(order), nodes, float(best)
+
+
+def _exact(cost: np.ndarray, usable: np.ndarray, rule: VisitOrder, cycle: bool) -> OrderSolution | None:
+    """Held-Karp over every (pose, slot) node (:func:`solve_nodes`)."""
+    pose, slot = np.nonzero(usable)
+    C = cost[pose[:, None], pose[None, :], slot[:, None], slot[None, :]]
+    out = solve_nodes(C, pose, rule, cycle)
+    if out is None:
+        return None
+    order, nodes, best = out
+    slots = tuple(int(slot[v]) for v in nodes)
+    return OrderSolution(order, slots, best, best, "held-karp", 0.0)
 
 
 # -- heuristic: LKH-3 with the slots fixed, alternating with the slots' Viterbi ---------------------
@@ -376,8 +413,8 @@ def _gtsp_lkh(cost: np.ndarray, usable: np.ndarray, rule: VisitOrder, cycle: boo
     Each pose's usable slots form a zero-cost ring; the arc from node u of pose a to node w of pose b
     costs ``c(next(u), w) + M``: a tour enters a pose at a node v, runs round the ring and leaves from
     the node before v at the cost of leaving v, so each pose is visited once, at its entry node, and
-    ``M`` (above any tour's real cost) keeps each ring in one piece. The costs are integers of 1/1000 of the largest move (LKH's range);
-    the caller times the order exactly and polishes it.
+    ``M`` (above any tour's real cost) keeps each ring in one piece. The costs are integers of 1/1000
+    of the largest move (LKH's range); the caller times the order exactly and polishes it.
     """
     import elkai
 

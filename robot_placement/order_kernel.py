@@ -12,7 +12,7 @@ def held_karp(C, cl, n, succ, pred, starts, end, close):  # pragma: no cover - c
 
     Args:
         C: node-to-node costs, shape (V, V).
-        cl: cluster (pose) of each node, shape (V,).
+        cl: cluster (pose) of each node, shape (V,), non-decreasing (a cluster's nodes together).
         succ, pred: forced successor / predecessor cluster of each cluster (-1: any), shape (n,).
         starts: which nodes a path may start at, shape (V,).
         end: the cluster visited last, or -1.
@@ -23,32 +23,40 @@ def held_karp(C, cl, n, succ, pred, starts, end, close):  # pragma: no cover - c
     """
     V = C.shape[0]
     full = (1 << n) - 1
+    # the nodes of each cluster are contiguous (sorted by cluster): cluster b is off[b]:off[b + 1]
+    off = np.zeros(n + 1, dtype=np.int64)
+    for v in range(V):
+        off[cl[v] + 1] += 1
+    for b in range(n):
+        off[b + 1] += off[b]
     dp = np.full((1 << n, V), np.inf)
     par = np.full((1 << n, V), -1, dtype=np.int32)
     for v in range(V):
         if starts[v]:
             dp[1 << cl[v], v] = 0.0
     for mask in range(1, full + 1):
-        for v in range(V):
-            d = dp[mask, v]
-            if d == np.inf:
+        for a in range(n):
+            if not (mask >> a) & 1:
                 continue
-            a = cl[v]
-            for w in range(V):
-                b = cl[w]
-                if (mask >> b) & 1:
+            for v in range(off[a], off[a + 1]):
+                d = dp[mask, v]
+                if d == np.inf:
                     continue
-                if succ[a] >= 0 and succ[a] != b:
-                    continue
-                if pred[b] >= 0 and pred[b] != a:
-                    continue
-                nm = mask | (1 << b)
-                if b == end and nm != full:
-                    continue
-                val = d + C[v, w]
-                if val < dp[nm, w]:
-                    dp[nm, w] = val
-                    par[nm, w] = v
+                for b in range(n):
+                    if (mask >> b) & 1:
+                        continue
+                    if succ[a] >= 0 and succ[a] != b:
+                        continue
+                    if pred[b] >= 0 and pred[b] != a:
+                        continue
+                    nm = mask | (1 << b)
+                    if b == end and nm != full:
+                        continue
+                    for w in range(off[b], off[b + 1]):
+                        val = d + C[v, w]
+                        if val < dp[nm, w]:
+                            dp[nm, w] = val
+                            par[nm, w] = v
     best, last = np.inf, -1
     for v in range(V):
         if end >= 0 and cl[v] != end:

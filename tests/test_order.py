@@ -27,7 +27,7 @@ def brute_force(cost, usable, start, end, groups, cycle):
     for order in itertools.permutations(range(N)):
         if not keeps(order, start, end, groups):
             continue
-        arcs = list(zip(order[:-1], order[1:])) + ([(order[-1], order[0])] if cycle else [])
+        arcs = list(zip(order[:-1], order[1:], strict=False)) + ([(order[-1], order[0])] if cycle else [])
         for slots in itertools.product(*slot_sets):
             t = sum(cost[a, b, slots[a], slots[b]] for a, b in arcs)
             best = min(best, t)
@@ -71,7 +71,9 @@ def test_held_karp_equals_brute_force(N, S, start, end, groups, cycle):
         assert sol.cost == pytest.approx(ref, rel=1e-12)
         assert keeps(sol.order, start, end, groups) and sorted(sol.order) == list(range(N))
         # the cost reported is that of the order and slots returned
-        arcs = list(zip(sol.order[:-1], sol.order[1:])) + ([(sol.order[-1], sol.order[0])] if cycle else [])
+        arcs = list(zip(sol.order[:-1], sol.order[1:], strict=False)) + (
+            [(sol.order[-1], sol.order[0])] if cycle else []
+        )
         assert sum(cost[a, b, sol.slots[a], sol.slots[b]] for a, b in arcs) == pytest.approx(sol.cost, rel=1e-12)
         assert all(usable[k, sol.slots[k]] for k in range(N))
 
@@ -111,7 +113,7 @@ def test_heuristic_on_many_poses_keeps_the_rules_and_reports_its_gap():
     assert 0 <= sol.gap < 0.2 and sol.bound <= sol.cost
     # never slower than the order that keeps the rules in listed order
     listed = [3] + [k for k in range(N) if k not in (3, 17, 5, 6, 7, 20, 10)] + [5, 6, 7, 20, 10, 17]
-    assert sol.cost <= sum(cost[a, b, 0, 0] for a, b in zip(listed[:-1], listed[1:])) + 1e-12
+    assert sol.cost <= sum(cost[a, b, 0, 0] for a, b in zip(listed[:-1], listed[1:], strict=False)) + 1e-12
 
 
 def test_a_heuristic_out_of_time_returns_a_checked_order_with_its_gap():
@@ -120,7 +122,7 @@ def test_a_heuristic_out_of_time_returns_a_checked_order_with_its_gap():
     cost = random_costs(rng, N, 2)
     sol = solve_order(cost, np.ones((N, 2), bool), VisitOrder(), True, OrderOptions(time_limit_s=0.0))
     assert sol.timed_out and sorted(sol.order) == list(range(N))
-    arcs = list(zip(sol.order[:-1], sol.order[1:])) + [(sol.order[-1], sol.order[0])]
+    arcs = list(zip(sol.order[:-1], sol.order[1:], strict=False)) + [(sol.order[-1], sol.order[0])]
     assert sum(cost[a, b, sol.slots[a], sol.slots[b]] for a, b in arcs) == pytest.approx(sol.cost)
     assert 0 < sol.gap < 1 and sol.bound <= sol.cost
 

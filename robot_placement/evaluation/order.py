@@ -23,17 +23,23 @@ branch is kept; the bound is the least over the branches.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 
 from ..exceptions import TaskError, UnreachableError
-from ..order import OrderOptions, OrderSolution, solve_order
+from ..order import OrderOptions, OrderSolution, solve_nodes, solve_order
 from .results import Evaluation, Evaluations, Move
 from .wraps import Candidates, candidates
 
 MIXED = "mixed"
 MAX_FIXED_EVALUATORS = 256  # evaluators of fixed orders kept by one FreeOrder (one per order seen)
-PAIR_VALUES = 1 << 22  # joint values of one block of the pairwise costs (32 MB a float array)
+GAP_ROUNDING = 1e-9  # a relative gap below this is the rounding of two sums of the same moves
+PAIR_VALUES = 1 << 22
+# Held-Karp over every wrap of every solution (each node a full configuration: exact over the wraps)
+# while it relaxes at most this many arcs (2^N V^2, ~0.2 s compiled) on at most WRAP_NODES nodes
+WRAP_WORK = 2e8
+WRAP_NODES = 1200  # joint values of one block of the pairwise costs (32 MB a float array)
 
 
 def fixed_task(task, order):
@@ -66,6 +72,47 @@ def pair_costs(c: Candidates, m: int, time_model) -> np.ndarray:
         both = ok[a, None, :, None] & ok[None, :, None, :]
         out[a] = np.where(both, t, np.inf)
     return out
+
+
+def wrap_counts(c: Candidates, m: int, usable: np.ndarray) -> np.ndarray:
+    """The number of in-limit wrap combinations of each usable slot at base m, shape (N, S) (0 where unusable)."""
+    n = np.where(usable, 1, 0)
+    if c.lanes.k.shape[0]:
+        n = n * np.prod(c.V_ok[m].sum(axis=-1), axis=-1)
+    return n
+
+
+def configurations(c: Candidates, m: int, usable: np.ndarray):
+    """Every in-limit wrap of every usable slot at base m: pose (V,), slot (V,), controller angles (V, nv) [rad]."""
+    pose, slot, q = [], [], []
+    ctrl = c.lanes.ctrl
+    for k, s in zip(*np.nonzero(usable), strict=True):
+        shifts = [np.nonzero(c.V_ok[m, k, s, lane])[0] for lane in range(len(ctrl))]
+        for combo in itertools.product(*shifts):
+            qc = c.Q[m, k, s].copy()
+            for lane, a in enumerate(combo):
+                qc[ctrl[lane]] = c.V[m, k, s, lane, a]
+            pose.append(k)
+            slot.append(s)
+            q.append(qc)
+    return np.array(pose), np.array(slot), np.array(q)
+
+
+def _exact_over_wraps(c: Candidates, m: int, usable: np.ndarray, rule, cycle: bool, time_model) -> OrderSolution | None:
+    """Held-Karp with every wrap of every solution a node (exact over orders, slots and wraps), or None if too big."""
+    if not c.lanes.separable:
+        return None
+    counts = wrap_counts(c, m, usable)
+    V, N = int(counts.sum()), usable.shape[0]
+    if V > WRAP_NODES or 2.0**N * V * V * (counts[0].sum() if cycle else 1) > WRAP_WORK:
+        return None
+    pose, slot, q = configurations(c, m, usable)
+    C = time_model.move_times(q[None, :, :] - q[:, None, :])
+    out = solve_nodes(C, pose, rule, cycle)
+    if out is None:
+        return None
+    order, nodes, best = out
+    return OrderSolution(order, tuple(int(slot[v]) for v in nodes), best, best, "held-karp", 0.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,6 +165,7 @@ class FreeOrder:
         c = candidates(task.robot, ev.lanes, sols.u, sols.valid)
         options = [None] if branch == MIXED else [names.index(b) for b in (names if branch == "auto" else (branch,))]
         out = []
+        N = len(task.poses)
         for m in range(len(X)):
             costs = pair_costs(c, m, task.time_model)
             row = []
@@ -127,8 +175,12 @@ class FreeOrder:
                 keep = np.nonzero(usable.any(axis=0))[0]
                 if not len(keep) or not usable.any(axis=1).all():
                     continue
-                sub = costs[:, :, keep[:, None], keep[None, :]]
-                sol = solve_order(sub, usable[:, keep], self.rule, task.cycle, self.options)
+                sol = None
+                if N <= self.options.exact_max_poses:
+                    sol = _exact_over_wraps(c, m, usable, self.rule, task.cycle, task.time_model)
+                if sol is None:  # the lanes at their least motion: the order's gap says what that costs
+                    sub = costs[:, :, keep[:, None], keep[None, :]]
+                    sol = solve_order(sub, usable[:, keep], self.rule, task.cycle, self.options)
                 if sol is not None:
                     row.append(_Choice(MIXED if label is None else names[label], sol))
             out.append(row)
@@ -138,7 +190,10 @@ class FreeOrder:
         """The task at base x_b [m, rad] in its fastest order (see the module docstring)."""
         choices = self._choices(x_b[None], branch)[0]
         found = []
-        for ch in choices:
+        # least bound first; an option whose bound is above the fastest time found cannot win
+        for ch in sorted(choices, key=lambda c: c.solution.bound):
+            if found and ch.solution.bound > min(e.time for e, _ in found) * (1 + 1e-9):
+                break
             try:
                 found.append((self.fixed(ch.solution.order).evaluate(x_b, branch=ch.name), ch))
             except UnreachableError:
@@ -148,6 +203,8 @@ class FreeOrder:
             self.fixed(range(len(self.task.poses))).evaluate(x_b, branch=branch)
             raise UnreachableError("no order reaches every pose within the joint limits", reason="outside limits")
         t_min = min(e.time for e, _ in found)
+        rank = {c.name: i for i, c in enumerate(choices)}  # branch order: ties go to the first branch
+        found.sort(key=lambda f: rank[f[1].name])
         ev, ch = next((e, c) for e, c in found if e.time <= t_min * (1 + 1e-9))
         if gradient:
             ev = self.fixed(ch.solution.order).evaluate(x_b, gradient=True, branch=ch.name)
@@ -157,7 +214,7 @@ class FreeOrder:
         except UnreachableError:
             listed = None
         branch_times = {c.name: e.time for e, c in found if c.name != MIXED}
-        gap = max(0.0, (ev.time - bound) / ev.time) if ev.time > 0 else 0.0
+        gap = _gap(ev.time, bound)
         return _in_task_numbers(ev, ch.solution.order, ch.solution.solver, gap, listed, branch_times)
 
     def evaluate_many(self, X: np.ndarray, branch: str, progress=None) -> Evaluations:
@@ -185,33 +242,44 @@ class FreeOrder:
         for a in range(0, M, 256):
             Xc = X[a : a + 256]
             per_base = self._choices(Xc, branch)
-            # each (order, option) once, over every base that chose it
-            jobs: dict[tuple[tuple[int, ...], str], list[int]] = {}
             for i, row in enumerate(per_base):
-                for ch in row:
-                    jobs.setdefault((ch.solution.order, ch.name), []).append(i)
-                    bounds[a + i] = min(bounds[a + i], ch.solution.bound)
-            for (order, name), members in jobs.items():
-                idx = np.array(members)
-                res = self.fixed(order).evaluate_many(Xc[idx], branch=name)
-                for r, i in enumerate(members):
-                    g = a + i
-                    t = res.time[r]
+                row.sort(key=lambda ch: ch.solution.bound)
+                if row:
+                    bounds[a + i] = row[0].solution.bound
+            # pass r: each base's r-th option by bound, where that bound is below its fastest time so far;
+            # each (order, option) once, over every base that chose it
+            found: list[dict[str, tuple[float, tuple[int, ...], object, int]]] = [{} for _ in per_base]
+            for r in range(max((len(row) for row in per_base), default=0)):
+                jobs: dict[tuple[tuple[int, ...], str], list[int]] = {}
+                for i, row in enumerate(per_base):
+                    if r < len(row) and row[r].solution.bound <= time[a + i] * (1 + 1e-9):
+                        jobs.setdefault((row[r].solution.order, row[r].name), []).append(i)
+                for (order, name), members in jobs.items():
+                    res = self.fixed(order).evaluate_many(Xc[np.array(members)], branch=name)
+                    for j, i in enumerate(members):
+                        found[i][name] = (res.time[j], order, res, j)
+                        time[a + i] = min(time[a + i], res.time[j])
+            for i, row in enumerate(per_base):
+                g = a + i
+                if not np.isfinite(time[g]):
+                    continue
+                for name, (t, _, _, _) in found[i].items():
                     if name != MIXED:
                         branch_times[g, searched.index(name)] = t
-                    if not np.isfinite(t) or not t < time[g] * (1 - 1e-9):
-                        continue  # the first option (in branch order) within 1e-9 of the fastest stays
-                    time[g], chosen[g], singular[g] = t, res.branch[r], res.singular[r]
-                    pose_branches[g, list(order)] = res.pose_branches[r]
-                    limiting[g], move_times[g] = res.limiting_joint[r], res.move_times[r]
-                    orders[g] = order
-                    ch = next(c for c in per_base[i] if c.solution.order == order and c.name == name)
-                    solvers[g] = ch.solution.solver
+                # the first option in branch order within 1e-9 of the fastest
+                names_in_order = [n for n in (*searched, MIXED) if n in found[i]]
+                name = next(n for n in names_in_order if found[i][n][0] <= time[g] * (1 + 1e-9))
+                t, order, res, j = found[i][name]
+                time[g], chosen[g], singular[g] = t, res.branch[j], res.singular[j]
+                pose_branches[g, list(order)] = res.pose_branches[j]
+                limiting[g], move_times[g] = res.limiting_joint[j], res.move_times[j]
+                orders[g] = order
+                solvers[g] = next(c.solution.solver for c in row if c.name == name)
             done += len(Xc)
             if progress is not None:
                 progress(done)
         ok = np.isfinite(time)
-        gaps[ok] = np.maximum(0.0, (time[ok] - bounds[ok]) / np.where(time[ok] > 0, time[ok], 1.0))
+        gaps[ok] = [_gap(t, b) for t, b in zip(time[ok], bounds[ok], strict=True)]
         orders[~ok] = -1
         self.evaluator.evaluations += M
         return Evaluations(
@@ -231,6 +299,12 @@ class FreeOrder:
             order_solvers=solvers,
             order_gaps=gaps,
         )
+
+
+def _gap(time: float, bound: float) -> float:
+    """``(time - bound) / time``, 0 within ``GAP_ROUNDING`` (the two sums of one order round differently)."""
+    gap = (time - bound) / time if time > 0 else 0.0
+    return 0.0 if gap <= GAP_ROUNDING else float(gap)
 
 
 def _in_task_numbers(ev: Evaluation, order, solver: str, gap: float, listed, branch_times) -> Evaluation:
