@@ -20,7 +20,11 @@ MAX_ROUNDS = 8  # orders polished in one chain of rounds
 
 
 def _chain(prob: Problem, z0: np.ndarray, branch: str, order, max_iterations: int, stall: int):
-    """Rounds from ``order`` at z0: (z, free-order evaluation, iterations, history, times) or None."""
+    """Rounds from ``order`` at z0 on ``branch``: (z, free-order evaluation, iterations, history, times) or None.
+
+    The order is solved again on the task's branch rule (``auto``: every branch); the next round
+    polishes on the branch of that evaluation.
+    """
     from .minimax import minimax
 
     z, seen, iterations = np.asarray(z0, float), set(), 0
@@ -35,7 +39,8 @@ def _chain(prob: Problem, z0: np.ndarray, branch: str, order, max_iterations: in
             break
         z_new, _, it, h, t, _ = out
         iterations += it
-        ev = prob.evaluate(z_new, branch, gradient=True)  # the order solved again at the base reached
+        # the order solved again at the base reached (on every branch for auto)
+        ev = prob.evaluate(z_new, prob.task.branch if prob.task.branch == "auto" else branch, gradient=True)
         if ev is None:
             break
         history += list(h)
@@ -45,7 +50,7 @@ def _chain(prob: Problem, z0: np.ndarray, branch: str, order, max_iterations: in
         z = z_new
         if ev.order in seen or iterations >= max_iterations:
             break
-        order = ev.order
+        order, branch = ev.order, ev.branch
     if best is None:
         return None
     return best[0], best[1], iterations, history, times
@@ -61,13 +66,18 @@ def minimax_orders(prob: Problem, z0: np.ndarray, branch: str, max_iterations: i
     ev0 = prob.evaluate(z0, branch, gradient=True)
     if ev0 is None:
         return None
-    listed = tuple(range(len(prob.task.poses)))
-    starts = [ev0.order]
-    if listed != ev0.order and prob.task.visit_order.keeps(listed, prob.task.cycle):
-        starts.append(listed)
+    task = prob.task
+    listed = tuple(range(len(task.poses)))
+    starts = [(ev0.order, branch)]
+    if listed != ev0.order and task.visit_order.keeps(listed, task.cycle):
+        # the listed order on the branch it takes at z0: its first round is the listed order's own polish
+        first = Problem(fixed_task(task, listed), prob.x0, prob.min_manipulability)
+        ev_listed = first.evaluate(z0, task.branch if task.branch == "auto" else branch)
+        if ev_listed is not None:
+            starts.append((listed, ev_listed.branch))
     best, iterations, rounds = None, 0, []
-    for order in starts:
-        out = _chain(prob, z0, branch, order, max_iterations, stall)
+    for order, b in starts:
+        out = _chain(prob, z0, b, order, max_iterations, stall)
         if out is None:
             continue
         iterations += out[2]
