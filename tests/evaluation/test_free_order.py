@@ -222,3 +222,15 @@ def test_order_free_with_a_single_pose_to_choose_is_an_error(irb):
     poses = random_poses(irb, np.random.default_rng(0), 2)
     with pytest.raises(rp.TaskError, match="order: free needs at least 3 poses"):
         rp.Task(robot=irb, poses=poses, time_model=TM, visit_order=VisitOrder())
+
+
+def test_map_of_the_free_order_time(irb):
+    from robot_placement.maps import time_map
+
+    poses = random_poses(irb, np.random.default_rng(8), 6)
+    task = rp.Task(robot=irb, poses=poses, time_model=TM, branch="auto", visit_order=VisitOrder(end=5))
+    m = time_map(task, n=3, limits={"x": (-0.1, 0.1), "y": (-0.1, 0.1)}, branch="auto", progress=False)
+    evaluator = rp.Evaluator(task)
+    for i, y in enumerate(m.v):
+        for j, x in enumerate(m.u):
+            assert m.times[i, j] == evaluator.evaluate(np.array([x, y, 0, 0, 0, 0])).time
