@@ -113,6 +113,7 @@ nav:
       - Method, as implemented: method.md
       - The evaluation core: evaluation.md
       - Optimizing the base pose: optimize.md
+      - Free visiting order: order.md
       - Maps, plots and the meshcat view: visualization.md
       - Robots as users have them, and mounts: robots.md
       - Time models: time-models.md

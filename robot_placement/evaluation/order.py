@@ -154,8 +154,13 @@ class FreeOrder:
             self._fixed[key] = Evaluator(fixed_task(self.task, key), ik=self.evaluator.solver.name)
         return self._fixed[key]
 
-    def _choices(self, X: np.ndarray, branch: str) -> list[list[_Choice]]:
-        """Per base, the order of each option (the branches searched, or mixed); bases (M, 6)."""
+    def _choices(self, X: np.ndarray, branch: str, wraps: bool = False) -> list[list[_Choice]]:
+        """Per base, the order of each option (the branches searched, or mixed); bases (M, 6).
+
+        Args:
+            wraps: every wrap a node of the Held-Karp programme where that is small enough (exact over
+                the wraps); else the lanes at their least motion (exact where no joint winds).
+        """
         from .evaluator import targets_in_base
 
         ev, task = self.evaluator, self.task
@@ -176,7 +181,7 @@ class FreeOrder:
                 if not len(keep) or not usable.any(axis=1).all():
                     continue
                 sol = None
-                if N <= self.options.exact_max_poses:
+                if wraps and N <= self.options.exact_max_poses:
                     sol = _exact_over_wraps(c, m, usable, self.rule, task.cycle, task.time_model)
                 if sol is None:  # the lanes at their least motion: the order's gap says what that costs
                     sub = costs[:, :, keep[:, None], keep[None, :]]
@@ -187,8 +192,22 @@ class FreeOrder:
         return out
 
     def evaluate(self, x_b: np.ndarray, gradient: bool, branch: str) -> Evaluation:
-        """The task at base x_b [m, rad] in its fastest order (see the module docstring)."""
-        choices = self._choices(x_b[None], branch)[0]
+        """The task at base x_b [m, rad] in its fastest order (see the module docstring).
+
+        The orders are first solved on the lanes' least motions (fast); where the order found then
+        takes longer than that bound (a joint winds), they are solved again with every wrap a node,
+        when that programme is small enough, which is exact.
+        """
+        ev = self._evaluate(x_b, gradient, branch, wraps=False)
+        if ev.order_gap > 0.0 and len(self.task.poses) <= self.options.exact_max_poses:
+            again = self._evaluate(x_b, gradient, branch, wraps=True)
+            if again.time <= ev.time * (1 + 1e-12) or again.order_gap < ev.order_gap:
+                ev = again
+        return ev
+
+    def _evaluate(self, x_b: np.ndarray, gradient: bool, branch: str, wraps: bool) -> Evaluation:
+        """:meth:`evaluate` with the orders of one kind (see :meth:`_choices`)."""
+        choices = self._choices(x_b[None], branch, wraps)[0]
         found = []
         # least bound first; an option whose bound is above the fastest time found cannot win
         for ch in sorted(choices, key=lambda c: c.solution.bound):
@@ -220,8 +239,33 @@ class FreeOrder:
     def evaluate_many(self, X: np.ndarray, branch: str, progress=None) -> Evaluations:
         """The task at bases X (M, 6) [m, rad], each in its fastest order; arrays in pose numbers of the task.
 
-        ``move_times`` and ``limiting_joint`` are in each base's visiting order (``orders``).
+        ``move_times`` and ``limiting_joint`` are in each base's visiting order (``orders``). As
+        :meth:`evaluate`: the bases with a gap are solved again with every wrap a node.
         """
+        out = self._evaluate_many(X, branch, progress, wraps=False)
+        redo = np.nonzero(out.order_gaps > 0.0)[0]
+        if len(redo) and len(self.task.poses) <= self.options.exact_max_poses:
+            again = self._evaluate_many(X[redo], branch, None, wraps=True)
+            better = (again.time <= out.time[redo] * (1 + 1e-12)) | (again.order_gaps < out.order_gaps[redo])
+            for name in (
+                "time",
+                "reachable",
+                "branch",
+                "pose_branches",
+                "limiting_joint",
+                "move_times",
+                "singular",
+                "branch_times",
+                "orders",
+                "order_solvers",
+                "order_gaps",
+            ):
+                getattr(out, name)[redo[better]] = getattr(again, name)[better]
+            self.evaluator.evaluations -= len(redo)  # counted once per base
+        return out
+
+    def _evaluate_many(self, X: np.ndarray, branch: str, progress, wraps: bool) -> Evaluations:
+        """:meth:`evaluate_many` with the orders of one kind (see :meth:`_choices`)."""
         task = self.task
         names = task.robot.branch_names
         M, N = len(X), len(task.poses)
@@ -241,7 +285,7 @@ class FreeOrder:
         done = 0
         for a in range(0, M, 256):
             Xc = X[a : a + 256]
-            per_base = self._choices(Xc, branch)
+            per_base = self._choices(Xc, branch, wraps)
             for i, row in enumerate(per_base):
                 row.sort(key=lambda ch: ch.solution.bound)
                 if row:
