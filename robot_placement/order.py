@@ -245,14 +245,6 @@ def solve_order(
 # -- exact: Held-Karp over (subset of poses, last node) ---------------------------------------------
 
 
-def held_karp_work(pose: np.ndarray, rule: VisitOrder, cycle: bool) -> float:
-    """The arcs Held-Karp relaxes for nodes of poses ``pose`` (V,): ``2^N V^2`` (times the anchor's nodes, cycle)."""
-    N = int(pose.max()) + 1
-    V = len(pose)
-    runs = int(np.sum(pose == _cycle_anchor(rule, N))) if cycle else 1
-    return float(2**N) * V * V * runs
-
-
 def _cycle_anchor(rule: VisitOrder, n: int) -> int:
     """The pose a cycle's Held-Karp starts from: ``end`` when only it is given (written last), else the anchor."""
     return rule.end if (rule.start is None and rule.end is not None) else anchor_of(rule, n, True)

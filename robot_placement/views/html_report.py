@@ -24,7 +24,7 @@ from ..maps import time_map
 from ..poses import BASE_DOFS, DEG, dof_unit, dof_unit_name, pose_to_mm_deg
 from ..task import Task
 from .plots import plot_convergence, plot_joint_times, plot_limiting_joint_map, plot_time_map
-from .report import faster
+from .report import faster, order_lines
 from .viz import iframe_srcdoc, scene_html
 
 MAP_N = 61  # grid points per axis of the report's maps
@@ -190,6 +190,8 @@ def report_html(task: Task, result, command: str | None = None, n: int = MAP_N, 
     if init is not None:
         out.append(_moves_table(init, "initial base: joint motion and per-joint times (limiting joint marked)"))
     out.append(_moves_table(opt, "optimal base: joint motion and per-joint times (limiting joint marked)"))
+    if opt.order is not None:  # order: free (docs/order.md)
+        out.append("<h2>Visiting order</h2><p>" + "<br>".join(html.escape(t) for t in order_lines(opt)) + "</p>")
     out.append(_figures(task, result, n))
     if view:
         out.append(

@@ -234,3 +234,19 @@ def test_map_of_the_free_order_time(irb):
     for i, y in enumerate(m.v):
         for j, x in enumerate(m.u):
             assert m.times[i, j] == evaluator.evaluate(np.array([x, y, 0, 0, 0, 0])).time
+
+
+def test_text_and_html_reports_show_the_order_and_the_time_saved(tmp_path):
+    from robot_placement.views.html_report import report_html
+    from robot_placement.views.report import format_optimization, optimization_to_dict
+
+    task = rp.load_task(write_task(tmp_path / "free.yaml", "order: free\nbase:\n  free: [x, y]\n"))
+    result = rp.optimize(task, "minimax", max_iterations=5)
+    ev = result.optimal
+    line = "visiting order: " + " ".join(str(k + 1) for k in ev.order)
+    saved = f"{ev.listed_time - ev.time:.4f} s saved"
+    assert line in format_optimization(result) and saved in format_optimization(result)
+    page = report_html(task, result, n=2, view=False)
+    assert "Visiting order" in page and line in page and saved in page
+    out = optimization_to_dict(result)
+    assert out["order"] == [k + 1 for k in ev.order] == out["optimal"]["order"]
