@@ -115,3 +115,16 @@ def test_spot_weld_free_order_and_base_and_order_together():
         f"spot weld: listed {ev.listed_time:.3f} s, free {ev.time:.3f} s (gap {ev.order_gap:.3%}); "
         f"listed optimized {listed_opt:.3f} s, then order {sequential:.3f} s, together {joint.optimal.time:.3f} s"
     )
+
+
+def test_paper_descent_follows_the_free_order_time(tmp_path):
+    """paper: every step's time is the free-order time at its base (the order solved again there)."""
+    from ..evaluation.test_free_order import write_task
+
+    task = rp.load_task(write_task(tmp_path / "free.yaml", "order: free\nbase:\n  free: [x, y]\n"))
+    res = rp.optimize(task, "paper", max_iterations=15)
+    assert res.optimal.time <= res.initial.time
+    evaluator = rp.Evaluator(task)
+    for x, t in zip(res.history[-3:], res.history_times[-3:], strict=True):
+        assert evaluator.evaluate(x).time == pytest.approx(t, rel=1e-12)
+    assert res.optimal.order is not None and res.optimal.time <= res.optimal.listed_time * (1 + 1e-12)
