@@ -114,6 +114,7 @@ nav:
       - The evaluation core: evaluation.md
       - Optimizing the base pose: optimize.md
       - "Robustness: a base a fitter can install": robustness.md
+      - Free visiting order: order.md
       - Maps, plots and the meshcat view: visualization.md
       - Robots as users have them, and mounts: robots.md
       - Time models: time-models.md

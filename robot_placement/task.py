@@ -37,6 +37,7 @@ import pinocchio as pin
 from .exceptions import BranchNotFoundError, RobotPlacementError, TaskError
 from .files import read_yaml
 from .mounts import apply_mount
+from .order import ORDER_KEYS, VisitOrder, parse_visit_order
 from .poses import BASE_DOFS, dof_unit, pose_from_mm_deg, vector_from_pose
 from .robot import Robot, load_robot
 from .timing import KIND_PARAMETERS, TIME_MODEL_KINDS, TimeModel, make_time_model
@@ -53,6 +54,7 @@ TASK_KEYS = {
     "description",
     "robot_package_dirs",
     "controller",
+    *ORDER_KEYS,
 }
 BASE_KEYS = {"initial", "free", "bounds", "mount", "tolerance", "robust"}
 TOLERANCE_KEYS = {"xyz_mm", "wpr_deg"}
@@ -81,6 +83,8 @@ class Task:
         tolerance: half-widths of the installation tolerance box (x, y, z, w, p, r) [m, rad], shape (6,),
             or None for the default +-5 mm / +-0.5 deg (:mod:`robot_placement.robustness`).
         robust: optimize the certified worst case over the tolerance box (``base.robust``).
+        visit_order: the rules of a free visiting order (:mod:`robot_placement.order`), or None for
+            the listed order.
     """
 
     robot: Robot
@@ -94,6 +98,7 @@ class Task:
     name: str = ""
     tolerance: np.ndarray | None = None
     robust: bool = False
+    visit_order: VisitOrder | None = None
 
     def __post_init__(self):
         if self.free is None:
@@ -103,6 +108,8 @@ class Task:
             raise TaskError(f"a task needs at least 2 poses, got {len(self.poses)}")
         if self.branch not in ("auto", "mixed") and self.branch not in self.robot.branch_names:
             raise BranchNotFoundError(self.robot.name, self.branch, self.robot.branch_names)
+        if self.visit_order is not None:
+            self.visit_order.check(len(self.poses))
         if self.time_model.nv != self.robot.nv:
             raise TaskError(f"the time model has {self.time_model.nv} joints, the robot {self.robot.nv}")
         bad = [d for d in self.free if d not in BASE_DOFS]
@@ -346,6 +353,7 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         name=str(spec.get("name", name)),
         tolerance=tolerance,
         robust=robust,
+        visit_order=parse_visit_order(spec, len(poses)),
     )
 
 
