@@ -115,12 +115,15 @@ nav:
       - Method, as implemented: method.md
       - The evaluation core: evaluation.md
       - Optimizing the base pose: optimize.md
+      - "Robustness: a base a fitter can install": robustness.md
+      - Free visiting order: order.md
       - Maps, plots and the meshcat view: visualization.md
       - Robots as users have them, and mounts: robots.md
       - Time models: time-models.md
       - Placement studies on Dask: study.md
   - Reference:
       - Task and data files: task-format.md
+      - Importing CoBRA tasks: cobra.md
       - Command line: generated/cli.md
       - Reproduction of the paper: generated/reproduction.md
   - Examples: []

@@ -37,6 +37,7 @@ import pinocchio as pin
 from .exceptions import BranchNotFoundError, RobotPlacementError, TaskError
 from .files import read_yaml
 from .mounts import apply_mount
+from .order import ORDER_KEYS, VisitOrder, parse_visit_order
 from .poses import BASE_DOFS, dof_unit, pose_from_mm_deg, vector_from_pose
 from .robot import Robot, load_robot
 from .timing import KIND_PARAMETERS, TIME_MODEL_KINDS, TimeModel, make_time_model
@@ -54,8 +55,10 @@ TASK_KEYS = {
     "description",
     "robot_package_dirs",
     "controller",
+    *ORDER_KEYS,
 }
-BASE_KEYS = {"initial", "free", "bounds", "mount"}
+BASE_KEYS = {"initial", "free", "bounds", "mount", "tolerance", "robust"}
+TOLERANCE_KEYS = {"xyz_mm", "wpr_deg"}
 TIME_MODEL_KEYS = {"kind", "accel", "velocity", "jerk", "filter_s", "min_accel_time_s"}
 PLANAR_DOFS = ("x", "y", "r")
 
@@ -80,6 +83,11 @@ class Task:
         name: a label for reports.
         given_wpr: the poses' w, p, r [deg] as the task file gives them (reports show these: at
             p = +-90 deg many triples are one rotation), or None when built in Python.
+        tolerance: half-widths of the installation tolerance box (x, y, z, w, p, r) [m, rad], shape (6,),
+            or None for the default +-5 mm / +-0.5 deg (:mod:`robot_placement.robustness`).
+        robust: optimize the certified worst case over the tolerance box (``base.robust``).
+        visit_order: the rules of a free visiting order (:mod:`robot_placement.order`), or None for
+            the listed order.
     """
 
     robot: Robot
@@ -92,6 +100,9 @@ class Task:
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     name: str = ""
     given_wpr: tuple[tuple[float, float, float], ...] | None = None
+    tolerance: np.ndarray | None = None
+    robust: bool = False
+    visit_order: VisitOrder | None = None
 
     def __post_init__(self):
         if self.free is None:
@@ -101,6 +112,8 @@ class Task:
             raise TaskError(f"a task needs at least 2 poses, got {len(self.poses)}")
         if self.branch not in ("auto", "mixed") and self.branch not in self.robot.branch_names:
             raise BranchNotFoundError(self.robot.name, self.branch, self.robot.branch_names)
+        if self.visit_order is not None:
+            self.visit_order.check(len(self.poses))
         if self.time_model.nv != self.robot.nv:
             raise TaskError(f"the time model has {self.time_model.nv} joints, the robot {self.robot.nv}")
         bad = [d for d in self.free if d not in BASE_DOFS]
@@ -327,6 +340,16 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
             raise TaskError(f"base.bounds.{dof} must have lower < upper, got [{lo:g}, {hi:g}]")
         bounds[dof] = (lo * dof_unit(dof), hi * dof_unit(dof))
 
+    tolerance = None
+    if base_spec.get("tolerance") is not None:
+        from .robustness import tolerance_vector
+
+        tol = _mapping(base_spec, "tolerance", TOLERANCE_KEYS, "base.tolerance")
+        tolerance = tolerance_vector(tol.get("xyz_mm", [5.0] * 3), tol.get("wpr_deg", [0.5] * 3), planar)
+    robust = base_spec.get("robust", False)
+    if not isinstance(robust, bool):
+        raise TaskError(f"base.robust must be true or false, got {robust!r}")
+
     return Task(
         robot=robot,
         poses=poses,
@@ -338,6 +361,9 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         bounds=bounds,
         name=str(spec.get("name", name)),
         given_wpr=None if planar else tuple(tuple(number_list(p.get("wpr", [0, 0, 0]), 3, "wpr")) for p in raw_poses),
+        tolerance=tolerance,
+        robust=robust,
+        visit_order=parse_visit_order(spec, len(poses)),
     )
 
 

@@ -46,6 +46,8 @@ class OptimizationResult:
         requested_method: the method asked for (``auto``, or the same as ``method``).
         convergence: the global method's best time against evaluations, shape (K, 2): (evaluations
             so far, best time so far [s]) after the seeds and after each polish; None for the local methods.
+        robustness: the optimum's robustness over the installation tolerance
+            (:class:`robot_placement.robustness.Robustness`), or None.
     """
 
     method: str
@@ -66,6 +68,7 @@ class OptimizationResult:
     notes: tuple[str, ...] = ()
     requested_method: str | None = None
     convergence: np.ndarray | None = None
+    robustness: object = None
 
 
 def improvement_pct(initial: Evaluation | None, optimal: Evaluation) -> float | None:
