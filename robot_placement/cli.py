@@ -23,7 +23,13 @@ from .files import write_durable
 from .poses import dof_unit, pose_from_mm_deg
 
 # the optimizers (optimize.METHODS, a test keeps them equal), named here without importing scipy at start-up
-METHODS = ("paper", "minimax", "global")
+METHODS = ("paper", "minimax", "global", "auto")
+METHOD_HELP = (
+    "auto (default): the best base found in about a second, global (with fewer seeds) when every free DOF "
+    "has base.bounds, else minimax from the initial base on every IK branch; minimax: local from the initial "
+    "base on its branch (a note names a faster branch); global: Sobol seeds over base.bounds, then minimax from "
+    "the best of every branch; paper: the paper's steepest descent (eq. 7)"
+)
 
 EXIT_BAD_INPUT = 2
 EXIT_BUG = 1
@@ -93,7 +99,7 @@ def _cmd_evaluate(args) -> int:
     if args.json:
         print(json.dumps(evaluation_to_dict(ev)))
     else:
-        print(format_evaluation(ev, title=f"task {task.name or args.task}: {task.robot.name}"))
+        print(format_evaluation(ev, title=f"task {task.name or args.task}: {task.robot.name}", free=task.free))
     return 0
 
 
@@ -147,7 +153,7 @@ def _cmd_map(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")  # files only: no display is needed
-    from .maps import time_map
+    from .maps import branch_label, time_map
     from .optimize import optimize
     from .views.plots import plot_time_map
 
@@ -166,10 +172,12 @@ def _cmd_map(args) -> int:
         from .maps3d import cli_map_3d
 
         return cli_map_3d(task, axes, args.n, base, args.ik, args.workers, out, fmt)
+    from .maps import map_branch_option
     from .parallel import local_client
 
+    branch = map_branch_option(task, args.branch)
     with local_client(args.workers) as client:  # None: in this process
-        tmap = time_map(task, axes, n=args.n, base=base, ik=args.ik, client=client)
+        tmap = time_map(task, axes, n=args.n, base=base, branch=branch, ik=args.ik, client=client)
     fig = plot_time_map(tmap, result)
     image = io.BytesIO()
     fig.savefig(image, format=fmt, dpi=110, bbox_inches="tight")
@@ -179,11 +187,25 @@ def _cmd_map(args) -> int:
         raise TaskError(f"cannot write {out}: {e.strerror or e}; give a writable --out path") from None
     t, u, v = tmap.best
     print(
-        f"wrote {out}: {args.n}x{args.n} grid over {axes[0]}-{axes[1]}, branch {tmap.branch}, "
+        f"wrote {out}: {args.n}x{args.n} grid over {axes[0]}-{axes[1]}, branch {branch_label(tmap.branch)}, "
         f"{100 * tmap.reachable.mean():.0f} % reachable, best grid point {t:.4f} s at "
         f"{axes[0]} = {u / dof_unit(axes[0]):.1f}, {axes[1]} = {v / dof_unit(axes[1]):.1f}"
     )
     return 0
+
+
+REPRODUCE_NOTES = (
+    "How to read these tables",
+    "  J5's sign: on the S-800 our dq of J5 has the paper's size and the other sign. The paper's configuration",
+    "    is on the other wrist branch (J5 -> -J5, J4 and J6 turned by 180 deg); eq. 1 depends on |dq_i| only,",
+    "    so the time is the same on both (the % beside 'ours' compares our time with the paper's).",
+    "  The paper method's gap: ours (eq. 7) stops, as the paper's does, on a kink of eq. 2 where two joints take",
+    "    equally long, but at another point of it: the paper gives no step schedule beyond 'decreased'. Neither",
+    "    point is a local minimum; minimax and global go on from there to the times in their rows.",
+    "  error %: the last table's measured column is the S-800's time on its controller (the paper's measurement);",
+    "    error % is 100 (fanuc - measured) / measured, the fanuc model's prediction against it. Eq. 1-2 leaves",
+    "    out the controller's velocity limits and filter.",
+)
 
 
 def _cmd_reproduce(args) -> int:
@@ -267,6 +289,7 @@ def _cmd_reproduce(args) -> int:
             f"{m['case']:<32}{m['measured']:>9.3f}{m['paper_model']:>9.3f}{m['model']:>9.3f}"
             f"{m['model_error_pct']:>+9.1f}"
         )
+    print("\n" + "\n".join(REPRODUCE_NOTES))
     return 0
 
 
@@ -379,9 +402,8 @@ def _optimizing(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--method",
         choices=METHODS,
-        default="minimax",
-        help="minimax (local from the initial base, default), global (Sobol seeds over base.bounds, then minimax "
-        "from the best of every branch) or paper (the paper's steepest descent, eq. 7)",
+        default="auto",
+        help=METHOD_HELP,
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the global method's Sobol sequence")
     p.add_argument("--base", help="initial base X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's")
@@ -399,7 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="move time, joint motion and gradient at one base pose")
     p.add_argument("task", help="task file (YAML, mm and deg)")
     p.add_argument("--base", help="base pose X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's initial base")
-    p.add_argument("--gradient", action="store_true", help="also print d time / d base (s/mm, s/deg)")
+    p.add_argument("--gradient", action="store_true", help="also print d time / d base of the free DOFs (s/mm, s/deg)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--ik", choices=("damped",), help="force the damped IK instead of the robot's closed form")
     p.set_defaults(func=_cmd_evaluate)
@@ -420,7 +442,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, default=41, help=f"grid points per axis, 2..{MAX_MAP_N} (default 41)")
     p.add_argument("--ik", choices=("damped",), help="force the damped IK (to compare with the closed form)")
     p.add_argument("--base", help="pose of the other DOFs X,Y,Z,W,P,R (mm, deg); default: the task's")
-    p.add_argument("--optimize", choices=METHODS, help="also optimize and draw the path")
+    p.add_argument(
+        "--branch",
+        help="IK branch of the map: auto (the fastest at each point), mixed (each pose on its own) or a branch "
+        "name; default the task's branch",
+    )
+    p.add_argument("--optimize", choices=METHODS, help="also optimize and draw the path (" + METHOD_HELP + ")")
     p.add_argument("--seed", type=int, default=0, help="seed of the global method")
     p.add_argument("--workers", type=int, help="evaluate the grid on a local Dask cluster of N worker processes")
     p.set_defaults(func=_cmd_map)
@@ -509,9 +536,11 @@ def main(argv: list[str] | None = None) -> int:
             # inputs are validated; numerical warnings (e.g. from a singular pose) must not
             # break the one-line error contract of the command line
             warnings.simplefilter("ignore")
-            from .exceptions import MeshNotFoundWarning  # a URDF without its meshes: one stderr line, then on
+            # a URDF without its meshes, poses that look like radians or metres: one stderr line, then on
+            from .exceptions import MeshNotFoundWarning, UnitSlipWarning
 
             warnings.simplefilter("once", MeshNotFoundWarning)
+            warnings.simplefilter("once", UnitSlipWarning)
             warnings.showwarning = _warning_line
             return args.func(args)
     except RobotPlacementError as e:

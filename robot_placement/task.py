@@ -43,6 +43,7 @@ from .robot import Robot, load_robot
 from .timing import KIND_PARAMETERS, TIME_MODEL_KINDS, TimeModel, make_time_model
 
 TASK_KEYS = {
+    "visual",
     "robot",
     "tip",
     "poses",
@@ -80,6 +81,8 @@ class Task:
             x y z (x y for a planar robot).
         bounds: DOF -> (lower, upper) [m or rad] in the world frame.
         name: a label for reports.
+        given_wpr: the poses' w, p, r [deg] as the task file gives them (reports show these: at
+            p = +-90 deg many triples are one rotation), or None when built in Python.
         tolerance: half-widths of the installation tolerance box (x, y, z, w, p, r) [m, rad], shape (6,),
             or None for the default +-5 mm / +-0.5 deg (:mod:`robot_placement.robustness`).
         robust: optimize the certified worst case over the tolerance box (``base.robust``).
@@ -96,6 +99,7 @@ class Task:
     free: tuple[str, ...] | None = None
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     name: str = ""
+    given_wpr: tuple[tuple[float, float, float], ...] | None = None
     tolerance: np.ndarray | None = None
     robust: bool = False
     visit_order: VisitOrder | None = None
@@ -294,15 +298,20 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
     controller = spec.get("controller")
     if controller is not None and not isinstance(controller, Mapping):
         raise TaskError(f"controller must be a mapping such as {{j2_j3_interaction: true}}, got {controller!r}")
-    robot = load_robot(
-        robot_ref, tip=None if tip is None else str(tip), package_dirs=package_dirs, controller=controller
-    )
+    visual = spec.get("visual", True)
+    if not isinstance(visual, bool):
+        raise TaskError(f"visual must be true or false (false: kinematics only, no meshes), got {visual!r}")
+    with _meshes_wanted(visual):
+        robot = load_robot(
+            robot_ref, tip=None if tip is None else str(tip), package_dirs=package_dirs, controller=controller
+        )
     planar = robot.task_space == "planar"
 
     raw_poses = spec["poses"]
     if not isinstance(raw_poses, Sequence) or isinstance(raw_poses, (str, bytes)):
         raise TaskError("poses must be a list of poses")
     poses = tuple(parse_pose(p, planar, f"poses[{i}]") for i, p in enumerate(raw_poses))
+    _warn_unit_slips(raw_poses, robot)
 
     cycle = spec.get("cycle", False)
     if not isinstance(cycle, bool):
@@ -351,10 +360,37 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         free=tuple(free),
         bounds=bounds,
         name=str(spec.get("name", name)),
+        given_wpr=None if planar else tuple(tuple(number_list(p.get("wpr", [0, 0, 0]), 3, "wpr")) for p in raw_poses),
         tolerance=tolerance,
         robust=robust,
         visit_order=parse_visit_order(spec, len(poses)),
     )
+
+
+def _meshes_wanted(visual: bool):
+    """A context: with ``visual: false`` (a kinematics-only task) a URDF's missing meshes are not warned about."""
+    import contextlib
+    import warnings
+
+    from .exceptions import MeshNotFoundWarning
+
+    if visual:
+        return contextlib.nullcontext()
+    stack = contextlib.ExitStack()
+    stack.enter_context(warnings.catch_warnings())
+    warnings.simplefilter("ignore", MeshNotFoundWarning)
+    return stack
+
+
+def _warn_unit_slips(raw_poses, robot: Robot) -> None:
+    """A :class:`UnitSlipWarning` for poses that look like radians or metres (:func:`.units.unit_slips`)."""
+    import warnings
+
+    from .exceptions import UnitSlipWarning
+    from .units import unit_slips
+
+    for message in unit_slips(raw_poses, robot):
+        warnings.warn(f"poses: {message}", UnitSlipWarning, stacklevel=3)
 
 
 def load_task(path: str | Path) -> Task:

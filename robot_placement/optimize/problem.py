@@ -13,7 +13,7 @@ from ..poses import BASE_DOFS, DEG, MM, vector_from_pose
 from ..sensitivity import manipulability_index, reference_manipulability
 from ..task import Task
 
-METHODS = ("paper", "minimax", "global")
+METHODS = ("paper", "minimax", "global", "auto")
 UNIT = np.array([MM] * 3 + [DEG] * 3)  # [m/mm, rad/deg]
 GUARD = 1e-2
 
@@ -23,7 +23,7 @@ class OptimizationResult:
     """Outcome of :func:`optimize`.
 
     Attributes:
-        method: ``paper``, ``minimax`` or ``global``.
+        method: the method run: ``paper``, ``minimax`` or ``global`` (``auto`` runs one of the last two).
         initial: the task evaluated at the initial base; None when it reaches no pose set
             (possible for ``global`` only).
         optimal: the task evaluated at the optimal base (never slower than ``initial``
@@ -41,6 +41,11 @@ class OptimizationResult:
         local_optima: distinct optima found (global), best first; ``(optimal,)`` otherwise.
         message: how the run ended.
         task: the task optimized (so that a view or a report needs only the result).
+        notes: what the user should know about the optimum, as sentences (a faster branch, a DOF
+            the time does not depend on, a bound reached; :mod:`.auto`).
+        requested_method: the method asked for (``auto``, or the same as ``method``).
+        convergence: the global method's best time against evaluations, shape (K, 2): (evaluations
+            so far, best time so far [s]) after the seeds and after each polish; None for the local methods.
         robustness: the optimum's robustness over the installation tolerance
             (:class:`robot_placement.robustness.Robustness`), or None.
     """
@@ -60,6 +65,9 @@ class OptimizationResult:
     local_optima: tuple[Evaluation, ...]
     message: str
     task: Task | None = None
+    notes: tuple[str, ...] = ()
+    requested_method: str | None = None
+    convergence: np.ndarray | None = None
     robustness: object = None
 
 
@@ -108,7 +116,15 @@ class Problem:
         # |q2| >= 0.6 deg); a user margin above the guard replaces it.
         self.guard = max(min_manipulability or 0.0, GUARD * reference_manipulability(task.robot))
         self.evaluator = Evaluator(task)
+        # (evaluations so far, best time so far [s]) after each stage of a run (the global method's seeds
+        # and polishes), for the convergence plot; a stage appends with :meth:`mark`
+        self.trace: list[tuple[int, float]] = []
         self._cache: dict[tuple[bytes, str, bool], Evaluation | None] = {}
+
+    def mark(self, time: float) -> None:
+        """Append (evaluations so far, the least of ``time`` [s] and the best so far) to :attr:`trace`."""
+        best = min(time, self.trace[-1][1]) if self.trace else time
+        self.trace.append((self.evaluator.evaluations, float(best)))
 
     def full(self, z: np.ndarray) -> np.ndarray:
         x = self.x0.copy()

@@ -96,8 +96,12 @@ def order_lines(ev: Evaluation) -> list[str]:
     return lines
 
 
-def format_evaluation(ev: Evaluation, title: str = "") -> str:
-    """Human-readable summary of an evaluation."""
+def format_evaluation(ev: Evaluation, title: str = "", free: tuple[str, ...] | None = None) -> str:
+    """Human-readable summary of an evaluation: dq [deg] and t_i [s] per move, the gradient [s/mm, s/deg].
+
+    Args:
+        free: the base DOFs the gradient is printed for (the task's free ones); None for all six.
+    """
     xyz, wpr = (np.asarray(_r(v, 4)) for v in pose_to_mm_deg(ev.base))
     nv = ev.q.shape[1]
     lines = []
@@ -108,6 +112,7 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
         f"wpr = ({', '.join(f'{v:.2f}' for v in wpr)}) deg   branch {ev.branch}"
     )
     head = "move          " + "".join(f"{'J' + str(i + 1):>9}" for i in range(nv)) + "   time [s]  limit"
+    head += "   (dq [deg], t_i [s])"
     lines.append(head)
     for m in ev.moves:
         dq = "".join(f"{v:9.2f}" for v in np.rad2deg(m.dq))
@@ -128,13 +133,21 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
     lines += [f"note: {n}" for n in ev.notes]
     if ev.gradient is not None:
         g = gradient_mm_deg(ev.gradient)
-        parts = [f"{k}: {v:.4g} {u}" for k, v, u in zip("xyzwpr", g, GRADIENT_UNITS, strict=True)]
+        parts = [
+            f"{k}: {v:.4g} {u}"
+            for k, v, u in zip("xyzwpr", g, GRADIENT_UNITS, strict=True)
+            if free is None or k in free
+        ]
         lines.append("gradient  " + "  ".join(parts))
     return "\n".join(lines)
 
 
 def optimization_to_dict(result) -> dict:
-    """The JSON object of ``robot-placement optimize --json`` (``order``: the optimum's, with ``order: free``)."""
+    """The JSON object of ``robot-placement optimize --json`` (``order``: the optimum's, with ``order: free``).
+
+    ``requested_method`` (``auto``) only when it differs from ``method`` (the method run);
+    ``notes`` only when there is something to say.
+    """
     out = {
         "method": result.method,
         "initial": None if result.initial is None else evaluation_to_dict(result.initial),
@@ -149,6 +162,11 @@ def optimization_to_dict(result) -> dict:
         "local_optima": [evaluation_to_dict(e) for e in result.local_optima],
         **({} if getattr(result, "robustness", None) is None else {"robustness": result.robustness.to_dict()}),
     }
+    requested = getattr(result, "requested_method", None)
+    if requested and requested != result.method:
+        out["requested_method"] = requested
+    if getattr(result, "notes", ()):
+        out["notes"] = list(result.notes)
     if result.optimal.order is not None:
         out["order"] = [k + 1 for k in result.optimal.order]
     return out
@@ -170,13 +188,16 @@ def format_optimization(result, title: str = "") -> str:
     """Human-readable summary of an optimization."""
     lines = [title] if title else []
     change = change_text(result)
+    requested = getattr(result, "requested_method", None)
+    method = f"{requested} ({result.method})" if requested and requested != result.method else result.method
     lines.append(
-        f"method {result.method}: {change}, {result.iterations} iterations, "
+        f"method {method}: {change}, {result.iterations} iterations, "
         f"{result.evaluations} evaluations, {result.wall_time_s:.3f} s ({result.message})"
     )
+    free = None if getattr(result, "task", None) is None else result.task.free
     if result.initial is not None:
-        lines.append(format_evaluation(result.initial, "initial"))
-    lines.append(format_evaluation(result.optimal, "optimal"))
+        lines.append(format_evaluation(result.initial, "initial", free))
+    lines.append(format_evaluation(result.optimal, "optimal", free))
     if len(result.local_optima) > 1:
         lines.append("local optima:")
         for e in result.local_optima:
@@ -185,6 +206,7 @@ def format_optimization(result, title: str = "") -> str:
                 f"  {e.time:.4f} s  xyz = ({', '.join(f'{v:.1f}' for v in xyz)}) mm  "
                 f"wpr = ({', '.join(f'{v + 0.0:.1f}' for v in wpr)}) deg  {e.branch}"
             )
+    lines += [f"note: {n}" for n in getattr(result, "notes", ())]
     if getattr(result, "robustness", None) is not None:
         lines.append(result.robustness.text())
     return "\n".join(lines)
