@@ -37,6 +37,7 @@ import pinocchio as pin
 from .exceptions import BranchNotFoundError, RobotPlacementError, TaskError
 from .files import read_yaml
 from .mounts import apply_mount
+from .obstacles import NO_COLLISIONS, CollisionOptions, Obstacle, parse_collision, parse_obstacles
 from .poses import BASE_DOFS, dof_unit, pose_from_mm_deg, vector_from_pose
 from .robot import Robot, load_robot
 from .timing import KIND_PARAMETERS, TIME_MODEL_KINDS, TimeModel, make_time_model
@@ -53,6 +54,8 @@ TASK_KEYS = {
     "description",
     "robot_package_dirs",
     "controller",
+    "obstacles",
+    "collision",
 }
 BASE_KEYS = {"initial", "free", "bounds", "mount"}
 TIME_MODEL_KEYS = {"kind", "accel", "velocity", "jerk", "filter_s", "min_accel_time_s"}
@@ -77,6 +80,9 @@ class Task:
             x y z (x y for a planar robot).
         bounds: DOF -> (lower, upper) [m or rad] in the world frame.
         name: a label for reports.
+        obstacles: the cell's obstacles in the world frame (:mod:`robot_placement.obstacles`); () for none.
+        collision: what is checked for collisions; :data:`~robot_placement.obstacles.NO_COLLISIONS` (nothing,
+            the default) unless the task has obstacles or self-collision on (docs/collisions.md).
     """
 
     robot: Robot
@@ -88,6 +94,8 @@ class Task:
     free: tuple[str, ...] | None = None
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     name: str = ""
+    obstacles: tuple[Obstacle, ...] = ()
+    collision: CollisionOptions = NO_COLLISIONS
 
     def __post_init__(self):
         if self.free is None:
@@ -318,7 +326,7 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
             raise TaskError(f"base.bounds.{dof} must have lower < upper, got [{lo:g}, {hi:g}]")
         bounds[dof] = (lo * dof_unit(dof), hi * dof_unit(dof))
 
-    return Task(
+    task = Task(
         robot=robot,
         poses=poses,
         time_model=time_model,
@@ -328,7 +336,14 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         free=tuple(free),
         bounds=bounds,
         name=str(spec.get("name", name)),
+        obstacles=parse_obstacles(spec.get("obstacles"), base_dir),
+        collision=parse_collision(spec.get("collision"), base_dir),
     )
+    if task.obstacles or task.collision.self_collision:
+        from .collision import cell_of  # the robot's collision model, checked against the obstacles now
+
+        cell_of(task)
+    return task
 
 
 def load_task(path: str | Path) -> Task:

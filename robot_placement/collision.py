@@ -1,0 +1,437 @@
+"""Collisions of the robot with the cell's obstacles and with itself, for many bases and configurations.
+
+The robot's links come from its URDF's ``<collision>`` elements (Pinocchio's ``buildGeomFromUrdf`` with coal;
+``package://`` resolved as for the visual meshes), as convex hulls for speed (``geometry: convex``, what ``auto``
+takes), as the meshes themselves (``mesh``), or as capsules along the chain (``capsules``; what ``auto`` takes when
+the URDF has no collision geometry: the S-800, the mesh-free vendor copies). A capsule joins the origin of joint j to
+that of joint j+1 (the last one to the tip), radius ``collision_radius_mm`` of the robot data file (one number or one
+per joint) or :data:`CAPSULE_RADIUS_OF_REACH` of the chain's reach.
+
+One Pinocchio model holds a free-flyer joint (the base pose in the world) carrying the arm, and one geometry model
+holds the links and the obstacles (fixed in the world). A batch of (base, configuration) pairs is one call of
+Pinocchio's broad-phase pool (``computeCollisionsInParallel``): coal's AABB tree skips the pairs whose bounding
+boxes are apart (the cheap conservative pre-test), the narrow phase (GJK on convex shapes) decides the rest. The
+clearance is coal's ``security_margin``: a pair closer than it counts as a collision.
+
+Pairs checked: every link against every obstacle, and with ``self: true`` every pair of links except adjacent ones
+(joint j and j+1, or the same joint), pairs in contact at the home configuration (q = 0 clipped to the limits; as
+Timor and MoveIt's setup assistant do), an SRDF's ``<disable_collisions>`` and the task's ``allow`` pairs.
+
+Paths: a move from q_a to q_b (URDF values, the ones the robot is driven to) is sampled at
+``q_a + s (q_b - q_a)`` with ``n = ceil(max_i |q_b,i - q_a,i| / path_step)`` steps (1 deg by default): between two
+samples no joint moves more than the step. Between samples nothing is checked; see docs/collisions.md.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import TaskError, UnreachableError
+from .obstacles import CollisionOptions, Obstacle, srdf_disabled_pairs
+from .poses import rotation_entries
+
+CAPSULE_RADIUS_OF_REACH = 0.05  # a capsule's default radius: 5 % of the chain's reach (60 mm for a 1.2 m arm)
+BATCH = 4096  # configurations per call of the broad-phase pool (bounds its (nq, batch) array)
+
+
+class CollisionError(UnreachableError):
+    """Every solution at a base collides: the pair, and the pose or move where it does.
+
+    Attributes:
+        pair: (link, obstacle or link).
+        pose_index: the pose (0-based) whose configurations collide, or None.
+        move: (start, end) of the move whose path collides, or None.
+    """
+
+    def __init__(self, message: str, pair=None, pose_index=None, move=None):
+        super().__init__(message, pose_index=pose_index, reason="collides")
+        self.pair = pair
+        self.move = move
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """The least distance of a set of configurations to the cell.
+
+    Attributes:
+        distance: least distance over the checked pairs [m] (negative: penetration depth, as coal gives it).
+        pair: (link, obstacle or link) of that distance.
+        index: which configuration (0-based) of the set.
+    """
+
+    distance: float
+    pair: tuple[str, str]
+    index: int
+
+
+def base_configurations(X: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """The cell model's configurations, shape (7 + nv, K): free flyer (x, y, z, quaternion xyzw), then the arm.
+
+    Args:
+        X: base vectors (x, y, z, w, p, r) [m, rad], shape (K, 6).
+        U: URDF joint values [rad], shape (K, nv).
+    """
+    from scipy.spatial.transform import Rotation
+
+    E = rotation_entries(X)
+    Rm = np.empty((len(X), 3, 3))
+    for i in range(3):
+        for j in range(3):
+            Rm[:, i, j] = E[i][j]
+    quat = Rotation.from_matrix(Rm).as_quat()  # x, y, z, w: Pinocchio's XYZQUAT order
+    return np.ascontiguousarray(np.hstack([X[:, :3], quat, U]).T)
+
+
+def _resolved_urdf(robot) -> str | None:
+    """The robot's URDF text with every ``<collision>`` mesh resolved to a file, or None (no collision meshes
+    found, or a mesh missing)."""
+    from .robot.urdf import package_search_dirs, resolve_mesh
+
+    if robot.urdf_path is None:
+        return None
+    try:
+        root = ET.parse(robot.urdf_path).getroot()
+    except (ET.ParseError, OSError, ValueError):
+        return None
+    collisions = list(root.iter("collision"))
+    if not collisions:
+        return None
+    dirs = package_search_dirs(robot.urdf_path, robot.package_dirs)
+    for mesh in (m for c in collisions for m in c.iter("mesh")):
+        found = resolve_mesh(mesh.get("filename", ""), robot.urdf_path, dirs)
+        if found is None:
+            return None
+        mesh.set("filename", str(found.resolve()))
+    return ET.tostring(root, encoding="unicode")
+
+
+def _link_of_joint(model: pin.Model, joint: int) -> str:
+    """The name of the link (body frame) a joint moves, or the joint's name."""
+    for f in model.frames:
+        if f.parentJoint == joint and f.type == pin.FrameType.BODY:
+            return f.name
+    return model.names[joint]
+
+
+def _capsule_radii(robot) -> tuple[np.ndarray, str]:
+    """Capsule radii [m] per joint, shape (nv,), and where they come from."""
+    from .robot.data_file import load_data_file
+
+    reach = robot.chain.reach
+    if robot.data_file is not None and Path(robot.data_file).is_file():
+        value = load_data_file(Path(robot.data_file)).get("collision_radius_mm")
+        if value is not None:
+            r = np.broadcast_to(np.asarray(value, dtype=float) * 1e-3, (robot.nv,)).copy()
+            if not np.all(np.isfinite(r) & (r > 0)):
+                raise TaskError(f"robot data file {robot.data_file}: collision_radius_mm must be positive")
+            return r, f"collision_radius_mm of {Path(robot.data_file).name}"
+    r = CAPSULE_RADIUS_OF_REACH * reach
+    return np.full(robot.nv, r), f"{r * 1000:.0f} mm ({CAPSULE_RADIUS_OF_REACH:.0%} of its reach)"
+
+
+def _capsules(robot) -> tuple[pin.GeometryModel, str]:
+    """Capsules from each joint's origin to the next one's (the last to the tip), in the joint's frame."""
+    model, chain = robot.model, robot.chain
+    radii, source = _capsule_radii(robot)
+    geom = pin.GeometryModel()
+    for j in range(robot.nv):
+        end = chain.place_p[j + 1] if j + 1 < robot.nv else chain.tip_p
+        length = float(np.linalg.norm(end))
+        name = _link_of_joint(model, j + 1)
+        if length < 1e-9:  # a joint at the next one's origin (a spherical wrist): a ball
+            shape, placement = coal.Sphere(radii[j]), pin.SE3.Identity()
+        else:
+            z = end / length
+            a = np.cross([0.0, 0.0, 1.0], z)
+            if np.linalg.norm(a) < 1e-12:
+                R = np.eye(3) if z[2] > 0 else np.diag([1.0, -1.0, -1.0])
+            else:
+                R = pin.exp3(a / np.linalg.norm(a) * math.acos(max(-1.0, min(1.0, z[2]))))
+            shape, placement = coal.Capsule(radii[j], length), pin.SE3(R, 0.5 * end)
+        geom.addGeometryObject(pin.GeometryObject(f"{name}_capsule", j + 1, 0, placement, shape))
+    note = f"robot {robot.name!r} has no collision geometry in its URDF: its links are capsules of radius {source}"
+    return geom, note
+
+
+def robot_geometry(robot, mode: str) -> tuple[pin.GeometryModel, str]:
+    """The robot's link geometry for ``mode`` (auto, mesh, convex, capsules) and a note (empty when none).
+
+    Returns:
+        the geometry model on ``robot.model``, and a one-line note when it is not what was asked for.
+    """
+    text = None if mode == "capsules" else _resolved_urdf(robot)
+    if text is None:
+        return _capsules(robot)
+    try:
+        geom = pin.buildGeomFromUrdfString(robot.model, text, pin.GeometryType.COLLISION)
+    except Exception:  # a link of a locked joint, a mesh coal cannot read: capsules, and say so
+        geom = None
+    if geom is None or geom.ngeoms == 0:
+        return _capsules(robot)
+    if mode in ("auto", "convex"):
+        for o in geom.geometryObjects:
+            if isinstance(o.geometry, coal.BVHModelBase):
+                o.geometry.buildConvexHull(True, "Qt")
+                o.geometry = o.geometry.convex
+    return geom, ""
+
+
+def obstacle_shape(o: Obstacle) -> coal.CollisionGeometry:
+    """The coal shape of an obstacle (a mesh as a BVH of its triangles, scaled to m)."""
+    if o.kind == "box":
+        return coal.Box(*o.size)
+    if o.kind == "cylinder":
+        return coal.Cylinder(o.size[0], o.size[1])
+    if o.kind == "sphere":
+        return coal.Sphere(o.size[0])
+    import trimesh
+
+    try:
+        mesh = trimesh.load(str(o.mesh), force="mesh")
+    except Exception as e:  # trimesh raises many kinds on a bad file
+        raise TaskError(f"obstacle {o.name!r}: mesh {str(o.mesh)!r} cannot be read ({e}); export STL or OBJ") from None
+    v = np.asarray(mesh.vertices, dtype=float) * np.asarray(o.size)
+    t = np.asarray(mesh.faces, dtype=int)
+    if not len(t):
+        raise TaskError(f"obstacle {o.name!r}: mesh {str(o.mesh)!r} has no triangles; export a surface mesh")
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(t), len(v))
+    bvh.addVertices(v)
+    bvh.addTriangles(t)
+    bvh.endModel()
+    return bvh
+
+
+class Cell:
+    """The robot and the cell as one Pinocchio model and geometry (cached state of a task's collision checks).
+
+    Args:
+        robot: the task's robot.
+        obstacles: the obstacles (world frame).
+        options: the task's ``collision:`` block.
+
+    Raises:
+        TaskError: an ``allow`` pair names an unknown link or obstacle, or an obstacle encloses the robot.
+    """
+
+    def __init__(self, robot, obstacles: tuple[Obstacle, ...], options: CollisionOptions):
+        self.robot, self.obstacles, self.options = robot, tuple(obstacles), options
+        arm, self.note = robot_geometry(robot, options.geometry)
+        base = pin.Model()
+        jid = base.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "cell_base")
+        fid = base.addFrame(pin.Frame("cell_base_frame", jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+        world = pin.GeometryModel()
+        for o in self.obstacles:
+            world.addGeometryObject(pin.GeometryObject(f"obstacle:{o.name}", 0, 0, o.placement, obstacle_shape(o)))
+        self.model, self.geom = pin.appendModel(base, robot.model, world, arm, fid, pin.SE3.Identity())
+        n_obs = len(self.obstacles)
+        self.names = [o.name for o in self.obstacles] + [
+            _link_of_joint(robot.model, g.parentJoint) if g.parentJoint else self._fixed_link(robot.model, g)
+            for g in arm.geometryObjects
+        ]
+        self.joint_of = [0] * n_obs + [g.parentJoint for g in arm.geometryObjects]  # arm joint (0: the base)
+        self.links = tuple(dict.fromkeys(self.names[n_obs:]))
+        self._check_allow(robot)
+        pairs = self._pairs(n_obs)
+        for a, b in pairs:
+            self.geom.addCollisionPair(pin.CollisionPair(a, b))
+        self.pairs = tuple(pairs)
+        self.data = self.model.createData()
+        self.gdata = pin.GeometryData(self.geom)
+        for r in self.gdata.collisionRequests:
+            r.security_margin = options.clearance
+        self.pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, self.geom, 1)
+        for gd in self.pool.getGeometryDatas():
+            for r in gd.collisionRequests:
+                r.security_margin = options.clearance
+        self.configurations_checked = 0
+
+    def __getstate__(self) -> dict:  # Pinocchio's pools do not pickle: a Dask worker builds its own
+        return {"robot": self.robot, "obstacles": self.obstacles, "options": self.options}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["robot"], state["obstacles"], state["options"])
+
+    @staticmethod
+    def _fixed_link(model: pin.Model, g) -> str:
+        name = model.frames[g.parentFrame].name if g.parentFrame < len(model.frames) else ""
+        return name or g.name.rsplit("_", 1)[0]
+
+    def _check_allow(self, robot) -> None:
+        known = set(self.names)
+        for a, b in self.options.allow:
+            for x in (a, b):
+                if x not in known:
+                    raise TaskError(
+                        f"collision.allow names {x!r}, which is neither a link nor an obstacle; links: "
+                        f"{', '.join(self.links)}; obstacles: {', '.join(o.name for o in self.obstacles) or 'none'}"
+                    )
+
+    def _pairs(self, n_obs: int) -> list[tuple[int, int]]:
+        """Geometry index pairs to check: links x obstacles, and the self pairs (see the module docstring)."""
+        skip = {frozenset(p) for p in self.options.allow}
+        if self.options.srdf is not None:
+            skip |= {frozenset(p) for p in srdf_disabled_pairs(self.options.srdf)}
+        n = len(self.names)
+        pairs = [
+            (i, k)
+            for i in range(n_obs)
+            for k in range(n_obs, n)
+            if frozenset((self.names[i], self.names[k])) not in skip
+        ]
+        if self.options.self_collision:
+            candidates = [
+                (a, b)
+                for a in range(n_obs, n)
+                for b in range(a + 1, n)
+                if abs(self.joint_of[a] - self.joint_of[b]) > 1
+                and self.names[a] != self.names[b]
+                and frozenset((self.names[a], self.names[b])) not in skip
+            ]
+            home = np.clip(np.zeros(self.robot.nv), self.robot.urdf_lower, self.robot.urdf_upper)
+            q = base_configurations(np.zeros((1, 6)), home[None])[:, 0]
+            gd = pin.GeometryData(self.geom)
+            pin.updateGeometryPlacements(self.model, self.data, self.geom, gd, q)
+            for a, b in candidates:
+                req, res = coal.CollisionRequest(), coal.CollisionResult()
+                oa, ob = self.geom.geometryObjects[a], self.geom.geometryObjects[b]
+                if not coal.collide(oa.geometry, gd.oMg[a], ob.geometry, gd.oMg[b], req, res):
+                    pairs.append((a, b))
+        return pairs
+
+    # -- checks ---------------------------------------------------------------
+
+    def collides(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Which (base, configuration) pairs are in collision or closer than the clearance.
+
+        Args:
+            X: base vectors [m, rad], shape (K, 6) (or (6,) for one base).
+            U: URDF joint values [rad], shape (K, nv).
+
+        Returns:
+            bool, shape (K,).
+        """
+        U = np.asarray(U, dtype=float).reshape(-1, self.robot.nv)
+        X = np.broadcast_to(np.asarray(X, dtype=float), (len(U), 6))
+        out = np.zeros(len(U), dtype=bool)
+        if not self.pairs or not len(U):
+            return out
+        self.configurations_checked += len(U)
+        for a in range(0, len(U), BATCH):
+            q = base_configurations(X[a : a + BATCH], U[a : a + BATCH])
+            out[a : a + BATCH] = pin.computeCollisionsInParallel(1, self.pool, q, True)
+        return out
+
+    def colliding_pair(self, x_b: np.ndarray, u: np.ndarray) -> tuple[str, str] | None:
+        """The first colliding pair (link, obstacle or link) of one configuration, or None."""
+        q = base_configurations(np.asarray(x_b, dtype=float)[None], np.asarray(u, dtype=float)[None])[:, 0]
+        pin.computeCollisions(self.model, self.data, self.geom, self.gdata, q, False)
+        for k, (a, b) in enumerate(self.pairs):
+            if self.gdata.collisionResults[k].isCollision():
+                return self._named(a, b)
+        return None
+
+    def _named(self, a: int, b: int) -> tuple[str, str]:
+        n_obs = len(self.obstacles)
+        return (self.names[b], self.names[a]) if a < n_obs else (self.names[a], self.names[b])
+
+    def clearance(self, X: np.ndarray, U: np.ndarray) -> Clearance:
+        """The least distance over the checked pairs and the configurations (base X, URDF U), shape (K, 6), (K, nv)."""
+        U = np.asarray(U, dtype=float).reshape(-1, self.robot.nv)
+        X = np.broadcast_to(np.asarray(X, dtype=float), (len(U), 6))
+        best = Clearance(math.inf, ("", ""), -1)
+        if not self.pairs:
+            return best
+        Q = base_configurations(X, U)
+        for k in range(len(U)):
+            i = pin.computeDistances(self.model, self.data, self.geom, self.gdata, Q[:, k])
+            d = float(self.gdata.distanceResults[i].min_distance)
+            if d < best.distance:
+                best = Clearance(d, self._named(*self.pairs[i]), k)
+        return best
+
+    def distances(self, x_b: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, list[coal.DistanceResult]]:
+        """Every checked pair's distance [m], shape (P,), and coal's results (nearest points in the world)."""
+        q = base_configurations(np.asarray(x_b, dtype=float)[None], np.asarray(u, dtype=float)[None])[:, 0]
+        pin.computeDistances(self.model, self.data, self.geom, self.gdata, q)
+        res = list(self.gdata.distanceResults)
+        return np.array([r.min_distance for r in res]), res
+
+    def path_samples(self, ua: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint-interpolated samples of moves ua -> ub (URDF [rad]), shapes (K, nv) each.
+
+        Returns:
+            the samples (sum of (n_k - 1) rows: the end points, already checked as poses, are left out) and
+            the move each sample belongs to, shape (rows,).
+        """
+        ua, ub = np.atleast_2d(ua), np.atleast_2d(ub)
+        steps = np.maximum(np.ceil(np.abs(ub - ua).max(axis=1) / self.options.path_step), 1).astype(int)
+        owner = np.repeat(np.arange(len(ua)), steps - 1)
+        if not len(owner):
+            return np.zeros((0, self.robot.nv)), owner
+        first = np.repeat(np.cumsum(steps - 1) - (steps - 1), steps - 1)
+        s = (np.arange(len(owner)) - first + 1) / steps[owner]
+        return ua[owner] + s[:, None] * (ub - ua)[owner], owner
+
+    def paths_collide(self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
+        """Which moves ua -> ub (URDF [rad], shape (K, nv)) with bases X (K, 6) collide between their ends."""
+        samples, owner = self.path_samples(ua, ub)
+        out = np.zeros(len(np.atleast_2d(ua)), dtype=bool)
+        if len(owner):
+            hit = self.collides(np.broadcast_to(X, (len(out), 6))[owner], samples)
+            np.logical_or.at(out, owner[hit], True)
+        return out
+
+    def path_hit(self, x_b: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> tuple[tuple[str, str] | None, float]:
+        """The first colliding sample of one move: its pair and where along the move (0..1), or (None, nan)."""
+        samples, _ = self.path_samples(ua, ub)
+        hit = self.collides(x_b, samples)
+        if not hit.any():
+            return None, math.nan
+        k = int(np.argmax(hit))
+        return self.colliding_pair(x_b, samples[k]), (k + 1) / (len(samples) + 1)
+
+    def check_home(self, base_vector: np.ndarray) -> None:
+        """An obstacle that holds the base's origin or every joint of the robot at home is a modelling error.
+
+        Raises:
+            TaskError: naming the obstacle and the fix.
+        """
+        from .poses import pose_from_vector
+
+        T_b = pose_from_vector(base_vector)
+        home = np.clip(np.zeros(self.robot.nv), self.robot.urdf_lower, self.robot.urdf_upper)
+        origins = [T_b.act(p) for p in self.robot.chain.frames(home).p]
+        for o in self.obstacles:
+            if o.contains(T_b.translation):
+                raise TaskError(
+                    f"obstacle {o.name!r} encloses the robot's base (at {np.round(T_b.translation * 1000, 1).tolist()} "
+                    "mm); move the obstacle or the base (base.initial)"
+                )
+            if all(o.contains(p) for p in origins):
+                raise TaskError(f"obstacle {o.name!r} encloses the robot at home; move or shrink the obstacle")
+
+
+def cell_of(task) -> Cell | None:
+    """The task's :class:`Cell`, built once per task and kept on it (None when nothing is checked).
+
+    Raises:
+        TaskError: see :class:`Cell`, :meth:`Cell.check_home`.
+    """
+    if not (task.obstacles or task.collision.self_collision):
+        return None
+    cell = task.__dict__.get("_cell")
+    if cell is None:
+        from .poses import vector_from_pose
+
+        cell = Cell(task.robot, task.obstacles, task.collision)
+        cell.check_home(vector_from_pose(task.base))
+        object.__setattr__(task, "_cell", cell)
+    return cell
