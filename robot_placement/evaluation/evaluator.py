@@ -18,10 +18,11 @@ from ..ik import POSITION_TOL, ROTATION_TOL, IKSolutions, manipulability_of_fram
 from ..poses import pose_from_vector, rotation_entries, vector_from_pose
 from ..sensitivity import SINGULAR_RATIO, joint_sensitivity, move_time_gradient
 from ..task import Task, check_planar_base
+from . import cell as cell_checks
 from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
 from .dp import select_wraps
 from .redundancy import select_redundant
-from .results import OPTION_FIELDS, Evaluation, Evaluations, Move, Option
+from .results import OPTION_FIELDS, CollisionSummary, Evaluation, Evaluations, Move, Option
 from .selection import best_slots, bound_costs, exact_mixed
 from .wraps import Candidates, along_path, candidates, lanes_of, to_controller
 
@@ -125,6 +126,11 @@ class Evaluator:
         self._w_singular = SINGULAR_RATIO * robot.reference_manipulability
         self.evaluations = 0
         self.gradient_evaluations = 0
+        from ..collision import cell_of  # None for a task without obstacles and self-collision (nothing checked)
+
+        self.cell = cell_of(task)
+        self.verdict: cell_checks.CellVerdict | None = None  # the last _options' collision checks
+        self._unmasked: IKSolutions | None = None
 
     # -- stages -------------------------------------------------------------
 
@@ -303,6 +309,13 @@ class Evaluator:
         labels = [names.index(b) for b in wanted] if branch != MIXED else []
         if branch == MIXED or (compare_mixed and len(wanted) > 1):
             labels.append(None)
+        masked = self.cell is not None and None in labels  # mixed: the colliding slots removed before selecting
+        if self.cell is not None:
+            reach = cell_checks.reach_of(sols)
+            hit = np.zeros(sols.valid.shape[:2], dtype=int)
+            if masked:
+                self._unmasked = sols if len(X) == 1 else None  # to name the pair if every slot collides
+                sols, hit = cell_checks.free_slots(self.cell, X, sols)
         # stages 3-4 for the bases where every pose has a solution (in a map, often half of them)
         live = all_short(any_short(sols.valid, 2), 1)
         if live.all():
@@ -323,6 +336,10 @@ class Evaluator:
             for b, o in options.items():
                 for name in OPTION_FIELDS:
                     getattr(o, name)[idx] = getattr(again[b], name)
+        if self.cell is not None:  # a colliding option is no option (evaluation/cell.py)
+            self.verdict = cell_checks.check_options(
+                self.cell, self.task, X, options, self._pick, branch, masked, len(X) == 1, hit, reach
+            )
         return options, sols
 
     def _select(self, sols: IKSolutions, labels: list[int | None], R, p) -> list[Option]:
@@ -379,10 +396,13 @@ class Evaluator:
         starts = np.array([i for i, _ in task.moves])
         ends = np.array([j for _, j in task.moves])
         angles = np.full((M, N), np.nan) if hasattr(self.solver, "arm_angles") else None
+        collides = None if self.cell is None else np.zeros(M, dtype=bool)
         for a in range(0, M, chunk):
             Xc = X[a : a + chunk]
             self.evaluations += len(Xc)
             options, _ = self._options(Xc, branch, compare_mixed=False)
+            if collides is not None:
+                collides[a : a + len(Xc)] = self.verdict.collides
             if branch == MIXED:
                 opt = options[MIXED]
                 t, q, lab, sing = opt.time, opt.q, opt.labels, opt.singular
@@ -423,6 +443,7 @@ class Evaluator:
             tuple(searched),
             branch_times,
             angles,
+            collides,
         )
 
     def evaluate(self, x_b: np.ndarray, gradient: bool = False, branch: str | None = None) -> Evaluation:
@@ -448,6 +469,8 @@ class Evaluator:
             first, singles = self._pick(options, branch)
             pick = singles[int(first[0])] if np.isfinite(options[singles[int(first[0])]].time[0]) else None
         if pick is None:
+            if self.cell is not None and self.verdict.collides[0]:
+                raise self._collides(x_b, options, branch)
             raise self._unreachable(sols, branch, x_b)
         opt = options[pick]
         q, total = opt.q[0], float(opt.time[0])
@@ -488,7 +511,79 @@ class Evaluator:
             ik=self.solver.name,
             time_model=task.time_model,
             arm_angles=self.solver.arm_angles(q) if hasattr(self.solver, "arm_angles") else None,
+            collision=None if self.cell is None else self._collision_summary(x_b, q),
         )
+
+    def _collision_summary(self, x_b: np.ndarray, q: np.ndarray) -> CollisionSummary:
+        """The clearance of the chosen configurations q (N, nv) [rad] at base x_b, and along the moves with paths."""
+        cell = self.cell
+        per_pose = [cell.clearance(x_b, q[k]) for k in range(len(q))]
+        best = min(per_pose, key=lambda c: c.distance)
+        if cell.options.paths:
+            for i, j in self.task.moves:
+                samples, _ = cell.path_samples(q[i], q[j])
+                if len(samples):
+                    c = cell.clearance(x_b, samples)
+                    best = c if c.distance < best.distance else best
+        return CollisionSummary(
+            free=bool(best.distance >= cell.options.clearance),
+            min_clearance=float(best.distance),
+            closest=best.pair,
+            checked="paths" if cell.options.paths else "poses",
+            pose_clearance=tuple(float(c.distance) for c in per_pose),
+            clearance=cell.options.clearance,
+        )
+
+    def _collides(self, x_b: np.ndarray, options: dict[str, Option], branch: str):
+        """The error of a base where every choice collides: the fastest one's first colliding pose or move."""
+        from ..collision import CollisionError
+
+        before = self.verdict.before
+        where = f"with the base at {np.round(x_b[:3] * 1000, 3).tolist()} mm"
+        order = sorted(
+            (float(t[0]), b) for b, t in before.items() if np.isfinite(t[0]) and (b != MIXED or branch == MIXED)
+        )
+        for _, b in order:
+            q = options[b].q[0]
+            for k in range(len(q)):
+                pair = self.cell.colliding_pair(x_b, q[k])
+                if pair is not None:
+                    return CollisionError(
+                        f"every solution collides {where}: pose {k + 1} of the fastest ({b}) hits {pair[1]!r} with "
+                        f"{pair[0]!r}; move the base or the obstacle",
+                        pair=pair,
+                        pose_index=k,
+                    )
+            for i, j in self.task.moves if self.cell.options.paths else ():
+                pair, s = self.cell.path_hit(x_b, q[i], q[j])
+                if pair is not None:
+                    return CollisionError(
+                        f"every solution collides {where}: the move {i + 1}->{j + 1} of the fastest ({b}) hits "
+                        f"{pair[1]!r} with {pair[0]!r} at {s:.0%} of the way; add a via point or move the obstacle",
+                        pair=pair,
+                        move=(i, j),
+                    )
+        sols, names = self._unmasked, self.task.robot.branch_names
+        mixed = options.get(MIXED)
+        hint = (
+            f"; branch: mixed has a collision-free choice ({float(mixed.time[0]):.4f} s)"
+            if branch != MIXED and mixed is not None and np.isfinite(mixed.time[0])
+            else "; move the base or the obstacle"
+        )
+        for k in range(sols.valid.shape[1]):  # the first pose with a colliding slot, of the first branch wanted
+            for s in np.nonzero(sols.valid[0, k])[0]:
+                b = names[sols.branch[0, k, s]] if sols.branch[0, k, s] >= 0 else "?"
+                if branch not in ("auto", MIXED) and b != branch:
+                    continue
+                pair = self.cell.colliding_pair(x_b, sols.u[0, k, s])
+                if pair is not None:
+                    return CollisionError(
+                        f"every choice of solutions collides {where}: e.g. pose {k + 1} on branch {b} hits "
+                        f"{pair[1]!r} with {pair[0]!r}{hint}",
+                        pair=pair,
+                        pose_index=k,
+                    )
+        return CollisionError(f"every choice of solutions collides {where}{hint}")
 
     def _unreachable(self, sols: IKSolutions, branch: str, x_b) -> UnreachableError:
         robot = self.task.robot

@@ -29,6 +29,29 @@ class Move:
 
 
 @dataclass(frozen=True)
+class CollisionSummary:
+    """The collision checks of one evaluation (a task with obstacles or self-collision on).
+
+    Attributes:
+        free: no checked pair collides or comes closer than the clearance (always True for a returned
+            evaluation: a colliding choice is not a solution).
+        min_clearance: the least distance over the checked pairs at the poses, and along the moves when
+            ``checked`` is ``"paths"`` [m].
+        closest: (link, obstacle or link) of that distance.
+        checked: ``"poses"`` or ``"paths"``.
+        pose_clearance: the least distance at each pose [m], shape (N,).
+        clearance: the task's clearance [m].
+    """
+
+    free: bool
+    min_clearance: float
+    closest: tuple[str, str]
+    checked: str
+    pose_clearance: tuple[float, ...]
+    clearance: float = 0.0
+
+
+@dataclass(frozen=True)
 class Evaluation:
     """The task evaluated at one base pose.
 
@@ -54,6 +77,8 @@ class Evaluation:
         time_model: the task's time model (:mod:`robot_placement.timing`), or None.
         arm_angles: the arm angle of each pose [rad], shape (N,), for a redundant arm solved with its
             arm angle as parameter (``srs``; optimized with the base, :mod:`.redundancy`), else None.
+        collision: the collision checks (:class:`CollisionSummary`) for a task with obstacles or
+            self-collision on, else None.
     """
 
     time: float
@@ -72,6 +97,7 @@ class Evaluation:
     ik: str = "damped"
     time_model: object = None
     arm_angles: np.ndarray | None = None
+    collision: CollisionSummary | None = None
 
     @property
     def notes(self) -> tuple[str, ...]:
@@ -111,6 +137,9 @@ class Evaluations:
             5 % slower than the fastest has an upper bound here (its arm angles are not fully polished).
         arm_angles: the arm angle of each pose [rad], shape (M, N) (NaN where unreachable), for an
             ``srs`` arm, else None.
+        collides: for a task with obstacles or self-collision on, the bases where the poses are reachable but
+            every choice of solutions collides, shape (M,); else None. With collisions checked, ``branch_times``
+            of branches slower than the chosen one are not checked (docs/collisions.md).
     """
 
     bases: np.ndarray
@@ -125,6 +154,15 @@ class Evaluations:
     branch_names: tuple[str, ...] = ()
     branch_times: np.ndarray | None = None
     arm_angles: np.ndarray | None = None
+    collides: np.ndarray | None = None
+
+    @property
+    def status(self) -> np.ndarray:
+        """``reachable``, ``collides`` or ``unreachable`` per base, shape (M,)."""
+        out = np.where(self.reachable, "reachable", "unreachable").astype(object)
+        if self.collides is not None:
+            out[self.collides & ~self.reachable] = "collides"
+        return out
 
 
 @dataclass(frozen=True, eq=False)
