@@ -435,3 +435,39 @@ def cell_of(task) -> Cell | None:
         cell.check_home(vector_from_pose(task.base))
         object.__setattr__(task, "_cell", cell)
     return cell
+
+
+def no_free_base(prob, seeds: np.ndarray) -> str:
+    """The one-line message of a search that found no collision-free base, naming the closest pair.
+
+    Args:
+        prob: the optimizer's problem (its evaluator, x0 and free DOFs).
+        seeds: the free coordinates tried, shape (K, k).
+
+    Returns:
+        e.g. "no collision-free base: every choice of solutions collides at the 37 of 257 bases tried that reach
+        every pose (e.g. pose 2 on branch ... hits 'oven' with 'forearm_link'); add a via point or move the obstacle".
+    """
+    ev = prob.evaluator
+    X = np.tile(prob.x0, (len(seeds), 1))
+    X[:, prob.free] = seeds
+    res = ev.evaluate_many(X, branch=prob.task.branch)
+    hits = np.nonzero(res.collides)[0] if res.collides is not None else np.zeros(0, dtype=int)
+    if not len(hits):
+        return (
+            f"no base pose among {len(seeds)} tried inside base.bounds reaches every pose within the joint limits "
+            "(collisions aside); widen the bounds or move the poses"
+        )
+    detail = ""
+    try:
+        ev.evaluate(X[hits[0]])
+    except CollisionError as e:
+        where = f"pose {e.pose_index + 1}" if e.pose_index is not None else f"the move {e.move[0] + 1}->{e.move[1] + 1}"
+        if e.pair is not None:
+            detail = f" (e.g. {where} hits {e.pair[1]!r} with {e.pair[0]!r})"
+    except UnreachableError:
+        pass
+    return (
+        f"no collision-free base: every choice of solutions collides at the {len(hits)} of {len(seeds)} bases tried "
+        f"that reach every pose{detail}; add a via point or move the obstacle"
+    )

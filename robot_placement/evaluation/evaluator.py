@@ -287,7 +287,7 @@ class Evaluator:
             suspect |= any_short(robot.branch_index(q, f) != label, 1)
         return singular, suspect
 
-    def _options(self, X: np.ndarray, branch: str, compare_mixed: bool, allow_fast: bool = True):
+    def _options(self, X: np.ndarray, branch: str, compare_mixed: bool, allow_fast: bool = True, every: bool = False):
         """Stages 1-4 for bases X (M, 6): the options by name, and the branches searched."""
         robot = self.task.robot
         names = robot.branch_names
@@ -338,7 +338,7 @@ class Evaluator:
                     getattr(o, name)[idx] = getattr(again[b], name)
         if self.cell is not None:  # a colliding option is no option (evaluation/cell.py)
             self.verdict = cell_checks.check_options(
-                self.cell, self.task, X, options, self._pick, branch, masked, len(X) == 1, hit, reach
+                self.cell, self.task, X, options, self._pick, branch, masked, every or len(X) == 1, hit, reach
             )
         return options, sols
 
@@ -365,7 +365,9 @@ class Evaluator:
 
     # -- entry points --------------------------------------------------------
 
-    def evaluate_many(self, X, branch: str | None = None, chunk: int | None = None, progress=None) -> Evaluations:
+    def evaluate_many(
+        self, X, branch: str | None = None, chunk: int | None = None, progress=None, every_branch: bool = False
+    ) -> Evaluations:
         """The task at base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6).
 
         Args:
@@ -373,6 +375,8 @@ class Evaluator:
             chunk: bases per batch; None for ``CHUNK``, or more for a small task (``BATCH_VALUES`` joint
                 values per pose and branch searched). The numbers do not depend on it.
             progress: a callable taking the number of bases done so far (e.g. a tqdm update), or None.
+            every_branch: with collisions checked (docs/collisions.md), check every branch's choice, so that
+                ``branch_times`` are all collision-free; by default only the fastest free one is found.
         """
         X = check_bases(X)
         task, robot, tm = self.task, self.task.robot, self.task.time_model
@@ -400,7 +404,7 @@ class Evaluator:
         for a in range(0, M, chunk):
             Xc = X[a : a + chunk]
             self.evaluations += len(Xc)
-            options, _ = self._options(Xc, branch, compare_mixed=False)
+            options, _ = self._options(Xc, branch, compare_mixed=False, every=every_branch)
             if collides is not None:
                 collides[a : a + len(Xc)] = self.verdict.collides
             if branch == MIXED:

@@ -88,6 +88,10 @@ def _optimize(
     initial = prob.evaluate(z0, task.branch, gradient=True) if task.branch != "auto" else None
     if task.branch == "auto":
         initial = prob.evaluate(z0, "auto", gradient=True)
+    if initial is None and method != "global" and prob.evaluator.cell is not None:
+        from ..collision import no_free_base
+
+        raise InfeasibleError("at the initial base: " + no_free_base(prob, z0[None]) + "; or use --method global")
     if initial is None and method != "global":
         raise InfeasibleError(
             "the initial base does not reach every pose within the joint limits; "

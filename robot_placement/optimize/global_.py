@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import qmc
 
+from ..collision import no_free_base
 from ..evaluation import MIXED, Evaluation
 from ..exceptions import InfeasibleError, TaskError
 from .minimax import minimax
@@ -54,7 +55,8 @@ def _polish_starts(prob: Problem, seeds: np.ndarray, branches, options: GlobalOp
         res = ev.evaluate_many(X, branch=MIXED)
         T, names = res.time[:, None], (MIXED,)
     else:
-        res = ev.evaluate_many(X, branch="auto" if len(branches) > 1 else branches[0])
+        # every branch's time is read: with collisions checked, each must be collision-free
+        res = ev.evaluate_many(X, branch="auto" if len(branches) > 1 else branches[0], every_branch=True)
         T, names = res.branch_times, res.branch_names
     ev.evaluations = before + len(seeds)  # one evaluation per seed, all its branches at once
     scale = np.where(prob.hi > prob.lo, prob.hi - prob.lo, 1.0)
@@ -100,6 +102,8 @@ def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iteratio
     pts = qmc.Sobol(d=k, scramble=True, seed=seed).random(options.n_seeds)
     seeds = np.vstack([prob.x0[prob.free], prob.lo + pts * (prob.hi - prob.lo)])
     starts = _polish_starts(prob, seeds, branches, options)
+    if not starts and prob.evaluator.cell is not None:
+        raise InfeasibleError(no_free_base(prob, seeds))
     if not starts:
         raise InfeasibleError(
             f"no base pose among {len(seeds)} seeds inside base.bounds reaches every pose within the joint "
