@@ -239,11 +239,11 @@ class Cell:
         self.joint_of = [0] * n_obs + [g.parentJoint for g in arm.geometryObjects]  # arm joint (0: the base)
         self.links = tuple(dict.fromkeys(self.names[n_obs:]))
         self._check_allow(robot)
+        self.data = self.model.createData()
         pairs = self._pairs(n_obs)
         for a, b in pairs:
             self.geom.addCollisionPair(pin.CollisionPair(a, b))
         self.pairs = tuple(pairs)
-        self.data = self.model.createData()
         self.gdata = pin.GeometryData(self.geom)
         for r in self.gdata.collisionRequests:
             r.security_margin = options.clearance
