@@ -18,7 +18,9 @@ S800 = {
 
 
 def test_box_in_si_with_its_placement():
-    (o,) = parse_obstacles([{"name": "table", "box": {"size": [1200, 800, 40], "xyz": [900, 0, -20], "wpr": [0, 0, 90]}}])
+    (o,) = parse_obstacles(
+        [{"name": "table", "box": {"size": [1200, 800, 40], "xyz": [900, 0, -20], "wpr": [0, 0, 90]}}]
+    )
     assert o.size == pytest.approx((1.2, 0.8, 0.04))
     assert o.placement.translation == pytest.approx([0.9, 0.0, -0.02])
     # R = 90 deg about z: the box's x axis is the world's y
