@@ -536,6 +536,7 @@ class Evaluator:
             checked="paths" if cell.options.paths else "poses",
             pose_clearance=tuple(float(c.distance) for c in per_pose),
             clearance=cell.options.clearance,
+            note=cell.note,
         )
 
     def _collides(self, x_b: np.ndarray, options: dict[str, Option], branch: str):

@@ -41,6 +41,7 @@ class CollisionSummary:
         checked: ``"poses"`` or ``"paths"``.
         pose_clearance: the least distance at each pose [m], shape (N,).
         clearance: the task's clearance [m].
+        note: how the robot's geometry was made when it is not the URDF's (capsules), else "".
     """
 
     free: bool
@@ -49,6 +50,7 @@ class CollisionSummary:
     checked: str
     pose_clearance: tuple[float, ...]
     clearance: float = 0.0
+    note: str = ""
 
 
 @dataclass(frozen=True)

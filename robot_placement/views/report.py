@@ -67,7 +67,46 @@ def evaluation_to_dict(ev: Evaluation) -> dict:
         out["singular_poses"] = [k + 1 for k in ev.singular_poses]
     if ev.notes:
         out["notes"] = list(ev.notes)
+    if ev.collision is not None:  # a task with obstacles or self-collision on (docs/collisions.md)
+        out.update(collision_to_dict(ev))
     return out
+
+
+def collision_to_dict(ev: Evaluation) -> dict:
+    """``poses`` (q: URDF values in deg, branch, singular, clearance_mm) and ``collision`` of an evaluation."""
+    c = ev.collision
+    q = np.rad2deg(ev.q)  # every joint supported is revolute (robot/loaders.py rejects prismatic ones)
+    singular = set(ev.singular_poses)
+    return {
+        "poses": [
+            {
+                "q": _r(q[k]),
+                "branch": ev.pose_branches[k] if ev.pose_branches else ev.branch,
+                "singular": k in singular,
+                "clearance_mm": round(c.pose_clearance[k] * 1000.0, 6),
+            }
+            for k in range(len(ev.q))
+        ],
+        "collision": {
+            "free": c.free,
+            "min_clearance_mm": round(c.min_clearance * 1000.0, 6),
+            "closest": list(c.closest),
+            "checked": c.checked,
+            **({"note": c.note} if c.note else {}),
+        },
+    }
+
+
+def collision_text(ev: Evaluation) -> str:
+    """The collision checks in words, one line."""
+    c = ev.collision
+    what = "poses and the moves between them" if c.checked == "paths" else "poses"
+    return (
+        f"collision-free at the {what}: least clearance {c.min_clearance * 1000:.1f} mm between "
+        f"{c.closest[0]!r} and {c.closest[1]!r}"
+        + (f" (the task asks for {c.clearance * 1000:.1f} mm)" if c.clearance else "")
+        + (f"\nnote: {c.note}" if c.note else "")
+    )
 
 
 def format_evaluation(ev: Evaluation, title: str = "") -> str:
@@ -98,6 +137,8 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
         angles = ", ".join(f"{k + 1}: {v:.2f}" for k, v in enumerate(np.rad2deg(ev.arm_angles)))
         lines.append(f"arm angles [deg] (optimized): {angles}")
     lines += [f"note: {n}" for n in ev.notes]
+    if ev.collision is not None:
+        lines.append(collision_text(ev))
     if ev.gradient is not None:
         g = gradient_mm_deg(ev.gradient)
         parts = [f"{k}: {v:.4g} {u}" for k, v, u in zip("xyzwpr", g, GRADIENT_UNITS, strict=True)]
