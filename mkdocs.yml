@@ -116,6 +116,7 @@ nav:
       - Maps, plots and the meshcat view: visualization.md
       - Robots as users have them, and mounts: robots.md
       - Time models: time-models.md
+      - Obstacles and collisions: collisions.md
       - Placement studies on Dask: study.md
   - Reference:
       - Task and data files: task-format.md
