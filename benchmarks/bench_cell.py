@@ -22,11 +22,12 @@ from robot_placement.task import task_from_dict  # noqa: E402
 from tests.cell.cobra_tasks import BOX_TASKS, COBRA, cobra_spec  # noqa: E402
 
 
-def best_of(f, n=3) -> float:
+def best_of(f, *args, n: int = 3, **kwargs) -> float:
+    """The least wall time [s] of n calls f(*args, **kwargs)."""
     out = []
     for _ in range(n):
         t = time.perf_counter()
-        f()
+        f(*args, **kwargs)
         out.append(time.perf_counter() - t)
     return min(out)
 
@@ -48,17 +49,17 @@ def main() -> None:
         Xr = np.zeros((K, 6))
         Xr[:, :3] = rng.uniform(-1, 1, (K, 3))
         U = rng.uniform(-np.pi, np.pi, (K, 6))
-        t = best_of(lambda: cell.collides(Xr, U), 2)
+        t = best_of(cell.collides, Xr, U, n=2)
         print(f"{name}: pose checks {K / t:,.0f} configurations/s {load()}")
         ua, ub = U[:200], U[200:400]
         samples, _ = cell.path_samples(ua, ub)
-        t = best_of(lambda: cell.paths_collide(Xr[:200], ua, ub), 2)
+        t = best_of(cell.paths_collide, Xr[:200], ua, ub, n=2)
         print(f"{name}: path samples {len(samples) / t:,.0f} samples/s {load()}")
         bare = dataclasses.replace(poses, obstacles=())
         for branch in ("auto", "mixed"):
-            t0 = best_of(lambda: evaluate_many(bare, X, branch=branch))
-            t1 = best_of(lambda: evaluate_many(poses, X, branch=branch))
-            t2 = best_of(lambda: evaluate_many(paths, X, branch=branch))
+            t0 = best_of(evaluate_many, bare, X, branch=branch)
+            t1 = best_of(evaluate_many, poses, X, branch=branch)
+            t2 = best_of(evaluate_many, paths, X, branch=branch)
             print(
                 f"{name} {branch}: evaluate_many {len(X)} bases {t0:.3f} s; pose checks {t1 / t0:.2f}x, "
                 f"path checks {t2 / t0:.2f}x {load()}"
