@@ -471,3 +471,66 @@ def no_free_base(prob, seeds: np.ndarray) -> str:
         f"no collision-free base: every choice of solutions collides at the {len(hits)} of {len(seeds)} bases tried "
         f"that reach every pose{detail}; add a via point or move the obstacle"
     )
+
+
+@dataclass(frozen=True)
+class PoseClearance:
+    """The least distance of one configuration to the cell and its gradient over the base.
+
+    Attributes:
+        distance: least distance over the checked pairs [m] (negative inside).
+        gradient: d distance / d (x, y, z, w, p, r) [m/m, m/rad], shape (6,), with the joints following the
+            base through the IK (``dq/dx_b``), as the constraint of the minimax method needs it.
+        pair: (link, obstacle or link).
+    """
+
+    distance: float
+    gradient: np.ndarray
+    pair: tuple[str, str]
+
+
+def _point_velocity(cell: Cell, g: int, p_w: np.ndarray, x_b: np.ndarray, frames, du_dx: np.ndarray) -> np.ndarray:
+    """d p_w / d x_b [m/m, m/rad], shape (3, 6), of a point p_w [m] fixed to geometry g (zero on an obstacle).
+
+    The base part: ``d p_w / d t = I`` and ``d p_w / d rpy = -[p_w - t]_x J_rpy`` (Pinocchio's rpy Jacobian in
+    the world); the joint part: ``R_wb (z_i x (p_b - o_i))`` for every joint i up to g's, times ``du/dx_b``.
+    """
+    if g < len(cell.obstacles):
+        return np.zeros((3, 6))
+    t = x_b[:3]
+    R = pin.rpy.rpyToMatrix(*x_b[3:])
+    out = np.zeros((3, 6))
+    out[:, :3] = np.eye(3)
+    out[:, 3:] = -pin.skew(p_w - t) @ pin.rpy.computeRpyJacobian(x_b[3:], pin.ReferenceFrame.WORLD)
+    j = cell.joint_of[g]  # robot joint index: 0 is the base link, 1..nv the arm's joints
+    if j:
+        p_b = R.T @ (p_w - t)
+        dp_du = np.zeros((3, cell.robot.nv))
+        for i in range(j):
+            if cell.robot.revolute[i]:
+                dp_du[:, i] = np.cross(frames.z[i], p_b - frames.p[i])
+            else:
+                dp_du[:, i] = frames.z[i]
+        out += R @ dp_du @ du_dx
+    return out
+
+
+def pose_clearance(cell: Cell, x_b: np.ndarray, u: np.ndarray, du_dx: np.ndarray) -> PoseClearance:
+    """The least distance of configuration u [rad] at base x_b [m, rad] and its gradient over the base.
+
+    ``d = n . (v_2 - v_1)`` with n coal's unit normal from the nearest point of the first object to that of the
+    second and v the velocities of those points (fixed to their bodies) as the base moves: the nearest points'
+    own sliding along the surfaces is tangent to them and does not change d to first order.
+
+    Args:
+        du_dx: d u / d x_b, shape (nv, 6) (``C^-1`` times eq. 12's joint Jacobian).
+    """
+    d, res = cell.distances(x_b, u)
+    k = int(np.argmin(d))
+    a, b = cell.pairs[k]
+    r = res[k]
+    frames = cell.robot.chain.frames(np.asarray(u, dtype=float))
+    p1, p2 = np.asarray(r.getNearestPoint1()), np.asarray(r.getNearestPoint2())
+    n = np.asarray(r.normal, dtype=float)
+    v = _point_velocity(cell, b, p2, x_b, frames, du_dx) - _point_velocity(cell, a, p1, x_b, frames, du_dx)
+    return PoseClearance(float(d[k]), n @ v, cell._named(a, b))

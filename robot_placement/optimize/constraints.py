@@ -169,14 +169,22 @@ class ManipulabilityMargin:
         return Rows(np.array(c), np.array(J))
 
 
-def groups_of(layout: Layout, robot, unit_model, theta_u: float, margin: float) -> list:
-    """The constraint groups of minimax, in row order (a group with no rows is left out)."""
+def groups_of(layout: Layout, robot, unit_model, theta_u: float, margin: float, cell=None) -> list:
+    """The constraint groups of minimax, in row order (a group with no rows is left out).
+
+    Args:
+        cell: the task's :class:`~robot_placement.collision.Cell` (adds the clearance rows last), or None.
+    """
     groups = [
         TimeEpigraph(layout, unit_model, theta_u, robot.nv),
         ControllerLimits(layout, robot),
         UrdfLimits(layout, robot),
         ManipulabilityMargin(layout, robot, margin),
     ]
+    if cell is not None:
+        from .clearance import Clearance
+
+        groups.append(Clearance(layout, cell))
     return [g for g in groups if g.size]
 
 

@@ -37,12 +37,14 @@ class _Piece:
         q: URDF joint values at each pose [rad], shape (N, nv).
         q_controller: controller angles at each pose [rad], shape (N, nv).
         joint_jacobians: d q_c / d x_b at each pose (eq. 12), shape (N, nv, 6).
+        base_vector: the base (x, y, z, w, p, r) [m, rad], shape (6,) (the clearance rows read it).
     """
 
     time: float
     q: np.ndarray
     q_controller: np.ndarray
     joint_jacobians: np.ndarray
+    base_vector: np.ndarray | None = None
 
 
 class _Continuation:
@@ -143,7 +145,7 @@ class _Continuation:
             targets = [pin.SE3(R[0, k], p[0, k]) for k in range(len(task.poses))]
             S = np.array([joint_sensitivity(robot, q[k], targets[k], x) for k in range(len(targets))])
             time = sum(task.time_model.move_time(q_c[j] - q_c[i])[0] for i, j in task.moves)
-            out = _Piece(float(time), q, q_c, S)
+            out = _Piece(float(time), q, q_c, S, x)
         return self._store(zb, out)
 
     def _store(self, zb: bytes, out: _Piece | None) -> _Piece | None:
@@ -165,7 +167,7 @@ class _Continuation:
         q_c = robot.to_controller(q)
         S = np.array([joint_sensitivity(robot, q[k], pin.SE3(R[k], p[k]), x) for k in range(len(q))])
         time = sum(task.time_model.move_time(q_c[j] - q_c[i])[0] for i, j in task.moves)
-        return _Piece(float(time), q, q_c, S)
+        return _Piece(float(time), q, q_c, S, x)
 
 
 def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, stall: int = STALL_ITERATIONS):
@@ -220,7 +222,7 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
         return z0.copy(), ev0, 0, [z0.copy()], [t0], "the task takes 0 s (its poses are identical): nothing to optimize"
     theta_u = TIME_UNIT * float(np.sum(theta))  # u sqrt(max a), u = TIME_UNIT t0: tau_j = u s_j
     layout = Layout(prob.free, starts, ends, n)
-    groups = groups_of(layout, robot, unit_model, theta_u, prob.guard)
+    groups = groups_of(layout, robot, unit_model, theta_u, prob.guard, prob.evaluator.cell)
     n_time = groups[0].size  # the time rows come first (TimeEpigraph)
     n_con = sum(g.size for g in groups)
     # pieces need every solution at a base (a closed form, or one per branch for a non-redundant arm);

@@ -119,3 +119,23 @@ def test_no_free_base_is_one_line_naming_the_pair(oven):
         optimize(task, method="global", n_seeds=32)
     assert "\n" not in str(e.value)
     assert cell_of(task) is not None
+
+
+def test_optimizers_step_around_an_obstacle_at_the_free_optimum():
+    """A ball put beside the elbow at the obstacle-free optimum: every method returns a free base (coal directly),
+    no faster than the free optimum, and the paper method stops at the boundary instead of crossing it."""
+    spec = {
+        "robot": "s800",
+        "poses": [{"xyz": [1040, 0, 634], "wpr": [160, -90, 19]}, {"xyz": [1616, 0, 789], "wpr": [160, -90, 19]}],
+        "base": {"free": ["x", "y", "z"], "bounds": {"x": [-1000, 1000], "y": [-1000, 1000], "z": [0, 1000]}},
+    }
+    free = optimize(task_from_dict(spec), method="minimax").optimal
+    f = free.base.act(task_from_dict(spec).robot.chain.frames(free.q[1]).p[2])
+    spec["obstacles"] = [{"name": "ball", "sphere": {"radius": 100, "xyz": (1000 * (f + [0, 0.25, 0])).tolist()}}]
+    task = task_from_dict(spec)
+    with pytest.raises(CollisionError, match="hits 'ball'"):
+        evaluate(task, free.base)
+    for method in ("minimax", "global", "paper"):
+        ev = optimize(task, method=method).optimal
+        assert ev.collision.free and ev.time >= free.time * (1 - 1e-9)
+        assert not any(_direct(task, ev.base_vector, q) for q in ev.q), method

@@ -116,3 +116,31 @@ def test_path_samples_are_within_the_step():
     assert (owner == 0).sum() == n - 1 and (owner == 1).sum() == 0
     full = np.vstack([ua[0], s[owner == 0], ub[0]])
     assert np.abs(np.diff(full, axis=0)).max() <= math.radians(1.0) + 1e-15
+
+
+@pytest.mark.parametrize("k", [1])
+def test_clearance_gradient_equals_central_differences(k):
+    """d distance / d base with the joints following the base through the IK, against central differences."""
+    from robot_placement.collision import pose_clearance
+    from robot_placement.evaluation import Evaluator
+
+    from ..conftest import central_differences
+
+    spec = {
+        **S800,
+        "branch": "front-up-noflip",
+        "obstacles": [{"name": "crate", "box": {"size": [200, 300, 100], "xyz": [900, 500, 900], "wpr": [10, 20, 30]}}],
+    }
+    task = task_from_dict(spec)
+    cell, ev = cell_of(task), Evaluator(task)
+
+    def clearance(x):
+        e = ev.evaluate(x, gradient=True)
+        return pose_clearance(cell, x, e.q[k], task.robot.C_inv @ e.joint_jacobians[k])
+
+    x = np.array([0.05, -0.1, 0.02, 0.03, -0.02, 0.1])
+    got = clearance(x)
+    assert got.pair == ("link4", "crate")
+    fd = central_differences(lambda y: np.array([clearance(y).distance]), x)
+    np.testing.assert_allclose(got.gradient, fd.reshape(-1), rtol=1e-6, atol=1e-9)
+    assert np.linalg.norm(got.gradient) > 0.1  # a real dependence, not two zeros
