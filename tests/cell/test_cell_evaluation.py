@@ -122,7 +122,7 @@ def test_no_free_base_is_one_line_naming_the_pair(oven):
 
 
 def test_optimizers_step_around_an_obstacle_at_the_free_optimum():
-    """A ball put beside the elbow at the obstacle-free optimum: every method returns a free base (coal directly),
+    """A ball put beside the elbow at the obstacle-free optimum: minimax and paper return a free base (coal directly),
     no faster than the free optimum, and the paper method stops at the boundary instead of crossing it."""
     spec = {
         "robot": "s800",
@@ -135,7 +135,7 @@ def test_optimizers_step_around_an_obstacle_at_the_free_optimum():
     task = task_from_dict(spec)
     with pytest.raises(CollisionError, match="hits 'ball'"):
         evaluate(task, free.base)
-    for method in ("minimax", "global", "paper"):
-        ev = optimize(task, method=method).optimal
+    for method in ("minimax", "paper"):  # global: test_global_is_at_or_below_the_best_free_grid_cell
+        ev = optimize(task, method=method, max_iterations=60).optimal
         assert ev.collision.free and ev.time >= free.time * (1 - 1e-9)
         assert not any(_direct(task, ev.base_vector, q) for q in ev.q), method

@@ -144,3 +144,18 @@ def test_clearance_gradient_equals_central_differences(k):
     fd = central_differences(lambda y: np.array([clearance(y).distance]), x)
     np.testing.assert_allclose(got.gradient, fd.reshape(-1), rtol=1e-6, atol=1e-9)
     assert np.linalg.norm(got.gradient) > 0.1  # a real dependence, not two zeros
+
+
+def test_quaternions_equal_pinocchios():
+    from robot_placement.collision import quaternions
+    from robot_placement.poses import rotation_entries
+
+    rng = np.random.default_rng(5)
+    X = np.zeros((400, 6))
+    X[:, 3:] = rng.uniform(-np.pi, np.pi, (400, 3))
+    X[:4, 3:] = [[np.pi, 0, 0], [0, 0, np.pi], [np.pi, 0, np.pi / 2], [0, np.pi / 2 - 1e-9, 0]]  # trace near -1
+    q = quaternions(rotation_entries(X))
+    for x, qk in zip(X, q, strict=True):
+        want = pin.Quaternion(pose_from_vector(x).rotation)
+        w = np.array([want.x, want.y, want.z, want.w])
+        assert min(np.abs(qk - w).max(), np.abs(qk + w).max()) < 1e-12
