@@ -93,11 +93,10 @@ def test_paths_swept_finely_are_free():
         COBRA / "bpo24_whitman2020_3g3o_72.json", {"paths": True, "path_step_deg": 0.25, "clearance_mm": 20}
     )
     task = task_from_dict(spec)
-    X = _grid(7)
+    X = _grid(5)
     ev = evaluate_many(task, X)
     found = np.nonzero(ev.reachable)[0]
-    if not len(found):
-        pytest.skip("no free base on this grid")
+    assert len(found)  # this grid has free bases with paths checked
     loose = dataclasses.replace(task, collision=dataclasses.replace(task.collision, clearance=0.0))
     for m in found[:1]:
         e = evaluate(task, pose_from_vector(X[m]))
