@@ -1,6 +1,6 @@
 """The cell's collision checks: configurations/s, and evaluate_many with checks against without (same process).
 
-Run: ``PYTHONPATH=. python benchmarks/bench_cell.py``. The CoBRA box tasks (../shared/benchmarks/cobra-bpo24) with
+Run: ``PYTHONPATH=. python benchmarks/bench_collisions.py``. The CoBRA box tasks (../shared/benchmarks/cobra-bpo24) with
 the UR10 of example-robot-data (convex hulls of its collision meshes); the load average is printed beside each figure.
 """
 
