@@ -113,6 +113,8 @@ nav:
       - Method, as implemented: method.md
       - The evaluation core: evaluation.md
       - Optimizing the base pose: optimize.md
+      - "Robustness: a base a fitter can install": robustness.md
+      - Free visiting order: order.md
       - Maps, plots and the meshcat view: visualization.md
       - Robots as users have them, and mounts: robots.md
       - Time models: time-models.md
@@ -120,6 +122,7 @@ nav:
       - Placement studies on Dask: study.md
   - Reference:
       - Task and data files: task-format.md
+      - Importing CoBRA tasks: cobra.md
       - Command line: generated/cli.md
       - Reproduction of the paper: generated/reproduction.md
   - Examples: []

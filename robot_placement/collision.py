@@ -451,6 +451,11 @@ def cell_of(task) -> Cell | None:
     """
     if not (task.obstacles or task.collision.self_collision):
         return None
+    if getattr(task, "visit_order", None) is not None and task.collision.paths:
+        raise TaskError(
+            "collision.paths with order: free is not supported yet (the moves depend on the order chosen); "
+            "use order: fixed or paths: false"
+        )
     cell = task.__dict__.get("_cell")
     if cell is None:
         from .poses import vector_from_pose

@@ -38,6 +38,7 @@ from .exceptions import BranchNotFoundError, RobotPlacementError, TaskError
 from .files import read_yaml
 from .mounts import apply_mount
 from .obstacles import NO_COLLISIONS, CollisionOptions, Obstacle, parse_collision, parse_obstacles
+from .order import ORDER_KEYS, VisitOrder, parse_visit_order
 from .poses import BASE_DOFS, dof_unit, pose_from_mm_deg, vector_from_pose
 from .robot import Robot, load_robot
 from .timing import KIND_PARAMETERS, TIME_MODEL_KINDS, TimeModel, make_time_model
@@ -56,8 +57,10 @@ TASK_KEYS = {
     "controller",
     "obstacles",
     "collision",
+    *ORDER_KEYS,
 }
-BASE_KEYS = {"initial", "free", "bounds", "mount"}
+BASE_KEYS = {"initial", "free", "bounds", "mount", "tolerance", "robust"}
+TOLERANCE_KEYS = {"xyz_mm", "wpr_deg"}
 TIME_MODEL_KEYS = {"kind", "accel", "velocity", "jerk", "filter_s", "min_accel_time_s"}
 PLANAR_DOFS = ("x", "y", "r")
 
@@ -83,6 +86,11 @@ class Task:
         obstacles: the cell's obstacles in the world frame (:mod:`robot_placement.obstacles`); () for none.
         collision: what is checked for collisions; :data:`~robot_placement.obstacles.NO_COLLISIONS` (nothing,
             the default) unless the task has obstacles or self-collision on (docs/collisions.md).
+        tolerance: half-widths of the installation tolerance box (x, y, z, w, p, r) [m, rad], shape (6,),
+            or None for the default +-5 mm / +-0.5 deg (:mod:`robot_placement.robustness`).
+        robust: optimize the certified worst case over the tolerance box (``base.robust``).
+        visit_order: the rules of a free visiting order (:mod:`robot_placement.order`), or None for
+            the listed order.
     """
 
     robot: Robot
@@ -96,6 +104,9 @@ class Task:
     name: str = ""
     obstacles: tuple[Obstacle, ...] = ()
     collision: CollisionOptions = NO_COLLISIONS
+    tolerance: np.ndarray | None = None
+    robust: bool = False
+    visit_order: VisitOrder | None = None
 
     def __post_init__(self):
         if self.free is None:
@@ -105,6 +116,8 @@ class Task:
             raise TaskError(f"a task needs at least 2 poses, got {len(self.poses)}")
         if self.branch not in ("auto", "mixed") and self.branch not in self.robot.branch_names:
             raise BranchNotFoundError(self.robot.name, self.branch, self.robot.branch_names)
+        if self.visit_order is not None:
+            self.visit_order.check(len(self.poses))
         if self.time_model.nv != self.robot.nv:
             raise TaskError(f"the time model has {self.time_model.nv} joints, the robot {self.robot.nv}")
         bad = [d for d in self.free if d not in BASE_DOFS]
@@ -326,6 +339,16 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
             raise TaskError(f"base.bounds.{dof} must have lower < upper, got [{lo:g}, {hi:g}]")
         bounds[dof] = (lo * dof_unit(dof), hi * dof_unit(dof))
 
+    tolerance = None
+    if base_spec.get("tolerance") is not None:
+        from .robustness import tolerance_vector
+
+        tol = _mapping(base_spec, "tolerance", TOLERANCE_KEYS, "base.tolerance")
+        tolerance = tolerance_vector(tol.get("xyz_mm", [5.0] * 3), tol.get("wpr_deg", [0.5] * 3), planar)
+    robust = base_spec.get("robust", False)
+    if not isinstance(robust, bool):
+        raise TaskError(f"base.robust must be true or false, got {robust!r}")
+
     task = Task(
         robot=robot,
         poses=poses,
@@ -338,6 +361,9 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         name=str(spec.get("name", name)),
         obstacles=parse_obstacles(spec.get("obstacles"), base_dir),
         collision=parse_collision(spec.get("collision"), base_dir),
+        tolerance=tolerance,
+        robust=robust,
+        visit_order=parse_visit_order(spec, len(poses)),
     )
     if task.obstacles or task.collision.self_collision:
         from .collision import cell_of  # the robot's collision model, checked against the obstacles now

@@ -81,6 +81,12 @@ class Evaluation:
             arm angle as parameter (``srs``; optimized with the base, :mod:`.redundancy`), else None.
         collision: the collision checks (:class:`CollisionSummary`) for a task with obstacles or
             self-collision on, else None.
+        order: with ``order: free``, the poses in visiting order (0-based; ``moves`` follow it), else None.
+        order_solver: ``held-karp`` (exact) or ``lkh`` (heuristic) with ``order: free``, else None.
+        order_gap: ``(time - bound) / time`` with a lower bound over every order, 0 when the order is
+            proven fastest (:mod:`.order`), else None.
+        listed_time: with ``order: free``, the time of the listed order at this base [s] (None where it
+            does not reach every pose), else None.
     """
 
     time: float
@@ -100,6 +106,10 @@ class Evaluation:
     time_model: object = None
     arm_angles: np.ndarray | None = None
     collision: CollisionSummary | None = None
+    order: tuple[int, ...] | None = None
+    order_solver: str | None = None
+    order_gap: float | None = None
+    listed_time: float | None = None
 
     @property
     def notes(self) -> tuple[str, ...]:
@@ -142,6 +152,11 @@ class Evaluations:
         collides: for a task with obstacles or self-collision on, the bases where the poses are reachable but
             every choice of solutions collides, shape (M,); else None. With collisions checked, ``branch_times``
             of branches slower than the chosen one are not checked (docs/collisions.md).
+        orders: with ``order: free``, each base's poses in visiting order (0-based), shape (M, N), -1
+            where unreachable; ``move_times`` and ``limiting_joint`` follow it. Else None.
+        order_solvers: the order solver of each base (``held-karp``, ``lkh``), shape (M,), or None.
+        order_gaps: each base's gap to a lower bound over every order, shape (M,) (NaN where unreachable),
+            or None.
     """
 
     bases: np.ndarray
@@ -165,6 +180,10 @@ class Evaluations:
         if self.collides is not None:
             out[self.collides & ~self.reachable] = "collides"
         return out
+
+    orders: np.ndarray | None = None
+    order_solvers: np.ndarray | None = None
+    order_gaps: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
