@@ -37,6 +37,7 @@ import pinocchio as pin
 from .exceptions import BranchNotFoundError, RobotPlacementError, TaskError
 from .files import read_yaml
 from .mounts import apply_mount
+from .obstacles import NO_COLLISIONS, CollisionOptions, Obstacle, parse_collision, parse_obstacles
 from .order import ORDER_KEYS, VisitOrder, parse_visit_order
 from .poses import BASE_DOFS, dof_unit, pose_from_mm_deg, vector_from_pose
 from .robot import Robot, load_robot
@@ -55,6 +56,8 @@ TASK_KEYS = {
     "description",
     "robot_package_dirs",
     "controller",
+    "obstacles",
+    "collision",
     *ORDER_KEYS,
 }
 BASE_KEYS = {"initial", "free", "bounds", "mount", "tolerance", "robust"}
@@ -83,6 +86,9 @@ class Task:
         name: a label for reports.
         given_wpr: the poses' w, p, r [deg] as the task file gives them (reports show these: at
             p = +-90 deg many triples are one rotation), or None when built in Python.
+        obstacles: the cell's obstacles in the world frame (:mod:`robot_placement.obstacles`); () for none.
+        collision: what is checked for collisions; :data:`~robot_placement.obstacles.NO_COLLISIONS` (nothing,
+            the default) unless the task has obstacles or self-collision on (docs/collisions.md).
         tolerance: half-widths of the installation tolerance box (x, y, z, w, p, r) [m, rad], shape (6,),
             or None for the default +-5 mm / +-0.5 deg (:mod:`robot_placement.robustness`).
         robust: optimize the certified worst case over the tolerance box (``base.robust``).
@@ -100,6 +106,8 @@ class Task:
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     name: str = ""
     given_wpr: tuple[tuple[float, float, float], ...] | None = None
+    obstacles: tuple[Obstacle, ...] = ()
+    collision: CollisionOptions = NO_COLLISIONS
     tolerance: np.ndarray | None = None
     robust: bool = False
     visit_order: VisitOrder | None = None
@@ -350,7 +358,7 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
     if not isinstance(robust, bool):
         raise TaskError(f"base.robust must be true or false, got {robust!r}")
 
-    return Task(
+    task = Task(
         robot=robot,
         poses=poses,
         time_model=time_model,
@@ -361,10 +369,17 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         bounds=bounds,
         name=str(spec.get("name", name)),
         given_wpr=None if planar else tuple(tuple(number_list(p.get("wpr", [0, 0, 0]), 3, "wpr")) for p in raw_poses),
+        obstacles=parse_obstacles(spec.get("obstacles"), base_dir),
+        collision=parse_collision(spec.get("collision"), base_dir),
         tolerance=tolerance,
         robust=robust,
         visit_order=parse_visit_order(spec, len(poses)),
     )
+    if task.obstacles or task.collision.self_collision:
+        from .collision import cell_of  # the robot's collision model, checked against the obstacles now
+
+        cell_of(task)
+    return task
 
 
 def _meshes_wanted(visual: bool):

@@ -29,6 +29,31 @@ class Move:
 
 
 @dataclass(frozen=True)
+class CollisionSummary:
+    """The collision checks of one evaluation (a task with obstacles or self-collision on).
+
+    Attributes:
+        free: no checked pair collides or comes closer than the clearance (always True for a returned
+            evaluation: a colliding choice is not a solution).
+        min_clearance: the least distance over the checked pairs at the poses, and along the moves when
+            ``checked`` is ``"paths"`` [m].
+        closest: (link, obstacle or link) of that distance.
+        checked: ``"poses"`` or ``"paths"``.
+        pose_clearance: the least distance at each pose [m], shape (N,).
+        clearance: the task's clearance [m].
+        note: how the robot's geometry was made when it is not the URDF's (capsules), else "".
+    """
+
+    free: bool
+    min_clearance: float
+    closest: tuple[str, str]
+    checked: str
+    pose_clearance: tuple[float, ...]
+    clearance: float = 0.0
+    note: str = ""
+
+
+@dataclass(frozen=True)
 class Evaluation:
     """The task evaluated at one base pose.
 
@@ -54,6 +79,8 @@ class Evaluation:
         time_model: the task's time model (:mod:`robot_placement.timing`), or None.
         arm_angles: the arm angle of each pose [rad], shape (N,), for a redundant arm solved with its
             arm angle as parameter (``srs``; optimized with the base, :mod:`.redundancy`), else None.
+        collision: the collision checks (:class:`CollisionSummary`) for a task with obstacles or
+            self-collision on, else None.
         order: with ``order: free``, the poses in visiting order (0-based; ``moves`` follow it), else None.
         order_solver: ``held-karp`` (exact) or ``lkh`` (heuristic) with ``order: free``, else None.
         order_gap: ``(time - bound) / time`` with a lower bound over every order, 0 when the order is
@@ -78,6 +105,7 @@ class Evaluation:
     ik: str = "damped"
     time_model: object = None
     arm_angles: np.ndarray | None = None
+    collision: CollisionSummary | None = None
     order: tuple[int, ...] | None = None
     order_solver: str | None = None
     order_gap: float | None = None
@@ -121,6 +149,9 @@ class Evaluations:
             5 % slower than the fastest has an upper bound here (its arm angles are not fully polished).
         arm_angles: the arm angle of each pose [rad], shape (M, N) (NaN where unreachable), for an
             ``srs`` arm, else None.
+        collides: for a task with obstacles or self-collision on, the bases where the poses are reachable but
+            every choice of solutions collides, shape (M,); else None. With collisions checked, ``branch_times``
+            of branches slower than the chosen one are not checked (docs/collisions.md).
         orders: with ``order: free``, each base's poses in visiting order (0-based), shape (M, N), -1
             where unreachable; ``move_times`` and ``limiting_joint`` follow it. Else None.
         order_solvers: the order solver of each base (``held-karp``, ``lkh``), shape (M,), or None.
@@ -140,6 +171,16 @@ class Evaluations:
     branch_names: tuple[str, ...] = ()
     branch_times: np.ndarray | None = None
     arm_angles: np.ndarray | None = None
+    collides: np.ndarray | None = None
+
+    @property
+    def status(self) -> np.ndarray:
+        """``reachable``, ``collides`` or ``unreachable`` per base, shape (M,)."""
+        out = np.where(self.reachable, "reachable", "unreachable").astype(object)
+        if self.collides is not None:
+            out[self.collides & ~self.reachable] = "collides"
+        return out
+
     orders: np.ndarray | None = None
     order_solvers: np.ndarray | None = None
     order_gaps: np.ndarray | None = None
