@@ -265,8 +265,9 @@ def learn_label_map(robot, solver: ClosedFormSolver, n: int = VERIFY_SAMPLES, se
     regular = sols.valid & (sols.manipulability > 1e-4 * sols.manipulability.max())
     out = np.full(sols.valid.shape[1], -1)
     for s in range(len(out)):
-        labels = np.unique(sols.branch[regular[:, s], s])
-        if len(labels) != 1:
+        labels = sols.branch[regular[:, s], s]
+        # one label or none; a comparison, not np.unique (whose first call imports numpy.ma, 0.1 s)
+        if labels.size == 0 or np.any(labels != labels[0]):
             return None
         out[s] = labels[0]
     return out

@@ -36,7 +36,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-from scipy.stats import qmc
 
 from ..exceptions import RobotPlacementError
 from .lm_rules import (
@@ -185,6 +184,32 @@ def seeds(robot: Robot) -> dict[str, np.ndarray]:
     return robot.seeds
 
 
+def halton_points(d: int, n: int) -> np.ndarray:
+    """The first ``n`` points (n, d) of the unscrambled Halton sequence in [0, 1)^d.
+
+    Coordinate j is the van der Corput radical inverse of the index i in the
+    j-th prime base b: ``sum_k digit_k(i) b^-(k+1)``, accumulated digit by digit
+    in the same order as ``scipy.stats.qmc.Halton(d, scramble=False)`` (so the
+    points are equal bit for bit) without importing ``scipy.stats`` (about 1 s).
+    """
+    bases: list[int] = []
+    k = 2
+    while len(bases) < d:
+        if all(k % p for p in bases):
+            bases.append(k)
+        k += 1
+    out = np.zeros((n, d))
+    for j, b in enumerate(bases):
+        q = np.arange(n)
+        b2r = 1.0 / b
+        while q.any():
+            # A zero digit adds 0.0, so finished indices stay exactly as they are.
+            out[:, j] += (q % b) * b2r
+            b2r /= b
+            q //= b
+    return out
+
+
 def make_seeds(robot: Robot) -> dict[str, np.ndarray]:
     """Deterministic multi-start seeds [rad] by branch: ``SEEDS_PER_BRANCH`` Halton points each.
 
@@ -197,7 +222,7 @@ def make_seeds(robot: Robot) -> dict[str, np.ndarray]:
     hi = robot.urdf_upper.copy()
     lo[robot.revolute] = np.maximum(lo[robot.revolute], -np.pi)
     hi[robot.revolute] = np.minimum(hi[robot.revolute], np.pi)
-    pts = qmc.Halton(d=robot.nv, scramble=False).random(MAX_SEED_POINTS + 1)[1:]
+    pts = halton_points(robot.nv, MAX_SEED_POINTS + 1)[1:]
     candidates = np.vstack([np.clip(np.zeros(robot.nv), lo, hi), lo + pts * (hi - lo)])
     by_branch: dict[str, list[np.ndarray]] = {b: [] for b in robot.branch_names}
     for u, b in zip(candidates, robot.branch_index(candidates), strict=True):

@@ -12,7 +12,6 @@ from ..parallel import single_blas_thread
 from ..poses import pose_from_vector, vector_from_pose
 from ..task import Task
 from .global_ import GlobalOptions, global_search
-from .minimax import minimax
 from .paper import paper_descent
 from .problem import METHODS, OptimizationResult, Problem, improvement_pct, respects_margin
 
@@ -105,6 +104,8 @@ def _optimize(
     if method == "paper":
         out = paper_descent(prob, initial.branch, alpha, np.asarray(dof_alpha_scale, float), max_iterations)
     elif method == "minimax":
+        from .minimax import minimax  # scipy.optimize is imported only when minimax runs
+
         out = minimax(prob, z0, initial.branch, max_iterations)
         if out is None:
             raise InfeasibleError("no iterate from the initial base keeps the singularity margin; try --method global")

@@ -5,11 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import qmc
 
 from ..evaluation import MIXED, Evaluation
 from ..exceptions import InfeasibleError, TaskError
-from .minimax import minimax
 from .problem import Problem
 
 
@@ -97,6 +95,11 @@ def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iteratio
         raise TaskError(f"method global needs base.bounds for every free DOF; add bounds for {', '.join(missing)}")
     branches = prob.task.robot.branch_names if prob.task.branch == "auto" else (prob.task.branch,)
     k = prob.free.size
+    # scipy.stats (about 1 s) and scipy.optimize are imported only when the global method runs
+    from scipy.stats import qmc
+
+    from .minimax import minimax
+
     pts = qmc.Sobol(d=k, scramble=True, seed=seed).random(options.n_seeds)
     seeds = np.vstack([prob.x0[prob.free], prob.lo + pts * (prob.hi - prob.lo)])
     starts = _polish_starts(prob, seeds, branches, options)
