@@ -26,7 +26,8 @@ def test_import_loads_no_heavy_module():
 @pytest.mark.parametrize("name", ["s800_paper", "ur5_cycle"])
 def test_one_evaluation_loads_no_heavy_module(name):
     """A single-base evaluation (what the CLI's evaluate does) stays on numpy: no numba compile or load."""
-    code = f"import robot_placement as rp\nrp.evaluate(rp.load_task({str(ROOT / 'robot_placement/tasks' / name)!r} + '.yaml'))"
+    path = str(ROOT / "robot_placement" / "tasks" / f"{name}.yaml")
+    code = f"import robot_placement as rp\nrp.evaluate(rp.load_task({path!r}))"
     assert _loaded_after(code) == []
 
 
