@@ -14,7 +14,15 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import TaskError, UnreachableError
-from ..ik import POSITION_TOL, ROTATION_TOL, IKSolutions, manipulability_of_frames, solve_ik, solver_named
+from ..ik import (
+    POSITION_TOL,
+    ROTATION_TOL,
+    DampedSolver,
+    IKSolutions,
+    manipulability_of_frames,
+    solve_ik,
+    solver_named,
+)
 from ..poses import pose_from_vector, rotation_entries, vector_from_pose
 from ..sensitivity import SINGULAR_RATIO, joint_sensitivity, move_time_gradient
 from ..task import Task, check_planar_base
@@ -32,6 +40,11 @@ CHUNK = 2048  # bases per batch, at least (bounds the memory of the mixed-branch
 # per pose and branch searched: numpy's cost per call is spread over more bases while the arrays
 # stay cache-sized (a batch of 6-joint arms gets slower beyond CHUNK bases)
 BATCH_VALUES = 16384
+MEMORY_BUDGET = 512 * 2**20  # [bytes] default bound on evaluate_many's arrays (results and batches)
+# bytes per IK value (one joint of one slot of one pose of one base) live at the peak of a batch:
+# about 34 measured (tracemalloc) with branch auto on 6-joint arms (S-800, UR5, 20 poses), 12 for one
+# branch; twice that as margin, since the candidates' lanes and the mixed option's costs add to it
+BYTES_PER_IK_VALUE = 64 * 8
 
 
 def targets_in_base(task: Task, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -86,6 +99,21 @@ def _scatter(o: Option | None, at: np.ndarray, shape: tuple[int, ...]) -> Option
     return out
 
 
+def batch_bases(per_base: int, results: int, budget: int, small_task_chunk: int) -> int:
+    """Bases per batch so that one batch's arrays and the results fit in ``budget`` [bytes].
+
+    Args:
+        per_base: bytes one base's batch arrays take at their peak (:meth:`Evaluator.bytes_per_base`).
+        results: bytes of the result arrays of all the bases (kept whatever the batch).
+        budget: the bound [bytes].
+        small_task_chunk: the batch a small task takes for speed (``CHUNK`` or more); never exceeded.
+
+    Returns:
+        At least 1: a single base whose arrays exceed the budget is still evaluated.
+    """
+    return int(max(1, min(small_task_chunk, (budget - results) // max(per_base, 1))))
+
+
 def check_bases(X) -> np.ndarray:
     """Base vectors as an (M, 6) array of finite numbers, or a TaskError."""
     if isinstance(X, pin.SE3):
@@ -125,6 +153,19 @@ class Evaluator:
         self._w_singular = SINGULAR_RATIO * robot.reference_manipulability
         self.evaluations = 0
         self.gradient_evaluations = 0
+
+    def slots(self) -> int:
+        """Solution slots S per target of the solver (a closed form's family size, a branch each for the damped IK)."""
+        if isinstance(self.solver, DampedSolver):
+            return len(self.task.robot.branch_names)
+        if hasattr(self.solver, "n_psi"):  # SRS: 8 solutions at each sampled arm angle
+            return 8 * self.solver.n_psi
+        s = self.solver.solve_many(np.eye(3)[None], np.zeros((1, 3)), checked=False)
+        return s.valid.shape[1]
+
+    def bytes_per_base(self) -> int:
+        """Bytes [B] of one base's arrays at a batch's peak: poses x slots x joints x ``BYTES_PER_IK_VALUE``."""
+        return len(self.task.poses) * self.slots() * self.task.robot.nv * BYTES_PER_IK_VALUE
 
     # -- stages -------------------------------------------------------------
 
@@ -348,14 +389,19 @@ class Evaluator:
 
     # -- entry points --------------------------------------------------------
 
-    def evaluate_many(self, X, branch: str | None = None, chunk: int | None = None, progress=None) -> Evaluations:
+    def evaluate_many(
+        self, X, branch: str | None = None, chunk: int | None = None, progress=None, memory_budget: int | None = None
+    ) -> Evaluations:
         """The task at base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6).
 
         Args:
             branch: overrides the task's branch (``"auto"`` tries all, ``"mixed"``).
             chunk: bases per batch; None for ``CHUNK``, or more for a small task (``BATCH_VALUES`` joint
-                values per pose and branch searched). The numbers do not depend on it.
+                values per pose and branch searched), or fewer so that the batches and the results fit in
+                ``memory_budget``. The numbers do not depend on it.
             progress: a callable taking the number of bases done so far (e.g. a tqdm update), or None.
+            memory_budget: bound [bytes] on the arrays of the evaluation (results plus one batch); None for
+                ``MEMORY_BUDGET`` (512 MiB). A batch is never smaller than one base.
         """
         X = check_bases(X)
         task, robot, tm = self.task, self.task.robot, self.task.time_model
@@ -367,7 +413,7 @@ class Evaluator:
         mixed_code, none_code = len(names), -1
         time = np.full(M, np.inf)
         chosen = np.full(M, none_code)
-        pose_branches = np.full((M, N), none_code)
+        pose_branches = np.full((M, N), none_code, dtype=np.int16)  # codes; text (M, N) at the end
         limiting = np.full((M, nm), -1, dtype=int)
         move_times = np.full((M, nm), np.inf)
         singular = np.zeros(M, dtype=bool)
@@ -376,6 +422,12 @@ class Evaluator:
         if chunk is None:
             branches = len(names) if branch in ("auto", MIXED) else 1
             chunk = max(CHUNK, BATCH_VALUES // (N * branches * robot.nv))
+            budget = MEMORY_BUDGET if memory_budget is None else int(memory_budget)
+            if budget <= 0:
+                raise TaskError(f"memory_budget must be a positive number of bytes, got {memory_budget!r}")
+            # results: times, codes, the (M, N) text, the (M, moves) limits and times, the branch times
+            results = M * (8 * 3 + 8 * len(searched) + N * (2 + 8) + nm * 16)
+            chunk = batch_bases(self.bytes_per_base(), results, budget, chunk)
         starts = np.array([i for i, _ in task.moves])
         ends = np.array([j for _, j in task.moves])
         angles = np.full((M, N), np.nan) if hasattr(self.solver, "arm_angles") else None
@@ -546,7 +598,15 @@ def evaluate(task: Task, base: pin.SE3 | None = None, gradient: bool = False, ik
     return Evaluator(task, ik=ik).evaluate(vector_from_pose(base), gradient=gradient)
 
 
-def evaluate_many(task: Task, bases, *, branch: str | None = None, ik: str | None = None, progress=None) -> Evaluations:
+def evaluate_many(
+    task: Task,
+    bases,
+    *,
+    branch: str | None = None,
+    ik: str | None = None,
+    progress=None,
+    memory_budget: int | None = None,
+) -> Evaluations:
     """The task at many base poses at once (the batched form of :func:`evaluate`, same rules and numbers).
 
     Long on purpose: the batches' results are written into the preallocated output arrays in one loop.
@@ -557,6 +617,8 @@ def evaluate_many(task: Task, bases, *, branch: str | None = None, ik: str | Non
         branch: overrides the task's branch (``"auto"``, ``"mixed"`` or a branch name).
         ik: None for the robot's own IK solver, ``"damped"`` to force the generic one.
         progress: a callable taking the number of bases done, or None.
+        memory_budget: bound [bytes] on the evaluation's arrays; None for 512 MiB (the bases are taken in
+            batches that fit; the numbers do not depend on it).
 
     Returns:
         :class:`Evaluations` (arrays; time inf where unreachable).
@@ -564,4 +626,4 @@ def evaluate_many(task: Task, bases, *, branch: str | None = None, ik: str | Non
     X = check_bases(bases)
     if task.planar and np.any(np.abs(X[:, 2:5]) > 1e-12):
         raise TaskError("a planar robot's base must have z = 0 and W = P = 0; give only x, y (and r)")
-    return Evaluator(task, ik=ik).evaluate_many(X, branch=branch, progress=progress)
+    return Evaluator(task, ik=ik).evaluate_many(X, branch=branch, progress=progress, memory_budget=memory_budget)
