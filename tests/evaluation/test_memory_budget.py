@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import robot_placement as rp
-from robot_placement.paper import task_path
 from robot_placement.evaluation.evaluator import BYTES_PER_IK_VALUE, Evaluator, batch_bases
+from robot_placement.paper import task_path
 
 
 def _many_pose_task(n_poses: int):
