@@ -27,6 +27,7 @@ from ..poses import pose_from_vector, rotation_entries, vector_from_pose
 from ..sensitivity import SINGULAR_RATIO, joint_sensitivity, move_time_gradient
 from ..task import Task, check_planar_base
 from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
+from .compiled import evaluate_compiled, use_compiled
 from .dp import select_wraps
 from .redundancy import select_redundant
 from .results import OPTION_FIELDS, Evaluation, Evaluations, Move, Option
@@ -390,7 +391,13 @@ class Evaluator:
     # -- entry points --------------------------------------------------------
 
     def evaluate_many(
-        self, X, branch: str | None = None, chunk: int | None = None, progress=None, memory_budget: int | None = None
+        self,
+        X,
+        branch: str | None = None,
+        chunk: int | None = None,
+        progress=None,
+        memory_budget: int | None = None,
+        compiled: bool = False,
     ) -> Evaluations:
         """The task at base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6).
 
@@ -402,10 +409,15 @@ class Evaluator:
             progress: a callable taking the number of bases done so far (e.g. a tqdm update), or None.
             memory_budget: bound [bytes] on the arrays of the evaluation (results plus one batch); None for
                 ``MEMORY_BUDGET`` (512 MiB). A batch is never smaller than one base.
+            compiled: True for the compiled core where :func:`.compiled.use_compiled` says it applies (the
+                same answers to 1e-12 s, not bit for bit: opt-in, so that today's numbers stay as they are),
+                False for the numpy path (the reference).
         """
         X = check_bases(X)
         task, robot, tm = self.task, self.task.robot, self.task.time_model
         branch = task.branch if branch is None else branch
+        if compiled and use_compiled(self, branch):
+            return evaluate_compiled(self, X, branch, progress, memory_budget)
         M, N = len(X), len(task.poses)
         nm = len(task.moves)
         names = robot.branch_names
@@ -606,6 +618,7 @@ def evaluate_many(
     ik: str | None = None,
     progress=None,
     memory_budget: int | None = None,
+    compiled: bool = False,
 ) -> Evaluations:
     """The task at many base poses at once (the batched form of :func:`evaluate`, same rules and numbers).
 
@@ -619,6 +632,8 @@ def evaluate_many(
         progress: a callable taking the number of bases done, or None.
         memory_budget: bound [bytes] on the evaluation's arrays; None for 512 MiB (the bases are taken in
             batches that fit; the numbers do not depend on it).
+        compiled: True for the compiled core where it applies (OPW arms, paper time model, one branch or
+            ``auto``; the numpy path's answers to 1e-12 s), False for the numpy path.
 
     Returns:
         :class:`Evaluations` (arrays; time inf where unreachable).
@@ -626,4 +641,6 @@ def evaluate_many(
     X = check_bases(bases)
     if task.planar and np.any(np.abs(X[:, 2:5]) > 1e-12):
         raise TaskError("a planar robot's base must have z = 0 and W = P = 0; give only x, y (and r)")
-    return Evaluator(task, ik=ik).evaluate_many(X, branch=branch, progress=progress, memory_budget=memory_budget)
+    return Evaluator(task, ik=ik).evaluate_many(
+        X, branch=branch, progress=progress, memory_budget=memory_budget, compiled=compiled
+    )

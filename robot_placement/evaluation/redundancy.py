@@ -396,8 +396,9 @@ def polish(task, solve: _Solve, R, p, psi, fam, label: np.ndarray, h0: float):
 def _kernel():
     """The compiled kernels (numba, a dependency; imported on first use, not with the package)."""
     from ..ik import srs_kernel as redundancy_kernel  # numba: compiled on first use
+    from ..jit import Noting
 
-    return redundancy_kernel
+    return Noting(redundancy_kernel, "the redundancy kernels")
 
 
 def _compiled_arrays(task, solver):

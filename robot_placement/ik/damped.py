@@ -387,7 +387,9 @@ def _kernel():
         raise RobotPlacementError(
             f"the damped IK of many targets needs numba ({e}); install it with: pip install numba"
         ) from None
-    return lm_kernel
+    from ..jit import Noting
+
+    return Noting(lm_kernel, "the damped IK's kernels")
 
 
 def _chain_arrays(robot: Robot) -> tuple:
