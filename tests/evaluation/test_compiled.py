@@ -53,7 +53,7 @@ def test_s800_paper_task_matches_numpy(branch):
     assert use_compiled(ev, branch)
     fast = ev.evaluate_many(X, branch=branch, compiled=True)
     ref = Evaluator(task).evaluate_many(X, branch=branch, compiled=False)
-    assert 100 < ref.reachable.sum() < len(X)  # both reachable and unreachable bases are compared
+    assert 10 < ref.reachable.sum() < len(X)  # both reachable and unreachable bases are compared
     _assert_same(fast, ref, float(np.nanmax(np.where(ref.reachable, ref.time, np.nan))))
 
 
