@@ -118,6 +118,10 @@ def single_blas_thread():
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover - a dependency of the package
         return contextlib.nullcontext()
+    # threadpoolctl limits the BLAS libraries loaded when the context starts: scipy's own OpenBLAS
+    # (SLSQP, linprog) is loaded here, since ``import robot_placement`` no longer imports scipy
+    import scipy.optimize  # noqa: F401
+
     return threadpool_limits(limits=1, user_api="blas")
 
 
