@@ -139,7 +139,7 @@ def run_kernel(evaluator, X: np.ndarray, searched: tuple[str, ...]):
     X = np.ascontiguousarray(X, dtype=float)
     from .compiled_kernel import evaluate_bases  # numba: imported and compiled on first use
 
-    with compile_note("the evaluation core") if not evaluate_bases.signatures else nullcontext():
+    with compile_note("the evaluation core") if getattr(evaluate_bases, "signatures", None) == [] else nullcontext():
         evaluate_bases(
             X=X,
             option_slots=option_slots,

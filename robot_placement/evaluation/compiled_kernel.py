@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import get_num_threads, njit, prange
 
 from ..ik import POSITION_TOL, ROTATION_TOL
 
@@ -52,13 +52,14 @@ def _wrap(a):
 
 
 @njit(cache=True)
-def _opw(g, Re, pe_tip, u, valid, edge):
+def _opw(g, Re, pe_tip, u, valid, edge, w):
     """The 8 OPW solutions of one flange target (see :func:`robot_placement.ik.opw.solve_opw`, the same steps).
 
     Args:
         g: a1, a2, b, c1, c2, c3, c4, then offsets (6), signs (6), Rb (9), tb (3), Rf (9), tf (3).
         Re: the tip rotation in the robot base frame (3, 3); pe_tip: the tip position (3,) [m].
         u: out (8, 6) URDF values [rad]; valid: out (8,); edge: out (1,), 1 when near the reach edge.
+        w: scratch (at least 36 values): views, no allocation per call.
     """
     a1, a2, b, c1, c2, c3, c4 = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
     off = g[7:13]
@@ -68,15 +69,15 @@ def _opw(g, Re, pe_tip, u, valid, edge):
     Rf = g[31:40].reshape(3, 3)
     tf = g[40:43]
     # Re_opw = Rb^T R Rf^T; pe = Rb^T (p - tb) - Re_opw tf
-    T = np.empty((3, 3))
+    T = w[0:9].reshape(3, 3)
     for i in range(3):
         for j in range(3):
             T[i, j] = Re[i, 0] * Rf[j, 0] + Re[i, 1] * Rf[j, 1] + Re[i, 2] * Rf[j, 2]
-    E = np.empty((3, 3))
+    E = w[9:18].reshape(3, 3)
     for i in range(3):
         for j in range(3):
             E[i, j] = Rb[0, i] * T[0, j] + Rb[1, i] * T[1, j] + Rb[2, i] * T[2, j]
-    c = np.empty(3)
+    c = w[18:21]
     for i in range(3):
         d0, d1, d2 = pe_tip[0] - tb[0], pe_tip[1] - tb[1], pe_tip[2] - tb[2]
         pe = d0 * Rb[0, i] + d1 * Rb[1, i] + d2 * Rb[2, i] - (E[i, 0] * tf[0] + E[i, 1] * tf[1] + E[i, 2] * tf[2])
@@ -113,16 +114,16 @@ def _opw(g, Re, pe_tip, u, valid, edge):
             th3 = beta - psi3
             th2 = math.atan2(x, zz) - math.atan2(k * sin_b, c2 + k * cos_b)
             c23, s23 = math.cos(th2 + th3), math.sin(th2 + th3)
-            A0 = np.empty(3)
-            A1 = np.empty(3)
-            A2 = np.empty(3)
+            A0 = w[21:24]
+            A1 = w[24:27]
+            A2 = w[27:30]
             for j in range(3):
                 A0[j] = c1_ * E[0, j] + s1_ * E[1, j]
                 A1[j] = -s1_ * E[0, j] + c1_ * E[1, j]
                 A2[j] = E[2, j]
             # Rce rows: c23 A0 - s23 A2, A1, s23 A0 + c23 A2
-            r0 = np.empty(3)
-            r2_ = np.empty(3)
+            r0 = w[30:33]
+            r2_ = w[33:36]
             for j in range(3):
                 r0[j] = c23 * A0[j] - s23 * A2[j]
                 r2_[j] = s23 * A0[j] + c23 * A2[j]
@@ -143,18 +144,25 @@ def _opw(g, Re, pe_tip, u, valid, edge):
 
 
 @njit(cache=True)
-def _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, q, o, z, Rt, pt):
+def _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, q, o, z, Rt, pt, w):
     """Forward kinematics of one configuration q (nv,): joint origins o (nv, 3), axes z (nv, 3), tip Rt, pt.
 
     The product of :meth:`robot_placement.kinematics.Chain._frames_3d`: ``p += R place_p``, ``R = R place_R``,
     ``z = R axis``, then ``R = R + sin(q) R K + (1 - cos(q)) R K^2`` (revolute) or ``p += z q``.
     """
     nv = q.shape[0]
-    R = np.eye(3)
-    p = np.zeros(3)
-    Rtj = np.eye(3)
-    ptj = np.zeros(3)
-    R2 = np.empty((3, 3))
+    # scratch views of w (33 values): no allocation per call
+    R = w[0:9].reshape(3, 3)
+    p = w[9:12]
+    Rtj = w[12:21].reshape(3, 3)
+    ptj = w[21:24]
+    R2 = w[24:33].reshape(3, 3)
+    for i in range(3):
+        p[i] = 0.0
+        ptj[i] = 0.0
+        for k in range(3):
+            R[i, k] = 1.0 if i == k else 0.0
+            Rtj[i, k] = R[i, k]
     for j in range(nv):
         for i in range(3):
             p[i] += R[i, 0] * chain_p[j, 0] + R[i, 1] * chain_p[j, 1] + R[i, 2] * chain_p[j, 2]
@@ -179,8 +187,10 @@ def _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, q, o, 
         for i in range(3):
             o[j, i] = p[i]
         if j == tip_joint - 1:
-            Rtj[:, :] = R
-            ptj[:] = p
+            for i in range(3):
+                ptj[i] = p[i]
+                for k in range(3):
+                    Rtj[i, k] = R[i, k]
     for i in range(3):
         pt[i] = ptj[i] + Rtj[i, 0] * tip_p[0] + Rtj[i, 1] * tip_p[1] + Rtj[i, 2] * tip_p[2]
         for k in range(3):
@@ -240,8 +250,9 @@ def evaluate_bases(
     L = lane_joint.shape[0]
     Kk = lane_k.shape[1]
     nm = starts.shape[0]
-    nt = tests.shape[0]
-    for mb in prange(M):
+    # blocks of bases: one block's scratch is allocated once and reused base after base
+    nblk = min(M, 8 * get_num_threads())
+    for blk in prange(nblk):
         u = np.empty((N, S, nv))
         valid = np.zeros((N, S), dtype=np.bool_)
         ok = np.zeros((N, S), dtype=np.bool_)
@@ -259,254 +270,282 @@ def evaluate_bases(
         Rb_ = np.empty((3, 3))
         R = np.empty((3, 3))
         p = np.empty(3)
-        flag = False
+        w_fk = np.empty(33)
+        w_ik = np.empty(36)
         need = np.zeros(S, dtype=np.bool_)  # the slots of the options asked for: the others are not checked
         for bo in range(B):
             need[option_slots[bo]] = True
-        # eq. 4-5: base rotation R = Rz(r) Ry(p) Rx(w)
-        cw, sw = math.cos(X[mb, 3]), math.sin(X[mb, 3])
-        cp, sp = math.cos(X[mb, 4]), math.sin(X[mb, 4])
-        cr, sr = math.cos(X[mb, 5]), math.sin(X[mb, 5])
-        Rb_[0, 0], Rb_[0, 1], Rb_[0, 2] = cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw
-        Rb_[1, 0], Rb_[1, 1], Rb_[1, 2] = sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw
-        Rb_[2, 0], Rb_[2, 1], Rb_[2, 2] = -sp, cp * sw, cp * cw
-        for n in range(N):
-            for i in range(3):
-                for j in range(3):
-                    R[i, j] = Rb_[0, i] * Rw[n, 0, j] + Rb_[1, i] * Rw[n, 1, j] + Rb_[2, i] * Rw[n, 2, j]
-            d0, d1, d2 = pw[n, 0] - X[mb, 0], pw[n, 1] - X[mb, 1], pw[n, 2] - X[mb, 2]
-            for i in range(3):
-                p[i] = (Rb_[0, i] * d0 + Rb_[1, i] * d1) + Rb_[2, i] * d2
-            edge[0] = 0
-            _opw(geo, R, p, us, vs, edge)
-            if edge[0]:
-                flag = True
-            for s in range(S):
-                valid[n, s] = vs[s] and need[s]
-                for j in range(nv):
-                    u[n, s, j] = us[s, j] if vs[s] else 0.0
-                if not valid[n, s]:
-                    continue
-                # FK check, branch label, manipulability of this solution
-                _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, u[n, s], o, z, Rt, pt)
-                dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2 + (pt[2] - p[2]) ** 2)
-                # the angle of Rt^T R from its skew part and trace (accurate near 0, as pose_errors)
-                tr = 0.0
-                for i in range(3):
-                    for j in range(3):
-                        tr += Rt[i, j] * R[i, j]
-                e21 = Rt[0, 2] * R[0, 1] + Rt[1, 2] * R[1, 1] + Rt[2, 2] * R[2, 1]
-                e12 = Rt[0, 1] * R[0, 2] + Rt[1, 1] * R[1, 2] + Rt[2, 1] * R[2, 2]
-                e02 = Rt[0, 0] * R[0, 2] + Rt[1, 0] * R[1, 2] + Rt[2, 0] * R[2, 2]
-                e20 = Rt[0, 2] * R[0, 0] + Rt[1, 2] * R[1, 0] + Rt[2, 2] * R[2, 0]
-                e10 = Rt[0, 1] * R[0, 0] + Rt[1, 1] * R[1, 0] + Rt[2, 1] * R[2, 0]
-                e01 = Rt[0, 0] * R[0, 1] + Rt[1, 0] * R[1, 1] + Rt[2, 0] * R[2, 1]
-                sa = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2) / 2.0
-                angle = math.atan2(sa, min(max((tr - 1.0) / 2.0, -1.0), 1.0))
-                if dp > CHECK_MARGIN * POSITION_TOL or angle > CHECK_MARGIN * ROTATION_TOL:
-                    flag = True  # the numpy path polishes or drops it
-                lab = 0
-                for t in range(nt):
-                    a, bj, c = tests[t, 1], tests[t, 2], tests[t, 3]
-                    if tests[t, 0] == 0:
-                        v = math.sin(u[n, s, a])
-                        scale = 1.0
-                    else:
-                        if tests[t, 0] == 1:
-                            v1x, v1y, v1z = o[c, 0] - o[a, 0], o[c, 1] - o[a, 1], o[c, 2] - o[a, 2]
-                            v2x, v2y, v2z = z[a, 0], z[a, 1], z[a, 2]
-                            v3x, v3y, v3z = z[bj, 0], z[bj, 1], z[bj, 2]
-                        else:
-                            v1x, v1y, v1z = o[bj, 0] - o[a, 0], o[bj, 1] - o[a, 1], o[bj, 2] - o[a, 2]
-                            v2x, v2y, v2z = o[c, 0] - o[bj, 0], o[c, 1] - o[bj, 1], o[c, 2] - o[bj, 2]
-                            v3x, v3y, v3z = z[a, 0], z[a, 1], z[a, 2]
-                        v = (
-                            (v1y * v2z - v1z * v2y) * v3x
-                            + (v1z * v2x - v1x * v2z) * v3y
-                            + (v1x * v2y - v1y * v2x) * v3z
-                        )
-                        scale = reach * reach
-                    if abs(v) <= 1e-9 * scale:
-                        flag = True
-                    lab = 2 * lab + (1 if v < 0 else 0)
-                if lab != label_map[s]:
-                    flag = True
-                for j in range(nv):
-                    if revolute[j]:
-                        cx = z[j, 1] * (pt[2] - o[j, 2]) - z[j, 2] * (pt[1] - o[j, 1])
-                        cy = z[j, 2] * (pt[0] - o[j, 0]) - z[j, 0] * (pt[2] - o[j, 2])
-                        cz = z[j, 0] * (pt[1] - o[j, 1]) - z[j, 1] * (pt[0] - o[j, 0])
-                        J[0, j], J[1, j], J[2, j] = cx, cy, cz
-                        J[3, j], J[4, j], J[5, j] = z[j, 0], z[j, 1], z[j, 2]
-                    else:
-                        J[0, j], J[1, j], J[2, j] = z[j, 0], z[j, 1], z[j, 2]
-                        J[3, j], J[4, j], J[5, j] = 0.0, 0.0, 0.0
-                    if j >= tip_joint:
-                        for i in range(6):
-                            J[i, j] = 0.0
-                if abs(_det(J)) < SINGULAR_MARGIN * w_singular:
-                    flag = True  # the numpy path settles singular poses
-                # wraps: non-lane joints shifted by their fixed turn, limits, lanes' shifts
-                good = True
-                for j in range(nv):
-                    w = u[n, s, j]
-                    if abs(abs(w) - np.pi) <= EDGE:
-                        flag = True
-                    u[n, s, j] = w + TWO_PI * fixed_k[j]
-                for i in range(nv):
-                    acc = 0.0
-                    for j in range(nv):
-                        acc += C[i, j] * u[n, s, j]
-                    Q[n, s, i] = acc
-                for j in range(nv):
-                    is_lane = False
-                    for ln in range(L):
-                        if lane_joint[ln] == j:
-                            is_lane = True
-                    if not is_lane:
-                        w = u[n, s, j]
-                        if abs(w - lo_u[j]) <= EDGE or abs(w - hi_u[j]) <= EDGE:
-                            flag = True
-                        if w < lo_u[j] or w > hi_u[j]:
-                            good = False
-                for i in range(nv):
-                    is_lane = False
-                    for ln in range(L):
-                        if lane_ctrl[ln] == i:
-                            is_lane = True
-                    if not is_lane:
-                        w = Q[n, s, i]
-                        if abs(w - lo_c[i]) <= EDGE or abs(w - hi_c[i]) <= EDGE:
-                            flag = True
-                        if w < lo_c[i] or w > hi_c[i]:
-                            good = False
-                for ln in range(L):
-                    j, i = lane_joint[ln], lane_ctrl[ln]
-                    anyk = False
-                    for kk in range(Kk):
-                        sh = TWO_PI * lane_k[ln, kk]
-                        x = u[n, s, j] + sh
-                        v = Q[n, s, i] + lane_sign[ln] * sh
-                        V[n, s, ln, kk] = v
-                        if (
-                            abs(x - lo_u[j]) <= EDGE
-                            or abs(x - hi_u[j]) <= EDGE
-                            or abs(v - lo_c[i]) <= EDGE
-                            or abs(v - hi_c[i]) <= EDGE
-                        ):
-                            flag = True
-                        okk = lane_k_ok[ln, kk] and lo_u[j] <= x <= hi_u[j] and lo_c[i] <= v <= hi_c[i]
-                        Vok[n, s, ln, kk] = okk
-                        anyk = anyk or okk
-                    if not anyk:
-                        good = False
-                ok[n, s] = good
-        # per option: one slot per pose; per lane the least motions, reached by one shift sequence?
-        best = np.inf
         qb = np.empty((N, nv))
         qopt = np.empty((B, N, nv))
         shift = np.zeros((N, L), dtype=np.int64)
         reachk = np.zeros((N, Kk), dtype=np.bool_)
         back = np.zeros((N, Kk), dtype=np.int64)
         dmin = np.empty(nm)
-        for bo in range(B):
-            s = option_slots[bo]
-            usable = True
-            for n in range(N):
-                if not ok[n, s]:
-                    usable = False
-            if not usable:
-                out_times[mb, bo] = np.inf
+        for mb in range(blk * M // nblk, (blk + 1) * M // nblk):
+            _one_base(
+                mb, X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
+                tests, label_map, option_slots, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
+                lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
+                out_times, out_move, out_lim, out_pick, out_flag,
+                u, valid, ok, V, Vok, Q, us, vs, edge, o, z, Rt, pt, J, Rb_, R, p, w_fk, w_ik, need,
+                qb, qopt, shift, reachk, back, dmin,
+            )  # fmt: skip
+
+
+@njit(cache=True)
+def _one_base(
+    mb, X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
+    tests, label_map, option_slots, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
+    lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
+    out_times, out_move, out_lim, out_pick, out_flag,
+    u, valid, ok, V, Vok, Q, us, vs, edge, o, z, Rt, pt, J, Rb_, R, p, w_fk, w_ik, need,
+    qb, qopt, shift, reachk, back, dmin,
+):  # fmt: skip
+    """Base mb of :func:`evaluate_bases`, in the caller's scratch arrays (see there)."""
+    N = Rw.shape[0]
+    nv = C.shape[0]
+    S = label_map.shape[0]
+    B = option_slots.shape[0]
+    L = lane_joint.shape[0]
+    Kk = lane_k.shape[1]
+    nm = starts.shape[0]
+    nt = tests.shape[0]
+    flag = False
+    # eq. 4-5: base rotation R = Rz(r) Ry(p) Rx(w)
+    cw, sw = math.cos(X[mb, 3]), math.sin(X[mb, 3])
+    cp, sp = math.cos(X[mb, 4]), math.sin(X[mb, 4])
+    cr, sr = math.cos(X[mb, 5]), math.sin(X[mb, 5])
+    Rb_[0, 0], Rb_[0, 1], Rb_[0, 2] = cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw
+    Rb_[1, 0], Rb_[1, 1], Rb_[1, 2] = sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw
+    Rb_[2, 0], Rb_[2, 1], Rb_[2, 2] = -sp, cp * sw, cp * cw
+    for n in range(N):
+        for i in range(3):
+            for j in range(3):
+                R[i, j] = Rb_[0, i] * Rw[n, 0, j] + Rb_[1, i] * Rw[n, 1, j] + Rb_[2, i] * Rw[n, 2, j]
+        d0, d1, d2 = pw[n, 0] - X[mb, 0], pw[n, 1] - X[mb, 1], pw[n, 2] - X[mb, 2]
+        for i in range(3):
+            p[i] = (Rb_[0, i] * d0 + Rb_[1, i] * d1) + Rb_[2, i] * d2
+        edge[0] = 0
+        _opw(geo, R, p, us, vs, edge, w_ik)
+        if edge[0]:
+            flag = True
+        for s in range(S):
+            valid[n, s] = vs[s] and need[s]
+            for j in range(nv):
+                u[n, s, j] = us[s, j] if vs[s] else 0.0
+            ok[n, s] = False
+            if not valid[n, s]:
                 continue
-            for ln in range(L):
-                for mv in range(nm):
-                    a, bb = starts[mv], ends[mv]
-                    d = np.inf
-                    for ka in range(Kk):
-                        if not Vok[a, s, ln, ka]:
-                            continue
-                        for kb in range(Kk):
-                            if Vok[bb, s, ln, kb]:
-                                d = min(d, abs(V[bb, s, ln, kb] - V[a, s, ln, ka]))
-                    dmin[mv] = d * (1.0 + 1e-12) + 1e-300
-                # a shift sequence within the least motions of every move (moves: a chain 0-1-...-N-1 [-0])
-                found = False
-                for k0 in range(Kk):
-                    if found:
-                        break
-                    if not Vok[0, s, ln, k0]:
-                        continue
-                    for kk in range(Kk):
-                        reachk[0, kk] = kk == k0
-                    for n in range(1, N):
-                        for kb in range(Kk):
-                            reachk[n, kb] = False
-                            if not Vok[n, s, ln, kb]:
-                                continue
-                            for ka in range(Kk):
-                                if reachk[n - 1, ka] and abs(V[n, s, ln, kb] - V[n - 1, s, ln, ka]) <= dmin[n - 1]:
-                                    reachk[n, kb] = True
-                                    back[n, kb] = ka
-                                    break
-                    for kl in range(Kk):
-                        if not reachk[N - 1, kl]:
-                            continue
-                        if cycle and not abs(V[0, s, ln, k0] - V[N - 1, s, ln, kl]) <= dmin[nm - 1]:
-                            continue
-                        kk = kl
-                        for n in range(N - 1, 0, -1):
-                            shift[n, ln] = kk
-                            kk = back[n, kk]
-                        shift[0, ln] = k0
-                        found = True
-                        break
-                if not found:
-                    flag = True  # a lane winds: the numpy path's true-cost programme
-            total = 0.0
-            for n in range(N):
+            # FK check, branch label, manipulability of this solution
+            _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, u[n, s], o, z, Rt, pt, w_fk)
+            dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2 + (pt[2] - p[2]) ** 2)
+            # the angle of Rt^T R from its skew part and trace (accurate near 0, as pose_errors)
+            tr = 0.0
+            for i in range(3):
+                for j in range(3):
+                    tr += Rt[i, j] * R[i, j]
+            e21 = Rt[0, 2] * R[0, 1] + Rt[1, 2] * R[1, 1] + Rt[2, 2] * R[2, 1]
+            e12 = Rt[0, 1] * R[0, 2] + Rt[1, 1] * R[1, 2] + Rt[2, 1] * R[2, 2]
+            e02 = Rt[0, 0] * R[0, 2] + Rt[1, 0] * R[1, 2] + Rt[2, 0] * R[2, 2]
+            e20 = Rt[0, 2] * R[0, 0] + Rt[1, 2] * R[1, 0] + Rt[2, 2] * R[2, 0]
+            e10 = Rt[0, 1] * R[0, 0] + Rt[1, 1] * R[1, 0] + Rt[2, 1] * R[2, 0]
+            e01 = Rt[0, 0] * R[0, 1] + Rt[1, 0] * R[1, 1] + Rt[2, 0] * R[2, 1]
+            sa = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2) / 2.0
+            angle = math.atan2(sa, min(max((tr - 1.0) / 2.0, -1.0), 1.0))
+            if dp > CHECK_MARGIN * POSITION_TOL or angle > CHECK_MARGIN * ROTATION_TOL:
+                flag = True  # the numpy path polishes or drops it
+            lab = 0
+            for t in range(nt):
+                a, bj, c = tests[t, 1], tests[t, 2], tests[t, 3]
+                if tests[t, 0] == 0:
+                    v = math.sin(u[n, s, a])
+                    scale = 1.0
+                else:
+                    if tests[t, 0] == 1:
+                        v1x, v1y, v1z = o[c, 0] - o[a, 0], o[c, 1] - o[a, 1], o[c, 2] - o[a, 2]
+                        v2x, v2y, v2z = z[a, 0], z[a, 1], z[a, 2]
+                        v3x, v3y, v3z = z[bj, 0], z[bj, 1], z[bj, 2]
+                    else:
+                        v1x, v1y, v1z = o[bj, 0] - o[a, 0], o[bj, 1] - o[a, 1], o[bj, 2] - o[a, 2]
+                        v2x, v2y, v2z = o[c, 0] - o[bj, 0], o[c, 1] - o[bj, 1], o[c, 2] - o[bj, 2]
+                        v3x, v3y, v3z = z[a, 0], z[a, 1], z[a, 2]
+                    v = (v1y * v2z - v1z * v2y) * v3x + (v1z * v2x - v1x * v2z) * v3y + (v1x * v2y - v1y * v2x) * v3z
+                    scale = reach * reach
+                if abs(v) <= 1e-9 * scale:
+                    flag = True
+                lab = 2 * lab + (1 if v < 0 else 0)
+            if lab != label_map[s]:
+                flag = True
+            for j in range(nv):
+                if revolute[j]:
+                    cx = z[j, 1] * (pt[2] - o[j, 2]) - z[j, 2] * (pt[1] - o[j, 1])
+                    cy = z[j, 2] * (pt[0] - o[j, 0]) - z[j, 0] * (pt[2] - o[j, 2])
+                    cz = z[j, 0] * (pt[1] - o[j, 1]) - z[j, 1] * (pt[0] - o[j, 0])
+                    J[0, j], J[1, j], J[2, j] = cx, cy, cz
+                    J[3, j], J[4, j], J[5, j] = z[j, 0], z[j, 1], z[j, 2]
+                else:
+                    J[0, j], J[1, j], J[2, j] = z[j, 0], z[j, 1], z[j, 2]
+                    J[3, j], J[4, j], J[5, j] = 0.0, 0.0, 0.0
+                if j >= tip_joint:
+                    for i in range(6):
+                        J[i, j] = 0.0
+            if abs(_det(J)) < SINGULAR_MARGIN * w_singular:
+                flag = True  # the numpy path settles singular poses
+            # wraps: non-lane joints shifted by their fixed turn, limits, lanes' shifts
+            good = True
+            for j in range(nv):
+                w = u[n, s, j]
+                if abs(abs(w) - np.pi) <= EDGE:
+                    flag = True
+                u[n, s, j] = w + TWO_PI * fixed_k[j]
+            for i in range(nv):
+                acc = 0.0
                 for j in range(nv):
-                    qb[n, j] = u[n, s, j]
+                    acc += C[i, j] * u[n, s, j]
+                Q[n, s, i] = acc
+            for j in range(nv):
+                is_lane = False
                 for ln in range(L):
-                    qb[n, lane_joint[ln]] += TWO_PI * lane_k[ln, shift[n, ln]]
-                for j in range(nv):
-                    qopt[bo, n, j] = qb[n, j]
+                    if lane_joint[ln] == j:
+                        is_lane = True
+                if not is_lane:
+                    w = u[n, s, j]
+                    if abs(w - lo_u[j]) <= EDGE or abs(w - hi_u[j]) <= EDGE:
+                        flag = True
+                    if w < lo_u[j] or w > hi_u[j]:
+                        good = False
+            for i in range(nv):
+                is_lane = False
+                for ln in range(L):
+                    if lane_ctrl[ln] == i:
+                        is_lane = True
+                if not is_lane:
+                    w = Q[n, s, i]
+                    if abs(w - lo_c[i]) <= EDGE or abs(w - hi_c[i]) <= EDGE:
+                        flag = True
+                    if w < lo_c[i] or w > hi_c[i]:
+                        good = False
+            for ln in range(L):
+                j, i = lane_joint[ln], lane_ctrl[ln]
+                anyk = False
+                for kk in range(Kk):
+                    sh = TWO_PI * lane_k[ln, kk]
+                    x = u[n, s, j] + sh
+                    v = Q[n, s, i] + lane_sign[ln] * sh
+                    V[n, s, ln, kk] = v
+                    if (
+                        abs(x - lo_u[j]) <= EDGE
+                        or abs(x - hi_u[j]) <= EDGE
+                        or abs(v - lo_c[i]) <= EDGE
+                        or abs(v - hi_c[i]) <= EDGE
+                    ):
+                        flag = True
+                    okk = lane_k_ok[ln, kk] and lo_u[j] <= x <= hi_u[j] and lo_c[i] <= v <= hi_c[i]
+                    Vok[n, s, ln, kk] = okk
+                    anyk = anyk or okk
+                if not anyk:
+                    good = False
+            ok[n, s] = good
+    # per option: one slot per pose; per lane the least motions, reached by one shift sequence?
+    best = np.inf
+    for bo in range(B):
+        s = option_slots[bo]
+        usable = True
+        for n in range(N):
+            if not ok[n, s]:
+                usable = False
+        if not usable:
+            out_times[mb, bo] = np.inf
+            continue
+        for ln in range(L):
             for mv in range(nm):
                 a, bb = starts[mv], ends[mv]
-                tm = 0.0
-                for i in range(nv):
-                    dq = 0.0
-                    for j in range(nv):
-                        dq += C[i, j] * qb[bb, j] - C[i, j] * qb[a, j]
-                    tm = max(tm, 2.0 * math.sqrt(abs(dq) / accel[i]))
-                total += tm
-            total += nm * overhead
-            out_times[mb, bo] = total
-            best = min(best, total)
-        pick = -1
-        if best < np.inf:
-            for bo in range(B):
-                if out_times[mb, bo] <= best * (1 + 1e-9):
-                    pick = bo
+                d = np.inf
+                for ka in range(Kk):
+                    if not Vok[a, s, ln, ka]:
+                        continue
+                    for kb in range(Kk):
+                        if Vok[bb, s, ln, kb]:
+                            d = min(d, abs(V[bb, s, ln, kb] - V[a, s, ln, ka]))
+                dmin[mv] = d * (1.0 + 1e-12) + 1e-300
+            # a shift sequence within the least motions of every move (moves: a chain 0-1-...-N-1 [-0])
+            found = False
+            for k0 in range(Kk):
+                if found:
                     break
-        out_pick[mb] = pick
+                if not Vok[0, s, ln, k0]:
+                    continue
+                for kk in range(Kk):
+                    reachk[0, kk] = kk == k0
+                for n in range(1, N):
+                    for kb in range(Kk):
+                        reachk[n, kb] = False
+                        if not Vok[n, s, ln, kb]:
+                            continue
+                        for ka in range(Kk):
+                            if reachk[n - 1, ka] and abs(V[n, s, ln, kb] - V[n - 1, s, ln, ka]) <= dmin[n - 1]:
+                                reachk[n, kb] = True
+                                back[n, kb] = ka
+                                break
+                for kl in range(Kk):
+                    if not reachk[N - 1, kl]:
+                        continue
+                    if cycle and not abs(V[0, s, ln, k0] - V[N - 1, s, ln, kl]) <= dmin[nm - 1]:
+                        continue
+                    kk = kl
+                    for n in range(N - 1, 0, -1):
+                        shift[n, ln] = kk
+                        kk = back[n, kk]
+                    shift[0, ln] = k0
+                    found = True
+                    break
+            if not found:
+                flag = True  # a lane winds: the numpy path's true-cost programme
+        total = 0.0
+        for n in range(N):
+            for j in range(nv):
+                qb[n, j] = u[n, s, j]
+            for ln in range(L):
+                qb[n, lane_joint[ln]] += TWO_PI * lane_k[ln, shift[n, ln]]
+            for j in range(nv):
+                qopt[bo, n, j] = qb[n, j]
         for mv in range(nm):
-            out_move[mb, mv] = np.inf
-            out_lim[mb, mv] = -1
-        if pick >= 0:
-            for mv in range(nm):
-                a, bb = starts[mv], ends[mv]
-                tm = -1.0
-                li = -1
-                for i in range(nv):
-                    qa = 0.0
-                    qbb = 0.0
-                    for j in range(nv):
-                        qa += C[i, j] * qopt[pick, a, j]
-                        qbb += C[i, j] * qopt[pick, bb, j]
-                    t = 2.0 * math.sqrt(abs(qbb - qa) / accel[i])
-                    if t > tm:
-                        tm = t
-                        li = i
-                out_move[mb, mv] = tm + overhead
-                out_lim[mb, mv] = li
-        out_flag[mb] = 1 if flag else 0
+            a, bb = starts[mv], ends[mv]
+            tm = 0.0
+            for i in range(nv):
+                dq = 0.0
+                for j in range(nv):
+                    dq += C[i, j] * qb[bb, j] - C[i, j] * qb[a, j]
+                tm = max(tm, 2.0 * math.sqrt(abs(dq) / accel[i]))
+            total += tm
+        total += nm * overhead
+        out_times[mb, bo] = total
+        best = min(best, total)
+    pick = -1
+    if best < np.inf:
+        for bo in range(B):
+            if out_times[mb, bo] <= best * (1 + 1e-9):
+                pick = bo
+                break
+    out_pick[mb] = pick
+    for mv in range(nm):
+        out_move[mb, mv] = np.inf
+        out_lim[mb, mv] = -1
+    if pick >= 0:
+        for mv in range(nm):
+            a, bb = starts[mv], ends[mv]
+            tm = -1.0
+            li = -1
+            for i in range(nv):
+                qa = 0.0
+                qbb = 0.0
+                for j in range(nv):
+                    qa += C[i, j] * qopt[pick, a, j]
+                    qbb += C[i, j] * qopt[pick, bb, j]
+                t = 2.0 * math.sqrt(abs(qbb - qa) / accel[i])
+                if t > tm:
+                    tm = t
+                    li = i
+            out_move[mb, mv] = tm + overhead
+            out_lim[mb, mv] = li
+    out_flag[mb] = 1 if flag else 0
