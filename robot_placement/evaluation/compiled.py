@@ -137,6 +137,8 @@ def run_kernel(evaluator, X: np.ndarray, searched: tuple[str, ...]):
     pick = np.empty(M, dtype=np.int64)
     flag = np.empty(M, dtype=np.int64)
     X = np.ascontiguousarray(X, dtype=float)
+    import numba
+
     from .compiled_kernel import evaluate_bases  # numba: imported and compiled on first use
 
     with compile_note("the evaluation core") if getattr(evaluate_bases, "signatures", None) == [] else nullcontext():
@@ -149,6 +151,7 @@ def run_kernel(evaluator, X: np.ndarray, searched: tuple[str, ...]):
             out_lim=lim,
             out_pick=pick,
             out_flag=flag,
+            n_blocks=8 * numba.get_num_threads(),
         )
     return times, move, lim, pick, flag.astype(bool)
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import get_num_threads, njit, prange
+from numba import njit, prange
 
 from ..ik import POSITION_TOL, ROTATION_TOL
 
@@ -226,7 +226,7 @@ def evaluate_bases(
     X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
     tests, label_map, option_slots, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
     lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
-    out_times, out_move, out_lim, out_pick, out_flag,
+    out_times, out_move, out_lim, out_pick, out_flag, n_blocks,
 ):  # fmt: skip
     """Every option's task time at every base, and the picked option's moves (see the module docstring).
 
@@ -241,6 +241,8 @@ def evaluate_bases(
         w_singular: the singular manipulability threshold.
         out_times (M, B) [s] inf where unreachable; out_move (M, moves) [s]; out_lim (M, moves) limiting
         controller joint; out_pick (M,) option index or -1; out_flag (M,) 1 where the numpy path must redo.
+        n_blocks: blocks of bases the parallel loop runs over (a few per thread; passed in: reading numba's
+            thread count inside would keep the kernel out of the disk cache).
     """
     M = X.shape[0]
     N = Rw.shape[0]
@@ -251,7 +253,7 @@ def evaluate_bases(
     Kk = lane_k.shape[1]
     nm = starts.shape[0]
     # blocks of bases: one block's scratch is allocated once and reused base after base
-    nblk = min(M, 8 * get_num_threads())
+    nblk = min(M, max(n_blocks, 1))
     for blk in prange(nblk):
         u = np.empty((N, S, nv))
         valid = np.zeros((N, S), dtype=np.bool_)
