@@ -9,8 +9,8 @@ average beside each figure (a busy machine slows every side alike; the ratios ar
    check, no branch test, no singularity test), of the project's ``evaluate_many`` (compiled core) and of
    its numpy path, for one branch and for ``auto`` (8 branches); the project / bound ratio, and the
    largest time difference of the bound against the project on the cells both reach.
-2. Planar, UR5 cycle and an M-20iA 3-pose mixed cycle: the project's cells/s (the numpy path: the core
-   covers OPW arms only so far).
+2. Planar, UR5 cycle and an M-20iA 3-pose mixed cycle: the project's ``time_map`` cells/s (the numpy
+   path: the core covers OPW arms with one branch or ``auto`` only so far).
 3. Per cell-pose cost of the compiled core from 2 to 1000 poses (S-800, ``auto``).
 4. Peak memory (tracemalloc: numpy's arrays) of ``evaluate_many`` at 1000 poses x 8 branches x M bases.
 """
@@ -51,6 +51,7 @@ def bound_map(X, Rw, pw, geo, slots, lane_joint, lane_ctrl, lane_k, lo_u, hi_u, 
         us = np.empty((2, 8, 6))
         vs = np.zeros((2, 8), dtype=np.bool_)
         edge = np.zeros(1, dtype=np.int64)
+        w = np.empty(36)  # the closed form's scratch
         R = np.empty((3, 3))
         p = np.empty(3)
         cw, sw = math.cos(X[mb, 3]), math.sin(X[mb, 3])
@@ -70,7 +71,7 @@ def bound_map(X, Rw, pw, geo, slots, lane_joint, lane_ctrl, lane_k, lo_u, hi_u, 
                 p[i] = (Rb[0, i] * (pw[n, 0] - X[mb, 0]) + Rb[1, i] * (pw[n, 1] - X[mb, 1])) + Rb[2, i] * (
                     pw[n, 2] - X[mb, 2]
                 )
-            _opw(geo, R, p, us[n], vs[n], edge)
+            _opw(geo, R, p, us[n], vs[n], edge, w)
         best = np.inf
         Q = np.empty((2, 6))
         for s in slots:
@@ -154,10 +155,10 @@ def s800_figures(n: int):
         bound_map(*args)  # compile / load
         r_bound = _best_rate(lambda a=args: bound_map(*a), len(X))
         ev.evaluate_many(X[:300], branch=branch, compiled=True)
-        r_core = _best_rate(lambda b=branch: ev.evaluate_many(X, branch=b), len(X))
+        r_core = _best_rate(lambda b=branch: ev.evaluate_many(X, branch=b, compiled=True), len(X))
         sub = X[:: max(1, len(X) // 4000)]
         r_numpy = _best_rate(lambda b=branch, x=sub: ev.evaluate_many(x, branch=b, compiled=False), len(sub))
-        res = ev.evaluate_many(X, branch=branch)
+        res = ev.evaluate_many(X, branch=branch, compiled=True)
         both = np.isfinite(out) & res.reachable
         diff = float(np.max(np.abs(out[both] - res.time[both]))) if both.any() else float("nan")
         print(
@@ -169,12 +170,10 @@ def s800_figures(n: int):
 
 
 def other_figures():
-    for name, n in (("planar2_paper", 60), ("ur5_cycle", 30)):
+    for name, n in (("planar2_paper", 101), ("ur5_cycle", 41)):
         task = rp.load_task(task_path(name))
-        ev = Evaluator(task)
-        X = _grid(task, n)
-        ev.evaluate_many(X[:10])
-        r = _best_rate(lambda e=ev, x=X: e.evaluate_many(x), len(X))
+        rp.time_map(task, n=5, progress=False)
+        r = _best_rate(lambda t=task, k=n: rp.time_map(t, n=k, progress=False), n * n)
         print(
             f"{name} map (auto, numpy path: no compiled core for {task.robot.ik.name} yet): {r:,.0f} cells/s; {load()}"
         )
@@ -184,10 +183,8 @@ def other_figures():
     poses = tuple(robot.tip_pose(u) for u in q)
     task = rp.Task(robot, poses, rp.PaperTimeModel(np.full(robot.nv, 10.0)), cycle=True, branch="mixed")
     task = dataclasses.replace(task, bounds={"x": (-0.3, 0.3), "y": (-0.3, 0.3)})
-    ev = Evaluator(task)
-    X = _grid(task, 20)
-    ev.evaluate_many(X[:10])
-    r = _best_rate(lambda: ev.evaluate_many(X), len(X))
+    rp.time_map(task, n=5, progress=False)
+    r = _best_rate(lambda: rp.time_map(task, n=21, progress=False), 21 * 21)
     print(f"M-20iA-like 3-pose mixed cycle ({robot.ik.name}, numpy path): {r:,.0f} cells/s; {load()}")
 
 
@@ -207,11 +204,11 @@ def pose_scaling(base_poses: int):
         X = np.zeros((M, 6))
         X[:, :3] = rng.uniform(-0.05, 0.05, (M, 3))
         ev = Evaluator(t)
-        ev.evaluate_many(X[:256])
+        ev.evaluate_many(X[:256], compiled=True)
         best = np.inf
         for _ in range(REPEATS):
             t0 = time.perf_counter()
-            res = ev.evaluate_many(X)
+            res = ev.evaluate_many(X, compiled=True)
             best = min(best, time.perf_counter() - t0)
         print(
             f"S-800 auto, {n} poses x {M} bases: {best / (M * n) * 1e6:.2f} us per cell-pose "
