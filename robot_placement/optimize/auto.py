@@ -16,8 +16,15 @@ import numpy as np
 from ..evaluation import Evaluation
 from ..poses import DEG, MM
 from .global_ import GlobalOptions
-from .minimax import minimax
 from .problem import Problem
+
+
+def minimax(*args, **kwargs):
+    """:func:`.minimax.minimax`, imported when first run (it loads scipy.optimize)."""
+    from .minimax import minimax as run
+
+    return run(*args, **kwargs)
+
 
 AUTO_GLOBAL = GlobalOptions(n_seeds=128, polish_per_branch=1)  # auto's global: same optimum on the shipped tasks
 FLAT_SAMPLES = 7  # values of a DOF across its bounds tried by the flatness test
