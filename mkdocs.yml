@@ -54,8 +54,9 @@ markdown_extensions:
       check_paths: true
   - pymdownx.superfences
 
+# MathJax 3 bundled with the site (docs/hooks/mathjax.py copies it from jrl-cmakemodules): formulas render offline
 extra_javascript:
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+  - assets/mathjax/tex-svg.js
 
 extra:
   # The submodules that get an API page (docs/api/<name>.md, or a generated one when the module
@@ -64,6 +65,7 @@ extra:
 
 hooks:
   - docs/hooks/site.py
+  - docs/hooks/mathjax.py
 
 plugins:
   - search
@@ -113,12 +115,16 @@ nav:
       - Method, as implemented: method.md
       - The evaluation core: evaluation.md
       - Optimizing the base pose: optimize.md
+      - "Robustness: a base a fitter can install": robustness.md
+      - Free visiting order: order.md
       - Maps, plots and the meshcat view: visualization.md
       - Robots as users have them, and mounts: robots.md
       - Time models: time-models.md
+      - Obstacles and collisions: collisions.md
       - Placement studies on Dask: study.md
   - Reference:
       - Task and data files: task-format.md
+      - Importing CoBRA tasks: cobra.md
       - Command line: generated/cli.md
       - Reproduction of the paper: generated/reproduction.md
   - Examples: []

@@ -1,4 +1,4 @@
-"""Command line: ``robot-placement evaluate|optimize|map|reproduce|show|report``.
+"""Command line: ``robot-placement evaluate|optimize|map|reproduce|show|report|import-cobra``.
 
 Input and output are in mm and degrees. Bad input prints one line on stderr
 naming the problem and the fix, and exits with status 2. Anything else (a bug)
@@ -23,7 +23,13 @@ from .files import write_durable
 from .poses import dof_unit, pose_from_mm_deg
 
 # the optimizers (optimize.METHODS, a test keeps them equal), named here without importing scipy at start-up
-METHODS = ("paper", "minimax", "global")
+METHODS = ("paper", "minimax", "global", "auto")
+METHOD_HELP = (
+    "auto (default): the best base found in about a second, global (with fewer seeds) when every free DOF "
+    "has base.bounds, else minimax from the initial base on every IK branch; minimax: local from the initial "
+    "base on its branch (a note names a faster branch); global: Sobol seeds over base.bounds, then minimax from "
+    "the best of every branch; paper: the paper's steepest descent (eq. 7)"
+)
 
 EXIT_BAD_INPUT = 2
 EXIT_BUG = 1
@@ -93,7 +99,7 @@ def _cmd_evaluate(args) -> int:
     if args.json:
         print(json.dumps(evaluation_to_dict(ev)))
     else:
-        print(format_evaluation(ev, title=f"task {task.name or args.task}: {task.robot.name}"))
+        print(format_evaluation(ev, title=f"task {task.name or args.task}: {task.robot.name}", free=task.free))
     return 0
 
 
@@ -102,7 +108,14 @@ def _cmd_optimize(args) -> int:
     from .views.report import format_optimization, optimization_to_dict
 
     task, base = _task_and_base(args)
-    result = optimize(task, args.method, base=base, seed=args.seed, min_manipulability=args.min_manipulability)
+    result = optimize(
+        task,
+        args.method,
+        base=base,
+        seed=args.seed,
+        min_manipulability=args.min_manipulability,
+        **_robust_options(args, task),
+    )
     if args.json:
         print(json.dumps(optimization_to_dict(result)))
     else:
@@ -140,7 +153,7 @@ def _cmd_map(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")  # files only: no display is needed
-    from .maps import time_map
+    from .maps import branch_label, time_map
     from .optimize import optimize
     from .views.plots import plot_time_map
 
@@ -159,10 +172,12 @@ def _cmd_map(args) -> int:
         from .maps3d import cli_map_3d
 
         return cli_map_3d(task, axes, args.n, base, args.ik, args.workers, out, fmt)
+    from .maps import map_branch_option
     from .parallel import local_client
 
+    branch = map_branch_option(task, args.branch)
     with local_client(args.workers) as client:  # None: in this process
-        tmap = time_map(task, axes, n=args.n, base=base, ik=args.ik, client=client)
+        tmap = time_map(task, axes, n=args.n, base=base, branch=branch, ik=args.ik, client=client)
     fig = plot_time_map(tmap, result)
     image = io.BytesIO()
     fig.savefig(image, format=fmt, dpi=110, bbox_inches="tight")
@@ -172,11 +187,25 @@ def _cmd_map(args) -> int:
         raise TaskError(f"cannot write {out}: {e.strerror or e}; give a writable --out path") from None
     t, u, v = tmap.best
     print(
-        f"wrote {out}: {args.n}x{args.n} grid over {axes[0]}-{axes[1]}, branch {tmap.branch}, "
+        f"wrote {out}: {args.n}x{args.n} grid over {axes[0]}-{axes[1]}, branch {branch_label(tmap.branch)}, "
         f"{100 * tmap.reachable.mean():.0f} % reachable, best grid point {t:.4f} s at "
         f"{axes[0]} = {u / dof_unit(axes[0]):.1f}, {axes[1]} = {v / dof_unit(axes[1]):.1f}"
     )
     return 0
+
+
+REPRODUCE_NOTES = (
+    "How to read these tables",
+    "  J5's sign: on the S-800 our dq of J5 has the paper's size and the other sign. The paper's configuration",
+    "    is on the other wrist branch (J5 -> -J5, J4 and J6 turned by 180 deg); eq. 1 depends on |dq_i| only,",
+    "    so the time is the same on both (the % beside 'ours' compares our time with the paper's).",
+    "  The paper method's gap: ours (eq. 7) stops, as the paper's does, on a kink of eq. 2 where two joints take",
+    "    equally long, but at another point of it: the paper gives no step schedule beyond 'decreased'. Neither",
+    "    point is a local minimum; minimax and global go on from there to the times in their rows.",
+    "  error %: the last table's measured column is the S-800's time on its controller (the paper's measurement);",
+    "    error % is 100 (fanuc - measured) / measured, the fanuc model's prediction against it. Eq. 1-2 leaves",
+    "    out the controller's velocity limits and filter.",
+)
 
 
 def _cmd_reproduce(args) -> int:
@@ -260,6 +289,7 @@ def _cmd_reproduce(args) -> int:
             f"{m['case']:<32}{m['measured']:>9.3f}{m['paper_model']:>9.3f}{m['model']:>9.3f}"
             f"{m['model_error_pct']:>+9.1f}"
         )
+    print("\n" + "\n".join(REPRODUCE_NOTES))
     return 0
 
 
@@ -320,7 +350,7 @@ def _cmd_report(args) -> int:
     if isinstance(args.n, bool) or not 2 <= args.n <= 201:
         raise TaskError(f"--n {args.n} is outside 2..201 grid points per axis of the report's maps")
     task, base = _task_and_base(args)
-    result = optimize(task, args.method, base=base, seed=args.seed)
+    result = optimize(task, args.method, base=base, seed=args.seed, **_robust_options(args, task))
     try:
         path = write_report(task, result, args.out, command=_command_line(args), n=args.n)
     except OSError as e:
@@ -335,15 +365,45 @@ def _cmd_study(args) -> int:
     return run_cli(args.study, args.out, workers=args.workers, scheduler=args.scheduler)
 
 
+def _robust_options(args, task) -> dict:
+    """optimize()'s ``tolerance`` and ``robust`` from ``--tolerance MM,DEG`` and ``--robust`` (None: the task's)."""
+    from .robustness import parse_tolerance_option
+
+    tol = getattr(args, "tolerance", None)
+    return {
+        "tolerance": None if tol is None else parse_tolerance_option(tol, task.planar),
+        "robust": True if getattr(args, "robust", False) else None,
+    }
+
+
+def _robust_arguments(p: argparse.ArgumentParser) -> None:
+    """--tolerance and --robust of optimize and report (docs/robustness.md)."""
+    p.add_argument(
+        "--tolerance",
+        help="installation tolerance MM,DEG (e.g. 5,0.5) or x,y,z,w,p,r: the box the robustness is computed over "
+        "(default: base.tolerance of the task, else +-5 mm, +-0.5 deg)",
+    )
+    p.add_argument(
+        "--robust",
+        action="store_true",
+        help="minimize the certified worst-case time over the tolerance box, every base of it usable",
+    )
+
+
+def _cmd_import_cobra(args) -> int:
+    from .cobra import cli_import_cobra
+
+    return cli_import_cobra(args)
+
+
 def _optimizing(p: argparse.ArgumentParser) -> None:
     """The task and the optimizer's options, as optimize, show and report take them (one declaration)."""
     p.add_argument("task", help="task file (YAML, mm and deg)")
     p.add_argument(
         "--method",
         choices=METHODS,
-        default="minimax",
-        help="minimax (local from the initial base, default), global (Sobol seeds over base.bounds, then minimax "
-        "from the best of every branch) or paper (the paper's steepest descent, eq. 7)",
+        default="auto",
+        help=METHOD_HELP,
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the global method's Sobol sequence")
     p.add_argument("--base", help="initial base X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's")
@@ -361,7 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="move time, joint motion and gradient at one base pose")
     p.add_argument("task", help="task file (YAML, mm and deg)")
     p.add_argument("--base", help="base pose X,Y,Z,W,P,R or X,Y (mm, deg); default: the task's initial base")
-    p.add_argument("--gradient", action="store_true", help="also print d time / d base (s/mm, s/deg)")
+    p.add_argument("--gradient", action="store_true", help="also print d time / d base of the free DOFs (s/mm, s/deg)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--ik", choices=("damped",), help="force the damped IK instead of the robot's closed form")
     p.set_defaults(func=_cmd_evaluate)
@@ -372,6 +432,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         help="singularity margin: least manipulability sqrt(det(J J^T)) at every pose (SI units)",
     )
+    _robust_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_optimize)
     p = sub.add_parser("map", help="plot the task time over a grid of base positions (PNG)")
@@ -381,7 +442,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, default=41, help=f"grid points per axis, 2..{MAX_MAP_N} (default 41)")
     p.add_argument("--ik", choices=("damped",), help="force the damped IK (to compare with the closed form)")
     p.add_argument("--base", help="pose of the other DOFs X,Y,Z,W,P,R (mm, deg); default: the task's")
-    p.add_argument("--optimize", choices=METHODS, help="also optimize and draw the path")
+    p.add_argument(
+        "--branch",
+        help="IK branch of the map: auto (the fastest at each point), mixed (each pose on its own) or a branch "
+        "name; default the task's branch",
+    )
+    p.add_argument("--optimize", choices=METHODS, help="also optimize and draw the path (" + METHOD_HELP + ")")
     p.add_argument("--seed", type=int, default=0, help="seed of the global method")
     p.add_argument("--workers", type=int, help="evaluate the grid on a local Dask cluster of N worker processes")
     p.set_defaults(func=_cmd_map)
@@ -404,16 +470,37 @@ def build_parser() -> argparse.ArgumentParser:
     _optimizing(p)
     p.add_argument("--out", required=True, help="folder to write index.html into (created if missing)")
     p.add_argument("--n", type=int, default=61, help="grid points per axis of the maps, 2..201 (default 61)")
+    _robust_arguments(p)
     p.set_defaults(func=_cmd_report)
+    p = sub.add_parser("import-cobra", help="convert a CoBRA base-pose task (JSON) into a task file (YAML)")
+    p.add_argument("task", help="CoBRA task file (JSON: a BPO24 digest or a Timor task)")
+    p.add_argument("--robot", required=True, help="the robot of the task file: ur10, a robot name or a .urdf path")
+    p.add_argument("--out", help="task file to write (default: print it)")
+    p.add_argument("--tip", help="tip frame the goals prescribe (default: the robot's own, tool0 for the UR10)")
+    p.add_argument("--accel", help="joint accelerations A or A1,...,A6 (deg/s^2); default: the robot's")
+    p.add_argument(
+        "--rotation",
+        choices=("task", "free", "fixed", "yaw"),
+        default="task",
+        help="base rotation DOFs: the CoBRA task's (w, p, r when it is free), all three, none or r only",
+    )
+    p.add_argument(
+        "--order", choices=("listed", "free"), default="listed", help="goal order: as listed, or free where allowed"
+    )
+    p.add_argument("--meshes", action="append", help="folder with the mesh obstacles' files (repeatable)")
+    p.add_argument(
+        "--no-obstacles", action="store_true", help="write the obstacles and collision block as comments only"
+    )
+    p.set_defaults(func=_cmd_import_cobra)
     return parser
 
 
 def _join_negative_values(argv: list[str]) -> list[str]:
-    """Let ``--base -10,5`` through (argparse would take -10,5 for an option)."""
+    """Let ``--base -10,5`` and ``--tolerance -1,0`` through (argparse would take -10,5 for an option)."""
     out, i = [], 0
     while i < len(argv):
-        if argv[i] == "--base" and i + 1 < len(argv) and argv[i + 1].startswith("-"):
-            out.append(f"--base={argv[i + 1]}")
+        if argv[i] in ("--base", "--tolerance") and i + 1 < len(argv) and argv[i + 1].startswith("-"):
+            out.append(f"{argv[i]}={argv[i + 1]}")
             i += 2
             continue
         out.append(argv[i])
@@ -449,9 +536,11 @@ def main(argv: list[str] | None = None) -> int:
             # inputs are validated; numerical warnings (e.g. from a singular pose) must not
             # break the one-line error contract of the command line
             warnings.simplefilter("ignore")
-            from .exceptions import MeshNotFoundWarning  # a URDF without its meshes: one stderr line, then on
+            # a URDF without its meshes, poses that look like radians or metres: one stderr line, then on
+            from .exceptions import MeshNotFoundWarning, UnitSlipWarning
 
             warnings.simplefilter("once", MeshNotFoundWarning)
+            warnings.simplefilter("once", UnitSlipWarning)
             warnings.showwarning = _warning_line
             return args.func(args)
     except RobotPlacementError as e:

@@ -37,11 +37,14 @@ import pinocchio as pin
 from .exceptions import BranchNotFoundError, RobotPlacementError, TaskError
 from .files import read_yaml
 from .mounts import apply_mount
+from .obstacles import NO_COLLISIONS, CollisionOptions, Obstacle, parse_collision, parse_obstacles
+from .order import ORDER_KEYS, VisitOrder, parse_visit_order
 from .poses import BASE_DOFS, dof_unit, pose_from_mm_deg, vector_from_pose
 from .robot import Robot, load_robot
 from .timing import KIND_PARAMETERS, TIME_MODEL_KINDS, TimeModel, make_time_model
 
 TASK_KEYS = {
+    "visual",
     "robot",
     "tip",
     "poses",
@@ -53,8 +56,12 @@ TASK_KEYS = {
     "description",
     "robot_package_dirs",
     "controller",
+    "obstacles",
+    "collision",
+    *ORDER_KEYS,
 }
-BASE_KEYS = {"initial", "free", "bounds", "mount"}
+BASE_KEYS = {"initial", "free", "bounds", "mount", "tolerance", "robust"}
+TOLERANCE_KEYS = {"xyz_mm", "wpr_deg"}
 TIME_MODEL_KEYS = {"kind", "accel", "velocity", "jerk", "filter_s", "min_accel_time_s"}
 PLANAR_DOFS = ("x", "y", "r")
 
@@ -77,6 +84,16 @@ class Task:
             x y z (x y for a planar robot).
         bounds: DOF -> (lower, upper) [m or rad] in the world frame.
         name: a label for reports.
+        given_wpr: the poses' w, p, r [deg] as the task file gives them (reports show these: at
+            p = +-90 deg many triples are one rotation), or None when built in Python.
+        obstacles: the cell's obstacles in the world frame (:mod:`robot_placement.obstacles`); () for none.
+        collision: what is checked for collisions; :data:`~robot_placement.obstacles.NO_COLLISIONS` (nothing,
+            the default) unless the task has obstacles or self-collision on (docs/collisions.md).
+        tolerance: half-widths of the installation tolerance box (x, y, z, w, p, r) [m, rad], shape (6,),
+            or None for the default +-5 mm / +-0.5 deg (:mod:`robot_placement.robustness`).
+        robust: optimize the certified worst case over the tolerance box (``base.robust``).
+        visit_order: the rules of a free visiting order (:mod:`robot_placement.order`), or None for
+            the listed order.
     """
 
     robot: Robot
@@ -88,6 +105,12 @@ class Task:
     free: tuple[str, ...] | None = None
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     name: str = ""
+    given_wpr: tuple[tuple[float, float, float], ...] | None = None
+    obstacles: tuple[Obstacle, ...] = ()
+    collision: CollisionOptions = NO_COLLISIONS
+    tolerance: np.ndarray | None = None
+    robust: bool = False
+    visit_order: VisitOrder | None = None
 
     def __post_init__(self):
         if self.free is None:
@@ -97,6 +120,8 @@ class Task:
             raise TaskError(f"a task needs at least 2 poses, got {len(self.poses)}")
         if self.branch not in ("auto", "mixed") and self.branch not in self.robot.branch_names:
             raise BranchNotFoundError(self.robot.name, self.branch, self.robot.branch_names)
+        if self.visit_order is not None:
+            self.visit_order.check(len(self.poses))
         if self.time_model.nv != self.robot.nv:
             raise TaskError(f"the time model has {self.time_model.nv} joints, the robot {self.robot.nv}")
         bad = [d for d in self.free if d not in BASE_DOFS]
@@ -281,15 +306,20 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
     controller = spec.get("controller")
     if controller is not None and not isinstance(controller, Mapping):
         raise TaskError(f"controller must be a mapping such as {{j2_j3_interaction: true}}, got {controller!r}")
-    robot = load_robot(
-        robot_ref, tip=None if tip is None else str(tip), package_dirs=package_dirs, controller=controller
-    )
+    visual = spec.get("visual", True)
+    if not isinstance(visual, bool):
+        raise TaskError(f"visual must be true or false (false: kinematics only, no meshes), got {visual!r}")
+    with _meshes_wanted(visual):
+        robot = load_robot(
+            robot_ref, tip=None if tip is None else str(tip), package_dirs=package_dirs, controller=controller
+        )
     planar = robot.task_space == "planar"
 
     raw_poses = spec["poses"]
     if not isinstance(raw_poses, Sequence) or isinstance(raw_poses, (str, bytes)):
         raise TaskError("poses must be a list of poses")
     poses = tuple(parse_pose(p, planar, f"poses[{i}]") for i, p in enumerate(raw_poses))
+    _warn_unit_slips(raw_poses, robot)
 
     cycle = spec.get("cycle", False)
     if not isinstance(cycle, bool):
@@ -318,7 +348,17 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
             raise TaskError(f"base.bounds.{dof} must have lower < upper, got [{lo:g}, {hi:g}]")
         bounds[dof] = (lo * dof_unit(dof), hi * dof_unit(dof))
 
-    return Task(
+    tolerance = None
+    if base_spec.get("tolerance") is not None:
+        from .robustness import tolerance_vector
+
+        tol = _mapping(base_spec, "tolerance", TOLERANCE_KEYS, "base.tolerance")
+        tolerance = tolerance_vector(tol.get("xyz_mm", [5.0] * 3), tol.get("wpr_deg", [0.5] * 3), planar)
+    robust = base_spec.get("robust", False)
+    if not isinstance(robust, bool):
+        raise TaskError(f"base.robust must be true or false, got {robust!r}")
+
+    task = Task(
         robot=robot,
         poses=poses,
         time_model=time_model,
@@ -328,7 +368,44 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
         free=tuple(free),
         bounds=bounds,
         name=str(spec.get("name", name)),
+        given_wpr=None if planar else tuple(tuple(number_list(p.get("wpr", [0, 0, 0]), 3, "wpr")) for p in raw_poses),
+        obstacles=parse_obstacles(spec.get("obstacles"), base_dir),
+        collision=parse_collision(spec.get("collision"), base_dir),
+        tolerance=tolerance,
+        robust=robust,
+        visit_order=parse_visit_order(spec, len(poses)),
     )
+    if task.obstacles or task.collision.self_collision:
+        from .collision import cell_of  # the robot's collision model, checked against the obstacles now
+
+        cell_of(task)
+    return task
+
+
+def _meshes_wanted(visual: bool):
+    """A context: with ``visual: false`` (a kinematics-only task) a URDF's missing meshes are not warned about."""
+    import contextlib
+    import warnings
+
+    from .exceptions import MeshNotFoundWarning
+
+    if visual:
+        return contextlib.nullcontext()
+    stack = contextlib.ExitStack()
+    stack.enter_context(warnings.catch_warnings())
+    warnings.simplefilter("ignore", MeshNotFoundWarning)
+    return stack
+
+
+def _warn_unit_slips(raw_poses, robot: Robot) -> None:
+    """A :class:`UnitSlipWarning` for poses that look like radians or metres (:func:`.units.unit_slips`)."""
+    import warnings
+
+    from .exceptions import UnitSlipWarning
+    from .units import unit_slips
+
+    for message in unit_slips(raw_poses, robot):
+        warnings.warn(f"poses: {message}", UnitSlipWarning, stacklevel=3)
 
 
 def load_task(path: str | Path) -> Task:

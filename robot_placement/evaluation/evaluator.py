@@ -14,14 +14,25 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import TaskError, UnreachableError
-from ..ik import POSITION_TOL, ROTATION_TOL, IKSolutions, manipulability_of_frames, solve_ik, solver_named
+from ..ik import (
+    POSITION_TOL,
+    ROTATION_TOL,
+    DampedSolver,
+    IKSolutions,
+    manipulability_of_frames,
+    solve_ik,
+    solver_named,
+)
 from ..poses import pose_from_vector, rotation_entries, vector_from_pose
 from ..sensitivity import SINGULAR_RATIO, joint_sensitivity, move_time_gradient
 from ..task import Task, check_planar_base
+from . import cell as cell_checks
 from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
+from .compiled import evaluate_compiled, use_compiled
 from .dp import select_wraps
+from .order import FreeOrder
 from .redundancy import select_redundant
-from .results import OPTION_FIELDS, Evaluation, Evaluations, Move, Option
+from .results import OPTION_FIELDS, CollisionSummary, Evaluation, Evaluations, Move, Option
 from .selection import best_slots, bound_costs, exact_mixed
 from .wraps import Candidates, along_path, candidates, lanes_of, to_controller
 
@@ -32,6 +43,11 @@ CHUNK = 2048  # bases per batch, at least (bounds the memory of the mixed-branch
 # per pose and branch searched: numpy's cost per call is spread over more bases while the arrays
 # stay cache-sized (a batch of 6-joint arms gets slower beyond CHUNK bases)
 BATCH_VALUES = 16384
+MEMORY_BUDGET = 512 * 2**20  # [bytes] default bound on evaluate_many's arrays (results and batches)
+# bytes per IK value (one joint of one slot of one pose of one base) live at the peak of a batch:
+# about 34 measured (tracemalloc) with branch auto on 6-joint arms (S-800, UR5, 20 poses), 12 for one
+# branch; twice that as margin, since the candidates' lanes and the mixed option's costs add to it
+BYTES_PER_IK_VALUE = 64 * 8
 
 
 def targets_in_base(task: Task, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -86,6 +102,21 @@ def _scatter(o: Option | None, at: np.ndarray, shape: tuple[int, ...]) -> Option
     return out
 
 
+def batch_bases(per_base: int, results: int, budget: int, small_task_chunk: int) -> int:
+    """Bases per batch so that one batch's arrays and the results fit in ``budget`` [bytes].
+
+    Args:
+        per_base: bytes one base's batch arrays take at their peak (:meth:`Evaluator.bytes_per_base`).
+        results: bytes of the result arrays of all the bases (kept whatever the batch).
+        budget: the bound [bytes].
+        small_task_chunk: the batch a small task takes for speed (``CHUNK`` or more); never exceeded.
+
+    Returns:
+        At least 1: a single base whose arrays exceed the budget is still evaluated.
+    """
+    return int(max(1, min(small_task_chunk, (budget - results) // max(per_base, 1))))
+
+
 def check_bases(X) -> np.ndarray:
     """Base vectors as an (M, 6) array of finite numbers, or a TaskError."""
     if isinstance(X, pin.SE3):
@@ -125,6 +156,26 @@ class Evaluator:
         self._w_singular = SINGULAR_RATIO * robot.reference_manipulability
         self.evaluations = 0
         self.gradient_evaluations = 0
+        from ..collision import cell_of  # None for a task without obstacles and self-collision (nothing checked)
+
+        self.cell = cell_of(task)
+        self.verdict: cell_checks.CellVerdict | None = None  # the last _options' collision checks
+        self._unmasked: IKSolutions | None = None
+        # order: free: each evaluation also chooses the visiting order (.order)
+        self.free_order = FreeOrder(self) if task.visit_order is not None else None
+
+    def slots(self) -> int:
+        """Solution slots S per target of the solver (a closed form's family size, a branch each for the damped IK)."""
+        if isinstance(self.solver, DampedSolver):
+            return len(self.task.robot.branch_names)
+        if hasattr(self.solver, "n_psi"):  # SRS: 8 solutions at each sampled arm angle
+            return 8 * self.solver.n_psi
+        s = self.solver.solve_many(np.eye(3)[None], np.zeros((1, 3)), checked=False)
+        return s.valid.shape[1]
+
+    def bytes_per_base(self) -> int:
+        """Bytes [B] of one base's arrays at a batch's peak: poses x slots x joints x ``BYTES_PER_IK_VALUE``."""
+        return len(self.task.poses) * self.slots() * self.task.robot.nv * BYTES_PER_IK_VALUE
 
     # -- stages -------------------------------------------------------------
 
@@ -281,7 +332,7 @@ class Evaluator:
             suspect |= any_short(robot.branch_index(q, f) != label, 1)
         return singular, suspect
 
-    def _options(self, X: np.ndarray, branch: str, compare_mixed: bool, allow_fast: bool = True):
+    def _options(self, X: np.ndarray, branch: str, compare_mixed: bool, allow_fast: bool = True, every: bool = False):
         """Stages 1-4 for bases X (M, 6): the options by name, and the branches searched."""
         robot = self.task.robot
         names = robot.branch_names
@@ -303,6 +354,13 @@ class Evaluator:
         labels = [names.index(b) for b in wanted] if branch != MIXED else []
         if branch == MIXED or (compare_mixed and len(wanted) > 1):
             labels.append(None)
+        masked = self.cell is not None and None in labels  # mixed: the colliding slots removed before selecting
+        if self.cell is not None:
+            reach = cell_checks.reach_of(sols)
+            hit = np.zeros(sols.valid.shape[:2], dtype=int)
+            if masked:
+                self._unmasked = sols if len(X) == 1 else None  # to name the pair if every slot collides
+                sols, hit = cell_checks.free_slots(self.cell, X, sols)
         # stages 3-4 for the bases where every pose has a solution (in a map, often half of them)
         live = all_short(any_short(sols.valid, 2), 1)
         if live.all():
@@ -323,6 +381,10 @@ class Evaluator:
             for b, o in options.items():
                 for name in OPTION_FIELDS:
                     getattr(o, name)[idx] = getattr(again[b], name)
+        if self.cell is not None:  # a colliding option is no option (evaluation/cell.py)
+            self.verdict = cell_checks.check_options(
+                self.cell, self.task, X, options, self._pick, branch, masked, every or len(X) == 1, hit, reach
+            )
         return options, sols
 
     def _select(self, sols: IKSolutions, labels: list[int | None], R, p) -> list[Option]:
@@ -348,18 +410,39 @@ class Evaluator:
 
     # -- entry points --------------------------------------------------------
 
-    def evaluate_many(self, X, branch: str | None = None, chunk: int | None = None, progress=None) -> Evaluations:
+    def evaluate_many(
+        self,
+        X,
+        branch: str | None = None,
+        chunk: int | None = None,
+        progress=None,
+        every_branch: bool = False,
+        memory_budget: int | None = None,
+        compiled: bool = False,
+    ) -> Evaluations:
         """The task at base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6).
 
         Args:
             branch: overrides the task's branch (``"auto"`` tries all, ``"mixed"``).
             chunk: bases per batch; None for ``CHUNK``, or more for a small task (``BATCH_VALUES`` joint
-                values per pose and branch searched). The numbers do not depend on it.
+                values per pose and branch searched), or fewer so that the batches and the results fit in
+                ``memory_budget``. The numbers do not depend on it.
             progress: a callable taking the number of bases done so far (e.g. a tqdm update), or None.
+            every_branch: with collisions checked (docs/collisions.md), check every branch's choice, so that
+                ``branch_times`` are all collision-free; by default only the fastest free one is found.
+            memory_budget: bound [bytes] on the arrays of the evaluation (results plus one batch); None for
+                ``MEMORY_BUDGET`` (512 MiB). A batch is never smaller than one base.
+            compiled: True for the compiled core where :func:`.compiled.use_compiled` says it applies (the
+                same answers to 1e-12 s, not bit for bit: opt-in, so that today's numbers stay as they are),
+                False for the numpy path (the reference).
         """
         X = check_bases(X)
         task, robot, tm = self.task, self.task.robot, self.task.time_model
         branch = task.branch if branch is None else branch
+        if self.free_order is not None:
+            return self.free_order.evaluate_many(X, branch, progress)
+        if compiled and use_compiled(self, branch):
+            return evaluate_compiled(self, X, branch, progress, memory_budget)
         M, N = len(X), len(task.poses)
         nm = len(task.moves)
         names = robot.branch_names
@@ -367,7 +450,7 @@ class Evaluator:
         mixed_code, none_code = len(names), -1
         time = np.full(M, np.inf)
         chosen = np.full(M, none_code)
-        pose_branches = np.full((M, N), none_code)
+        pose_branches = np.full((M, N), none_code, dtype=np.int16)  # codes; text (M, N) at the end
         limiting = np.full((M, nm), -1, dtype=int)
         move_times = np.full((M, nm), np.inf)
         singular = np.zeros(M, dtype=bool)
@@ -376,13 +459,22 @@ class Evaluator:
         if chunk is None:
             branches = len(names) if branch in ("auto", MIXED) else 1
             chunk = max(CHUNK, BATCH_VALUES // (N * branches * robot.nv))
+            budget = MEMORY_BUDGET if memory_budget is None else int(memory_budget)
+            if budget <= 0:
+                raise TaskError(f"memory_budget must be a positive number of bytes, got {memory_budget!r}")
+            # results: times, codes, the (M, N) text, the (M, moves) limits and times, the branch times
+            results = M * (8 * 3 + 8 * len(searched) + N * (2 + 8) + nm * 16)
+            chunk = batch_bases(self.bytes_per_base(), results, budget, chunk)
         starts = np.array([i for i, _ in task.moves])
         ends = np.array([j for _, j in task.moves])
         angles = np.full((M, N), np.nan) if hasattr(self.solver, "arm_angles") else None
+        collides = None if self.cell is None else np.zeros(M, dtype=bool)
         for a in range(0, M, chunk):
             Xc = X[a : a + chunk]
             self.evaluations += len(Xc)
-            options, _ = self._options(Xc, branch, compare_mixed=False)
+            options, _ = self._options(Xc, branch, compare_mixed=False, every=every_branch)
+            if collides is not None:
+                collides[a : a + len(Xc)] = self.verdict.collides
             if branch == MIXED:
                 opt = options[MIXED]
                 t, q, lab, sing = opt.time, opt.q, opt.labels, opt.singular
@@ -423,6 +515,7 @@ class Evaluator:
             tuple(searched),
             branch_times,
             angles,
+            collides,
         )
 
     def evaluate(self, x_b: np.ndarray, gradient: bool = False, branch: str | None = None) -> Evaluation:
@@ -440,6 +533,9 @@ class Evaluator:
             raise TaskError(f"the base pose must be 6 finite numbers (x, y, z, w, p, r), got {x_b!r}")
         self.evaluations += 1
         branch = task.branch if branch is None else branch
+        if self.free_order is not None:
+            self.gradient_evaluations += int(gradient)
+            return self.free_order.evaluate(x_b, gradient, branch)
         options, sols = self._options(x_b[None], branch, compare_mixed=branch == "auto")
         branch_times = {b: float(o.time[0]) for b, o in options.items() if b != MIXED and np.isfinite(o.time[0])}
         if branch == MIXED:
@@ -448,6 +544,8 @@ class Evaluator:
             first, singles = self._pick(options, branch)
             pick = singles[int(first[0])] if np.isfinite(options[singles[int(first[0])]].time[0]) else None
         if pick is None:
+            if self.cell is not None and self.verdict.collides[0]:
+                raise self._collides(x_b, options, branch)
             raise self._unreachable(sols, branch, x_b)
         opt = options[pick]
         q, total = opt.q[0], float(opt.time[0])
@@ -488,7 +586,80 @@ class Evaluator:
             ik=self.solver.name,
             time_model=task.time_model,
             arm_angles=self.solver.arm_angles(q) if hasattr(self.solver, "arm_angles") else None,
+            collision=None if self.cell is None else self._collision_summary(x_b, q),
         )
+
+    def _collision_summary(self, x_b: np.ndarray, q: np.ndarray) -> CollisionSummary:
+        """The clearance of the chosen configurations q (N, nv) [rad] at base x_b, and along the moves with paths."""
+        cell = self.cell
+        per_pose = [cell.clearance(x_b, q[k]) for k in range(len(q))]
+        best = min(per_pose, key=lambda c: c.distance)
+        if cell.options.paths:
+            for i, j in self.task.moves:
+                samples, _ = cell.path_samples(q[i], q[j])
+                if len(samples):
+                    c = cell.clearance(x_b, samples)
+                    best = c if c.distance < best.distance else best
+        return CollisionSummary(
+            free=bool(best.distance >= cell.options.clearance),
+            min_clearance=float(best.distance),
+            closest=best.pair,
+            checked="paths" if cell.options.paths else "poses",
+            pose_clearance=tuple(float(c.distance) for c in per_pose),
+            clearance=cell.options.clearance,
+            note=cell.note,
+        )
+
+    def _collides(self, x_b: np.ndarray, options: dict[str, Option], branch: str):
+        """The error of a base where every choice collides: the fastest one's first colliding pose or move."""
+        from ..collision import CollisionError
+
+        before = self.verdict.before
+        where = f"with the base at {np.round(x_b[:3] * 1000, 3).tolist()} mm"
+        order = sorted(
+            (float(t[0]), b) for b, t in before.items() if np.isfinite(t[0]) and (b != MIXED or branch == MIXED)
+        )
+        for _, b in order:
+            q = options[b].q[0]
+            for k in range(len(q)):
+                pair = self.cell.colliding_pair(x_b, q[k])
+                if pair is not None:
+                    return CollisionError(
+                        f"every solution collides {where}: pose {k + 1} of the fastest ({b}) hits {pair[1]!r} with "
+                        f"{pair[0]!r}; move the base or the obstacle",
+                        pair=pair,
+                        pose_index=k,
+                    )
+            for i, j in self.task.moves if self.cell.options.paths else ():
+                pair, s = self.cell.path_hit(x_b, q[i], q[j])
+                if pair is not None:
+                    return CollisionError(
+                        f"every solution collides {where}: the move {i + 1}->{j + 1} of the fastest ({b}) hits "
+                        f"{pair[1]!r} with {pair[0]!r} at {s:.0%} of the way; add a via point or move the obstacle",
+                        pair=pair,
+                        move=(i, j),
+                    )
+        sols, names = self._unmasked, self.task.robot.branch_names
+        mixed = options.get(MIXED)
+        hint = (
+            f"; branch: mixed has a collision-free choice ({float(mixed.time[0]):.4f} s)"
+            if branch != MIXED and mixed is not None and np.isfinite(mixed.time[0])
+            else "; move the base or the obstacle"
+        )
+        for k in range(sols.valid.shape[1]):  # the first pose with a colliding slot, of the first branch wanted
+            for s in np.nonzero(sols.valid[0, k])[0]:
+                b = names[sols.branch[0, k, s]] if sols.branch[0, k, s] >= 0 else "?"
+                if branch not in ("auto", MIXED) and b != branch:
+                    continue
+                pair = self.cell.colliding_pair(x_b, sols.u[0, k, s])
+                if pair is not None:
+                    return CollisionError(
+                        f"every choice of solutions collides {where}: e.g. pose {k + 1} on branch {b} hits "
+                        f"{pair[1]!r} with {pair[0]!r}{hint}",
+                        pair=pair,
+                        pose_index=k,
+                    )
+        return CollisionError(f"every choice of solutions collides {where}{hint}")
 
     def _unreachable(self, sols: IKSolutions, branch: str, x_b) -> UnreachableError:
         robot = self.task.robot
@@ -500,8 +671,11 @@ class Evaluator:
             valid = valid & (labels == robot.branch_names.index(branch))
         for k in range(valid.shape[0]):
             if not valid[k].any():
+                from ..units import distance_text  # the pose and its distance from the shoulder, against the reach
+
+                far = distance_text(robot, self.task.poses[k], pose_from_vector(x_b))
                 return UnreachableError(
-                    f"pose {k + 1} is out of reach{on} {where}; move the base closer or drop the pose",
+                    f"pose {k + 1} is out of reach{on} {where} (it is {far}); move the base closer or drop the pose",
                     pose_index=k,
                     reason="out of reach",
                 )
@@ -546,7 +720,16 @@ def evaluate(task: Task, base: pin.SE3 | None = None, gradient: bool = False, ik
     return Evaluator(task, ik=ik).evaluate(vector_from_pose(base), gradient=gradient)
 
 
-def evaluate_many(task: Task, bases, *, branch: str | None = None, ik: str | None = None, progress=None) -> Evaluations:
+def evaluate_many(
+    task: Task,
+    bases,
+    *,
+    branch: str | None = None,
+    ik: str | None = None,
+    progress=None,
+    memory_budget: int | None = None,
+    compiled: bool = False,
+) -> Evaluations:
     """The task at many base poses at once (the batched form of :func:`evaluate`, same rules and numbers).
 
     Long on purpose: the batches' results are written into the preallocated output arrays in one loop.
@@ -557,6 +740,10 @@ def evaluate_many(task: Task, bases, *, branch: str | None = None, ik: str | Non
         branch: overrides the task's branch (``"auto"``, ``"mixed"`` or a branch name).
         ik: None for the robot's own IK solver, ``"damped"`` to force the generic one.
         progress: a callable taking the number of bases done, or None.
+        memory_budget: bound [bytes] on the evaluation's arrays; None for 512 MiB (the bases are taken in
+            batches that fit; the numbers do not depend on it).
+        compiled: True for the compiled core where it applies (OPW arms, paper time model, one branch or
+            ``auto``; the numpy path's answers to 1e-12 s), False for the numpy path.
 
     Returns:
         :class:`Evaluations` (arrays; time inf where unreachable).
@@ -564,4 +751,6 @@ def evaluate_many(task: Task, bases, *, branch: str | None = None, ik: str | Non
     X = check_bases(bases)
     if task.planar and np.any(np.abs(X[:, 2:5]) > 1e-12):
         raise TaskError("a planar robot's base must have z = 0 and W = P = 0; give only x, y (and r)")
-    return Evaluator(task, ik=ik).evaluate_many(X, branch=branch, progress=progress)
+    return Evaluator(task, ik=ik).evaluate_many(
+        X, branch=branch, progress=progress, memory_budget=memory_budget, compiled=compiled
+    )

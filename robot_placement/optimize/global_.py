@@ -5,11 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import qmc
 
+from ..collision import no_free_base
 from ..evaluation import MIXED, Evaluation
 from ..exceptions import InfeasibleError, TaskError
-from .minimax import minimax
 from .problem import Problem
 
 
@@ -54,7 +53,8 @@ def _polish_starts(prob: Problem, seeds: np.ndarray, branches, options: GlobalOp
         res = ev.evaluate_many(X, branch=MIXED)
         T, names = res.time[:, None], (MIXED,)
     else:
-        res = ev.evaluate_many(X, branch="auto" if len(branches) > 1 else branches[0])
+        # every branch's time is read: with collisions checked, each must be collision-free
+        res = ev.evaluate_many(X, branch="auto" if len(branches) > 1 else branches[0], every_branch=True)
         T, names = res.branch_times, res.branch_names
     ev.evaluations = before + len(seeds)  # one evaluation per seed, all its branches at once
     scale = np.where(prob.hi > prob.lo, prob.hi - prob.lo, 1.0)
@@ -97,9 +97,18 @@ def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iteratio
         raise TaskError(f"method global needs base.bounds for every free DOF; add bounds for {', '.join(missing)}")
     branches = prob.task.robot.branch_names if prob.task.branch == "auto" else (prob.task.branch,)
     k = prob.free.size
+    # scipy.stats (about 1 s) and scipy.optimize are imported only when the global method runs
+    from scipy.stats import qmc
+
+    from .minimax import minimax
+
     pts = qmc.Sobol(d=k, scramble=True, seed=seed).random(options.n_seeds)
     seeds = np.vstack([prob.x0[prob.free], prob.lo + pts * (prob.hi - prob.lo)])
     starts = _polish_starts(prob, seeds, branches, options)
+    if starts:
+        prob.mark(starts[0][0])  # the best seed (the starts are sorted by time)
+    if not starts and prob.evaluator.cell is not None:
+        raise InfeasibleError(no_free_base(prob, seeds))
     if not starts:
         raise InfeasibleError(
             f"no base pose among {len(seeds)} seeds inside base.bounds reaches every pose within the joint "
@@ -113,6 +122,7 @@ def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iteratio
     for _, i, b in sorted(starts, key=lambda s: s[0]):
         out = minimax(prob, seeds[i], b, options.short_polish_iterations)
         if out is not None:
+            prob.mark(out[1].time)
             iterations += out[2]
             short.append((out[1].time, out[0], b))
     short.sort(key=lambda s: s[0])
@@ -121,6 +131,7 @@ def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iteratio
         if out is None:
             continue
         z, ev, it, h, t, _ = out
+        prob.mark(ev.time)
         iterations += it
         if not any(e.branch == ev.branch and np.linalg.norm(zz - z) < 1e-3 for zz, e in optima):
             optima.append((z, ev))

@@ -112,6 +112,7 @@ class BatchedPiece:
         q_controller: controller angles at each pose [rad], shape (N, nv).
         joint_jacobians: d q_c / d x_b at each pose (eq. 12), shape (N, nv, 6).
         manipulability: Yoshikawa's manipulability at each pose, shape (N,).
+        base_vector: the base (x, y, z, w, p, r) [m, rad], shape (6,) (the clearance rows read it).
     """
 
     time: float
@@ -119,6 +120,7 @@ class BatchedPiece:
     q_controller: np.ndarray
     joint_jacobians: np.ndarray
     manipulability: np.ndarray
+    base_vector: np.ndarray | None = None
 
 
 class BatchedContinuation(_Continuation):
@@ -144,7 +146,7 @@ class BatchedContinuation(_Continuation):
             return self._cache[zb]
         if not self.batched:
             piece = super().evaluate(z)
-            out = None if piece is None else BatchedPiece(*_fields(piece), manipulability_of(self.robot, piece.q))
+            out = None if piece is None else _batched(self.robot, piece)
             return self._store(zb, out)
         prob, robot, task = self.prob, self.robot, self.prob.task
         prob.evaluator.evaluations += 1  # an IK of every pose, with the Jacobians
@@ -163,11 +165,13 @@ class BatchedContinuation(_Continuation):
         q_c = robot.to_controller(q)
         S, w = joint_sensitivities(robot, q, p[0], x)
         time = float(np.sum(task.time_model.move_times(q_c[self.ends] - q_c[self.starts])))
-        return self._store(zb, BatchedPiece(time, q, q_c, S, w))
+        return self._store(zb, BatchedPiece(time, q, q_c, S, w, x))
 
 
-def _fields(ev) -> tuple:
-    return ev.time, ev.q, ev.q_controller, ev.joint_jacobians
+def _batched(robot, ev) -> BatchedPiece:
+    """A piece or an evaluation (with its Jacobians) as a :class:`BatchedPiece`."""
+    w = manipulability_of(robot, ev.q)
+    return BatchedPiece(ev.time, ev.q, ev.q_controller, ev.joint_jacobians, w, getattr(ev, "base_vector", None))
 
 
 def manipulability_of(robot, q: np.ndarray) -> np.ndarray:
@@ -355,7 +359,8 @@ def sequential_lp(prob: Problem, z0: np.ndarray, branch: str, max_iterations: in
         return z0.copy(), ev0, 0, [z0.copy()], [t0], "the task takes 0 s (its poses are identical): nothing to optimize"
     theta_u = TIME_UNIT * float(np.sum(theta))
     per_s = TIME_UNIT * (t0 - nm * task.time_model.move_overhead_s)  # seconds of task time per unit of sum(s)
-    rows = _Rows(groups_of(Layout(prob.free, starts, ends, n), robot, unit_model, theta_u, prob.guard), k, prob.guard)
+    layout = Layout(prob.free, starts, ends, n)
+    rows = _Rows(groups_of(layout, robot, unit_model, theta_u, prob.guard, prob.evaluator.cell), k, prob.guard)
     lazy = robot.nv > robot.task_dim and can_continue(task, prob.evaluator.solver)
     use_pieces = robot.nv <= robot.task_dim or lazy
     span = np.where(np.isfinite(prob.hi - prob.lo), prob.hi - prob.lo, 1.0)
@@ -374,7 +379,7 @@ def sequential_lp(prob: Problem, z0: np.ndarray, branch: str, max_iterations: in
 
             def evaluate(zz, b=branch):
                 ev = prob.evaluate(zz, b, gradient=True)
-                return None if ev is None else BatchedPiece(*_fields(ev), manipulability_of(robot, ev.q))
+                return None if ev is None else _batched(robot, ev)
 
         piece = evaluate(z)
         if piece is None:

@@ -163,6 +163,18 @@ def _item_report(task, result) -> tuple[str | None, str]:
         return None, one_line(f"report not written (internal error {type(e).__name__}: {e}; a bug)", limit=None)
 
 
+def _robust_columns(result) -> dict:
+    """worst_time_s (the certified worst case over the tolerance box, None when not every base of it is usable)
+    and robust_feasible of a result."""
+    rb = result.robustness
+    if rb is None:
+        return {}
+    return {
+        "worst_time_s": float(rb.worst_time) if np.isfinite(rb.worst_time) else None,
+        "robust_feasible": bool(rb.feasible),
+    }
+
+
 def run_item(item: Item) -> tuple[dict, str | None]:
     """Optimize one item (on a worker); never raises for a bad input.
 
@@ -175,10 +187,11 @@ def run_item(item: Item) -> tuple[dict, str | None]:
         with warnings.catch_warnings(), single_blas_thread():  # the same numbers in any process
             warnings.simplefilter("ignore")
             task = item_task(item)
-            result = optimize(task, item.method, seed=item.seed, n_seeds=item.n_seeds)
+            result = optimize(task, item.method, seed=item.seed, n_seeds=item.n_seeds, robust=item.robust or None)
             page, report_error = _item_report(task, result) if item.reports else (None, "")
     except RobotPlacementError as e:
-        return _row(item, status="error", wall_s=time.perf_counter() - t0, error=one_line(e, limit=None)), None
+        error = study_terms(one_line(e, limit=None))
+        return _row(item, status="error", wall_s=time.perf_counter() - t0, error=error), None
     except Exception as e:  # noqa: BLE001 - a bug must not stop the study; the row says so
         msg = one_line(f"internal error ({type(e).__name__}: {e}); this is a bug, please report it", limit=None)
         return _row(item, status="error", wall_s=time.perf_counter() - t0, error=msg), None
@@ -193,9 +206,23 @@ def run_item(item: Item) -> tuple[dict, str | None]:
         evaluations=int(result.evaluations),
         wall_s=time.perf_counter() - t0,
         error=report_error,
+        **_robust_columns(result),
     )
     for k, v in zip(("x_mm", "y_mm", "z_mm"), xyz, strict=True):
         row[k] = float(v) + 0.0
     for k, v in zip(("w_deg", "p_deg", "r_deg"), wpr, strict=True):
         row[k] = float(v) + 0.0
     return row, page
+
+
+def study_terms(message: str) -> str:
+    """An error's fix in the study file's words: ``--method global`` -> ``methods: [global]`` and so on.
+
+    The messages of the optimizer are written for the command line; a study sets the same things
+    with its own keys (docs/study.md).
+    """
+    import re
+
+    message = re.sub(r"(?:use |try )?--method (\w+)", r"add \1 to the study's methods (methods: [\1])", message)
+    message = message.replace("give a --base", "move base.initial in the task file")
+    return message.replace("--min-manipulability", "the task's singularity margin")

@@ -21,10 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from ..maps import time_map
-from ..poses import BASE_DOFS, DEG, dof_unit, dof_unit_name, pose_to_mm_deg
+from ..poses import BASE_DOFS, DEG, dof_unit, dof_unit_name, pose_from_mm_deg, pose_to_mm_deg
 from ..task import Task
-from .plots import plot_convergence, plot_joint_times, plot_limiting_joint_map, plot_time_map
-from .report import faster
+from .plots import plot_convergence, plot_joint_time_heatmap, plot_limiting_joint_map, plot_time_map
+from .report import faster, order_lines
+from .robustness_view import robustness_section
 from .viz import iframe_srcdoc, scene_html
 
 MAP_N = 61  # grid points per axis of the report's maps
@@ -78,8 +79,15 @@ def _table(head: list[str], rows: list[list[str]], left: int = 1) -> str:
 def _task_section(task: Task) -> str:
     robot = task.robot
     rows = []
+    given = getattr(task, "given_wpr", None)
     for k, pose in enumerate(task.poses):
         xyz, wpr = pose_to_mm_deg(pose)
+        if given is not None and len(given) == len(task.poses):
+            # the user's angles, not an equivalent triple (at p = +-90 deg there are many), while they
+            # still give this pose's rotation (a task copied with other poses keeps the old angles)
+            R = pose_from_mm_deg([0.0, 0.0, 0.0], given[k]).rotation
+            if np.allclose(R, pose.rotation, atol=1e-9):
+                wpr = given[k]
         rows.append([str(k + 1)] + [_f(v) for v in xyz] + [_f(v) for v in wpr])
     poses = _table(["pose", "x [mm]", "y [mm]", "z [mm]", "w [deg]", "p [deg]", "r [deg]"], rows)
     tm = task.time_model
@@ -160,7 +168,7 @@ def _figures(task: Task, result, n: int) -> str:
             f"branch {html.escape(tmap.branch)}; {100 * tmap.reachable.mean():.0f} % of it reachable.</p>"
         )
     parts.append("<h2>Joint times and convergence</h2><div class='figs'>")
-    parts.append(_img(plot_joint_times(result.initial, result.optimal), "joint times"))
+    parts.append(_img(plot_joint_time_heatmap(result.initial, result.optimal), "joint times"))
     parts.append(_img(plot_convergence(result), "convergence"))
     parts.append("</div>")
     return "".join(parts)
@@ -190,7 +198,10 @@ def report_html(task: Task, result, command: str | None = None, n: int = MAP_N, 
     if init is not None:
         out.append(_moves_table(init, "initial base: joint motion and per-joint times (limiting joint marked)"))
     out.append(_moves_table(opt, "optimal base: joint motion and per-joint times (limiting joint marked)"))
+    if opt.order is not None:  # order: free (docs/order.md)
+        out.append("<h2>Visiting order</h2><p>" + "<br>".join(html.escape(t) for t in order_lines(opt)) + "</p>")
     out.append(_figures(task, result, n))
+    out.append(robustness_section(task, result, _img))
     if view:
         out.append(
             "<h2>3D view</h2><p class='muted'>The base glides along the optimizer's iterates, then the task plays "

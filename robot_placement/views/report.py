@@ -36,7 +36,8 @@ def evaluation_to_dict(ev: Evaluation) -> dict:
     ``ik`` names the IK solver (planar2r, opw, ur, srs, damped);
     ``arm_angles_deg``: the arm angle of each pose [deg] for an ``srs`` arm (optimized with the base);
     ``pose_branches`` for ``branch: mixed``; ``singular_poses`` (from 1) and ``notes``
-    only when there is something to say.
+    only when there is something to say; with ``order: free`` (:func:`order_to_dict`) ``order`` (poses
+    from 1, in visiting order), ``order_solver``, ``order_gap`` and ``listed_time`` (s).
     """
     xyz, wpr = pose_to_mm_deg(ev.base)
     out = {
@@ -67,11 +68,79 @@ def evaluation_to_dict(ev: Evaluation) -> dict:
         out["singular_poses"] = [k + 1 for k in ev.singular_poses]
     if ev.notes:
         out["notes"] = list(ev.notes)
+    if ev.collision is not None:  # a task with obstacles or self-collision on (docs/collisions.md)
+        out.update(collision_to_dict(ev))
+    if ev.order is not None:
+        out.update(order_to_dict(ev))
     return out
 
 
-def format_evaluation(ev: Evaluation, title: str = "") -> str:
-    """Human-readable summary of an evaluation."""
+def order_to_dict(ev: Evaluation) -> dict:
+    """The free-order fields of an evaluation's JSON: poses from 1 in visiting order, solver, gap, listed time."""
+    return {
+        "order": [k + 1 for k in ev.order],
+        "order_solver": ev.order_solver,
+        "order_gap": round(float(ev.order_gap), 9),
+        "listed_time": None if ev.listed_time is None else round(ev.listed_time, 9),
+    }
+
+
+def order_lines(ev: Evaluation) -> list[str]:
+    """The free order of an evaluation as text: the order, its solver and gap, the time saved on the listed one."""
+    solver = "exact" if ev.order_gap == 0.0 else f"gap to the lower bound {100 * ev.order_gap:.2f} %"
+    lines = [f"visiting order: {' '.join(str(k + 1) for k in ev.order)}  ({ev.order_solver}, {solver})"]
+    if ev.listed_time is None:
+        lines.append("listed order: does not reach every pose at this base")
+    else:
+        saved = ev.listed_time - ev.time
+        pct = 100.0 * saved / ev.listed_time if ev.listed_time > 0 else 0.0
+        lines.append(f"listed order {ev.listed_time:.4f} s: {saved:.4f} s saved ({pct:.1f} %)")
+    return lines
+
+
+def collision_to_dict(ev: Evaluation) -> dict:
+    """``poses`` (q: URDF values in deg, branch, singular, clearance_mm) and ``collision`` of an evaluation."""
+    c = ev.collision
+    q = np.rad2deg(ev.q)  # every joint supported is revolute (robot/loaders.py rejects prismatic ones)
+    singular = set(ev.singular_poses)
+    return {
+        "poses": [
+            {
+                "q": _r(q[k]),
+                "branch": ev.pose_branches[k] if ev.pose_branches else ev.branch,
+                "singular": k in singular,
+                "clearance_mm": round(c.pose_clearance[k] * 1000.0, 6),
+            }
+            for k in range(len(ev.q))
+        ],
+        "collision": {
+            "free": c.free,
+            "min_clearance_mm": round(c.min_clearance * 1000.0, 6),
+            "closest": list(c.closest),
+            "checked": c.checked,
+            **({"note": c.note} if c.note else {}),
+        },
+    }
+
+
+def collision_text(ev: Evaluation) -> str:
+    """The collision checks in words, one line."""
+    c = ev.collision
+    what = "poses and the moves between them" if c.checked == "paths" else "poses"
+    return (
+        f"collision-free at the {what}: least clearance {c.min_clearance * 1000:.1f} mm between "
+        f"{c.closest[0]!r} and {c.closest[1]!r}"
+        + (f" (the task asks for {c.clearance * 1000:.1f} mm)" if c.clearance else "")
+        + (f"\nnote: {c.note}" if c.note else "")
+    )
+
+
+def format_evaluation(ev: Evaluation, title: str = "", free: tuple[str, ...] | None = None) -> str:
+    """Human-readable summary of an evaluation: dq [deg] and t_i [s] per move, the gradient [s/mm, s/deg].
+
+    Args:
+        free: the base DOFs the gradient is printed for (the task's free ones); None for all six.
+    """
     xyz, wpr = (np.asarray(_r(v, 4)) for v in pose_to_mm_deg(ev.base))
     nv = ev.q.shape[1]
     lines = []
@@ -82,6 +151,7 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
         f"wpr = ({', '.join(f'{v:.2f}' for v in wpr)}) deg   branch {ev.branch}"
     )
     head = "move          " + "".join(f"{'J' + str(i + 1):>9}" for i in range(nv)) + "   time [s]  limit"
+    head += "   (dq [deg], t_i [s])"
     lines.append(head)
     for m in ev.moves:
         dq = "".join(f"{v:9.2f}" for v in np.rad2deg(m.dq))
@@ -97,17 +167,29 @@ def format_evaluation(ev: Evaluation, title: str = "") -> str:
     if ev.arm_angles is not None:
         angles = ", ".join(f"{k + 1}: {v:.2f}" for k, v in enumerate(np.rad2deg(ev.arm_angles)))
         lines.append(f"arm angles [deg] (optimized): {angles}")
+    if ev.order is not None:
+        lines += order_lines(ev)
     lines += [f"note: {n}" for n in ev.notes]
+    if ev.collision is not None:
+        lines.append(collision_text(ev))
     if ev.gradient is not None:
         g = gradient_mm_deg(ev.gradient)
-        parts = [f"{k}: {v:.4g} {u}" for k, v, u in zip("xyzwpr", g, GRADIENT_UNITS, strict=True)]
+        parts = [
+            f"{k}: {v:.4g} {u}"
+            for k, v, u in zip("xyzwpr", g, GRADIENT_UNITS, strict=True)
+            if free is None or k in free
+        ]
         lines.append("gradient  " + "  ".join(parts))
     return "\n".join(lines)
 
 
 def optimization_to_dict(result) -> dict:
-    """The JSON object of ``robot-placement optimize --json``."""
-    return {
+    """The JSON object of ``robot-placement optimize --json`` (``order``: the optimum's, with ``order: free``).
+
+    ``requested_method`` (``auto``) only when it differs from ``method`` (the method run);
+    ``notes`` only when there is something to say.
+    """
+    out = {
         "method": result.method,
         "initial": None if result.initial is None else evaluation_to_dict(result.initial),
         "optimal": evaluation_to_dict(result.optimal),
@@ -119,7 +201,16 @@ def optimization_to_dict(result) -> dict:
         "wall_time_s": round(result.wall_time_s, 6),
         "message": result.message,
         "local_optima": [evaluation_to_dict(e) for e in result.local_optima],
+        **({} if getattr(result, "robustness", None) is None else {"robustness": result.robustness.to_dict()}),
     }
+    requested = getattr(result, "requested_method", None)
+    if requested and requested != result.method:
+        out["requested_method"] = requested
+    if getattr(result, "notes", ()):
+        out["notes"] = list(result.notes)
+    if result.optimal.order is not None:
+        out["order"] = [k + 1 for k in result.optimal.order]
+    return out
 
 
 def faster(pct: float) -> str:
@@ -138,13 +229,16 @@ def format_optimization(result, title: str = "") -> str:
     """Human-readable summary of an optimization."""
     lines = [title] if title else []
     change = change_text(result)
+    requested = getattr(result, "requested_method", None)
+    method = f"{requested} ({result.method})" if requested and requested != result.method else result.method
     lines.append(
-        f"method {result.method}: {change}, {result.iterations} iterations, "
+        f"method {method}: {change}, {result.iterations} iterations, "
         f"{result.evaluations} evaluations, {result.wall_time_s:.3f} s ({result.message})"
     )
+    free = None if getattr(result, "task", None) is None else result.task.free
     if result.initial is not None:
-        lines.append(format_evaluation(result.initial, "initial"))
-    lines.append(format_evaluation(result.optimal, "optimal"))
+        lines.append(format_evaluation(result.initial, "initial", free))
+    lines.append(format_evaluation(result.optimal, "optimal", free))
     if len(result.local_optima) > 1:
         lines.append("local optima:")
         for e in result.local_optima:
@@ -153,4 +247,7 @@ def format_optimization(result, title: str = "") -> str:
                 f"  {e.time:.4f} s  xyz = ({', '.join(f'{v:.1f}' for v in xyz)}) mm  "
                 f"wpr = ({', '.join(f'{v + 0.0:.1f}' for v in wpr)}) deg  {e.branch}"
             )
+    lines += [f"note: {n}" for n in getattr(result, "notes", ())]
+    if getattr(result, "robustness", None) is not None:
+        lines.append(result.robustness.text())
     return "\n".join(lines)
