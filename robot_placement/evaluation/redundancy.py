@@ -241,6 +241,9 @@ class _Solve:
         self.params = solver.params
 
     def __call__(self, R, p, psi, fam, exact: bool):
+        own = getattr(self.solver, "solve_parameter", None)  # another closed form with a parameter (ik/panda.py)
+        if own is not None:
+            return own(R, p, psi, fam, exact)
         if exact and self.params.polish:
             return solve_srs_at(self.params, R, p, psi, self.solver.robot.chain, fam)
         return solve_srs_at(self.params, R, p, psi, None, fam, newton=False)
@@ -403,6 +406,8 @@ def _kernel():
 def _compiled_arrays(task, solver):
     """(geo, chain, lim, tim) of the kernels, or None where they do not apply (another time model or branch test)."""
     robot, tm = task.robot, task.time_model
+    if getattr(solver, "name", None) != "srs":  # the kernels are the SRS arithmetic (ik/srs_kernel.py)
+        return None
     if tm.kind not in COMPILED_KINDS or robot.nv != 7 or not robot.revolute.all():
         return None
     if any(t.type != "joint_sign" for t in robot.branch_tests):

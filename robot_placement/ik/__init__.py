@@ -12,6 +12,8 @@ module each:
 * :mod:`.srs`: closed form of 7R SRS arms with the arm angle as parameter (Shimizu et al. 2008): KUKA LBR
   iiwa, Motoman SIA, ...; the evaluation optimizes the arm angle per pose
   (:mod:`robot_placement.evaluation.redundancy`);
+* :mod:`.panda`: closed form of the Franka Emika Panda and arms of its shape (axes 1-3 and 5-6 meeting), with
+  q7 as parameter (He & Liu 2021); the evaluation optimizes q7 per pose like the SRS arm angle;
 * :mod:`.damped`: damped least squares with a branch search, for every other arm.
 
 :func:`select_solver` detects a family from the Pinocchio model and accepts it
@@ -42,12 +44,13 @@ from .damped import (
     solve_ik,
 )
 from .opw import detect_opw, solve_opw
+from .panda import make_panda_solver
 from .planar2r import detect_planar2r, solve_planar2r
 from .solutions import IKSolutions, manipulability_of_frames
 from .srs import make_srs_solver
 from .ur import detect_ur, solve_ur
 
-IK_NAMES = ("planar2r", "opw", "ur", "srs", "damped")
+IK_NAMES = ("planar2r", "opw", "ur", "srs", "panda", "damped")
 VERIFY_SAMPLES = 200
 JOINT_TOL = 1e-7  # [rad] a solution within this of a configuration, in every direction, is that configuration
 
@@ -279,6 +282,10 @@ def select_solver(robot) -> IKSolver:
         srs, why = make_srs_solver(robot)
         if srs is not None:
             return srs
+        reasons.append(why)
+        panda, why = make_panda_solver(robot)
+        if panda is not None:
+            return panda
         reasons.append(why)
     for name, detect, solve in _families(robot):
         try:

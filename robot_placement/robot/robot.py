@@ -6,6 +6,7 @@ import numpy as np
 
 from ..ik import select_solver
 from ..ik.damped import make_seeds
+from ..ik.panda import panda_branch_tests
 from ..ik.srs import detect_srs
 from ..sensitivity import manipulability_index
 from .branches import BranchTest
@@ -61,15 +62,17 @@ class Robot(RobotModel):
 
 
 def _srs_branch_tests(model, tip_id: int | None = None) -> tuple:
-    """The branch tests of an SRS arm: signs of sin(u_2), sin(u_4), sin(u_6) (Shimizu's GC2, GC4, GC6); () otherwise.
+    """The branch tests of an SRS arm: signs of sin(u_2), sin(u_4), sin(u_6) (Shimizu's GC2, GC4, GC6); those of a
+    Panda-like arm (:func:`..ik.panda.panda_branch_tests`); () otherwise.
 
     For one arm angle the 8 solutions differ in these signs (shoulder ``(u1 + pi, -u2, u3 + pi)``, elbow
     ``(u3 + pi, -u4, u5 + pi)``... as their subproblems' two roots), so a branch is one of them.
     """
+    tip_id = model.nframes - 1 if tip_id is None else tip_id
     try:
-        detect_srs(model, model.nframes - 1 if tip_id is None else tip_id)
+        detect_srs(model, tip_id)
     except ValueError:
-        return ()
+        return panda_branch_tests(model, tip_id)  # a Panda-like arm's tests (ik/panda.py), else ()
     return (
         BranchTest("shoulder", "joint_sign", (2,), None, "sp", "sn"),
         BranchTest("elbow", "joint_sign", (4,), None, "ep", "en"),
