@@ -49,7 +49,8 @@ from .srs import _angle_between, _nearest_point, _rot, _sp1, _sp2, arm_angle_gri
 __all__ = ["PandaParameters", "PandaSolver", "detect_panda", "make_panda_solver", "panda_branch_tests", "solve_panda_at"]
 
 LENGTH_TOL = 1e-9  # [-] axes meet to this, relative to the arm's size (the closed form is exact on such arms)
-PARAMETER_SAMPLES = 24  # q7 samples of solve_many (slots: 8 per sample), the SRS solver's arm angle count
+PARAMETER_SAMPLES = 72  # q7 samples of solve_many (slots: 8 per sample); 24 (the SRS count) missed a 1.2 % better
+# basin of a 3-pose task that 72 finds: q7 turns the whole arm, its in-limit windows are narrower than an arm angle's
 SOLVE_BATCH = 4096  # solutions per batch of solve_many
 
 
