@@ -51,9 +51,9 @@ import pinocchio as pin
 
 from ..kinematics import cross, joint_axis, sample_configurations, wrap_angles
 from .lm_rules import POSITION_TOL, ROTATION_TOL
-from .solutions import IKSolutions, manipulability_of_frames
+from .solutions import IKSolutions, manipulability_of_frames, same_at_parameter
 
-__all__ = ["SRSParameters", "arm_angles", "detect_srs", "solve_srs", "solve_srs_at"]
+__all__ = ["SRSParameters", "arm_angle_rows", "arm_angles", "detect_srs", "solve_srs", "solve_srs_at"]
 
 ANGLE_TOL = 1e-9  # [rad] exact structural angle conditions
 LENGTH_TOL = 1e-9  # [-] exact structural distances, relative to the arm's size
@@ -373,6 +373,27 @@ def arm_angles(params: SRSParameters, chain, u: np.ndarray) -> np.ndarray:
     return _angle_of(params, E, W)
 
 
+def arm_angle_rows(params: SRSParameters, f) -> np.ndarray:
+    """d psi / d u at configurations with frames f, the wrist point held (the Newton steps' 7th row), (..., 1, 7).
+
+    psi is the angle of the elbow point E about the shoulder-wrist line; with W fixed (the pose fixes it) only
+    joints 1-3 move E: ``d psi / d u_j = grad_E psi . (z_j x (E - o_j))``.
+    """
+    E = _elbow_points(params, f)
+    W = f.tip_p + np.einsum("...ij,j->...i", f.tip_R, params.w_tip)
+    d = W - params.S
+    v = d / np.linalg.norm(d, axis=-1)[..., None]
+    r = _reference(params, v)
+    s_dir = cross(v, r)
+    e = E - params.S
+    x, y = _dot(e, r), _dot(e, s_dir)
+    grad_E = (x[..., None] * s_dir - y[..., None] * r) / np.maximum(x * x + y * y, 1e-300)[..., None]
+    rows = np.zeros(E.shape[:-1] + (1, 7))
+    dE = cross(f.z[..., :3, :], E[..., None, :] - f.p[..., :3, :])
+    rows[..., 0, :3] = _dot(dE, grad_E[..., None, :])
+    return rows
+
+
 def _angle_of(params: SRSParameters, E: np.ndarray, W: np.ndarray) -> np.ndarray:
     d = W - params.S
     v = d / np.linalg.norm(d, axis=-1)[..., None]
@@ -487,6 +508,10 @@ class SRSSolver:
     def verify(self, n: int = 200, seed: int = 0) -> str:
         """ "" when the FK of n random in-limit configurations are found again at their own arm angles, else why.
 
+        Found means a solution at the configuration's arm angle equals it up to what reaching the pose to the
+        FK tolerance explains (:func:`~robot_placement.ik.solutions.same_at_parameter`, with
+        :func:`arm_angle_rows` as the parameter's rows).
+
         Configurations near a singularity (manipulability below 1e-4 of the samples' largest) are left out, and on
         an arm polished by Newton steps those within ``STRETCHED`` of the stretched elbow too (there the offsets
         move the solution across the elbow sign of the nearest SRS geometry).
@@ -499,8 +524,9 @@ class SRSSolver:
         if self.params.polish:
             regular &= np.abs(wrap_angles(U[:, 3] + self.params.phi0)) > STRETCHED
         u, ok, _ = self.solve_at(f.tip_R, f.tip_p, self.arm_angles(U))
-        d = np.abs(wrap_angles(u - U[:, None, :]))
-        found = (np.all(d < 1e-7, axis=2) & ok).any(axis=1)
+        # found: equal to what the FK tolerance explains, the arm angle's row beside the task Jacobian's (no
+        # absolute joint tolerance: near a wrist singularity a correct solution differs by more than 1e-7 rad)
+        found = (same_at_parameter(robot, f, U, u, arm_angle_rows(self.params, f)) & ok).any(axis=1)
         missed = regular & ~found
         if missed.any():
             i = int(np.argmax(missed))

@@ -120,3 +120,27 @@ def test_branch_labels_name_the_families(task):
     ev = rp.Evaluator(task).evaluate(np.zeros(6), branch=name)
     assert np.all(robot.branch_index(ev.q) == robot.branch_names.index(name))
     assert ev.time >= rp.Evaluator(task).evaluate(np.zeros(6), branch="mixed").time * (1.0 - 1e-12)
+
+
+def test_optimize_ends_at_the_brute_force_time_of_its_base(task):
+    """minimax on a Panda task (x, y free): faster than the start, and its time is the brute force over q7 there."""
+    robot = task.robot
+    two = rp.Task(
+        robot=robot,
+        poses=task.poses[:2],
+        time_model=task.time_model,
+        free=("x", "y"),
+        bounds={"x": (-0.05, 0.05), "y": (-0.05, 0.05)},
+        name="panda2",
+    )
+    res = rp.optimize(two, method="minimax", max_iterations=6)
+    assert res.optimal.ik == "panda"
+    assert res.optimal.time <= res.initial.time
+    x = res.optimal.base_vector
+    R, p = targets_in_base(two, x[None])
+    lo, hi = robot.urdf_lower[6], robot.urdf_upper[6]
+    grid = np.linspace(lo, hi, int(np.ceil(np.rad2deg(hi - lo))) + 1)
+    (u1, *_), (u2, *_) = (_states(robot, R[0, k], p[0, k], grid) for k in range(2))
+    coarse = _time(u1[:, None], u2[None]).min()  # 1-degree grid of both poses' q7: an upper bound
+    assert res.optimal.time <= coarse * (1.0 + 1e-6)
+    assert res.optimal.time >= coarse * (1.0 - 2e-2)  # the grid's resolution: 1 degree of q7, ~1 %
