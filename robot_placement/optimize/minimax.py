@@ -26,6 +26,7 @@ DESCENT_TRUST = 1e-2  # minimax's stationarity check: first trust region, a frac
 MAX_TURNS = 3  # minimax's pieces: whole turns tried per joint when centring a selection in the limits
 LAZY_BEST = 4  # minimax on a redundant arm: iterates of least piece time evaluated fully at the end
 DESCENT_TOL = 1e-8  # minimax's stationarity check: a decrease of less than this fraction of t0 is none
+DESCENT_STEPS = 50  # minimax: descent steps in a row before SLSQP starts again
 
 
 @dataclass(frozen=True)
@@ -267,8 +268,9 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
 
         constraints = make_constraints(evaluate)
         round_times: list[float] = []
+        round_points: list[np.ndarray] = []  # the iterates of round_times (the piece's own points)
 
-        def callback(zz, *args, evaluate=evaluate, round_times=round_times, branch=branch):
+        def callback(zz, *args, evaluate=evaluate, round_times=round_times, round_points=round_points, branch=branch):
             nonlocal used
             used += 1
             bar.step()
@@ -282,6 +284,7 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
                 on.append(branch)
             if own is not None:
                 round_times.append(own.time)
+                round_points.append(zz[:k].copy())
             # SLSQP may crawl where the guard keeps the arm off a singularity: stop once the
             # last `stall` iterations all stayed within 1e-7 of the initial time (a band: an
             # iterate above an earlier one that is still descending is not a stall)
@@ -292,6 +295,7 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
             start = evaluate(z)
             if start is None:
                 break
+            n_before = len(round_points)  # this run's iterates follow
             res = minimize(
                 lambda zz: float(np.sum(zz[k:])),
                 np.concatenate([z, scaled_times(start)]),
@@ -313,20 +317,30 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
                 message = f"converged: {stall} iterations changed the time by less than 1e-7 of the initial {t0:.6g} s"
             z_end = np.clip(res.x[:k], prob.lo, prob.hi)
             if evaluate(z_end) is not None and _feasible(constraints, z_end, scaled_times(evaluate(z_end)), n_time):
+                # SLSQP restarted after a descent step (its quasi-Newton matrix reset) can wander and end above
+                # its start: then the run's best feasible point of the piece continues, so that the piece's time
+                # never rises from one run to the next and the descent steps reach a stationary point
+                if evaluate(z_end).time > start.time:
+                    z_end = _best_of_run(constraints, evaluate, scaled_times, n_time, z, round_points[n_before:])
                 z = z_end
             elif len(round_times) == 0:
                 break
             # SLSQP stops where its steps no longer lower its merit function (also on a kink or
             # with its line search exhausted): go on only where the piece has a descent direction
-            step = _descent_step(constraints, evaluate, scaled_times, z, prob, n_time, t0)
+            # descent steps follow each other while they find one (each lowers the piece's time): a restarted
+            # SLSQP (its quasi-Newton matrix reset) wanders over the box and spends the iteration budget
+            for _ in range(DESCENT_STEPS):
+                step = _descent_step(constraints, evaluate, scaled_times, z, prob, n_time, t0)
+                if step is None:
+                    break
+                z = step
+                ev = evaluate(z) if lazy else prob.evaluate(z, branch)
+                if ev is not None:
+                    history.append(z.copy())
+                    times.append(ev.time)
+                    on.append(branch)
             if step is None:
                 break
-            z = step
-            ev = evaluate(z) if lazy else prob.evaluate(z, branch)
-            if ev is not None:
-                history.append(z.copy())
-                times.append(ev.time)
-                on.append(branch)
         ev_true = prob.evaluate(z, reselect, gradient=True)
         own = evaluate(z)
         if piece is None or ev_true is None or own is None or not ev_true.time < own.time * (1 - 1e-12):
@@ -376,6 +390,16 @@ def _best_visited(prob: Problem, z: np.ndarray, ev, history: list, times: list, 
         i = min(feasible)[1]
         return history[i], prob.evaluate(history[i], on[i], gradient=True)
     return z, ev
+
+
+def _best_of_run(constraints, evaluate, scaled_times, n_time: int, z: np.ndarray, points: list) -> np.ndarray:
+    """The point of least piece time among an SLSQP run's start z and its iterates that keep the constraints."""
+    best, best_time = z, evaluate(z).time
+    for zz in points:
+        ev = evaluate(zz)
+        if ev is not None and ev.time < best_time and _feasible(constraints, zz, scaled_times(ev), n_time):
+            best, best_time = zz, ev.time
+    return best
 
 
 def _feasible(constraints, z: np.ndarray, s: np.ndarray, n_time: int, tol: float = 1e-9) -> bool:

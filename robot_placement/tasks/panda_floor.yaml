@@ -1,4 +1,4 @@
-# A Franka Panda (7 joints, damped IK) on the floor (base.mount: floor: x, y and the yaw R free), 3 poses.
+# A Franka Panda (7 joints, the panda closed form with q7 optimized per pose) on the floor (base.mount: floor: x, y and the yaw R free), 3 poses.
 # The panda_hand_tcp poses are those of the joint configurations noted, with the base at the origin.
 # Accelerations are assumed (example-robot-data arms have no data file).
 name: panda_floor

@@ -33,6 +33,7 @@ from robot_placement.cli import main
 from robot_placement.ik import residual, solve_branches
 from robot_placement.objective import Evaluator
 from robot_placement.paper import task_path
+from robot_placement.robot.robot import Robot
 
 from ..chain_urdf import IRB2400_JOINTS, IRB2400_TOOL, chain_urdf
 
@@ -78,8 +79,12 @@ def shipped_task(name: str) -> rp.Task:
 
 @functools.cache
 def panda_task() -> rp.Task:
-    """Three tool poses of a Panda (example-robot-data, no closed form: the damped path)."""
-    robot = rp.load_robot("panda")
+    """Three tool poses of a Panda (example-robot-data) on the damped path: one branch, the damped IK (its own
+    closed form, ik/panda.py, is tested in tests/ik/test_ik_panda.py and tests/evaluation/test_redundancy_panda.py);
+    these tests are of the damped IK's compiled path for a redundant one-branch arm."""
+    loaded = rp.load_robot("panda")
+    robot = Robot(loaded.name, loaded.model, loaded.tip, branch_tests=())
+    robot._ik = rp_ik.DampedSolver(robot, "the damped path under test")
     qs = [
         [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8],
         [0.6, 0.2, -0.3, -1.8, 0.2, 2.2, 0.3],
@@ -697,14 +702,14 @@ def test_reach_bounds_the_tip_distance(robots, name):
 
 
 @pytest.mark.parametrize(
-    ("name", "expected"), [("planar2", "planar2r"), ("s800", "opw"), ("ur5", "ur"), ("ur10", "ur"), ("panda", "damped")]
+    ("name", "expected"), [("planar2", "planar2r"), ("s800", "opw"), ("ur5", "ur"), ("ur10", "ur"), ("panda", "panda")]
 )
 def test_solver_choice(name, expected):
     robot = rp.load_robot(name)
     assert robot.ik_name == expected
     assert robot.ik_note
-    if name == "panda":  # a 7-joint arm that is not SRS: the note says why the SRS closed form does not fit
-        assert "srs" in robot.ik_note and "do not meet" in robot.ik_note
+    if name == "panda":  # a 7-joint arm that is not SRS: He & Liu's closed form with q7 as parameter
+        assert "He & Liu" in robot.ik_note
 
 
 def test_near_opw_urdf_falls_back_to_damped(urdf_dir, robots):

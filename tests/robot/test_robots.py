@@ -33,7 +33,7 @@ def test_panda_evaluates():
     poses = (robot.tip_pose(u0), robot.tip_pose(u0 + np.array([0.3, 0.2, 0.0, 0.3, 0.0, -0.1, 0.0])))
     task = rp.Task(robot=robot, poses=poses, time_model=rp.PaperTimeModel(np.full(7, 3.0)))
     ev = rp.evaluate(task)
-    assert ev.branch == "any" and ev.time > 0
+    assert ev.ik == "panda" and ev.branch in robot.branch_names and ev.time > 0
     for u, target in zip(ev.q, poses, strict=True):
         assert np.linalg.norm(robot.tip_pose(u).translation - target.translation) < 1e-9
 

@@ -623,7 +623,7 @@ def test_shipped_abb_urdf_is_opw():
 
 def test_panda_task_evaluates():
     task = rp.load_task(TASKS / "panda_floor.yaml")
-    assert task.free == ("x", "y", "r") and task.robot.ik_name == "damped"
+    assert task.free == ("x", "y", "r") and task.robot.ik_name == "panda"
     x = vector_from_mm_deg([0, 0, 0, 0, 0, 0])
     assert np.isfinite(rp.evaluate(task, rp.poses.pose_from_vector(x)).time)
 
