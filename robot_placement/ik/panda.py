@@ -46,7 +46,14 @@ from .lm_rules import POSITION_TOL, ROTATION_TOL
 from .solutions import IKSolutions, manipulability_of_frames, same_at_parameter
 from .srs import _angle_between, _nearest_point, _rot, _sp1, _sp2, arm_angle_grid
 
-__all__ = ["PandaParameters", "PandaSolver", "detect_panda", "make_panda_solver", "panda_branch_tests", "solve_panda_at"]
+__all__ = [
+    "PandaParameters",
+    "PandaSolver",
+    "detect_panda",
+    "make_panda_solver",
+    "panda_branch_tests",
+    "solve_panda_at",
+]
 
 LENGTH_TOL = 1e-9  # [-] axes meet to this, relative to the arm's size (the closed form is exact on such arms)
 PARAMETER_SAMPLES = 72  # q7 samples of solve_many (slots: 8 per sample); 24 (the SRS count) missed a 1.2 % better

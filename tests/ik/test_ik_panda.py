@@ -1,4 +1,4 @@
-"""The Panda's closed form (ik/panda.py, He & Liu 2021) against FK, a multi-start damped IK and a brute force over q7."""
+"""The Panda's closed form (ik/panda.py, He & Liu 2021) against FK and a multi-start damped IK."""
 
 from __future__ import annotations
 

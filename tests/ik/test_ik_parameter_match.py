@@ -51,4 +51,3 @@ def test_the_criterion_accepts_rounding_and_rejects_a_real_difference(srs_robot)
     assert same[:, 0].all() and not same[:, 1].any() and not same[:, 2].any()
     # without the arm angle's row the null direction is not seen at all (the reason for the row)
     assert same_at_parameter(robot, f, U, cand, np.zeros_like(rows))[:, 2].all()
-
