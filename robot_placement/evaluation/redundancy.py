@@ -8,7 +8,10 @@ base, so the task time of a base x_b is
     t(x_b) = min over (f_k, psi_k), k = 1..N, of  F(psi; x_b) = sum over moves (a, b) of  max_i t_i(|q_i(b) - q_i(a)|)
 
 (the time model of the task, eq. 1-2 summed; q_i(k) the controller angles of pose k's solution
-``f_k`` at arm angle ``psi_k``). Per option (a branch for every pose, or ``mixed``) it is found in two stages:
+``f_k`` at arm angle ``psi_k``). The Panda's closed form (:mod:`robot_placement.ik.panda`, He & Liu 2021) has
+the same layout with joint 7's value as psi (8 solutions per q7); it takes the numpy path (its solver's
+``solve_parameter``), the compiled kernels being the SRS arithmetic. Per option (a branch for every pose, or
+``mixed``) it is found in two stages:
 
 1. **Grid** (global): every pose's solutions at the solver's ``n_psi`` sampled arm angles (slots
    ``8 i + f``) and an exact dynamic programme over the pose sequence. A cycle's best sequence is found

@@ -50,10 +50,11 @@ class Evaluation:
             the gradient there is not meaningful.
         mixed_time: with ``branch: auto``, the time with each pose on its own branch when
             that is faster by more than 0.1 % [s], else None.
-        ik: the IK solver used (``planar2r``, ``opw``, ``ur``, ``srs`` or ``damped``).
+        ik: the IK solver used (``planar2r``, ``opw``, ``ur``, ``srs``, ``panda`` or ``damped``).
         time_model: the task's time model (:mod:`robot_placement.timing`), or None.
         arm_angles: the arm angle of each pose [rad], shape (N,), for a redundant arm solved with its
-            arm angle as parameter (``srs``; optimized with the base, :mod:`.redundancy`), else None.
+            arm angle as parameter (``srs``; optimized with the base, :mod:`.redundancy`), or joint 7's value for
+            the ``panda`` closed form (its parameter, optimized the same way), else None.
     """
 
     time: float
@@ -110,7 +111,7 @@ class Evaluations:
             does not reach every pose); for ``mixed``, shape (M, 0). For an ``srs`` arm, a branch more than
             5 % slower than the fastest has an upper bound here (its arm angles are not fully polished).
         arm_angles: the arm angle of each pose [rad], shape (M, N) (NaN where unreachable), for an
-            ``srs`` arm, else None.
+            ``srs`` arm (q7 for a ``panda`` one), else None.
     """
 
     bases: np.ndarray
