@@ -34,8 +34,7 @@ def main(n: int = 3) -> None:
         dt, ev = best_of(lambda ik=ik: rp.evaluate(task, ik=ik))
         q7 = np.round(np.rad2deg(ev.q[:, 6]), 2).tolist()
         print(
-            f"evaluate ik={ev.ik}: {1e3 * dt:.0f} ms, time {ev.time:.6f} s, q7 {q7} deg "
-            f"(load {os.getloadavg()[0]:.1f})"
+            f"evaluate ik={ev.ik}: {1e3 * dt:.0f} ms, time {ev.time:.6f} s, q7 {q7} deg (load {os.getloadavg()[0]:.1f})"
         )
     xs = np.linspace(-0.05, 0.05, n)
     X = np.zeros((n * n, 6))
