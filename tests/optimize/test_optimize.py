@@ -9,6 +9,7 @@ import robot_placement as rp
 from robot_placement.objective import Evaluator
 from robot_placement.optimize import optimize
 from robot_placement.paper import task_path
+from robot_placement.robot.robot import Robot
 from robot_placement.sensitivity import manipulability_gradient
 
 from ..conftest import central_differences
@@ -198,7 +199,8 @@ def test_global_is_deterministic_for_a_seed():
 def test_mixed_branch_with_global_and_on_a_one_branch_robot():
     r = optimize(dataclasses.replace(planar_task(), branch="mixed"), "global")
     assert r.optimal.time <= 0.745 and r.branch == "mixed"
-    panda = rp.load_robot("panda")
+    loaded = rp.load_robot("panda")  # without its branch tests: a one-branch robot (its q7 still optimized)
+    panda = Robot(loaded.name, loaded.model, loaded.tip, branch_tests=())
     u0 = np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8])
     poses = (panda.tip_pose(u0), panda.tip_pose(u0 + 0.2))
     task = rp.Task(robot=panda, poses=poses, time_model=rp.PaperTimeModel(np.full(7, 3.0)), branch="mixed")
