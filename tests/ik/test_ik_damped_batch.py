@@ -18,6 +18,16 @@ import pytest
 import robot_placement as rp
 from robot_placement.ik import damped, lm_kernel, same_configuration
 from robot_placement.poses import pose_from_vector
+from robot_placement.robot.robot import Robot
+
+
+def _load(name: str):
+    """The robot; the Panda without its branch tests (ik/panda.py gives it 8): the one-branch redundant arm whose
+    damped IK takes the compiled batch path, which these tests are about."""
+    robot = rp.load_robot(name)
+    if name != "panda":
+        return robot
+    return Robot(robot.name, robot.model, robot.tip, branch_tests=())
 
 
 def random_poses(rng: np.random.Generator, n: int):
@@ -71,7 +81,7 @@ def test_log6_and_jlog6_match_pinocchio():
 
 @pytest.mark.parametrize("name", ["panda", "s800", "ur5", "planar2"])
 def test_compiled_residual_is_pinocchios(name):
-    robot = rp.load_robot(name)
+    robot = _load(name)
     rng = np.random.default_rng(1)
     U = in_limit_configurations(robot, rng, 300)
     near = U + rng.standard_normal(U.shape) * 10 ** rng.uniform(-9, -1, (len(U), 1))  # small and large errors
@@ -119,7 +129,7 @@ def assert_runs_agree(robot, R, p, U0, min_converged):
 
 @pytest.mark.parametrize("name", ["panda", "s800", "planar2"])
 def test_compiled_runs_are_the_pinocchio_runs(name):
-    robot = rp.load_robot(name)
+    robot = _load(name)
     rng = np.random.default_rng(2)
     R, p = targets_of(robot, in_limit_configurations(robot, rng, 150))
     U0 = in_limit_configurations(robot, rng, 150)
@@ -204,7 +214,7 @@ def assert_searches_agree(robot, R, p, warm=None, wanted=None, allowed_misses=0)
 
 
 def test_panda_compiled_search_is_the_pinocchio_search():
-    robot = rp.load_robot("panda")
+    robot = _load("panda")
     R, p = targets_with_far_ones(robot, np.random.default_rng(3), 300, 40)
     # a run on the edge of converging may end the other way after a rounding-level difference: 1 in 100
     solved, du, differ = assert_searches_agree(robot, R, p, allowed_misses=len(p) // 100)
@@ -215,7 +225,7 @@ def test_panda_compiled_search_is_the_pinocchio_search():
 @pytest.mark.parametrize("name", ["s800", "ur5", "planar2"])
 def test_compiled_search_of_branched_arms(name):
     """Every branch cold; then one branch with warm starts from the neighbouring target (the per-base calls)."""
-    robot = rp.load_robot(name)
+    robot = _load(name)
     rng = np.random.default_rng(4)
     n = {"s800": 60, "ur5": 40, "planar2": 200}[name]
     U = in_limit_configurations(robot, rng, n)
@@ -233,7 +243,7 @@ def test_compiled_search_of_branched_arms(name):
 
 def test_a_target_alone_is_solved_as_in_a_batch():
     """A target's runs do not depend on the other targets of the call: alone = in a batch = shuffled, bitwise."""
-    robot = rp.load_robot("panda")
+    robot = _load("panda")
     rng = np.random.default_rng(5)
     R, p = targets_with_far_ones(robot, rng, 180, 20)
     batch = damped.solve_branches_many(robot, R, p)
@@ -248,7 +258,7 @@ def test_a_target_alone_is_solved_as_in_a_batch():
 
 
 def test_evaluate_many_equals_evaluate_for_panda():
-    robot = rp.load_robot("panda")
+    robot = _load("panda")
     cfg = [np.array([0, -0.3, 0, -2.2, 0, 2.0, 0.8]), np.array([0.5, -0.1, 0.2, -2.0, 0.1, 1.9, 0.5])]
     task = rp.Task(
         robot=robot,
