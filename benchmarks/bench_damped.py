@@ -24,6 +24,7 @@ from unittest import mock
 import numpy as np
 
 import robot_placement as rp
+from robot_placement.robot.robot import Robot
 from robot_placement.ik import DampedSolver, solve_branches
 from robot_placement.ik import _beyond_reach as beyond_reach
 
@@ -92,7 +93,9 @@ def compare(label: str, task, n: int, ik: str | None = None) -> float:
 
 
 def panda_task():
-    robot = rp.load_robot("panda")
+    # without its branch tests (ik/panda.py gives it 8): the one-branch redundant arm of the compiled damped path
+    loaded = rp.load_robot("panda")
+    robot = Robot(loaded.name, loaded.model, loaded.tip, branch_tests=())
     cfg = [np.array([0, -0.3, 0, -2.2, 0, 2.0, 0.8]), np.array([0.5, -0.1, 0.2, -2.0, 0.1, 1.9, 0.5])]
     return rp.Task(
         robot=robot,
