@@ -1,8 +1,9 @@
 """Benchmark: time maps on the damped IK, the compiled many-target solver against the Pinocchio loop.
 
 Run ``python benchmarks/bench_damped.py`` (about half a minute on 2 cores; the first run also compiles the
-LM, about 10 s, cached on disk afterwards). In one process, on the Franka panda (7 joints, redundant, one
-branch: its own solver is the damped IK), a 21 x 21 map:
+LM, about 10 s, cached on disk afterwards). In one process, on the Franka panda (7 joints, redundant, here
+without its branch tests: one branch, and ``ik="damped"``, its own solver being the ``panda`` closed form), a
+21 x 21 map:
 
 * ``batched``: ``rp.time_map`` as it runs now (``DampedSolver.solve_many`` ->
   ``robot_placement.ik.damped.solve_branches_many``, the compiled LM of ``robot_placement/ik/lm_kernel.py``);
@@ -24,9 +25,9 @@ from unittest import mock
 import numpy as np
 
 import robot_placement as rp
-from robot_placement.robot.robot import Robot
 from robot_placement.ik import DampedSolver, solve_branches
 from robot_placement.ik import _beyond_reach as beyond_reach
+from robot_placement.robot.robot import Robot
 
 REPEAT = 3
 
@@ -106,7 +107,7 @@ def panda_task():
 
 
 def main() -> None:
-    compare("panda (damped IK, batched evaluation)", panda_task(), 21)
+    compare("panda (damped IK, batched evaluation)", panda_task(), 21, ik="damped")
 
 
 if __name__ == "__main__":
