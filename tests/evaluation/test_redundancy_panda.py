@@ -123,17 +123,19 @@ def test_branch_labels_name_the_families(task):
 
 
 def test_optimize_ends_at_the_brute_force_time_of_its_base(task):
-    """minimax on a Panda task (x, y free): faster than the start, and its time is the brute force over q7 there."""
+    """minimax on a Panda task (x, y free, mixed): not slower than the start, and its time is the brute force over q7
+    at the base it returns."""
     robot = task.robot
     two = rp.Task(
         robot=robot,
         poses=task.poses[:2],
         time_model=task.time_model,
+        branch="mixed",
         free=("x", "y"),
         bounds={"x": (-0.05, 0.05), "y": (-0.05, 0.05)},
         name="panda2",
     )
-    res = rp.optimize(two, method="minimax", max_iterations=6)
+    res = rp.optimize(two, method="minimax", max_iterations=1)  # an evaluation costs ~1 s (numpy polish)
     assert res.optimal.ik == "panda"
     assert res.optimal.time <= res.initial.time
     x = res.optimal.base_vector

@@ -100,12 +100,11 @@ def test_every_damped_solution_at_a_q7_is_an_analytic_one(panda):
     assert n_found >= 30
 
 
-def test_detection_rejects_other_shapes():
-    """An SRS-free arm of another shape (the UR5: 6 joints) and a moved wrist are not Panda-like."""
+def test_detection_rejects_other_shapes(panda):
+    """An arm of another shape (the UR5: 6 joints) and a moved wrist are not Panda-like."""
     ur5 = rp.load_robot("ur5")
     with pytest.raises(ValueError, match="7 revolute"):
         detect_panda(ur5.model, ur5.tip_id)
-    panda = rp.load_robot("panda")
     model = panda.model.copy()
     model.jointPlacements[6].translation += np.array([0.01, 0.0, 0.0])  # axis 6 off axis 5 by 10 mm
     with pytest.raises(ValueError, match="axes 5 and 6"):
