@@ -296,6 +296,7 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
             if start is None:
                 break
             n_before = len(round_points)  # this run's iterates follow
+            wandered = False  # the run ended above its start
             res = minimize(
                 lambda zz: float(np.sum(zz[k:])),
                 np.concatenate([z, scaled_times(start)]),
@@ -320,16 +321,18 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
                 # SLSQP restarted after a descent step (its quasi-Newton matrix reset) can wander and end above
                 # its start: then the run's best feasible point of the piece continues, so that the piece's time
                 # never rises from one run to the next and the descent steps reach a stationary point
-                if evaluate(z_end).time > start.time:
+                wandered = evaluate(z_end).time > start.time
+                if wandered:
                     z_end = _best_of_run(constraints, evaluate, scaled_times, n_time, z, round_points[n_before:])
                 z = z_end
             elif len(round_times) == 0:
                 break
             # SLSQP stops where its steps no longer lower its merit function (also on a kink or
             # with its line search exhausted): go on only where the piece has a descent direction
-            # descent steps follow each other while they find one (each lowers the piece's time): a restarted
-            # SLSQP (its quasi-Newton matrix reset) wanders over the box and spends the iteration budget
-            for _ in range(DESCENT_STEPS):
+            # after a run that wandered, descent steps follow each other while they find one (each lowers the
+            # piece's time): SLSQP restarted there (its quasi-Newton matrix reset) wanders again and spends the
+            # iteration budget; after a run that descended, one step and SLSQP again (as before: same numbers)
+            for _ in range(DESCENT_STEPS if wandered else 1):
                 step = _descent_step(constraints, evaluate, scaled_times, z, prob, n_time, t0)
                 if step is None:
                     break
