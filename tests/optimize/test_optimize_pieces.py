@@ -110,7 +110,7 @@ def largest_decrease_nearby(task: rp.Task, r, steps=(1e-5, 1e-4, 1e-3), directio
 def test_minimax_ends_where_its_piece_has_no_descent(m10ia, name):
     """minimax ends at a stationary point of its piece (no decrease on random steps around it).
 
-    "wide" from the origin: 6.4976 -> 5.4750 s in 88 iterations, a local optimum of another basin than the global
+    "wide" from the origin: 6.4976 -> 5.4750 s in 162 iterations, a local optimum of another basin than the global
     5.3454 s (it used to spend its 200 iterations, SLSQP restarted after each descent step wandering over the box,
     and return 5.5842 s, an earlier iterate with a descent direction)."""
     task = m10ia_task(m10ia, name) if name in CYCLES else rp.load_task(task_path(name))
