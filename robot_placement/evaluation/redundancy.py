@@ -8,7 +8,10 @@ base, so the task time of a base x_b is
     t(x_b) = min over (f_k, psi_k), k = 1..N, of  F(psi; x_b) = sum over moves (a, b) of  max_i t_i(|q_i(b) - q_i(a)|)
 
 (the time model of the task, eq. 1-2 summed; q_i(k) the controller angles of pose k's solution
-``f_k`` at arm angle ``psi_k``). Per option (a branch for every pose, or ``mixed``) it is found in two stages:
+``f_k`` at arm angle ``psi_k``). The Panda's closed form (:mod:`robot_placement.ik.panda`, He & Liu 2021) has
+the same layout with joint 7's value as psi (8 solutions per q7); it takes the numpy path (its solver's
+``solve_parameter``), the compiled kernels being the SRS arithmetic. Per option (a branch for every pose, or
+``mixed``) it is found in two stages:
 
 1. **Grid** (global): every pose's solutions at the solver's ``n_psi`` sampled arm angles (slots
    ``8 i + f``) and an exact dynamic programme over the pose sequence. A cycle's best sequence is found
@@ -241,6 +244,9 @@ class _Solve:
         self.params = solver.params
 
     def __call__(self, R, p, psi, fam, exact: bool):
+        own = getattr(self.solver, "solve_parameter", None)  # another closed form with a parameter (ik/panda.py)
+        if own is not None:
+            return own(R, p, psi, fam, exact)
         if exact and self.params.polish:
             return solve_srs_at(self.params, R, p, psi, self.solver.robot.chain, fam)
         return solve_srs_at(self.params, R, p, psi, None, fam, newton=False)
@@ -404,6 +410,8 @@ def _kernel():
 def _compiled_arrays(task, solver):
     """(geo, chain, lim, tim) of the kernels, or None where they do not apply (another time model or branch test)."""
     robot, tm = task.robot, task.time_model
+    if getattr(solver, "name", None) != "srs":  # the kernels are the SRS arithmetic (ik/srs_kernel.py)
+        return None
     if tm.kind not in COMPILED_KINDS or robot.nv != 7 or not robot.revolute.all():
         return None
     if any(t.type != "joint_sign" for t in robot.branch_tests):
