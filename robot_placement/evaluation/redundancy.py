@@ -612,7 +612,11 @@ def families_of(solver, R, p, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     The family is the one whose solution at u's own arm angle is nearest u (largest wrapped joint difference).
     """
     psi = solver.arm_angles(u)
-    sol, ok = solve_srs_at(solver.params, R[:, None], p[:, None], psi[:, None], solver.robot.chain, None)  # (N, 8, 7)
+    own = getattr(solver, "solve_parameter", None)  # another closed form with a parameter (ik/panda.py)
+    if own is not None:
+        sol, ok = own(R[:, None], p[:, None], psi[:, None], None)
+    else:
+        sol, ok = solve_srs_at(solver.params, R[:, None], p[:, None], psi[:, None], solver.robot.chain, None)
     d = np.abs(np.angle(np.exp(1j * (sol.reshape(len(u), 8, 7) - u[:, None])))).max(axis=2)
     fam = np.argmin(np.where(ok.reshape(len(u), 8), d, np.inf), axis=1)
     return psi, fam
