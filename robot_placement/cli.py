@@ -188,7 +188,9 @@ def _cmd_map(args) -> int:
     t, u, v = tmap.best
     print(
         f"wrote {out}: {args.n}x{args.n} grid over {axes[0]}-{axes[1]}, branch {branch_label(tmap.branch)}, "
-        f"{100 * tmap.reachable.mean():.0f} % reachable, best grid point {t:.4f} s at "
+        f"{100 * tmap.reachable.mean():.0f} % reachable, "
+        + (f"{100 * tmap.collides.mean():.0f} % collide, " if tmap.collides is not None and tmap.collides.any() else "")
+        + f"best grid point {t:.4f} s at "
         f"{axes[0]} = {u / dof_unit(axes[0]):.1f}, {axes[1]} = {v / dof_unit(axes[1]):.1f}"
     )
     return 0

@@ -1,7 +1,9 @@
 """Maps: the task time over a grid of base positions (the paper's Fig. 4-6).
 
 Darker is faster in the plots (:mod:`robot_placement.views.plots`); points where the
-robot cannot reach every pose within its joint limits are marked unreachable.
+robot cannot reach every pose within its joint limits are marked unreachable, and in a cell
+(docs/collisions.md) points where every pose is reached but every choice of solutions collides
+are marked apart, as colliding.
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ class TimeMap:
         reachable: True where every pose is reached within the joint limits, shape (nv, nu).
         branch: the IK branch used (``"auto"``: the fastest at each point).
         base: the base pose the other DOFs are taken from.
+        collides: for a task with obstacles or self-collision on, True where every pose is reached but
+            every choice of solutions collides (:attr:`Evaluations.collides`), shape (nv, nu); else None.
     """
 
     axes: tuple[str, str]
@@ -43,6 +47,15 @@ class TimeMap:
     reachable: np.ndarray
     branch: str
     base: pin.SE3
+    collides: np.ndarray | None = None
+
+    @property
+    def status(self) -> np.ndarray:
+        """``reachable``, ``collides`` or ``unreachable`` at each point, shape (nv, nu)."""
+        out = np.where(self.reachable, "reachable", "unreachable").astype(object)
+        if self.collides is not None:
+            out[self.collides & ~self.reachable] = "collides"
+        return out
 
     @property
     def best(self) -> tuple[float, float, float]:
@@ -116,6 +129,7 @@ def time_map(
     X = np.tile(x0, (n * n, 1))
     X[:, iu] = np.tile(u, n)
     X[:, iv] = np.repeat(v, n)
+    collides = None
     if client is not None:
         [flat] = evaluate_times(client, task, [X], branch=branch, ik=ik, progress=progress)
         times = flat.reshape(n, n)
@@ -123,7 +137,9 @@ def time_map(
         with progress_bar(ev, X, progress, "map") as update:
             result = ev.evaluate_many(X, branch=branch, progress=update)
         times = result.time.reshape(n, n)
-    return TimeMap(tuple(axes), u, v, times, np.isfinite(times), branch, base)
+        if result.collides is not None:
+            collides = result.collides.reshape(n, n)
+    return TimeMap(tuple(axes), u, v, times, np.isfinite(times), branch, base, collides)
 
 
 def map_branch(ev: Evaluator, x0: np.ndarray, branch: str | None) -> str:

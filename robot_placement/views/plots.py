@@ -1,7 +1,8 @@
 """Plots (matplotlib, imported on use): time maps with the optimizer's path, and convergence.
 
 Lengths are shown in mm and angles in degrees; darker is faster, as in the
-paper's figures, and unreachable points are dark red.
+paper's figures, unreachable points are dark red, and in a cell (docs/collisions.md) the points where every
+pose is reached but every choice of solutions collides are amber, with a legend for both.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from ..maps import TimeMap, branch_label
 from ..poses import BASE_DOFS, dof_unit, dof_unit_name, vector_from_pose
 
 UNREACHABLE_COLOR = "#5a0000"
+COLLIDES_COLOR = "#f0a000"
+COLLIDES_GID = "collides"  # the gid of a map's colliding cells (a QuadMesh), for tests and tools that read it back
 
 
 def _figure(ax, figsize: tuple[float, float]):
@@ -44,24 +47,70 @@ def plot_time_map(tmap: TimeMap, result=None, ax=None, levels: int = 30):
     masked = np.ma.masked_where(~tmap.reachable, tmap.times)
     cs = ax.contourf(U, V, masked, levels=levels, cmap="gray")
     fig.colorbar(cs, ax=ax, label="task time [s]")
+    handles = _mark_cell(ax, tmap)
     if result is not None and len(result.history):
         ia, ib = BASE_DOFS.index(a), BASE_DOFS.index(b)
         h = np.asarray(result.history)
-        ax.plot(h[:, ia] / dof_unit(a), h[:, ib] / dof_unit(b), "o-", color="tab:orange", ms=3, lw=1,
+        ax.plot(h[:, ia] / dof_unit(a), h[:, ib] / dof_unit(b), "o-", color="tab:blue", ms=3, lw=1,
                 label=f"{result.method} iterates")  # fmt: skip
         opt = result.optimal.base_vector
         ax.plot(opt[ia] / dof_unit(a), opt[ib] / dof_unit(b), "*", color="tab:red", ms=12,
                 label=f"optimum {result.optimal.time:.4f} s")  # fmt: skip
     _mark_initial(ax, tmap, result)
-    ax.legend(loc="best", fontsize=8)
+    _legend(ax, handles)
     ax.set_xlabel(f"base {a} [{dof_unit_name(a)}]")
     ax.set_ylabel(f"base {b} [{dof_unit_name(b)}]")
     ax.set_title(
         f"task time over the base {a}-{b}, branch {branch_label(tmap.branch)}\n"
-        f"{100 * tmap.reachable.mean():.0f} % reachable (dark red: unreachable)",
+        f"{100 * tmap.reachable.mean():.0f} % reachable{_collides_words(tmap)} ({_colour_words(tmap)})",
         fontsize=9,
     )
     return fig
+
+
+def _colliding(tmap: TimeMap) -> np.ndarray | None:
+    """Where every pose is reached but every choice collides, shape (nv, nu); None outside a cell or if nowhere."""
+    if tmap.collides is None:
+        return None
+    hit = tmap.collides & ~tmap.reachable
+    return hit if hit.any() else None
+
+
+def _collides_words(tmap: TimeMap) -> str:
+    hit = _colliding(tmap)
+    return "" if hit is None else f", {100 * hit.mean():.0f} % collide"
+
+
+def _colour_words(tmap: TimeMap) -> str:
+    return "dark red: unreachable" + ("" if _colliding(tmap) is None else ", amber: collides")
+
+
+def _mark_cell(ax, tmap: TimeMap) -> list:
+    """Paint a map's colliding points (amber cells centred on the grid points) and return the legend's patches.
+
+    Unreachable points show the axes' dark red background; a colliding point is reachable without the cell, so it
+    gets its own colour: a user moves an obstacle for it, not the base.
+    """
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    a, b = tmap.axes
+    handles = []
+    if not tmap.reachable.all():
+        handles.append(Patch(color=UNREACHABLE_COLOR, label="unreachable"))
+    hit = _colliding(tmap)
+    if hit is not None:
+        U, V = np.meshgrid(tmap.u / dof_unit(a), tmap.v / dof_unit(b))
+        ax.pcolormesh(U, V, np.ma.masked_where(~hit, np.ones(hit.shape)), shading="nearest",
+                      cmap=ListedColormap([COLLIDES_COLOR]), vmin=0.0, vmax=1.0, gid=COLLIDES_GID)  # fmt: skip
+        handles.append(Patch(color=COLLIDES_COLOR, label="collides (every solution hits the cell)"))
+    return handles
+
+
+def _legend(ax, extra: list) -> None:
+    """The axes' legend: its labelled artists, then the patches of :func:`_mark_cell`."""
+    handles, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=handles + extra, loc="best", fontsize=8)
 
 
 def plot_search_convergence(result, ax=None):
@@ -163,6 +212,7 @@ def plot_limiting_joint_map(task, tmap: TimeMap, result=None, ax=None):
     cb = fig.colorbar(im, ax=ax, ticks=np.arange(nj + 1))
     cb.ax.set_yticklabels(["none"] + [f"J{i + 1}" for i in range(nj)])
     cb.set_label("joint limiting the longest move")
+    handles = _mark_cell(ax, tmap)
     if result is not None and len(result.history):
         ia, ib = BASE_DOFS.index(a), BASE_DOFS.index(b)
         h = np.asarray(result.history)
@@ -171,11 +221,11 @@ def plot_limiting_joint_map(task, tmap: TimeMap, result=None, ax=None):
         opt = result.optimal.base_vector
         ax.plot(opt[ia] / dof_unit(a), opt[ib] / dof_unit(b), "*", color="white", mec="black", ms=14, label="optimum")
     _mark_initial(ax, tmap, result)
-    ax.legend(loc="best", fontsize=8)
+    _legend(ax, handles)
     ax.set_xlabel(f"base {a} [{dof_unit_name(a)}]")
     ax.set_ylabel(f"base {b} [{dof_unit_name(b)}]")
     ax.set_title(
-        f"limiting joint of the longest move, branch {branch_label(tmap.branch)} (dark red: unreachable)", fontsize=9
+        f"limiting joint of the longest move, branch {branch_label(tmap.branch)} ({_colour_words(tmap)})", fontsize=9
     )
     return fig
 
