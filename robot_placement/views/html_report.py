@@ -23,6 +23,7 @@ import numpy as np
 from ..maps import time_map
 from ..poses import BASE_DOFS, DEG, dof_unit, dof_unit_name, pose_from_mm_deg, pose_to_mm_deg
 from ..task import Task
+from .cell_view import cell_section
 from .plots import plot_convergence, plot_joint_time_heatmap, plot_limiting_joint_map, plot_time_map
 from .report import faster, order_lines
 from .robustness_view import robustness_section
@@ -200,6 +201,7 @@ def report_html(task: Task, result, command: str | None = None, n: int = MAP_N, 
     out.append(_moves_table(opt, "optimal base: joint motion and per-joint times (limiting joint marked)"))
     if opt.order is not None:  # order: free (docs/order.md)
         out.append("<h2>Visiting order</h2><p>" + "<br>".join(html.escape(t) for t in order_lines(opt)) + "</p>")
+    out.append(cell_section(task, result, lambda head, rows: _table(head, rows, left=3)))  # "" without a cell
     out.append(_figures(task, result, n))
     out.append(robustness_section(task, result, _img))
     if view:

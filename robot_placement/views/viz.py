@@ -3,7 +3,9 @@
 :class:`PlacementViewer` draws a task's scene: a floor grid, the tip poses as
 triads numbered in visiting order, the base bounds as a translucent box, the
 robot at the initial base as a translucent ghost and at the optimized base in
-colour, and the base's path over the optimizer's iterates as a line. Its
+colour, and the base's path over the optimizer's iterates as a line; in a cell the
+obstacles, translucent, and the closest pair at the optimum with its clearance
+(:mod:`.cell_view`). Its
 animation glides the base along the iterates from the initial pose to the
 optimum (the tool held on the first pose), then plays the task at both bases
 side by side, each move in real time by the task's time model
@@ -346,6 +348,10 @@ class PlacementViewer:
         node = vis[f"{SCENE_NODE}/bounds"]
         node.set_object(g.Box(dims.tolist()), g.MeshLambertMaterial(color=BOUNDS_COLOR, opacity=0.08))
         node.set_transform(_translation((blo + bhi) / 2))
+        if task.obstacles:  # the cell, translucent, in the world frame (views/cell_view.py)
+            from .cell_view import draw_obstacles
+
+            draw_obstacles(vis, task)
 
     def _label(self, node: str, text: str, position, height: float, color: str = "#111111") -> None:
         """A text label at ``position`` [m] (scene frame), ``height`` [m] tall, always facing the camera."""
@@ -389,6 +395,10 @@ class PlacementViewer:
         if self.ghost is not None:
             self.ghost.place(init.base, init.q[0])
         self.show(opt)
+        if opt.collision is not None:  # the closest pair at the optimum and its clearance
+            from .cell_view import draw_closest
+
+            draw_closest(self, self.task, opt)
         path = np.asarray(result.history, dtype=float)[:, :3] if len(result.history) else opt.base_vector[None, :3]
         path = np.vstack([path, opt.base_vector[None, :3]])
         if len(path) >= 2:
