@@ -24,8 +24,8 @@ def test_evaluate_json(capsys):
     code, out, _ = run(capsys, "evaluate", S800, "--json", "--gradient")
     assert code == 0
     d = json.loads(out)
-    # the contract: these fields stay; "ik" was added with the closed-form solvers
-    assert set(d) == {"time", "branch", "base", "moves", "gradient", "ik"}
+    # the contract: these fields stay; "ik" was added with the closed-form solvers, "poses" with the cell
+    assert set(d) == {"time", "branch", "base", "moves", "gradient", "ik", "poses"}
     assert d["ik"] == "opw"
     assert d["time"] == pytest.approx(1.547, abs=0.002)
     assert d["base"] == {"xyz": [0.0, 0.0, 0.0], "wpr": [0.0, 0.0, 0.0]}

@@ -37,7 +37,8 @@ def evaluation_to_dict(ev: Evaluation) -> dict:
     ``arm_angles_deg``: the arm angle of each pose [deg] for an ``srs`` arm (optimized with the base);
     ``pose_branches`` for ``branch: mixed``; ``singular_poses`` (from 1) and ``notes``
     only when there is something to say; with ``order: free`` (:func:`order_to_dict`) ``order`` (poses
-    from 1, in visiting order), ``order_solver``, ``order_gap`` and ``listed_time`` (s).
+    from 1, in visiting order), ``order_solver``, ``order_gap`` and ``listed_time`` (s); ``poses``
+    (:func:`poses_to_list`) always, and ``collision`` for a task with a cell (:func:`collision_to_dict`).
     """
     xyz, wpr = pose_to_mm_deg(ev.base)
     out = {
@@ -70,6 +71,8 @@ def evaluation_to_dict(ev: Evaluation) -> dict:
         out["notes"] = list(ev.notes)
     if ev.collision is not None:  # a task with obstacles or self-collision on (docs/collisions.md)
         out.update(collision_to_dict(ev))
+    else:  # every evaluation: the configurations the robot is driven to (clearance_mm null without a cell)
+        out["poses"] = poses_to_list(ev)
     if ev.order is not None:
         out.update(order_to_dict(ev))
     return out
@@ -98,21 +101,28 @@ def order_lines(ev: Evaluation) -> list[str]:
     return lines
 
 
-def collision_to_dict(ev: Evaluation) -> dict:
-    """``poses`` (q: URDF values in deg, branch, singular, clearance_mm) and ``collision`` of an evaluation."""
+def poses_to_list(ev: Evaluation) -> list[dict]:
+    """``poses`` of an evaluation's JSON: per pose (from 1, as listed) ``q`` (URDF values [deg]), ``branch``,
+    ``singular`` and ``clearance_mm`` (the least distance to the cell there [mm]; None without a cell)."""
     c = ev.collision
     q = np.rad2deg(ev.q)  # every joint supported is revolute (robot/loaders.py rejects prismatic ones)
     singular = set(ev.singular_poses)
+    return [
+        {
+            "q": _r(q[k]),
+            "branch": ev.pose_branches[k] if ev.pose_branches else ev.branch,
+            "singular": k in singular,
+            "clearance_mm": None if c is None else round(c.pose_clearance[k] * 1000.0, 6),
+        }
+        for k in range(len(ev.q))
+    ]
+
+
+def collision_to_dict(ev: Evaluation) -> dict:
+    """``poses`` (:func:`poses_to_list`) and ``collision`` of an evaluation."""
+    c = ev.collision
     return {
-        "poses": [
-            {
-                "q": _r(q[k]),
-                "branch": ev.pose_branches[k] if ev.pose_branches else ev.branch,
-                "singular": k in singular,
-                "clearance_mm": round(c.pose_clearance[k] * 1000.0, 6),
-            }
-            for k in range(len(ev.q))
-        ],
+        "poses": poses_to_list(ev),
         "collision": {
             "free": c.free,
             "min_clearance_mm": round(c.min_clearance * 1000.0, 6),
