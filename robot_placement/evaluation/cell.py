@@ -8,8 +8,9 @@ Two stages, on the evaluator's options (:mod:`.evaluator`), only for a task with
   (the fastest, ties by branch order) is checked (its poses, unless :func:`free_slots` did that, and with
   ``paths: true`` its moves); one that collides gets time inf and the next fastest is checked, until one is free
   or none is left. A single branch has one solution per pose (its wraps do not change the geometry), so this is
-  exact for ``auto`` and named branches. A ``mixed`` choice whose move collides is dropped whole (its other slot
-  sequences are not searched; conservative, docs/collisions.md).
+  exact for ``auto`` and named branches. A ``mixed`` choice whose move collides is chosen again exactly by
+  :func:`free_sequence` (a dynamic programme over every free solution and wrap of each pose, the colliding moves
+  removed lazily) when the evaluator passes its ``repair``; without it the base is dropped whole (conservative).
 
 With ``check_all`` (one base, :func:`robot_placement.evaluate`) every option is checked, so that the branch times
 reported are collision-free; in a batch the options slower than the chosen one keep their unchecked times.
@@ -22,9 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..ik import IKSolutions
+from .dp import backtrack, is_cycle
 from .results import Option
 
 MIXED = "mixed"
+NEAR = 0.01  # free_sequence checks the moves on sequences within 1 % of the least time in one batch
+NEAR_BATCH = 256  # moves per batch at most
+MAX_MOVE_CHECKS = 512  # free_sequence's budget of move checks per base: beyond it the base is reported colliding
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,6 +97,7 @@ def check_options(
     check_all: bool,
     slots_hit: np.ndarray,
     reach: np.ndarray,
+    repair=None,
 ) -> CellVerdict:
     """Set the time of every colliding option to inf, lazily best first (in place; see the module docstring).
 
@@ -102,6 +108,9 @@ def check_options(
         check_all: check every option with a finite time, not only the one picked.
         slots_hit: from :func:`free_slots`, shape (M, N), or zeros.
         reach: :func:`reach_of` the solutions before :func:`free_slots`, shape (M,).
+        repair: for ``mixed`` with ``paths: true``, ``rows -> fixed``: chooses the rows' solutions again among the
+            free ones with the moves checked (in place, :func:`free_sequence`) and says which rows found one;
+            None drops a colliding mixed choice whole.
     """
     M = len(X)
     before = {b: o.time.copy() for b, o in options.items()}
@@ -113,6 +122,9 @@ def check_options(
     def check(b: str, rows: np.ndarray) -> None:
         o = options[b]
         hit = _option_collides(cell, task, X[rows], o.q[rows], pose_check)
+        if b == MIXED and repair is not None and masked and hit.any():  # only moves can collide here
+            at = np.nonzero(hit)[0]
+            hit[at[repair(rows[at])]] = False
         o.time[rows[hit]] = np.inf
         checked[b][rows] = True
 
@@ -149,3 +161,104 @@ def check_options(
         now |= np.isfinite(o.time)
     collides = ~now & (was | ((slots_hit.sum(axis=1) > 0) & reach))
     return CellVerdict(before, collides, slots_hit)
+
+
+def _least_sequence(costs: list[np.ndarray], cycle: bool) -> tuple[list[int], float]:
+    """One candidate per pose minimizing the sum of the move costs (a dynamic programme; a cycle keeps its start).
+
+    Args:
+        costs: per move k -> k + 1 (and N - 1 -> 0 for a cycle, last), the cost between every pair of candidates,
+            shape (K_k, K_k+1).
+
+    Returns:
+        the chosen index per pose and the least sum (inf when every sequence has an infinite move).
+    """
+    chain = costs[:-1] if cycle else costs
+    k0 = costs[0].shape[0]
+    best = np.where(np.eye(k0, dtype=bool), 0.0, np.inf) if cycle else np.zeros((1, k0))  # (start, current)
+    back = []
+    for c in chain:
+        tot = best[:, :, None] + c[None]
+        back.append(np.argmin(tot, axis=1)[None])
+        best = tot.min(axis=1)
+    if cycle:
+        best = best + costs[-1].T
+    s0, last = np.unravel_index(int(np.argmin(best)), best.shape)
+    path = backtrack(back, np.array([s0]), np.array([last]))[0].tolist()
+    return path, float(best[s0, last])
+
+
+def _near_moves(costs, checked, moves, total: float, have: set) -> list[tuple[int, int, int]]:
+    """Unchecked moves that lie on a sequence within ``NEAR`` of the least ``total``, checked in the same batch.
+
+    Only a speed-up (fewer rounds of :func:`free_sequence`; the answer does not depend on it): the least time through
+    a move (i, j) of move k is bounded below by the least from pose 0 to i, the move, and the least from j on (a
+    cycle's start is not matched here, which only widens the set). At most ``NEAR_BATCH`` moves, nearest first.
+    """
+    n = len(moves)
+    fwd = [np.zeros(costs[0].shape[0])]
+    for c in costs[: n - 1]:
+        fwd.append((fwd[-1][:, None] + c).min(axis=0))
+    bwd = [np.zeros(costs[-1].shape[1])]
+    for c in reversed(costs[1:]):
+        bwd.append((c + bwd[-1][None, :]).min(axis=1))
+    bwd.reverse()  # bwd[k]: from the end of move k on
+    out = []
+    for k, c in enumerate(costs):
+        through = fwd[k][:, None] + c + bwd[k][None, :]
+        i, j = np.nonzero((through <= total * (1 + NEAR)) & ~checked[k] & np.isfinite(c))
+        out += [(k, int(a), int(b), float(through[a, b])) for a, b in zip(i, j, strict=True)]
+    out.sort(key=lambda t: t[3])
+    return [t[:3] for t in out if t[:3] not in have][:NEAR_BATCH]
+
+
+def free_sequence(cell, task, x_b: np.ndarray, cands: list[np.ndarray]) -> tuple[float, np.ndarray] | None:
+    """The fastest choice of one configuration per pose whose moves' joint-interpolated paths are free.
+
+    Exact over ``cands``: a dynamic programme over the candidates of every pose (:func:`_least_sequence`, move
+    times from the controller angles as the selection's, eq. 2), the moves checked lazily: the least sequence's
+    unchecked moves are checked (:meth:`Cell.paths_collide`), a colliding one gets time inf and the programme runs
+    again, until the least sequence's moves are all free (no other sequence is faster: every move not yet checked
+    was counted at its time, a lower bound) or none is left. Each round checks at least one new move, so it ends.
+
+    Args:
+        x_b: the base [m, rad], shape (6,).
+        cands: per pose, the URDF values of its collision-free solutions with every wrap inside the limits [rad],
+            shape (K_k, nv) each (the poses themselves are not checked here).
+
+    Returns:
+        (task time [s], the configurations (N, nv)), or None when every sequence has a colliding move, or when
+        ``MAX_MOVE_CHECKS`` moves were checked without a free sequence (conservative: proving that none is free
+        can take every pair of candidates of every move).
+    """
+    robot, tm = task.robot, task.time_model
+    N = len(cands)
+    if any(not len(c) for c in cands):
+        return None
+    if N == 1 or not task.moves:
+        return 0.0 + len(task.moves) * tm.move_overhead_s, np.array([c[0] for c in cands])
+    moves = list(task.moves)
+    cycle = is_cycle(moves, N)
+    if moves != [(k, k + 1) for k in range(N - 1)] + ([(N - 1, 0)] if cycle else []):
+        return None  # a chain of moves or a cycle only; else the caller keeps the conservative answer
+    Qc = [robot.to_controller(c) for c in cands]
+    costs = [tm.joint_times(Qc[b][None] - Qc[a][:, None]).max(axis=2) for a, b in moves]
+    checked = [np.zeros(c.shape, dtype=bool) for c in costs]
+    spent = 0
+    while spent < MAX_MOVE_CHECKS:
+        path, total = _least_sequence(costs, cycle)
+        if not np.isfinite(total):
+            return None
+        todo = [(k, path[a], path[b]) for k, (a, b) in enumerate(moves) if not checked[k][path[a], path[b]]]
+        if not todo:
+            return total + len(moves) * tm.move_overhead_s, np.array([cands[k][i] for k, i in enumerate(path)])
+        todo += _near_moves(costs, checked, moves, total, set(todo))
+        ua = np.array([cands[moves[k][0]][i] for k, i, _ in todo])
+        ub = np.array([cands[moves[k][1]][j] for k, _, j in todo])
+        hit = cell.paths_collide(np.tile(x_b, (len(todo), 1)), ua, ub)
+        spent += len(todo)
+        for (k, i, j), h in zip(todo, hit, strict=True):
+            checked[k][i, j] = True
+            if h:
+                costs[k][i, j] = np.inf
+    return None  # the budget is spent: conservative, the base is reported colliding (docs/collisions.md)

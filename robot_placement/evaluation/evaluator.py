@@ -340,10 +340,41 @@ class Evaluator:
                 for name in OPTION_FIELDS:
                     getattr(o, name)[idx] = getattr(again[b], name)
         if self.cell is not None:  # a colliding option is no option (evaluation/cell.py)
+            repair = self._mixed_repair(X, sols, options) if masked and self.cell.options.paths else None
+            check_all = every or len(X) == 1
             self.verdict = cell_checks.check_options(
-                self.cell, self.task, X, options, self._pick, branch, masked, every or len(X) == 1, hit, reach
+                self.cell, self.task, X, options, self._pick, branch, masked, check_all, hit, reach, repair
             )
         return options, sols
+
+    def _mixed_repair(self, X: np.ndarray, sols: IKSolutions, options: dict[str, Option]):
+        """For ``mixed`` with paths checked: ``rows -> fixed``, the rows' choice made again with the moves checked.
+
+        Every free solution slot of each pose (``sols`` after :func:`cell_checks.free_slots`) with each of its wraps
+        inside the limits is a candidate; :func:`cell_checks.free_sequence` picks the fastest sequence whose moves
+        are free, exactly. The mixed option's rows are replaced in place.
+        """
+        robot = self.task.robot
+
+        def repair(rows: np.ndarray) -> np.ndarray:
+            o = options[MIXED]
+            fixed = np.zeros(len(rows), dtype=bool)
+            for j, m in enumerate(rows):
+                cands = []
+                for k in range(sols.u.shape[1]):
+                    reps = [robot.wrap_candidates(sols.u[m, k, s]) for s in np.nonzero(sols.valid[m, k])[0]]
+                    reps = [r for r in reps if len(r)]
+                    cands.append(np.vstack(reps) if reps else np.zeros((0, robot.nv)))
+                out = cell_checks.free_sequence(self.cell, self.task, X[m], cands)
+                if out is None:
+                    continue
+                o.time[m], o.q[m] = out
+                o.labels[m] = robot.branch_index(o.q[m][None])[0]
+                o.singular[m] = self._singular(o.q[m][None])[0]
+                fixed[j] = True
+            return fixed
+
+        return repair
 
     def _select(self, sols: IKSolutions, labels: list[int | None], R, p) -> list[Option]:
         """Stages 3-4: wrap candidates, then each option (a branch index, or None for mixed)."""
