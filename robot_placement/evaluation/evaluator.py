@@ -266,12 +266,17 @@ class Evaluator:
         # and the gradient there is not meaningful either
         return total, q, self._singular(q[None])[0] | flagged
 
-    def _option(self, c: Candidates, sols: IKSolutions, label: int | None, R, p) -> Option:
-        """Stage 4 for one option: ``label`` a branch index, or None for mixed."""
+    def _option(self, c: Candidates, sols: IKSolutions, label, R, p) -> Option:
+        """Stage 4 for one option: ``label`` a branch index, or None for mixed.
+
+        ``label`` may also be one branch index per base, shape (M,) (:meth:`_stacked`: the single-branch
+        options of one base as the rows of one batch; every stage is row by row, so the same floats).
+        """
         task = self.task
         M, N, S = c.ok.shape
         labels = sols.branch
-        allowed = c.ok if label is None else c.ok & (labels == label)
+        per_row = label is not None and np.ndim(label) == 1
+        allowed = c.ok if label is None else c.ok & (labels == (label[:, None, None] if per_row else label))
         if label is None:
             costs = bound_costs(c, task.time_model, task.moves, allowed)
             slots = best_slots(costs, task.moves, allowed, labels)
@@ -305,8 +310,11 @@ class Evaluator:
         settled = any_short(singular, 1)
         for m in np.nonzero(settled)[0]:
             targets = [pin.SE3(R[m, k], p[m, k]) for k in range(N)]
-            time[m], q[m], singular[m] = self._settle(q[m], singular[m], c, m, allowed[m], label, targets)
-        if label is not None:
+            lab = int(label[m]) if per_row else label
+            time[m], q[m], singular[m] = self._settle(q[m], singular[m], c, m, allowed[m], lab, targets)
+        if per_row:
+            pose_labels = np.repeat(np.asarray(label)[:, None], N, axis=1)
+        elif label is not None:
             pose_labels = np.full((M, N), label)
         else:  # each pose's slot, except where the fallback or the settling chose other solutions
             pose_labels = at_slots(labels, slots)
@@ -392,7 +400,33 @@ class Evaluator:
         if getattr(self.solver, "redundant", False):  # the arm angle of each pose is optimized too
             return select_redundant(self, sols, labels, R, p)
         c = candidates(self.task.robot, self.lanes, sols.u, sols.valid)
+        singles = [label for label in labels if label is not None]
+        if len(sols.u) == 1 and len(singles) > 1 and sols.checked:
+            return self._stacked(c, sols, labels, singles, R, p)
         return [self._option(c, sols, label, R, p) for label in labels]
+
+    def _stacked(self, c: Candidates, sols: IKSolutions, labels, singles: list[int], R, p) -> list[Option]:
+        """One base's single-branch options as the B rows of one batch (B = len(singles)), then split.
+
+        The numpy stages' cost at one base is their per-call overhead, paid once per option; every
+        stage works row by row (the candidates' lanes were chosen from this base alone), so row b equals
+        the option of ``singles[b]`` evaluated alone, bit for bit (tests/evaluation/test_single_base.py).
+        """
+        B = len(singles)
+        rep = np.zeros(B, dtype=int)  # every row is base 0
+        cb = Candidates(c.u[rep], c.Q[rep], c.V[rep], c.V_ok[rep], c.ok[rep], c.C, c.lanes)
+        w = None if sols.manipulability is None else sols.manipulability[rep]
+        sb = IKSolutions(sols.u[rep], sols.valid[rep], sols.branch[rep], w, sols.checked)
+        both = self._option(cb, sb, np.array(singles), R[rep], p[rep])
+        rows = iter(range(B))
+        out = []
+        for label in labels:
+            if label is None:
+                out.append(self._option(c, sols, None, R, p))
+                continue
+            b = next(rows)
+            out.append(Option(*(getattr(both, name)[b : b + 1].copy() for name in OPTION_FIELDS)))
+        return out
 
     @staticmethod
     def _pick(options: dict[str, Option], branch: str) -> tuple[np.ndarray, list[str]]:
