@@ -54,7 +54,8 @@ def joint_sensitivity(robot: Robot, u: np.ndarray, tip_in_base: pin.SE3, x_b: np
     A[:3, 3:] = -pin.skew(p)
     rhs = A @ base_twist_jacobian(x_b)
     J, rhs = J[robot.space.rows], rhs[robot.space.rows]
-    if J.shape[0] == J.shape[1] and not is_singular(robot, u):
+    # the singularity test on this J (what is_singular computes again from u: the same floats)
+    if J.shape[0] == J.shape[1] and not _manipulability(J) < SINGULAR_RATIO * robot.reference_manipulability:
         du = -np.linalg.solve(J, rhs)
     else:  # redundant, or singular (the evaluation flags the pose: the result is not meaningful there)
         du = -np.linalg.pinv(J) @ rhs
@@ -87,7 +88,11 @@ def task_jacobian(robot: Robot, u: np.ndarray) -> np.ndarray:
 
 def manipulability_index(robot: Robot, u: np.ndarray) -> float:
     """Yoshikawa's manipulability sqrt(det(J J^T)) of the task Jacobian at u [rad] (no derivative)."""
-    J = task_jacobian(robot, u)
+    return _manipulability(task_jacobian(robot, u))
+
+
+def _manipulability(J: np.ndarray) -> float:
+    """sqrt(det(J J^T)) of a task Jacobian J, shape (m, nv)."""
     return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
 
 
