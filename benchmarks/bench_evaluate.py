@@ -9,6 +9,8 @@ load average beside each figure (a busy machine slows every side alike; the rati
   targets of eq. 4-5) plus the paper time formula t = 2 max_i sqrt(|dq_i| / a_i) (eq. 1) of each move on
   the first solution of every pose, i.e. the least work any evaluation does (no branches, wraps,
   selection or gradient) [us], and the ratio of the evaluation to it;
+- ``Evaluator.evaluate`` with the options selected one at a time (the path before the single-branch options
+  were stacked as the rows of one batch, ``Evaluator._stacked``; the same floats) [us], and the ratio;
 - the per-base cost of ``evaluate_many`` over 2048 bases near the task's base [us] (the batch
   machinery's cost spread over many bases), and the ratio.
 """
@@ -22,6 +24,7 @@ import numpy as np
 
 import robot_placement as rp
 from robot_placement.evaluation.evaluator import Evaluator, targets_in_base
+from robot_placement.evaluation.wraps import candidates
 from robot_placement.paper import task_path
 from robot_placement.poses import vector_from_pose
 
@@ -45,6 +48,14 @@ def median_us(f, calls: int = CALLS) -> float:
     return float(np.median(ts) * 1e6)
 
 
+class PerOption(Evaluator):
+    """The evaluator with every option selected alone, one batch of one base each (the reference path)."""
+
+    def _select(self, sols, labels, R, p):
+        c = candidates(self.task.robot, self.lanes, sols.u, sols.valid)
+        return [self._option(c, sols, label, R, p) for label in labels]
+
+
 def baseline(task, ev: Evaluator, x: np.ndarray):
     """The raw IK solve of every pose and the paper time of each move on the first valid solution [s]."""
     R, p = targets_in_base(task, x[None])
@@ -63,6 +74,8 @@ def measure(name: str, rng: np.random.Generator) -> str:
     t_api = median_us(lambda: rp.evaluate(task, base, gradient=True))
     t_ev = median_us(lambda: ev.evaluate(x, gradient=True))
     t_raw = median_us(lambda: baseline(task, ev, x))
+    alone = PerOption(task)
+    t_alone = median_us(lambda: alone.evaluate(x, gradient=True))
     X = x + rng.normal(scale=[0.02, 0.02, 0.02, 0, 0, 0.05], size=(BASES, 6))
     t0 = time.perf_counter()
     rp.evaluate_many(task, X)
@@ -70,7 +83,8 @@ def measure(name: str, rng: np.random.Generator) -> str:
     return (
         f"{name} ({len(task.poses)} poses, branch {task.branch}): rp.evaluate {t_api:,.0f} us, "
         f"Evaluator.evaluate {t_ev:,.0f} us; raw IK + time formula {t_raw:,.0f} us "
-        f"(evaluate / raw {t_api / t_raw:.0f}x); evaluate_many {t_many:,.1f} us per base "
+        f"(evaluate / raw {t_api / t_raw:.0f}x); options one at a time {t_alone:,.0f} us "
+        f"(Evaluator.evaluate / that {t_ev / t_alone:.2f}x); evaluate_many {t_many:,.1f} us per base "
         f"(evaluate / per base {t_api / t_many:.1f}x); {load()}"
     )
 
