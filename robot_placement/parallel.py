@@ -19,7 +19,9 @@ import io
 import logging
 import os
 import pickle
+import signal
 import sys
+import threading
 import weakref
 
 import numpy as np
@@ -74,8 +76,39 @@ def local_client(workers: int | None, scheduler: str | None = None):
         return
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
         raise TaskError(f"--workers must be a whole number of worker processes >= 1, got {workers!r}")
-    with new_local_cluster(workers or default_workers()) as cluster, Client(cluster) as client:
+    with interrupt_held():  # a Ctrl-C while the cluster starts is raised once it is up (then closed below)
+        cluster = new_local_cluster(workers or default_workers())
+        try:
+            client = Client(cluster)
+        except BaseException:
+            cluster.close()
+            raise
+    try:
         yield client
+    finally:
+        with interrupt_held():  # a second Ctrl-C must not cut the close short (half-closed workers print tracebacks)
+            client.close()
+            cluster.close()
+
+
+@contextlib.contextmanager
+def interrupt_held():
+    """A context in which SIGINT (Ctrl-C) waits: blocked in this thread, delivered (``KeyboardInterrupt``) on exit.
+
+    Threads started inside (a cluster's event loop, its process starters) keep the blocked mask,
+    so the worker processes they spawn start with SIGINT blocked: a terminal's Ctrl-C, sent to the
+    whole process group, then reaches only this process, which closes the cluster itself (workers
+    interrupted on their own print tracebacks, and multiprocessing's "leaked semaphore" lines).
+    A no-op outside the main thread or without ``pthread_sigmask`` (Windows).
+    """
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)  # a pending SIGINT is handled here
 
 
 def new_local_cluster(workers: int):
@@ -92,14 +125,29 @@ def new_local_cluster(workers: int):
 
     env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {})
     env.pop("MALLOC_TRIM_THRESHOLD_", None)
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):  # read when the nannies start
-        return LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",
-            silence_logs=logging.ERROR,
-        )
+    # Ctrl-C stops the process that owns the cluster, which closes it; the workers never see it: spawned with
+    # SIGINT blocked (interrupt_held) and ignoring it once up (worker_setup, also for workers restarted later).
+    # multiprocessing's resource tracker unblocks SIGINT in the thread that first starts it: start it here first.
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    cluster = None
+    try:
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": env}), interrupt_held():  # read as nannies start
+            cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+                silence_logs=logging.ERROR,
+                preload=["robot_placement.worker_setup"],
+            )
+    except KeyboardInterrupt:  # pressed while it started: closed before the interrupt goes on
+        if cluster is not None:
+            with interrupt_held():
+                cluster.close()
+        raise
+    return cluster
 
 
 def single_blas_thread():
