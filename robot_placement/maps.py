@@ -85,9 +85,10 @@ def time_map(
         n: grid points per axis (2 ... ``MAX_N``).
         limits: DOF -> (lower, upper) [m or rad]; default the task's bounds.
         base: pose of the DOFs not on the map; default the task's initial base.
-        branch: IK branch; default the task's, and for ``auto`` the fastest
-            branch at ``base`` (one branch keeps the map continuous); pass
-            ``"auto"`` explicitly for the fastest at every point.
+        branch: IK branch (``auto``, ``mixed`` or a name of the robot's); default the task's,
+            as ``robot-placement map`` draws it: for ``auto`` the fastest branch at every point.
+            Pass the branch of one base (e.g. ``evaluate(task, base).branch``) for a map on one
+            branch, continuous where it reaches.
         ik: None for the robot's own IK solver, ``"damped"`` to force the generic one.
         progress: show a progress bar (tqdm on stderr); None shows one when the map is
             estimated to take more than 2 s.
@@ -126,15 +127,17 @@ def time_map(
     return TimeMap(tuple(axes), u, v, times, np.isfinite(times), branch, base)
 
 
-def map_branch(ev: Evaluator, x0: np.ndarray, branch: str | None) -> str:
-    """The branch a map is drawn on: ``branch``, else the task's, and for ``auto`` the fastest at x0.
+def map_branch(ev: Evaluator, x0: np.ndarray, branch: str | None, per_point: bool = True) -> str:
+    """The branch a map is drawn on: ``branch``, else the task's (``auto``: the fastest at each point).
 
-    One branch keeps the map continuous; where x0 reaches nothing, ``auto`` (the fastest at every point).
+    With ``per_point=False`` the task's ``auto`` becomes the fastest branch at x0 (one branch keeps
+    a map continuous; :func:`robot_placement.maps3d.time_map_3d` draws that), or ``auto`` where x0
+    reaches nothing.
     """
     if branch is not None:
         return branch
     branch = ev.task.branch
-    if branch == "auto":
+    if branch == "auto" and not per_point:
         try:
             return ev.evaluate(x0).branch
         except UnreachableError:

@@ -144,7 +144,7 @@ def time_map_3d(
     base = task.base if base is None else base
     x0 = vector_from_pose(base)
     ev = Evaluator(task, ik=ik)
-    branch = map_branch(ev, x0, branch)
+    branch = map_branch(ev, x0, branch, per_point=False)
     values = tuple(np.linspace(*limits[a], n) for a in axes)
     blocks = grid_3d(x0, tuple(axes), values)
     if client is not None:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..maps import time_map
+from ..maps import branch_label, time_map
 from ..poses import BASE_DOFS, DEG, dof_unit, dof_unit_name, pose_from_mm_deg, pose_to_mm_deg
 from ..task import Task
 from .plots import plot_convergence, plot_joint_time_heatmap, plot_limiting_joint_map, plot_time_map
@@ -159,13 +159,13 @@ def _figures(task: Task, result, n: int) -> str:
     if axes is None:
         parts.append("<p class='muted'>No map: the task bounds fewer than two base DOFs.</p>")
     else:
-        tmap = time_map(task, axes, n=n, base=result.base, branch=result.branch, progress=False)
+        tmap = time_map(task, axes, n=n, base=result.base, progress=False)  # the task's branch, as `map` draws
         parts.append("<h2>Time map through the optimum</h2><div class='figs'>")
         parts.append(_img(plot_time_map(tmap, result), "time map"))
         parts.append(_img(plot_limiting_joint_map(task, tmap, result), "limiting joint map"))
         parts.append(
             f"</div><p class='muted'>{n} x {n} grid over base {axes[0]}-{axes[1]}, the other DOFs at the optimum, "
-            f"branch {html.escape(tmap.branch)}; {100 * tmap.reachable.mean():.0f} % of it reachable.</p>"
+            f"branch {html.escape(branch_label(tmap.branch))}; {100 * tmap.reachable.mean():.0f} % of it reachable.</p>"
         )
     parts.append("<h2>Joint times and convergence</h2><div class='figs'>")
     parts.append(_img(plot_joint_time_heatmap(result.initial, result.optimal), "joint times"))
