@@ -75,3 +75,38 @@ def lighter_geometry(geometry, cell: float):
     out.addTriangles(mesh.faces.astype(np.int64))
     out.endModel()
     return out
+
+
+def feature_edges(vertices: np.ndarray, faces: np.ndarray, angle: float = np.deg2rad(35.0)) -> np.ndarray:
+    """The outline of a mesh: edges where the faces meet at more than ``angle`` [rad], and open edges.
+
+    The normals of the two triangles of an edge make an angle above ``angle`` (a crease: a box's
+    twelve edges, none on a smooth sphere); an edge of one triangle only is a border. Drawn as lines
+    over the translucent ghost (:mod:`robot_placement.views.viz`) they keep its shape readable.
+
+    Args:
+        vertices: [m], shape (V, 3).
+        faces: vertex indices, shape (F, 3).
+        angle: least crease angle [rad].
+
+    Returns:
+        the end points of each edge [m], shape (E, 2, 3), float32.
+    """
+    v = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    if len(f) == 0:
+        return np.zeros((0, 2, 3), np.float32)
+    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), np.finfo(float).tiny)
+    e = np.sort(np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1).reshape(-1, 2), axis=1)
+    owner = np.repeat(np.arange(len(f)), 3)
+    uniq, inverse, counts = np.unique(e, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    order = np.argsort(inverse, kind="stable")
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    keep = counts == 1  # a border
+    two = np.flatnonzero(counts == 2)
+    a, b = owner[order[start[two]]], owner[order[start[two] + 1]]
+    keep[two] = np.einsum("ij,ij->i", n[a], n[b]) < np.cos(angle)
+    keep |= counts > 2  # a non-manifold edge is a crease too
+    return v[uniq[keep]].astype(np.float32)

@@ -83,6 +83,28 @@ def _rgba_int(rgba) -> int:
     return int(rgba[0] * 255) * 256**2 + int(rgba[1] * 255) * 256 + int(rgba[2] * 255)
 
 
+def _triangles(geom) -> tuple[np.ndarray, np.ndarray] | None:
+    """(vertices [m], faces) of a coal geometry in its own frame: a loaded mesh, a box or a cylinder; else None.
+
+    A cylinder is along its z axis, centred (coal's convention; meshcat's cylinder is turned to it).
+    """
+    kind = type(geom).__name__
+    if "BVH" in kind:
+        if geom.num_tris == 0:
+            return None
+        faces = np.array([[t[i] for i in range(3)] for t in map(geom.tri_indices, range(geom.num_tris))])
+        return np.asarray(geom.vertices()), faces
+    if kind in ("Box", "Cylinder"):
+        import trimesh
+
+        if kind == "Box":
+            m = trimesh.creation.box(extents=2.0 * np.asarray(geom.halfSide, dtype=float))
+        else:
+            m = trimesh.creation.cylinder(radius=float(geom.radius), height=2.0 * float(geom.halfLength), sections=32)
+        return np.asarray(m.vertices), np.asarray(m.faces)
+    return None
+
+
 def _translation(p) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = p
@@ -162,8 +184,28 @@ class _Drawing:
             self.viz.initViewer(viewer=vis)
             self.viz.loadViewerModel(rootNodeName=node, visual_color=None if color is None else list(color))
             self.names = [self.viz.getViewerNodeName(o, pin.GeometryType.VISUAL) for o in vm.geometryObjects]
+            if color is not None:
+                self._outline(color)
         else:
             self._load_sticks(color or STICK_COLOR)
+
+    def _outline(self, color) -> None:
+        """Lines along the creases and borders of each mesh (a child node: it moves with its link).
+
+        A translucent ghost alone reads as a blur where it overlaps the robot; its outline keeps
+        its shape (issue 21). The lines are the ghost's colour, darker and opaque.
+        """
+        import meshcat.geometry as g
+
+        from .mesh_lod import feature_edges
+
+        dark = _rgba_int((0.6 * color[0], 0.6 * color[1], 0.6 * color[2], 1.0))
+        for name, obj in zip(self.names, self.visual_model.geometryObjects, strict=True):
+            mesh = _triangles(obj.geometry)
+            edges = feature_edges(*mesh) if mesh is not None else ()
+            if len(edges):
+                points = g.PointsGeometry(edges.reshape(-1, 3).T)
+                self.vis[f"{name}/outline"].set_object(g.LineSegments(points, g.LineBasicMaterial(color=dark)))
 
     def _load_sticks(self, color) -> None:
         import meshcat.geometry as g
