@@ -56,6 +56,7 @@ markdown_extensions:
 
 # MathJax 3 bundled with the site (docs/hooks/mathjax.py copies it from jrl-cmakemodules): formulas render offline
 extra_javascript:
+  - assets/mathjax-notebooks.js  # notebook pages: $...$ formulas (docs/assets/mathjax-notebooks.js)
   - assets/mathjax/tex-svg.js
 
 extra:

@@ -332,3 +332,18 @@ def test_formulas_render_offline(site, tmp_path):
     out = browser.run(page, tmp_path / "profile", "--proxy-server=127.0.0.1:9", "--dump-dom", budget_ms=5000).stdout
     formulas = out.count('class="arithmatex"')
     assert formulas > 10 and out.count("<mjx-container") >= formulas  # every formula typeset (SVG)
+
+
+def test_notebook_formulas_render_offline(site, tmp_path):
+    """Issue 21: a notebook page's $...$ formulas are typeset by the bundled MathJax, the network off."""
+    from . import browser
+
+    page = site / "notebooks" / "01_two_link_arm" / "index.html"
+    source = json.loads((ROOT / "notebooks" / "01_two_link_arm.ipynb").read_text(encoding="utf-8"))
+    markdown = "".join("".join(c["source"]) for c in source["cells"] if c["cell_type"] == "markdown")
+    formulas = len(re.findall(r"(?<!\$)\$[^$\n]+\$(?!\$)", markdown))
+    assert formulas >= 3  # the reference: the notebook's own inline formulas
+    browser.chromium()
+    out = browser.run(page, tmp_path / "profile", "--proxy-server=127.0.0.1:9", "--dump-dom", budget_ms=5000).stdout
+    assert out.count("<mjx-container") >= formulas, "the notebook's formulas are not typeset"
+    assert "$t_i = 2\\sqrt" not in out  # the first formula no longer shows as TeX source
