@@ -132,7 +132,8 @@ def time_map_3d(
         limits: DOF -> (lower, upper) [m or rad]; default the task's bounds.
         base: pose of the DOFs not on the map; default the task's initial base.
         branch: IK branch; default the task's, and for ``auto`` the fastest branch at ``base``
-            (as :func:`robot_placement.maps.time_map`); ``"auto"`` for the fastest at every point.
+            (one branch keeps the volume continuous; :func:`robot_placement.maps.time_map` draws the task's
+            ``auto`` per point); ``"auto"`` for the fastest at every point.
         ik: None for the robot's own IK solver, ``"damped"`` for the generic one.
         client: a ``distributed.Client`` to evaluate the slices on its workers; None: this process.
         progress: a progress bar on stderr (None: on a terminal).
