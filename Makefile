@@ -36,8 +36,9 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
+# the tests on every core (pytest-xdist): the suite is CPU-bound and its tests are independent
 test: lint
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto
 
 # The documentation site (mkdocs.yml), built strictly into site/; tests/test_docs.py builds it in `make test`
 # the site with the notebooks executed (their outputs are stripped in git); the tests build it without
