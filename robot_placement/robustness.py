@@ -370,18 +370,39 @@ def _pair_variation(F: np.ndarray) -> np.ndarray:
     return D.max(axis=2).sum(axis=1)
 
 
+def _vertex_offsets(k: int) -> np.ndarray:
+    """The sign patterns of the 2^k vertices of a cell, shape (2^k, k)."""
+    return np.array(list(product((-1.0, 1.0), repeat=k))) if k else np.zeros((1, 0))
+
+
 def cell_bounds(
-    prog: Program, centers: np.ndarray, h: np.ndarray, dofs: np.ndarray, solved=None, q_ref=None
+    prog: Program,
+    centers: np.ndarray,
+    h: np.ndarray,
+    dofs: np.ndarray,
+    solved=None,
+    q_ref=None,
+    vertices: bool = False,
 ) -> CellBounds:
     """The certificate of each cell (centres (C, 6), half-widths (C, 6) [m, rad]) over the DOFs ``dofs`` (module doc).
 
     Args:
         solved: :meth:`Program.solve` of the cells' samples (:func:`cell_samples`), when already computed.
         q_ref: taught configurations per cell (C, N, nv) [rad] (:meth:`Program.at`), or None.
+        vertices: also sample the 2^k vertices (the validated certificate of :func:`certify_box`): the gradient's
+            variation is measured there too, and the remainder bound is checked against the program's joint motion,
+            limits and manipulability at every vertex (a cell where it fails is split, not certified).
     """
     task, robot, tm = prog.task, prog.robot, prog.task.time_model
     C, k = len(centers), len(dofs)
     X = _samples(centers, h, dofs)
+    n_face = X.shape[1]
+    signs = _vertex_offsets(k)
+    if vertices and k:
+        Xv = np.repeat(centers[:, None, :], len(signs), axis=1)
+        Xv[:, :, dofs] += signs[None] * h[:, None, dofs]
+        X = np.concatenate([X, Xv], axis=1)
+        solved = None  # the shared solve covers the face samples only
     s = X.shape[1]
     P = prog.at(X.reshape(-1, 6), solved=solved, q_ref=None if q_ref is None else np.repeat(q_ref, s, axis=0))
     code, pose, joint = base_status(prog, P)
@@ -395,13 +416,29 @@ def cell_bounds(
     starts = np.array([i for i, _ in task.moves])
     ends = np.array([j for _, j in task.moves])
     usable = np.all(code == OK, axis=1)
+    has_vertices = s > n_face
+    D_vert = signs[None] * hk[:, None, :]  # (C, 2^k, k): the vertices' offsets from the centre
+    checked = np.ones(C, bool)  # the remainder bounds hold at every vertex sampled
 
     def linear(F, G):
         """(value at c, |G(c)| h, remainder r) of a quantity F (C, s, ...) with gradient G (C, s, ..., k)."""
-        V = _pair_variation(G)  # (C, ..., k)
+        nonlocal checked
+        V = _pair_variation(G[:, :n_face])  # (C, ..., k)
+        if has_vertices:
+            # the variation towards the corners sees the mixed second derivatives: sum_l |H_kl| h_l at the
+            # vertex where the signs of d match those of H_k (the face centres see each l alone)
+            V = np.maximum(V, np.abs(G[:, n_face:] - G[:, :1]).max(axis=1))
         hb = hk.reshape(C, *([1] * (G.ndim - 3)), k)
         lin = np.sum(np.abs(G[:, 0]) * hb, axis=-1)
         r = 0.5 * SAFETY * np.sum(V * hb, axis=-1)  # the remainder's integral of t (G(c + t d) - G(c)) d
+        if has_vertices:
+            # validation: the first-order model plus r must contain the program's value at every vertex
+            Dv = D_vert.reshape(C, len(signs), *([1] * (G.ndim - 3)), k)
+            pred = F[:, :1] + np.sum(G[:, :1] * Dv, axis=-1)
+            err = np.abs(F[:, n_face:] - pred)
+            scale = np.maximum(np.abs(F[:, :1]).max(), 1.0)
+            ok = err <= r[:, None] * (1 + 1e-9) + 1e-12 * scale
+            checked &= ok.reshape(C, -1).all(axis=1)
         return F[:, 0], lin, r
 
     # feasibility over the cell: the joints inside their limits, the manipulability above the singular level
@@ -415,15 +452,18 @@ def cell_bounds(
         np.min((np.minimum(q0 - robot.lower, robot.upper - q0) - ext_q) / span_q, axis=(1, 2)),
         np.min((np.minimum(u0 - robot.urdf_lower, robot.urdf_upper - u0) - ext_u) / span_u, axis=(1, 2)),
     )
-    w_low = w[:, 0] - SAFETY * _pair_variation(w)
+    w_var = _pair_variation(w[:, :n_face])
+    if has_vertices:
+        w_var = np.maximum(w_var, np.abs(w[:, n_face:] - w[:, :1]).max(axis=1))
+    w_low = w[:, 0] - SAFETY * w_var
     w_room = np.min((w_low - prog.w_singular) / robot.reference_manipulability, axis=1)
     margin = np.minimum(room, w_room)
-    smooth = usable & (margin > 0)
 
     # the time: tangents of the concave joint times at |dq(c)|, their maximum at a vertex of the cell
     dq = qc[:, :, ends] - qc[:, :, starts]  # (C, s, nm, nv)
     G = S[:, :, ends] - S[:, :, starts]  # (C, s, nm, nv, k)
     a, lin, r = linear(dq, G)
+    smooth = usable & (margin > 0) & checked
     y0 = np.abs(a)
     ext = lin + r
     y_lo, y_hi = y0 - ext, y0 + ext
@@ -435,8 +475,7 @@ def cell_bounds(
     tangent = (y_lo > 0) & concave
     const = np.where(tangent, t0 + slope0 * r, tm.joint_times(np.maximum(y_hi, 0.0)))
     coef = np.where(tangent[..., None], (slope0 * np.sign(a))[..., None] * G[:, 0], 0.0)  # (C, nm, nv, k)
-    V = np.array(list(product((-1.0, 1.0), repeat=k))) if k else np.zeros((1, 0))  # (2^k, k)
-    D = V[None] * hk[:, None, :]  # (C, 2^k, k)
+    D = D_vert  # (C, 2^k, k)
     vals = const[:, None] + np.einsum("cjik,cvk->cvji", coef, D)  # (C, 2^k, nm, nv)
     task_t = np.sum(vals.max(axis=-1) + tm.move_overhead_s, axis=-1)  # (C, 2^k)
     worst = np.where(smooth, task_t.max(axis=1), np.inf)
@@ -445,6 +484,7 @@ def cell_bounds(
     sampled = np.where(usable, sample_t.max(axis=1), np.inf)
     worst = np.where(smooth, np.maximum(worst, sampled), np.inf)
     status = np.where(smooth, 0, np.where(usable, 2, 1))
+    margin = np.where(checked, margin, np.minimum(margin, 0.0))
     first = np.argmax(code != OK, axis=1)
     idx = np.arange(C)
     witness = np.where((~usable)[:, None], X[idx, first], np.nan)
@@ -480,13 +520,20 @@ class BoxCertificate:
     witness_joint: int
 
 
-def certify_box(prog: Program, center: np.ndarray, delta: np.ndarray, max_cells: int = MAX_CELLS) -> BoxCertificate:
-    """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module)."""
+def certify_box(
+    prog: Program, center: np.ndarray, delta: np.ndarray, max_cells: int = MAX_CELLS, validate: bool = True
+) -> BoxCertificate:
+    """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module).
+
+    Args:
+        validate: sample every cell's 2^k vertices too (:func:`cell_bounds` ``vertices``); False: the face
+            centres only (the robust search's cheaper score, not the reported certificate).
+    """
     dofs = np.nonzero(delta > 0)[0]
     pending_c, pending_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
     worst, sampled, cells = -np.inf, -np.inf, 1
     while len(pending_c):
-        cb = cell_bounds(prog, pending_c, pending_h, dofs)
+        cb = cell_bounds(prog, pending_c, pending_h, dofs, vertices=validate)
         bad = np.nonzero(cb.status == 1)[0]
         if bad.size:
             i = bad[0]
