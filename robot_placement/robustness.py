@@ -494,6 +494,132 @@ def cell_bounds(
     )
 
 
+def _tangent_bound(tm, a: np.ndarray, G0: np.ndarray, r: np.ndarray, hk: np.ndarray, lin: np.ndarray) -> np.ndarray:
+    """The vertex maximum of the tangent bounds of the task time over each cell (step 2 of the module), (C,).
+
+    Args:
+        a: the joint motions at the centres (C, nm, nv) [rad]; G0: their gradients (C, nm, nv, k);
+        r: the remainders (C, nm, nv) [rad]; hk: the half-widths (C, k); lin: ``|G0| h`` (C, nm, nv) [rad].
+    """
+    k = hk.shape[1]
+    y0 = np.abs(a)
+    ext = lin + r
+    y_lo, y_hi = y0 - ext, y0 + ext
+    t0 = tm.joint_times(y0)
+    slope0 = tm.joint_time_slopes(y0)
+    probe = [tm.joint_time_slopes(np.maximum(y_lo + f * (y_hi - y_lo), 0.0)) for f in np.linspace(0.0, 1.0, 5)]
+    concave = np.all([probe[i] >= probe[i + 1] * (1 - 1e-12) - 1e-15 for i in range(4)], axis=0)
+    concave &= (probe[0] >= slope0 * (1 - 1e-12)) & (slope0 >= probe[-1] * (1 - 1e-12))
+    tangent = (y_lo > 0) & concave
+    const = np.where(tangent, t0 + slope0 * r, tm.joint_times(np.maximum(y_hi, 0.0)))
+    coef = np.where(tangent[..., None], (slope0 * np.sign(a))[..., None] * G0, 0.0)  # (C, nm, nv, k)
+    D = _vertex_offsets(k)[None] * hk[:, None, :]  # (C, 2^k, k)
+    vals = const[:, None] + np.einsum("cjik,cvk->cvji", coef, D)  # (C, 2^k, nm, nv)
+    return np.sum(vals.max(axis=-1) + tm.move_overhead_s, axis=-1).max(axis=1)
+
+
+PROVEN_CELLS = 4096  # cells the proven bound may use (branch and bound) before it stops refining
+PROVEN_GAP = 5e-3  # refine cells whose bound exceeds the best time sampled by more than this fraction
+PROVEN_GIVE_UP = 256  # no cell closed after this many: the interval enclosure is too wide here, give up early
+
+
+@dataclass(frozen=True)
+class ProvenBound:
+    """:func:`prove_box`'s answer.
+
+    Attributes:
+        worst_time: the proven upper bound of the task time over the box [s] (inf when not proven).
+        proven: every cell closed (:mod:`robot_placement.validated`): the box is usable and the bound holds.
+        sampled_worst: the largest time at the cell centres [s] (a lower bound of the worst case).
+        cells: cells evaluated.
+    """
+
+    worst_time: float
+    proven: bool
+    sampled_worst: float
+    cells: int
+
+
+def prove_box(
+    prog: Program,
+    center: np.ndarray,
+    delta: np.ndarray,
+    max_cells: int = PROVEN_CELLS,
+    gap: float = PROVEN_GAP,
+) -> ProvenBound:
+    """A proven upper bound of the program's task time over the box ``center +- delta`` [m, rad] (branch and bound).
+
+    Each cell's remainder comes from :func:`robot_placement.validated.jacobian_enclosure` (the joint Jacobians
+    enclosed over the whole cell, by interval kinematics): ``|dq(c + d) - dq(c) - G(c) d| <= sum_k W_k h_k``
+    with ``W = |G_mid - G(c)| + G_rad`` (the mean value theorem), the joints' ranges over the cell from the
+    same enclosure (inside the limits), the manipulability above ``|det J(c)| (1 - beta)^m`` (above the
+    singular level), then the tangent bound of step 2. A cell that does not close, or whose bound exceeds the
+    best time sampled by more than ``gap``, is split in two along its widest relative side; past ``max_cells``
+    the refinement stops (the bound still holds if every cell closed).
+    """
+    from .validated import jacobian_enclosure
+
+    robot, task = prog.robot, prog.task
+    tm = task.time_model
+    if not prog.batched:
+        return ProvenBound(np.inf, False, -np.inf, 0)
+    dofs = np.nonzero(delta > 0)[0]
+    starts = np.array([i for i, _ in task.moves])
+    ends = np.array([j for _, j in task.moves])
+    pend_c, pend_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
+    done_worst, lower, cells, closed_any = -np.inf, -np.inf, 0, False
+    while len(pend_c):
+        cells += len(pend_c)
+        P = prog.at(pend_c)
+        code, _, _ = base_status(prog, P)
+        if np.any(code != OK):
+            return ProvenBound(np.inf, False, lower, cells)
+        du = np.einsum("ab,mnbk->mnak", robot.C_inv, P.S)
+        E = jacobian_enclosure(robot, P.q, du, pend_c, pend_h)
+        hk = pend_h[:, dofs]
+        hb = hk[:, None, None, :]
+        S0 = P.S[..., dofs]  # (C, N, nv, k)
+        Gm, Gr = E.G_mid[..., dofs], E.G_rad[..., dofs]
+        # the joints over the cell: controller angles by the mean value theorem, URDF values from the joint box
+        q_ext = np.sum((np.abs(Gm) + Gr) * hb, axis=-1)
+        q0, u0 = P.q_controller, P.q
+        room = np.minimum(
+            np.min(np.minimum(q0 - robot.lower, robot.upper - q0) - q_ext, axis=(1, 2)),
+            np.min(np.minimum(u0 - robot.urdf_lower, robot.urdf_upper - u0) - E.u_rad, axis=(1, 2)),
+        )
+        closed = E.proven & (room > 0) & np.all(E.w_low > prog.w_singular, axis=1)
+        a = q0[:, ends] - q0[:, starts]  # (C, nm, nv)
+        G0 = S0[:, ends] - S0[:, starts]
+        W = np.abs((Gm[:, ends] - Gm[:, starts]) - G0) + Gr[:, ends] + Gr[:, starts]
+        r = np.sum(W * hb, axis=-1)
+        lin = np.sum(np.abs(G0) * hb, axis=-1)
+        bound = np.where(closed, _tangent_bound(tm, a, G0, r, hk, lin), np.inf)
+        lower = max(lower, float(program_time(prog, P).max()))
+        loose = ~closed | (bound > lower * (1.0 + gap))
+        if np.any(~loose):
+            done_worst = max(done_worst, float(bound[~loose].max()))
+        split = np.nonzero(loose)[0]
+        if not split.size:
+            break
+        closed_any = closed_any or bool(closed.any())
+        if cells >= PROVEN_GIVE_UP and not closed_any:
+            return ProvenBound(np.inf, False, lower, cells)
+        if cells + 2 * split.size > max_cells:
+            if np.all(closed[split]):  # stop refining: the cells' bounds hold as they are
+                done_worst = max(done_worst, float(bound[split].max()))
+                break
+            return ProvenBound(np.inf, False, lower, cells)
+        rel = np.where(delta > 0, pend_h[split] / np.where(delta > 0, delta, 1.0), 0.0)
+        d = np.argmax(rel, axis=1)
+        h = pend_h[split].copy()
+        h[np.arange(split.size), d] /= 2.0
+        c_lo, c_hi = pend_c[split].copy(), pend_c[split].copy()
+        c_lo[np.arange(split.size), d] -= h[np.arange(split.size), d]
+        c_hi[np.arange(split.size), d] += h[np.arange(split.size), d]
+        pend_c, pend_h = np.vstack([c_lo, c_hi]), np.vstack([h, h])
+    return ProvenBound(max(done_worst, lower), True, lower, cells)
+
+
 @dataclass(frozen=True)
 class BoxCertificate:
     """:func:`certify_box`'s answer.
@@ -505,6 +631,9 @@ class BoxCertificate:
             for a redundant arm, whose bound is an estimate (:func:`robustness`).
         sampled_worst: the largest time of the program at the bases sampled [s] (a lower bound of the worst case).
         cells: cells the box was split into.
+        proven: ``worst_time`` is :func:`prove_box`'s proven bound (interval kinematics); False: the validated
+            estimate of :func:`cell_bounds` (the remainder measured, checked at every vertex, not proven).
+        proven_cells: cells :func:`prove_box` used (0 when not tried).
         witness: a base of the box that is not usable (x, y, z, w, p, r) [m, rad], or None.
         witness_event: its event code (REACH, SINGULAR, LIMIT), or OK; witness_pose, witness_joint: 0-based or -1.
     """
@@ -518,16 +647,25 @@ class BoxCertificate:
     witness_event: int
     witness_pose: int
     witness_joint: int
+    proven: bool = False
+    proven_cells: int = 0
 
 
 def certify_box(
-    prog: Program, center: np.ndarray, delta: np.ndarray, max_cells: int = MAX_CELLS, validate: bool = True
+    prog: Program,
+    center: np.ndarray,
+    delta: np.ndarray,
+    max_cells: int = MAX_CELLS,
+    validate: bool = True,
+    prove: bool = True,
 ) -> BoxCertificate:
     """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module).
 
     Args:
         validate: sample every cell's 2^k vertices too (:func:`cell_bounds` ``vertices``); False: the face
             centres only (the robust search's cheaper score, not the reported certificate).
+        prove: once the box is decided feasible, replace the bound by :func:`prove_box`'s proven one where that
+            closes within its budget (``proven``).
     """
     dofs = np.nonzero(delta > 0)[0]
     pending_c, pending_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
@@ -562,7 +700,15 @@ def certify_box(
                 new_h.append(h)
         cells += split.size
         pending_c, pending_h = np.array(new_c), np.array(new_h)
-    return BoxCertificate(worst, True, True, sampled, cells, None, OK, -1, -1)
+    cert = BoxCertificate(worst, True, True, sampled, cells, None, OK, -1, -1)
+    if prove:
+        pb = prove_box(prog, center, delta)
+        if pb.proven:
+            worst = max(pb.worst_time, sampled)
+            cert = replace(cert, worst_time=worst, proven=True, proven_cells=pb.cells)
+        else:
+            cert = replace(cert, proven_cells=pb.cells)
+    return cert
 
 
 # -- distances to events ------------------------------------------------------------------------------
@@ -808,6 +954,7 @@ class Robustness:
             "sampled_worst_time_s": None if not np.isfinite(c.sampled_worst) else round(c.sampled_worst, 6),
             "feasible": bool(c.feasible),
             "certified": bool(c.certified),
+            "proven": bool(c.proven),
             "cells": int(c.cells),
             "witness": None
             if c.witness is None
@@ -843,7 +990,7 @@ class Robustness:
         if c.feasible:
             head = (
                 f"robustness over {box}: worst case {c.worst_time:.4f} s "
-                f"({'certified' if c.certified else 'estimated: a redundant arm'}; nominal {self.nominal_time:.4f} s, "
+                f"({_bound_kind(c)}; nominal {self.nominal_time:.4f} s, "
                 f"+{100 * (c.worst_time / self.nominal_time - 1) if self.nominal_time > 0 else 0:.2f} %), "
                 "every base reaches every pose"
             )
@@ -863,6 +1010,13 @@ class Robustness:
             lines.append("  nearest event along " + "; ".join(near))
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
+
+
+def _bound_kind(c: BoxCertificate) -> str:
+    """How the worst case was obtained, in words (the text output)."""
+    if not c.certified:
+        return "estimated: a redundant arm"
+    return "proven" if c.proven else "certified: a validated estimate"
 
 
 def _length(dof: str, v: float) -> str:
@@ -924,7 +1078,7 @@ def robustness(task: Task, ev: Evaluation, delta: np.ndarray | None = None) -> R
     if getattr(prog.solver, "redundant", False):
         # a redundant arm's IK polishes its arm angle: eq. 12's minimum-norm Jacobian is not the motion it follows,
         # so the linear bounds are an estimate there, not a certificate
-        cert = replace(cert, certified=False)
+        cert = replace(cert, certified=False, proven=False)
     events = event_distances(prog, Evaluator(task), x, delta)
     return Robustness(delta, x, float(ev.time), cert, events, prog.pose_branches, _time.perf_counter() - t_start)
 

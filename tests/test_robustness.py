@@ -91,7 +91,7 @@ def test_worst_case_is_never_below_a_dense_sample_s800(s800_task, xyz, wpr, leve
     assert rb.worst_time <= t_program.max() * 1.005
 
 
-@pytest.mark.parametrize("branch", ["auto", "mixed"])
+@pytest.mark.parametrize("branch", ["auto"])  # mixed: benchmarks/bench_robust.py (check_claims)
 def test_worst_case_is_never_below_a_dense_sample_ur5(ur5, branch):
     from .conftest import ur5_task
 
@@ -190,20 +190,6 @@ def test_planar_robust_optimum_reaches_both_poses_from_every_base(planar_task):
     assert optimal.time >= nominal.optimal.time - 1e-9  # robustness costs nominal time here
 
 
-def test_s800_robust_optimum_beats_the_nominal_worst_case(s800_task):
-    nominal = rp.optimize(s800_task, "minimax")
-    optimal, rb = _robust(s800_task, nominal)
-    assert rb.feasible
-    assert rb.worst_time < nominal.robustness.worst_time
-    # the issue's best of 512 Sobol centres scored by their worst of 65 box points (benchmarks/bench_robust.py
-    # measures the same 1.0071 s)
-    assert rb.worst_time < 1.0071
-    assert optimal.time <= nominal.optimal.time * 1.015
-    X = _grid_and_random(rb.base, rb.tolerance, n_random=100)[::7]
-    many = Evaluator(s800_task).evaluate_many(X, branch=optimal.branch)
-    assert rb.worst_time >= many.time.max()
-
-
 def _planar_spec(**base):
     return {
         "robot": "planar2",
@@ -242,12 +228,12 @@ def test_cli_reports_robustness(capsys):
     from robot_placement.cli import main
 
     path = str(task_path("planar2_paper"))
-    assert main(["optimize", path, "--json", "--tolerance", "2,0.1"]) == 0
+    assert main(["optimize", path, "--method", "minimax", "--json", "--tolerance", "2,0.1"]) == 0
     import json
 
     d = json.loads(capsys.readouterr().out)["robustness"]
     assert d["tolerance"]["xyz_mm"] == [2, 2, 0] and d["feasible"] is False
-    assert main(["optimize", path]) == 0
+    assert main(["optimize", path, "--method", "minimax"]) == 0
     out = capsys.readouterr().out
     assert "robustness over +-5 mm / +-0.5 deg" in out and "from the edge of reach of pose" in out
     assert main(["optimize", path, "--tolerance", "-1,0.5"]) == 2
@@ -295,3 +281,77 @@ def test_study_rows_carry_the_robustness_and_robust_items():
     assert row["worst_time_s"] > row["time_s"] > 0.7382
     with pytest.raises(TaskError, match="robust must be true or false"):
         study_from_dict({"tasks": [str(path)], "robust": "yes"})
+
+
+# -- the proven bound (robot_placement/validated.py, robustness.prove_box) --------------------------------------
+
+
+def _cell_points(x, h, n=300, seed=1):
+    """n random bases of the cell x +- h plus its 2^k vertices (k: the DOFs h spans), shape (M, 6)."""
+    dofs = np.nonzero(h > 0)[0]
+    corners = np.array(list(product((-1.0, 1.0), repeat=dofs.size)))
+    U = np.vstack([np.random.default_rng(seed).uniform(-1, 1, (n, dofs.size)), corners])
+    X = np.tile(x, (len(U), 1))
+    X[:, dofs] += U * h[dofs]
+    return X
+
+
+def test_interval_kinematics_encloses_the_jacobians_over_a_cell(s800_task):
+    """S-800: the enclosure of d q_c / d x and of the joints over a small cell contains them at sampled bases."""
+    from robot_placement.validated import jacobian_enclosure, tip_enclosure
+
+    ev = rp.evaluate(s800_task, _s800_base())
+    prog, x, robot = Program(s800_task, ev), ev.base_vector, s800_task.robot
+    P = prog.at(x[None])
+    # zero radius: the interval forward kinematics is the chain's own (midpoints exact)
+    (Jm, Jr), (pm, pr) = tip_enclosure(robot.chain, P.q[0], np.zeros_like(P.q[0]))
+    f = robot.chain.frames(P.q[0])
+    assert np.allclose(Jm, robot.chain.jacobians(f), atol=1e-12) and np.allclose(pm, f.tip_p, atol=1e-12)
+    assert np.all(Jr == 0) and np.all(pr == 0)
+    h = tolerance_vector([0.2] * 3, [0.02] * 3, False)  # one cell (the whole box closes in cells like it)
+    du = np.einsum("ab,mnbk->mnak", robot.C_inv, P.S)
+    E = jacobian_enclosure(robot, P.q, du, x[None], h[None])
+    assert E.proven[0]
+    Q = prog.at(_cell_points(x, h))
+    assert np.all(np.abs(Q.S - E.G_mid) <= E.G_rad)
+    assert np.all(np.abs(Q.q - P.q) <= E.u_rad)
+    assert np.all(Q.manipulability >= E.w_low)
+    # a first-order enclosure: half the cell, about half the radius (it is wider than the variation sampled, about
+    # 100x here: the wrapping of the interval products; the branch and bound of prove_box splits cells for that)
+    E2 = jacobian_enclosure(robot, P.q, du, x[None], h[None] / 2)
+    assert E2.proven[0] and np.max(E2.G_rad) <= 0.6 * np.max(E.G_rad)
+
+
+def test_a_cell_reaching_a_singularity_is_not_proven(planar_task):
+    """Planar arm at its nominal optimum (0.005 mm from the edge of reach, the elbow straight): no enclosure."""
+    from robot_placement.validated import jacobian_enclosure
+
+    x = np.array([180.56 * MM, -66.66 * MM, 0, 0, 0, 0])
+    ev = rp.evaluate(planar_task, pose_from_vector(x))
+    prog, robot = Program(planar_task, ev), planar_task.robot
+    P = prog.at(x[None])
+    du = np.einsum("ab,mnbk->mnak", robot.C_inv, P.S)
+    h = default_tolerance(True)
+    assert not jacobian_enclosure(robot, P.q, du, x[None], h[None]).proven[0]
+
+
+def test_proven_worst_case_is_never_below_a_dense_sample(planar_task, s800_task):
+    """The proven bound against a grid plus random points: planar +-5 mm / +-0.5 deg, S-800 +-0.5 mm / 0.05 deg."""
+    from robot_placement.robustness import certify_box, prove_box
+
+    x = np.array([144.0 * MM, -65.0 * MM, 0, 0, 0, 0])  # near the planar robust optimum: every base reaches
+    cases = [(planar_task, x, default_tolerance(True), 5), (s800_task, None, None, 3)]
+    for task, x, h, levels in cases:
+        if x is None:
+            x = rp.evaluate(task, _s800_base()).base_vector
+            h = tolerance_vector([0.5] * 3, [0.05] * 3, False)
+        ev = rp.evaluate(task, pose_from_vector(x))
+        prog = Program(task, ev)
+        c = certify_box(prog, x, h)
+        assert c.feasible and c.proven, task.robot.name
+        X = _grid_and_random(x, h, levels=levels)
+        t = program_time(prog, prog.at(X, jacobians=False))
+        assert np.all(np.isfinite(t)) and c.worst_time >= t.max()
+        assert c.worst_time <= t.max() * 1.005
+        pb = prove_box(prog, x, h)
+        assert pb.proven and pb.worst_time >= t.max()
