@@ -1,5 +1,10 @@
 """Benchmark: robustness over an installation tolerance (+-5 mm / +-0.5 deg on all six DOFs), and ``--robust``.
 
+``python benchmarks/bench_robust.py proof`` measures the validated estimate and the proven bound against the 5^k
+grid plus 2000 random points at +-5/0.5, +-1/0.1 and +-0.5/0.05 (mm/deg); ``... claims`` asserts the checks moved
+out of the tests (the S-800 robust optimum against the nominal one and the issue's Sobol figure, the UR5 with
+``auto`` and ``mixed`` against a dense sample).
+
 Run ``python benchmarks/bench_robust.py [minimax|global] [fast]`` (minimax by default; ``global`` takes
 minutes on 2 busy cores; ``fast`` skips the Sobol reference, 33,000 evaluations per task). In one process,
 for the planar paper task, the S-800 paper task, UR5 cycle and UR10 ceiling:
@@ -66,6 +71,73 @@ def grid_max(task, result) -> float:
     return float(program_time(prog, prog.at(X, jacobians=False)).max())
 
 
+def dense_max(prog, x: np.ndarray, delta: np.ndarray, n_random: int = 2000) -> float:
+    """The program's largest time over the 5^k grid of the box plus random points (brute force)."""
+    dofs = np.nonzero(delta > 0)[0]
+    U = np.array(list(product(np.linspace(-1.0, 1.0, 5), repeat=dofs.size)))
+    U = np.vstack([U, np.random.default_rng(0).uniform(-1.0, 1.0, (n_random, dofs.size))])
+    X = np.tile(x, (len(U), 1))
+    X[:, dofs] += U * delta[dofs]
+    return float(program_time(prog, prog.at(X, jacobians=False)).max())
+
+
+def proof_figures(method: str = "minimax") -> None:
+    """The validated estimate and the proven bound at each robust optimum against the 5^k grid plus 2000 points."""
+    from robot_placement.robustness import certify_box, tolerance_vector
+
+    for name in TASKS:
+        task = rp.load_task(task_path(name))
+        ev = rp.optimize(task, method, robust=True).optimal
+        prog = Program(task, ev)
+        x = ev.base_vector
+        for mm, deg in ((5.0, 0.5), (1.0, 0.1), (0.5, 0.05)):
+            delta = tolerance_vector([mm] * 3, [deg] * 3, task.planar)
+            t0 = time.perf_counter()
+            est = certify_box(prog, x, delta, prove=False)
+            t_est = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            c = certify_box(prog, x, delta)
+            t_all = time.perf_counter() - t0
+            ref = dense_max(prog, x, delta)
+            bound = f"proven {c.worst_time:.5f} s ({c.proven_cells} cells)" if c.proven else "not proven"
+            print(
+                f"{name} +-{mm:g} mm/{deg:g} deg: 5^k grid + 2000 random {ref:.5f} s; validated estimate "
+                f"{est.worst_time:.5f} s (+{100 * (est.worst_time / ref - 1):.3f} %, {t_est * 1e3:.0f} ms); {bound}"
+                + (f" (+{100 * (c.worst_time / ref - 1):.3f} %)" if c.proven else "")
+                + f", {t_all * 1e3:.0f} ms with the proof [{load()}]"
+            )
+            assert est.worst_time >= ref and c.worst_time >= ref
+        sys.stdout.flush()
+
+
+def check_claims() -> None:
+    """The heavy checks moved out of tests/test_robustness.py (asserted here, run by hand)."""
+    from robot_placement.optimize.problem import Problem
+    from robot_placement.optimize.robust import robust_search
+
+    task = rp.load_task(task_path("s800_paper"))
+    nominal = rp.optimize(task, "minimax")
+    prob = Problem(task, nominal.optimal.base_vector, None)
+    _, optimal, rb, _, _ = robust_search(prob, [nominal.optimal], nominal.robustness.tolerance)
+    assert rb.feasible and rb.worst_time < nominal.robustness.worst_time
+    assert rb.worst_time < 1.0071  # the issue's best of 512 Sobol centres scored by their worst of 65 box points
+    assert optimal.time <= nominal.optimal.time * 1.015
+    X = rb.base + np.array(list(product((-1.0, 0.0, 1.0), repeat=6))) * rb.tolerance
+    many = Evaluator(task).evaluate_many(X, branch=optimal.branch)
+    assert rb.worst_time >= many.time.max()
+    print(f"S-800 robust optimum: worst {rb.worst_time:.5f} s < nominal's {nominal.robustness.worst_time:.5f} s, ok")
+    ur5 = rp.load_task(task_path("ur5_cycle"))
+    for branch in ("auto", "mixed"):
+        from dataclasses import replace
+
+        t = replace(ur5, branch=branch)
+        r = rp.optimize(t, "minimax")
+        prog = Program(t, r.optimal)
+        ref = dense_max(prog, r.robustness.base, r.robustness.tolerance, n_random=300)
+        assert r.robustness.worst_time >= ref and r.robustness.worst_time <= ref * 1.005
+        print(f"UR5 cycle ({branch}): worst case {r.robustness.worst_time:.5f} s >= dense sample {ref:.5f} s, ok")
+
+
 def main(method: str = "minimax", reference: bool = True) -> None:
     for name in TASKS:
         task = rp.load_task(task_path(name))
@@ -99,4 +171,9 @@ def main(method: str = "minimax", reference: bool = True) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "minimax", "fast" not in sys.argv[2:])
+    if "proof" in sys.argv[1:]:
+        proof_figures()
+    elif "claims" in sys.argv[1:]:
+        check_claims()
+    else:
+        main(sys.argv[1] if len(sys.argv) > 1 else "minimax", "fast" not in sys.argv[2:])
