@@ -528,7 +528,8 @@ def _tangent_bound(tm, a: np.ndarray, G0: np.ndarray, r: np.ndarray, hk: np.ndar
 
 PROVEN_CELLS = 4096  # cells the proven bound may use (branch and bound) before it stops refining
 PROVEN_GAP = 5e-3  # refine cells whose bound exceeds the best time sampled by more than this fraction
-PROVEN_GIVE_UP = 256  # no cell closed after this many: the interval enclosure is too wide here, give up early
+# no cell closed after PROVEN_CELLS / 2^k cells: one more halving of every DOF would already use the budget, so the
+# enclosure is too wide for this box; give up early (the validated estimate is reported)
 
 
 @dataclass(frozen=True)
@@ -576,6 +577,7 @@ def prove_box(
     ends = np.array([j for _, j in task.moves])
     pend_c, pend_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
     done_worst, lower, cells, closed_any = -np.inf, -np.inf, 0, False
+    give_up = max(max_cells >> len(dofs), 16)
     while len(pend_c):
         cells += len(pend_c)
         P = prog.at(pend_c)
@@ -610,7 +612,7 @@ def prove_box(
         if not split.size:
             break
         closed_any = closed_any or bool(closed.any())
-        if cells >= PROVEN_GIVE_UP and not closed_any:
+        if cells >= give_up and not closed_any:
             return ProvenBound(np.inf, False, lower, cells)
         if cells + 2 * split.size > max_cells:
             if np.all(closed[split]):  # stop refining: the cells' bounds hold as they are
