@@ -528,8 +528,9 @@ def _tangent_bound(tm, a: np.ndarray, G0: np.ndarray, r: np.ndarray, hk: np.ndar
 
 PROVEN_CELLS = 4096  # cells the proven bound may use (branch and bound) before it stops refining
 PROVEN_GAP = 5e-3  # refine cells whose bound exceeds the best time sampled by more than this fraction
-# no cell closed after PROVEN_CELLS / 2^k cells: one more halving of every DOF would already use the budget, so the
-# enclosure is too wide for this box; give up early (the validated estimate is reported)
+# more than GIVE_UP_VOLUME of the box still open after PROVEN_CELLS / 2^k cells: one more halving of every DOF would
+# already use the budget, so the enclosure is too wide for this box; give up early (the validated estimate is reported)
+GIVE_UP_VOLUME = 0.75
 
 
 @dataclass(frozen=True)
@@ -576,7 +577,7 @@ def prove_box(
     starts = np.array([i for i, _ in task.moves])
     ends = np.array([j for _, j in task.moves])
     pend_c, pend_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
-    done_worst, lower, cells, closed_any = -np.inf, -np.inf, 0, False
+    done_worst, lower, cells = -np.inf, -np.inf, 0
     give_up = max(max_cells >> len(dofs), 16)
     while len(pend_c):
         cells += len(pend_c)
@@ -611,8 +612,8 @@ def prove_box(
         split = np.nonzero(loose)[0]
         if not split.size:
             break
-        closed_any = closed_any or bool(closed.any())
-        if cells >= give_up and not closed_any:
+        open_volume = float(np.sum(np.prod(pend_h[~closed][:, dofs] / delta[dofs], axis=1)))
+        if cells >= give_up and open_volume > GIVE_UP_VOLUME:
             return ProvenBound(np.inf, False, lower, cells)
         if cells + 2 * split.size > max_cells:
             if np.all(closed[split]):  # stop refining: the cells' bounds hold as they are
