@@ -29,7 +29,7 @@ from robot_placement.poses import pose_from_vector
 
 REPEATS = 3
 UR10_ACCEL = np.deg2rad([90.0, 90.0, 120.0, 180.0, 180.0, 180.0])
-COBRA = Path(__file__).resolve().parents[1].parent.parent / "shared" / "benchmarks" / "cobra-bpo24"
+COBRA = Path(__file__).resolve().parents[1] / "tests" / "data" / "cobra"  # copies of ../shared/benchmarks/cobra-bpo24
 
 
 def load() -> str:

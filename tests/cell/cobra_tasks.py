@@ -14,7 +14,7 @@ import pinocchio as pin
 
 from robot_placement.poses import pose_to_mm_deg
 
-COBRA = Path("/work/shared/benchmarks/cobra-bpo24")
+COBRA = Path(__file__).resolve().parents[1] / "data" / "cobra"  # copies of ../shared/benchmarks/cobra-bpo24
 UR10_ACCEL = [90, 90, 120, 180, 180, 180]  # deg/s^2, as robot_placement/tasks/ur10_ceiling.yaml
 
 

@@ -17,7 +17,7 @@ import robot_placement as rp
 from robot_placement.order import VisitOrder
 from robot_placement.poses import pose_from_vector
 
-COBRA = Path(__file__).resolve().parents[2].parent.parent / "shared" / "benchmarks" / "cobra-bpo24"
+COBRA = Path(__file__).resolve().parents[1] / "data" / "cobra"  # copies of ../shared/benchmarks/cobra-bpo24
 # the two 3-goal tasks here (a few seconds each); benchmarks/bench_order.py runs all five
 COBRA_FILES = sorted(COBRA.glob("*_3g3o_*.json")) + sorted(COBRA.glob("*oven*.json")) if COBRA.is_dir() else []
 UR10_ACCEL = np.deg2rad([90.0, 90.0, 120.0, 180.0, 180.0, 180.0])  # as the shipped ur10_ceiling task
