@@ -15,20 +15,22 @@ Run ``python benchmarks/bench_order.py`` (a few minutes on 2 cores). Three parts
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 import robot_placement as rp
 from robot_placement.order import VisitOrder
 from robot_placement.poses import pose_from_vector
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+# the CoBRA task and the grid start exactly as the tests build them
+from tests.optimize.test_order_optimize import UR10_ACCEL, cobra_task, initial_base  # noqa: E402
+
 REPEATS = 3
-UR10_ACCEL = np.deg2rad([90.0, 90.0, 120.0, 180.0, 180.0, 180.0])
 COBRA = Path(__file__).resolve().parents[1] / "tests" / "data" / "cobra"  # copies of ../shared/benchmarks/cobra-bpo24
 
 
@@ -54,24 +56,6 @@ def spot_weld_task(n: int) -> rp.Task:
         free=("x", "y"),
         bounds={"x": (-0.4, 0.4), "y": (-0.4, 0.4)},
         name=f"spot weld {n}",
-        visit_order=VisitOrder(),
-    )
-
-
-def cobra_task(path: Path) -> rp.Task:
-    spec = json.loads(path.read_text())
-    poses = []
-    for g in spec["goals"]:
-        x, y, z, w = g["quat_xyzw"]
-        poses.append(pin.SE3(pin.Quaternion(w, x, y, z).normalized().matrix(), np.array(g["xyz_m"], float)))
-    region = spec["base_region"]
-    return rp.Task(
-        robot=rp.load_robot("ur10"),
-        poses=tuple(poses),
-        time_model=rp.PaperTimeModel(UR10_ACCEL),
-        free=("x", "y", "z"),
-        bounds={d: tuple(region[d]) for d in "xyz"},
-        name=spec["name"],
         visit_order=VisitOrder(),
     )
 
@@ -107,14 +91,6 @@ def per_evaluation() -> None:
             f"  ratio {t_free / t_fixed:6.1f}x"
             f"  ({ev.order_solver}, gap {100 * ev.order_gap:.2f} %, {saved:.1f} % saved)  [{load()}]"
         )
-
-
-def initial_base(task: rp.Task) -> np.ndarray:
-    fixed = dataclasses.replace(task, visit_order=None)
-    axes = [np.linspace(*task.bounds[d], 7) if d in task.free else [0.0] for d in "xyz"]
-    X = np.array([[x, y, z, 0, 0, 0] for x in axes[0] for y in axes[1] for z in axes[2]])
-    res = rp.evaluate_many(fixed, X)
-    return X[int(np.argmin(res.time))]
 
 
 def together(task: rp.Task, x0: np.ndarray) -> None:
