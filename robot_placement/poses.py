@@ -105,3 +105,33 @@ def base_rotations(X: np.ndarray) -> np.ndarray:
         for j in range(3):
             R[:, i, j] = E[i][j]
     return R
+
+
+def targets_in_base(task, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 4-5 for M bases: ``bT = (wT_b)^-1 wT`` of every pose, rotations (M, N, 3, 3), positions (M, N, 3) [m].
+
+    Args:
+        task: a :class:`~robot_placement.task.Task` (its ``poses`` in the world frame are read).
+        X: base vectors (x, y, z, w, p, r) [m, rad], shape (M, 6).
+    """
+    M, N = len(X), len(task.poses)
+    E = rotation_entries(X)
+    Rw = np.array([P.rotation for P in task.poses])
+    pw = np.array([P.translation for P in task.poses])
+    # Rb^T Rw_n as one (3M, 3) @ (3, 3) product per pose: a stack of 3x3 products costs 5x more
+    RbT = np.empty((3 * M, 3))
+    for i in range(3):
+        for j in range(3):
+            RbT[j::3, i] = E[i][j]
+    R = np.empty((M, N, 3, 3))
+    for n in range(N):
+        R[:, n] = (RbT @ Rw[n]).reshape(M, 3, 3)
+    # p = Rb^T (p_w - x) over (M,) columns, the three terms summed in order (as einsum does,
+    # the same bits; 2x faster than the (M, N, 3) broadcasts)
+    p = np.empty((M, N, 3))
+    x = [X[:, j].copy() for j in range(3)]
+    for n in range(N):
+        d = [pw[n, j] - x[j] for j in range(3)]
+        for i in range(3):
+            p[:, n, i] = (E[0][i] * d[0] + E[1][i] * d[1]) + E[2][i] * d[2]
+    return R, p

@@ -58,11 +58,11 @@ from .evaluation.evaluator import Evaluator
 from .exceptions import TaskError
 from .ik import manipulability_of_frames, solver_named
 from .poses import BASE_DOFS, DEG, MM
+from .task import DEFAULT_TOLERANCE_MM_DEG, tolerance_vector  # the task file's base.tolerance
 
 if TYPE_CHECKING:
     from .task import Task
 
-DEFAULT_TOLERANCE_MM_DEG = (5.0, 0.5)  # the installation error of a base: +-5 mm, +-0.5 deg on every DOF
 SAFETY = 1.5  # the measured variation of the gradient over a cell is inflated by half in the remainder bound
 MAX_CELLS = 64  # cells a box may be split into before it is reported as not certified
 SCAN_STEPS = 8  # steps of the outward scan along each DOF (event distances)
@@ -77,34 +77,6 @@ EVENT_TEXT = {
     LIMIT: "joint limit",
 }
 KIND_KEY = {REACH: "reach", SINGULAR: "singularity", LIMIT: "joint_limit"}
-
-
-def tolerance_vector(xyz_mm, wpr_deg, planar: bool, where: str = "base.tolerance") -> np.ndarray:
-    """Half-widths of the tolerance box (x, y, z, w, p, r) [m, rad] from mm and degrees.
-
-    A planar arm's base moves only in x, y and r: its z, w, p half-widths are 0.
-
-    Raises:
-        TaskError: a negative, non-finite or non-numeric half-width (one line, naming ``where``).
-    """
-    values = []
-    for part, unit, key in ((xyz_mm, MM, "xyz_mm"), (wpr_deg, DEG, "wpr_deg")):
-        if isinstance(part, (int, float)) and not isinstance(part, bool):
-            part = [part] * 3
-        if not isinstance(part, (list, tuple, np.ndarray)) or len(part) != 3:
-            raise TaskError(f"{where}.{key} must be 3 non-negative numbers (or one for all), got {part!r}")
-        for v in part:
-            try:
-                f = float(v)
-            except (TypeError, ValueError):
-                raise TaskError(f"{where}.{key} must be non-negative numbers, got {v!r}") from None
-            if isinstance(v, bool) or not np.isfinite(f) or f < 0:
-                raise TaskError(f"{where}.{key} must be non-negative finite numbers, got {v!r}; e.g. [5, 5, 5]")
-            values.append(f * unit)
-    delta = np.array(values)
-    if planar:
-        delta[[2, 3, 4]] = 0.0
-    return delta
 
 
 def default_tolerance(planar: bool) -> np.ndarray:

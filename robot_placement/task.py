@@ -39,7 +39,7 @@ from .files import read_yaml
 from .mounts import apply_mount
 from .obstacles import NO_COLLISIONS, CollisionOptions, Obstacle, parse_collision, parse_obstacles
 from .order import ORDER_KEYS, VisitOrder, parse_visit_order
-from .poses import BASE_DOFS, dof_unit, pose_from_mm_deg, vector_from_pose
+from .poses import BASE_DOFS, DEG, MM, dof_unit, pose_from_mm_deg, vector_from_pose
 from .robot import Robot, load_robot
 from .timing import KIND_PARAMETERS, TIME_MODEL_KINDS, TimeModel, make_time_model
 
@@ -62,6 +62,7 @@ TASK_KEYS = {
 }
 BASE_KEYS = {"initial", "free", "bounds", "mount", "tolerance", "robust"}
 TOLERANCE_KEYS = {"xyz_mm", "wpr_deg"}
+DEFAULT_TOLERANCE_MM_DEG = (5.0, 0.5)  # the installation error of a base: +-5 mm, +-0.5 deg on every DOF
 TIME_MODEL_KEYS = {"kind", "accel", "velocity", "jerk", "filter_s", "min_accel_time_s"}
 PLANAR_DOFS = ("x", "y", "r")
 
@@ -350,10 +351,9 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
 
     tolerance = None
     if base_spec.get("tolerance") is not None:
-        from .robustness import tolerance_vector
-
         tol = _mapping(base_spec, "tolerance", TOLERANCE_KEYS, "base.tolerance")
-        tolerance = tolerance_vector(tol.get("xyz_mm", [5.0] * 3), tol.get("wpr_deg", [0.5] * 3), planar)
+        mm, deg = DEFAULT_TOLERANCE_MM_DEG
+        tolerance = tolerance_vector(tol.get("xyz_mm", [mm] * 3), tol.get("wpr_deg", [deg] * 3), planar)
     robust = base_spec.get("robust", False)
     if not isinstance(robust, bool):
         raise TaskError(f"base.robust must be true or false, got {robust!r}")
@@ -380,6 +380,34 @@ def task_from_dict(spec: Mapping, base_dir: Path | None = None, name: str = "") 
 
         cell_of(task)
     return task
+
+
+def tolerance_vector(xyz_mm, wpr_deg, planar: bool, where: str = "base.tolerance") -> np.ndarray:
+    """Half-widths of the tolerance box (x, y, z, w, p, r) [m, rad] from mm and degrees.
+
+    A planar arm's base moves only in x, y and r: its z, w, p half-widths are 0.
+
+    Raises:
+        TaskError: a negative, non-finite or non-numeric half-width (one line, naming ``where``).
+    """
+    values = []
+    for part, unit, key in ((xyz_mm, MM, "xyz_mm"), (wpr_deg, DEG, "wpr_deg")):
+        if isinstance(part, (int, float)) and not isinstance(part, bool):
+            part = [part] * 3
+        if not isinstance(part, (list, tuple, np.ndarray)) or len(part) != 3:
+            raise TaskError(f"{where}.{key} must be 3 non-negative numbers (or one for all), got {part!r}")
+        for v in part:
+            try:
+                f = float(v)
+            except (TypeError, ValueError):
+                raise TaskError(f"{where}.{key} must be non-negative numbers, got {v!r}") from None
+            if isinstance(v, bool) or not np.isfinite(f) or f < 0:
+                raise TaskError(f"{where}.{key} must be non-negative finite numbers, got {v!r}; e.g. [5, 5, 5]")
+            values.append(f * unit)
+    delta = np.array(values)
+    if planar:
+        delta[[2, 3, 4]] = 0.0
+    return delta
 
 
 def _meshes_wanted(visual: bool):

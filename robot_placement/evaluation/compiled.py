@@ -23,6 +23,7 @@ from contextlib import nullcontext
 import numpy as np
 
 from ..jit import compile_note
+from .results import MIXED
 from .wraps import TOL
 
 BATCH = 16384  # bases per kernel call (progress granularity; the kernel itself needs no batches)
@@ -164,7 +165,6 @@ def evaluate_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memo
     The kernel keeps one base's scratch per thread, so memory is the results' only; the bases go in
     batches of ``BATCH`` for the progress calls. Flagged bases are evaluated again on the numpy path.
     """
-    from .evaluator import MIXED
     from .results import Evaluations
 
     task, robot = evaluator.task, evaluator.task.robot

@@ -23,7 +23,7 @@ from ..ik import (
     solve_ik,
     solver_named,
 )
-from ..poses import pose_from_vector, rotation_entries, vector_from_pose
+from ..poses import pose_from_vector, targets_in_base, vector_from_pose
 from ..sensitivity import SINGULAR_RATIO, joint_sensitivity, move_time_gradient
 from ..task import Task, check_planar_base
 from . import cell as cell_checks
@@ -32,11 +32,10 @@ from .compiled import evaluate_compiled, use_compiled
 from .dp import select_wraps
 from .order import FreeOrder
 from .redundancy import select_redundant
-from .results import OPTION_FIELDS, CollisionSummary, Evaluation, Evaluations, Move, Option
+from .results import MIXED, OPTION_FIELDS, CollisionSummary, Evaluation, Evaluations, Move, Option
 from .selection import best_slots, bound_costs, exact_mixed
 from .wraps import Candidates, along_path, candidates, lanes_of, to_controller
 
-MIXED = "mixed"  # branch option: each pose on whichever branch makes the task fastest
 MIXED_NOTE_GAIN = 1e-3  # auto notes a mixed solution faster by more than this fraction
 CHUNK = 2048  # bases per batch, at least (bounds the memory of the mixed-branch Viterbi)
 # a small task (few poses, branches and joints) takes bigger batches, up to this many joint values
@@ -48,31 +47,6 @@ MEMORY_BUDGET = 512 * 2**20  # [bytes] default bound on evaluate_many's arrays (
 # about 34 measured (tracemalloc) with branch auto on 6-joint arms (S-800, UR5, 20 poses), 12 for one
 # branch; twice that as margin, since the candidates' lanes and the mixed option's costs add to it
 BYTES_PER_IK_VALUE = 64 * 8
-
-
-def targets_in_base(task: Task, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. 4-5 for M bases: ``bT = (wT_b)^-1 wT`` of every pose, rotations (M, N, 3, 3), positions (M, N, 3) [m]."""
-    M, N = len(X), len(task.poses)
-    E = rotation_entries(X)
-    Rw = np.array([P.rotation for P in task.poses])
-    pw = np.array([P.translation for P in task.poses])
-    # Rb^T Rw_n as one (3M, 3) @ (3, 3) product per pose: a stack of 3x3 products costs 5x more
-    RbT = np.empty((3 * M, 3))
-    for i in range(3):
-        for j in range(3):
-            RbT[j::3, i] = E[i][j]
-    R = np.empty((M, N, 3, 3))
-    for n in range(N):
-        R[:, n] = (RbT @ Rw[n]).reshape(M, 3, 3)
-    # p = Rb^T (p_w - x) over (M,) columns, the three terms summed in order (as einsum does,
-    # the same bits; 2x faster than the (M, N, 3) broadcasts)
-    p = np.empty((M, N, 3))
-    x = [X[:, j].copy() for j in range(3)]
-    for n in range(N):
-        d = [pw[n, j] - x[j] for j in range(3)]
-        for i in range(3):
-            p[:, n, i] = (E[0][i] * d[0] + E[1][i] * d[1]) + E[2][i] * d[2]
-    return R, p
 
 
 def _choose(arrays: list[np.ndarray], first: np.ndarray) -> np.ndarray:

@@ -29,10 +29,10 @@ import numpy as np
 
 from ..exceptions import TaskError, UnreachableError
 from ..order import OrderOptions, OrderSolution, solve_nodes, solve_order
-from .results import Evaluation, Evaluations, Move
+from ..poses import targets_in_base
+from .results import MIXED, Evaluation, Evaluations, Move
 from .wraps import Candidates, candidates
 
-MIXED = "mixed"
 MAX_FIXED_EVALUATORS = 256  # evaluators of fixed orders kept by one FreeOrder (one per order seen)
 GAP_ROUNDING = 1e-9  # a relative gap below this is the rounding of two sums of the same moves
 PAIR_VALUES = 1 << 22
@@ -145,13 +145,11 @@ class FreeOrder:
 
     def fixed(self, order):
         """The evaluator of the task with ``order`` fixed (cached)."""
-        from .evaluator import Evaluator  # the evaluator imports this module
-
         key = tuple(int(k) for k in order)
         if key not in self._fixed:
             if len(self._fixed) >= MAX_FIXED_EVALUATORS:
                 self._fixed.clear()
-            self._fixed[key] = Evaluator(fixed_task(self.task, key), ik=self.evaluator.solver.name)
+            self._fixed[key] = type(self.evaluator)(fixed_task(self.task, key), ik=self.evaluator.solver.name)
         return self._fixed[key]
 
     def _choices(self, X: np.ndarray, branch: str, wraps: bool = False) -> list[list[_Choice]]:
@@ -161,8 +159,6 @@ class FreeOrder:
             wraps: every wrap a node of the Held-Karp programme where that is small enough (exact over
                 the wraps); else the lanes at their least motion (exact where no joint winds).
         """
-        from .evaluator import targets_in_base
-
         ev, task = self.evaluator, self.task
         names = task.robot.branch_names
         R, p = targets_in_base(task, X)

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+MIXED = "mixed"  # branch option: each pose on whichever branch makes the task fastest
+
 
 @dataclass(frozen=True)
 class Move:
