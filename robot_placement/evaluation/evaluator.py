@@ -34,6 +34,7 @@ from .order import FreeOrder
 from .redundancy import select_redundant
 from .results import MIXED, OPTION_FIELDS, CollisionSummary, Evaluation, Evaluations, Move, Option
 from .selection import best_slots, bound_costs, exact_mixed
+from .single import SingleBase
 from .wraps import Candidates, along_path, candidates, lanes_of, to_controller
 
 MIXED_NOTE_GAIN = 1e-3  # auto notes a mixed solution faster by more than this fraction
@@ -137,6 +138,7 @@ class Evaluator:
         self._unmasked: IKSolutions | None = None
         # order: free: each evaluation also chooses the visiting order (.order)
         self.free_order = FreeOrder(self) if task.visit_order is not None else None
+        self._single: SingleBase | None = None  # evaluate()'s fast one-base auto path (.single), built on first use
 
     def slots(self) -> int:
         """Solution slots S per target of the solver (a closed form's family size, a branch each for the damped IK)."""
@@ -557,6 +559,14 @@ class Evaluator:
             collides,
         )
 
+    single_fast = True  # evaluate() takes the fast one-base path (.single) where it applies; False: the reference
+
+    def _single_base(self) -> SingleBase:
+        """The fast one-base path's cached arrays (:class:`.single.SingleBase`; ``applies`` False: never taken)."""
+        if self._single is None:
+            self._single = SingleBase(self, MIXED_NOTE_GAIN)
+        return self._single
+
     def evaluate(self, x_b: np.ndarray, gradient: bool = False, branch: str | None = None) -> Evaluation:
         """The task at base pose x_b = (x, y, z, w, p, r) [m, rad].
 
@@ -575,7 +585,8 @@ class Evaluator:
         if self.free_order is not None:
             self.gradient_evaluations += int(gradient)
             return self.free_order.evaluate(x_b, gradient, branch)
-        options, sols = self._options(x_b[None], branch, compare_mixed=branch == "auto")
+        fast = self._single_base().options(x_b) if branch == "auto" and self.single_fast else None
+        options, sols = fast if fast is not None else self._options(x_b[None], branch, compare_mixed=branch == "auto")
         branch_times = {b: float(o.time[0]) for b, o in options.items() if b != MIXED and np.isfinite(o.time[0])}
         if branch == MIXED:
             pick = MIXED if np.isfinite(options[MIXED].time[0]) else None

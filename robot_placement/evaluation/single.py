@@ -1,0 +1,226 @@
+"""One base with ``branch: auto``, fast: the reference stages' floats with a fraction of their numpy calls.
+
+:meth:`.Evaluator.evaluate` at one base spends its time on the per-call overhead of numpy on arrays of a few
+entries (about 600 calls for a 2-pose task), not on arithmetic. :class:`SingleBase` evaluates the common case
+in about 80 calls and hands every other case back to the reference path (:meth:`.Evaluator._options`), so that
+what it returns is the reference's answer bit for bit (tests/evaluation/test_single_fast.py):
+
+1. the targets (eq. 4-5) and every IK solution, checked (eq. 3), exactly as the reference computes them;
+2. the wrap candidates of :func:`.wraps.candidates` without its batch pruning (the shifts it prunes are never
+   valid at this base, so the valid ones, their order and their values are the same);
+3. per branch, its one allowed slot at each pose, and the shifts of every lane from one call of
+   :func:`.dp.lane_dp` over all (branch, lane) rows (the rows are independent: the same answer as the
+   reference's per-lane calls), then the configurations and the task time with the reference's expressions;
+4. ``mixed`` first as a lower bound (the least lane bound over every slot sequence, a min-plus chain): when it
+   is not faster than the fastest branch by the evaluator's ``MIXED_NOTE_GAIN``, ``auto``'s answer has no mixed
+   note and the mixed option is not needed; otherwise the reference's selection (:meth:`.Evaluator._option`)
+   runs on these candidates.
+
+Handed back (``None``): a pose without any solution (an unreachable base: the reference writes the error), two
+slots of one branch at a pose (a singularity: the reference's full dynamic programme), a singular chosen
+configuration (the reference settles it), and a lane that cannot reach its least motion in every move (the
+reference's product programme). Tasks the class does not model at all (a damped or
+redundant solver, obstacles, a free visiting order, lanes coupled by the controller map) never use it
+(:attr:`SingleBase.applies`).
+
+Cached state only (the lanes' constant arrays); it reads the task at every call. Thread safe: a call writes only
+its own arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kinematics import wrap_angles
+from ..poses import targets_in_base
+from .arrays import reduce_short
+from .dp import is_cycle, lane_dp
+from .results import MIXED, Option
+from .wraps import TOL, Candidates, to_controller
+
+BOUND_MARGIN = 1e-9  # [-] relative: the mixed bound must clear the note's threshold by this much (rounding)
+
+
+class SingleBase:
+    """The fast one-base ``auto`` evaluation of one evaluator's task (cached constant arrays).
+
+    Args:
+        evaluator: the :class:`.Evaluator` whose task, solver, lanes and singular threshold are used.
+        note_gain: ``auto`` notes a mixed solution faster than the chosen branch by more than this fraction [-].
+    """
+
+    def __init__(self, evaluator, note_gain: float):
+        self.evaluator = evaluator
+        self.note_gain = note_gain
+        task, robot, solver, lanes = evaluator.task, evaluator.task.robot, evaluator.solver, evaluator.lanes
+        self.applies = bool(
+            type(solver).__name__ == "ClosedFormSolver"  # a closed form with FK-checked solutions (not damped)
+            and not getattr(solver, "redundant", False)
+            and evaluator.cell is None
+            and evaluator.free_order is None
+            and lanes.separable
+            and len(task.poses) >= 2
+        )
+        nv = robot.nv
+        self.lane_joint, self.lane_ctrl = lanes.joint, lanes.ctrl
+        self.shift = 2 * np.pi * lanes.k  # (L, K) [rad], the bits the reference adds
+        self.sshift = lanes.sign[:, None] * self.shift
+        self.k_ok = lanes.k_ok
+        lo_u, hi_u = robot.urdf_lower - TOL, robot.urdf_upper + TOL
+        lo_c, hi_c = robot.lower - TOL, robot.upper + TOL
+        self.other_joint = np.array(sorted(set(range(nv)) - set(lanes.joint.tolist())), dtype=int)
+        self.other_ctrl = np.array(sorted(set(range(nv)) - set(lanes.ctrl.tolist())), dtype=int)
+        self.lo_u, self.hi_u = lo_u[self.other_joint], hi_u[self.other_joint]
+        self.lo_c, self.hi_c = lo_c[self.other_ctrl], hi_c[self.other_ctrl]
+        self.lo_uj, self.hi_uj = lo_u[lanes.joint][:, None], hi_u[lanes.joint][:, None]
+        self.lo_cj, self.hi_cj = lo_c[lanes.ctrl][:, None], hi_c[lanes.ctrl][:, None]
+        self.revolute_all = bool(robot.revolute.all())
+        self.fixed = 2 * np.pi * lanes.fixed_k if lanes.fixed_k.any() else None
+        self.starts = np.array([i for i, _ in task.moves], dtype=int)
+        self.ends = np.array([j for _, j in task.moves], dtype=int)
+        self.cycle = is_cycle(task.moves, len(task.poses))
+
+    def options(self, x_b: np.ndarray):
+        """``(options, sols)`` as :meth:`.Evaluator._options` returns them for ``auto`` at base x_b, or None.
+
+        Args:
+            x_b: the base (x, y, z, w, p, r) [m, rad], shape (6,).
+
+        Returns:
+            None where the reference path must evaluate (see the module); else every branch's
+            :class:`.Option` (M = 1; time inf where the branch does not reach every pose) and the IK solutions.
+            ``mixed`` is absent: it cannot be faster by ``note_gain`` than the fastest branch.
+        """
+        if not self.applies:
+            return None
+        ev = self.evaluator
+        task, robot = ev.task, ev.task.robot
+        R, p = targets_in_base(task, x_b[None])
+        sols = ev._solve(R, p, None, checked=True)
+        valid, labels = sols.valid[0], sols.branch[0]  # (N, S)
+        if not valid.any(axis=1).all():
+            return None  # a pose without a solution: the reference's error
+        u, Q, ok, V, V_ok = self._candidates(sols.u[0], valid)
+        names = robot.branch_names
+        B, N = len(names), valid.shape[0]
+        allowed = ok[None] & (labels[None] == np.arange(B)[:, None, None])  # (B, N, S)
+        count = allowed.sum(axis=2)
+        reach = (count >= 1).all(axis=1)
+        if (count[reach] > 1).any():
+            return None  # two slots of one branch (a singularity): the reference's full programme
+        rows = np.nonzero(reach)[0]
+        if not len(rows):
+            return None  # no branch reaches every pose: the reference's error
+        slots = np.argmax(allowed[rows], axis=2)  # (Br, N)
+        w = sols.manipulability[0]
+        if (w[np.arange(N), slots] < ev._w_singular).any():
+            return None  # a singular configuration: the reference settles it
+        q, fine = self._wraps(u, V, V_ok, slots)
+        if not fine:
+            return None  # a lane that winds: the reference's product programme
+        tm = task.time_model
+        times = np.full(B, np.inf)
+        qc = to_controller(q, robot.C)
+        total = reduce_short(np.maximum, tm.joint_times(qc[:, self.ends] - qc[:, self.starts]), -1).sum(axis=-1)
+        total += len(task.moves) * tm.move_overhead_s
+        times[rows] = total
+        t_min = times.min()
+        # the reference's pick (Evaluator._pick): the first branch within 1e-9 of the fastest
+        best = times[int(np.argmax(times <= t_min * (1 + 1e-9)))]
+        options = {}
+        for b, name in enumerate(names):
+            at = np.nonzero(rows == b)[0]
+            qb = q[at] if len(at) else np.zeros((1, N, robot.nv))
+            options[name] = Option(
+                times[b : b + 1].copy(), qb, np.full((1, N), b), np.zeros((1, N), bool), np.zeros(1, bool)
+            )
+        if self._mixed_bound(u, Q, ok, V, V_ok) * (1 - BOUND_MARGIN) < best * (1 - self.note_gain):
+            # mixed may be noted: the reference's selection, on these candidates (the same values)
+            c = Candidates(u[None], Q[None], V[None], V_ok[None], ok[None], robot.C, ev.lanes)
+            options[MIXED] = ev._option(c, sols, None, R, p)
+        return options, sols
+
+    def _candidates(self, u: np.ndarray, valid: np.ndarray):
+        """:func:`.wraps.candidates` of one base, unpruned: u (N, S, nv) [rad] -> u, Q, ok (N, S), V, V_ok (N, S, L, K).
+
+        The values are the reference's (the same elementwise expressions); the shifts it prunes (inside no
+        limit at this base) are here with ``V_ok`` False.
+        """
+        u = wrap_angles(u) if self.revolute_all else np.where(self.evaluator.task.robot.revolute, wrap_angles(u), u)
+        if self.fixed is not None:
+            u = u + self.fixed
+        Q = to_controller(u, self.evaluator.task.robot.C)
+        ok = valid.copy()
+        if len(self.other_joint):
+            x = u[..., self.other_joint]
+            ok &= ((x >= self.lo_u) & (x <= self.hi_u)).all(axis=-1)
+        if len(self.other_ctrl):
+            x = Q[..., self.other_ctrl]
+            ok &= ((x >= self.lo_c) & (x <= self.hi_c)).all(axis=-1)
+        x = u[..., self.lane_joint, None] + self.shift  # (N, S, L, K)
+        V = Q[..., self.lane_ctrl, None] + self.sshift
+        V_ok = self.k_ok & (x >= self.lo_uj) & (x <= self.hi_uj) & (V >= self.lo_cj) & (V <= self.hi_cj)
+        ok &= V_ok.any(axis=-1).all(axis=-1)
+        return u, Q, ok, V, V_ok
+
+    def _wraps(self, u, V, V_ok, slots: np.ndarray):
+        """The configurations of each reachable branch's slots with the lanes' shifts of least motion.
+
+        Args:
+            slots: slot of each pose per branch row, shape (Br, N).
+
+        Returns:
+            q (Br, N, nv) URDF [rad], and False when a lane cannot reach its least motion in every move.
+        """
+        Br, N = slots.shape
+        n = np.arange(N)
+        q = u[n, slots]  # (Br, N, nv), a copy
+        L = len(self.lane_joint)
+        if not Br or not L:
+            return q, True
+        Vs = V[n, slots].transpose(0, 2, 1, 3)  # (Br, L, N, K)
+        oks = V_ok[n, slots].transpose(0, 2, 1, 3)
+        K = Vs.shape[-1]
+        Vr, okr = Vs.reshape(Br * L, N, K), oks.reshape(Br * L, N, K)
+        caps = []
+        for pa, pb in self.evaluator.task.moves:  # the least motion of every row, as wraps.move_bound
+            D = np.abs(Vr[:, pb, None, :] - Vr[:, pa, :, None])
+            D = np.where(okr[:, pa, :, None] & okr[:, pb, None, :], D, np.inf)
+            caps.append(D.min(axis=(-1, -2)) * (1.0 + 1e-12) + 1e-300)  # the reference's strict cap
+        feasible, shifts = lane_dp(Vr, okr, caps, self.evaluator.task.moves, self.cycle)
+        if not feasible.all():
+            return q, False
+        k = self.evaluator.lanes.k  # (L, K) integers
+        shifts = shifts.reshape(Br, L, N)
+        for lane in range(L):
+            q[:, :, self.lane_joint[lane]] += 2 * np.pi * k[lane][shifts[:, lane]]
+        return q, True
+
+    def _mixed_bound(self, u, Q, ok, V, V_ok) -> float:
+        """A lower bound of the ``mixed`` task time [s]: the least lane bound over every slot sequence.
+
+        The lane bound of a move between two slots (:func:`.wraps.move_bound`: every joint at its least
+        motion over the wraps) is at most its time with any wraps, so the least over slot sequences of the
+        bound summed over the moves (a min-plus chain over the slots; a cycle keeps its start slot) is at most
+        the task time of any choice (eq. 2 summed): the quantity the reference's Viterbi minimizes.
+        """
+        task = self.evaluator.task
+        tm = task.time_model
+        costs = []
+        for pa, pb in task.moves:
+            d = np.abs(Q[pb][None, :, :] - Q[pa][:, None, :])  # (Sa, Sb, nv)
+            if len(self.lane_ctrl):
+                D = np.abs(V[pb][None, :, :, None, :] - V[pa][:, None, :, :, None])  # (Sa, Sb, L, Ka, Kb)
+                D = np.where(V_ok[pa][:, None, :, :, None] & V_ok[pb][None, :, :, None, :], D, np.inf)
+                d[..., self.lane_ctrl] = D.min(axis=(-1, -2))
+            t = tm.joint_times(d).max(axis=-1)
+            costs.append(np.where(ok[pa][:, None] & ok[pb][None, :], t, np.inf))
+        S = ok.shape[1]
+        # least bound from each start slot (rows) to each slot of the current pose (columns)
+        f = np.where(np.eye(S, dtype=bool) & ok[0][:, None], 0.0, np.inf)
+        chain = costs[:-1] if self.cycle else costs
+        for c in chain:
+            f = (f[:, :, None] + c[None, :, :]).min(axis=1)
+        if self.cycle:
+            f = f + costs[-1].T  # close on the start slot
+        return float(f.min()) + len(task.moves) * tm.move_overhead_s
