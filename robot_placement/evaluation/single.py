@@ -182,11 +182,11 @@ class SingleBase:
         oks = V_ok[n, slots].transpose(0, 2, 1, 3)
         K = Vs.shape[-1]
         Vr, okr = Vs.reshape(Br * L, N, K), oks.reshape(Br * L, N, K)
-        caps = []
-        for pa, pb in self.evaluator.task.moves:  # the least motion of every row, as wraps.move_bound
-            D = np.abs(Vr[:, pb, None, :] - Vr[:, pa, :, None])
-            D = np.where(okr[:, pa, :, None] & okr[:, pb, None, :], D, np.inf)
-            caps.append(D.min(axis=(-1, -2)) * (1.0 + 1e-12) + 1e-300)  # the reference's strict cap
+        a, b = self.starts, self.ends  # the least motion of every row and move, as wraps.move_bound
+        D = np.abs(Vr[:, b, None, :] - Vr[:, a, :, None])  # (rows, moves, Ka, Kb)
+        D = np.where(okr[:, a, :, None] & okr[:, b, None, :], D, np.inf)
+        cap = D.min(axis=(-1, -2)) * (1.0 + 1e-12) + 1e-300  # the reference's strict cap, (rows, moves)
+        caps = list(cap.T)
         feasible, shifts = lane_dp(Vr, okr, caps, self.evaluator.task.moves, self.cycle)
         if not feasible.all():
             return q, False
@@ -206,15 +206,14 @@ class SingleBase:
         """
         task = self.evaluator.task
         tm = task.time_model
-        costs = []
-        for pa, pb in task.moves:
-            d = np.abs(Q[pb][None, :, :] - Q[pa][:, None, :])  # (Sa, Sb, nv)
-            if len(self.lane_ctrl):
-                D = np.abs(V[pb][None, :, :, None, :] - V[pa][:, None, :, :, None])  # (Sa, Sb, L, Ka, Kb)
-                D = np.where(V_ok[pa][:, None, :, :, None] & V_ok[pb][None, :, :, None, :], D, np.inf)
-                d[..., self.lane_ctrl] = D.min(axis=(-1, -2))
-            t = tm.joint_times(d).max(axis=-1)
-            costs.append(np.where(ok[pa][:, None] & ok[pb][None, :], t, np.inf))
+        a, b = self.starts, self.ends  # every move at once: (moves, Sa, Sb, ...)
+        d = np.abs(Q[b][:, None, :, :] - Q[a][:, :, None, :])  # (moves, Sa, Sb, nv)
+        if len(self.lane_ctrl):
+            D = np.abs(V[b][:, None, :, :, None, :] - V[a][:, :, None, :, :, None])  # (moves, Sa, Sb, L, Ka, Kb)
+            D = np.where(V_ok[a][:, :, None, :, :, None] & V_ok[b][:, None, :, :, None, :], D, np.inf)
+            d[..., self.lane_ctrl] = D.min(axis=(-1, -2))
+        t = tm.joint_times(d).max(axis=-1)
+        costs = np.where(ok[a][:, :, None] & ok[b][:, None, :], t, np.inf)  # (moves, Sa, Sb) [s]
         S = ok.shape[1]
         # least bound from each start slot (rows) to each slot of the current pose (columns)
         f = np.where(np.eye(S, dtype=bool) & ok[0][:, None], 0.0, np.inf)
