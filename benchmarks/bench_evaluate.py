@@ -1,9 +1,15 @@
 """Benchmark: the cost of one ``rp.evaluate`` (auto, with gradient) against baselines run in the same process.
 
-Run ``python benchmarks/bench_evaluate.py``. For the S-800 paper task and the UR5 cycle it prints, with the
-load average beside each figure (a busy machine slows every side alike; the ratios are the figures):
+Run ``python benchmarks/bench_evaluate.py`` (``--docs`` also writes the printed lines into docs/evaluation.md,
+between its ``bench_evaluate`` markers). For the S-800 paper task and the UR5 cycle it prints, with the load
+average beside each figure (a busy machine slows every side alike; the ratios are the figures):
 
 - ``rp.evaluate(task, base, gradient=True)``: median over many calls after a first one [us];
+- the previous path, run in the same process: the evaluator on the reference stages only
+  (``single_fast = False``, what ``rp.evaluate`` ran before :mod:`robot_placement.evaluation.single`), timed in
+  pairs with the fast one (A B A B ...), and the median of the pairs' ratios;
+- the share of random bases around the task's own (within 0.3 of the distance to the first pose) that the fast
+  path answers itself (the others, e.g. unreachable or singular ones, go to the reference path);
 - ``Evaluator.evaluate`` of one reused evaluator (what the optimizers call) [us];
 - a baseline written here: the closed-form IK of every pose at that base (``solver.solve_many`` on the
   targets of eq. 4-5) plus the paper time formula t = 2 max_i sqrt(|dq_i| / a_i) (eq. 1) of each move on
@@ -18,7 +24,10 @@ load average beside each figure (a busy machine slows every side alike; the rati
 from __future__ import annotations
 
 import os
+import re
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -37,6 +46,25 @@ def load() -> str:
     return f"load {os.getloadavg()[0]:.2f}"
 
 
+class Reference(Evaluator):
+    """The evaluator on the reference stages only (the path before the fast one-base path)."""
+
+    single_fast = False
+
+
+def paired_us(f, g, calls: int = CALLS) -> tuple[float, float, float]:
+    """Medians of f and g [us] timed in alternation after a first call of each, and the median ratio g / f."""
+    f(), g()
+    tf, tg = np.empty(calls), np.empty(calls)
+    for i in range(calls):
+        t0 = time.perf_counter()
+        f()
+        t1 = time.perf_counter()
+        g()
+        tg[i], tf[i] = time.perf_counter() - t1, t1 - t0
+    return float(np.median(tf) * 1e6), float(np.median(tg) * 1e6), float(np.median(tg / tf))
+
+
 def median_us(f, calls: int = CALLS) -> float:
     """Median wall time of one call of f [us] after a first call (warm-up)."""
     f()
@@ -48,8 +76,8 @@ def median_us(f, calls: int = CALLS) -> float:
     return float(np.median(ts) * 1e6)
 
 
-class PerOption(Evaluator):
-    """The evaluator with every option selected alone, one batch of one base each (the reference path)."""
+class PerOption(Reference):
+    """The reference evaluator with every option selected alone, one batch of one base each."""
 
     def _select(self, sols, labels, R, p):
         c = candidates(self.task.robot, self.lanes, sols.u, sols.valid)
@@ -66,14 +94,27 @@ def baseline(task, ev: Evaluator, x: np.ndarray):
     return sum(2.0 * float(np.max(np.sqrt(np.abs(q[j] - q[i]) / a))) for i, j in task.moves)
 
 
+def fast_share(task, ev: Evaluator, rng: np.random.Generator, n: int = 200) -> float:
+    """The share of n random bases near the task's own that the fast one-base path answers itself."""
+    x = vector_from_pose(task.base)
+    scale = 0.3 * float(np.linalg.norm(task.poses[0].translation - x[:3]))
+    step = np.array([scale, scale, 0.0 if task.planar else scale, 0.0, 0.0, 0.5])
+    single = ev._single_base()
+    return float(np.mean([single.options(b) is not None for b in x + rng.uniform(-1, 1, (n, 6)) * step]))
+
+
 def measure(name: str, rng: np.random.Generator) -> str:
     """The figures of one shipped task, as one printed line."""
     task = rp.load_task(task_path(name))
     base, x = task.base, vector_from_pose(task.base)
-    ev = Evaluator(task)
-    t_api = median_us(lambda: rp.evaluate(task, base, gradient=True))
+    ev, ref = Evaluator(task), Reference(task)
+    t_api, t_prev, gain = paired_us(
+        lambda: rp.evaluate(task, base, gradient=True), lambda: ref.evaluate(x, gradient=True)
+    )
+    load_pair = load()
     t_ev = median_us(lambda: ev.evaluate(x, gradient=True))
     t_raw = median_us(lambda: baseline(task, ev, x))
+    share = fast_share(task, ev, rng)
     alone = PerOption(task)
     t_alone = median_us(lambda: alone.evaluate(x, gradient=True))
     X = x + rng.normal(scale=[0.02, 0.02, 0.02, 0, 0, 0.05], size=(BASES, 6))
@@ -81,19 +122,40 @@ def measure(name: str, rng: np.random.Generator) -> str:
     rp.evaluate_many(task, X)
     t_many = (time.perf_counter() - t0) / BASES * 1e6
     return (
-        f"{name} ({len(task.poses)} poses, branch {task.branch}): rp.evaluate {t_api:,.0f} us, "
-        f"Evaluator.evaluate {t_ev:,.0f} us; raw IK + time formula {t_raw:,.0f} us "
-        f"(evaluate / raw {t_api / t_raw:.0f}x); options one at a time {t_alone:,.0f} us "
-        f"(Evaluator.evaluate / that {t_ev / t_alone:.2f}x); evaluate_many {t_many:,.1f} us per base "
-        f"(evaluate / per base {t_api / t_many:.1f}x); {load()}"
+        f"{name} ({len(task.poses)} poses, branch {task.branch}): rp.evaluate {t_api:,.0f} us against the "
+        f"previous path {t_prev:,.0f} us (previous / now {gain:.1f}x, {load_pair}); Evaluator.evaluate "
+        f"{t_ev:,.0f} us; raw IK + time formula {t_raw:,.0f} us (evaluate / raw {t_api / t_raw:.1f}x); fast path "
+        f"taken at {share:.0%} of random bases; previous path with options one at a time {t_alone:,.0f} us; "
+        f"evaluate_many {t_many:,.1f} us per base (evaluate / per base {t_api / t_many:.2f}x); {load()}"
     )
 
 
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "evaluation.md"
+MARKS = (
+    "<!-- bench_evaluate: begin (written by benchmarks/bench_evaluate.py --docs) -->",
+    "<!-- bench_evaluate: end -->",
+)
+
+
+def write_docs(lines: list[str]) -> None:
+    """Replace the text between the markers of docs/evaluation.md with the printed lines (a text block)."""
+    text = DOCS.read_text()
+    block = "\n".join([MARKS[0], "", "```text", *lines, "```", "", MARKS[1]])
+    pattern = re.escape(MARKS[0]) + ".*?" + re.escape(MARKS[1])
+    if not re.search(pattern, text, flags=re.S):
+        raise SystemExit(f"{DOCS}: no bench_evaluate markers")
+    DOCS.write_text(re.sub(pattern, lambda _: block, text, flags=re.S))
+
+
 def main() -> None:
-    print(f"machine: {os.cpu_count()} cores; {load()}")
+    lines = [f"machine: {os.cpu_count()} cores; {load()}"]
+    print(lines[0])
     rng = np.random.default_rng(0)
     for name in TASKS:
-        print(measure(name, rng))
+        lines.append(measure(name, rng))
+        print(lines[-1])
+    if "--docs" in sys.argv[1:]:
+        write_docs(lines)
 
 
 if __name__ == "__main__":
