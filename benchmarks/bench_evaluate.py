@@ -2,7 +2,8 @@
 
 Run ``python benchmarks/bench_evaluate.py`` (``--docs`` also writes the printed lines into docs/evaluation.md,
 between its ``bench_evaluate`` markers). For the S-800 paper task and the UR5 cycle it prints, with the load
-average beside each figure (a busy machine slows every side alike; the ratios are the figures):
+average beside each figure (a busy machine slows every side alike; the ratios are the figures). Times are the
+CPU time of the benchmark's thread (:func:`clock`), not wall time:
 
 - ``rp.evaluate(task, base, gradient=True)``: median over many calls after a first one [us];
 - the previous path, run in the same process: the evaluator on the reference stages only
@@ -42,6 +43,12 @@ CALLS = 300  # calls per median
 BASES = 2048  # bases of the evaluate_many figure
 
 
+def clock() -> float:
+    """CPU seconds of this thread: on a shared machine the other jobs preempt the benchmark, which inflates its
+    wall time by whole scheduler slices (several ms, as long as one evaluation) but not its CPU time."""
+    return time.thread_time()
+
+
 def load() -> str:
     return f"load {os.getloadavg()[0]:.2f}"
 
@@ -57,11 +64,11 @@ def paired_us(f, g, calls: int = CALLS) -> tuple[float, float, float]:
     f(), g()
     tf, tg = np.empty(calls), np.empty(calls)
     for i in range(calls):
-        t0 = time.perf_counter()
+        t0 = clock()
         f()
-        t1 = time.perf_counter()
+        t1 = clock()
         g()
-        tg[i], tf[i] = time.perf_counter() - t1, t1 - t0
+        tg[i], tf[i] = clock() - t1, t1 - t0
     return float(np.median(tf) * 1e6), float(np.median(tg) * 1e6), float(np.median(tg / tf))
 
 
@@ -70,9 +77,9 @@ def median_us(f, calls: int = CALLS) -> float:
     f()
     ts = np.empty(calls)
     for i in range(calls):
-        t0 = time.perf_counter()
+        t0 = clock()
         f()
-        ts[i] = time.perf_counter() - t0
+        ts[i] = clock() - t0
     return float(np.median(ts) * 1e6)
 
 
@@ -118,9 +125,9 @@ def measure(name: str, rng: np.random.Generator) -> str:
     alone = PerOption(task)
     t_alone = median_us(lambda: alone.evaluate(x, gradient=True))
     X = x + rng.normal(scale=[0.02, 0.02, 0.02, 0, 0, 0.05], size=(BASES, 6))
-    t0 = time.perf_counter()
+    t0 = clock()
     rp.evaluate_many(task, X)
-    t_many = (time.perf_counter() - t0) / BASES * 1e6
+    t_many = (clock() - t0) / BASES * 1e6
     return (
         f"{name} ({len(task.poses)} poses, branch {task.branch}): rp.evaluate {t_api:,.0f} us against the "
         f"previous path {t_prev:,.0f} us (previous / now {gain:.1f}x, {load_pair}); Evaluator.evaluate "

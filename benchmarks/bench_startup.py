@@ -60,7 +60,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         prefix = Path(tmp) / "pycache"  # every module's bytecode, written by the priming runs
         copy = Path(tmp) / "copy"
-        shutil.copytree(ROOT / "robot_placement", copy / "robot_placement", ignore=shutil.ignore_patterns("__pycache__"))
+        skip = shutil.ignore_patterns("__pycache__")
+        shutil.copytree(ROOT / "robot_placement", copy / "robot_placement", ignore=skip)
         base = {k: v for k, v in os.environ.items() if k not in ("PYTHONDONTWRITEBYTECODE", "PYTHONPATH")}
         write = {**base, "PYTHONPYCACHEPREFIX": str(prefix), "PYTHONPATH": str(ROOT)}
         for code in ("import robot_placement.cli", "import numpy, pinocchio"):  # prime the bytecode

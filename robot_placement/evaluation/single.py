@@ -13,8 +13,8 @@ what it returns is the reference's answer bit for bit (tests/evaluation/test_sin
    reference's per-lane calls), then the configurations and the task time with the reference's expressions;
 4. ``mixed`` first as a lower bound (the least lane bound over every slot sequence, a min-plus chain): when it
    is not faster than the fastest branch by the evaluator's ``MIXED_NOTE_GAIN``, ``auto``'s answer has no mixed
-   note and the mixed option is not needed; otherwise the reference's selection (:meth:`.Evaluator._option`)
-   runs on these candidates.
+   note and the mixed option is not needed; otherwise the reference's candidates and selection
+   (:func:`.wraps.candidates`, :meth:`.Evaluator._option`) compute it.
 
 Handed back (``None``): a pose without any solution (an unreachable base: the reference writes the error), two
 slots of one branch at a pose (a singularity: the reference's full dynamic programme), a singular chosen
@@ -36,7 +36,7 @@ from ..poses import targets_in_base
 from .arrays import reduce_short
 from .dp import is_cycle, lane_dp
 from .results import MIXED, Option
-from .wraps import TOL, Candidates, to_controller
+from .wraps import TOL, candidates, to_controller
 
 BOUND_MARGIN = 1e-9  # [-] relative: the mixed bound must clear the note's threshold by this much (rounding)
 
@@ -135,8 +135,9 @@ class SingleBase:
                 times[b : b + 1].copy(), qb, np.full((1, N), b), np.zeros((1, N), bool), np.zeros(1, bool)
             )
         if self._mixed_bound(u, Q, ok, V, V_ok) * (1 - BOUND_MARGIN) < best * (1 - self.note_gain):
-            # mixed may be noted: the reference's selection, on these candidates (the same values)
-            c = Candidates(u[None], Q[None], V[None], V_ok[None], ok[None], robot.C, ev.lanes)
+            # mixed may be noted: the reference's candidates and selection, as its _select runs them (its
+            # fallback and settling read the candidates' folded values, which these unpruned ones do not fold)
+            c = candidates(robot, ev.lanes, sols.u, sols.valid)
             options[MIXED] = ev._option(c, sols, None, R, p)
         return options, sols
 
