@@ -1,8 +1,8 @@
 """One base with ``branch: auto``, fast: the reference stages' floats with a fraction of their numpy calls.
 
 :meth:`.Evaluator.evaluate` at one base spends its time on the per-call overhead of numpy on arrays of a few
-entries (about 600 calls for a 2-pose task), not on arithmetic. :class:`SingleBase` evaluates the common case
-in about 80 calls and hands every other case back to the reference path (:meth:`.Evaluator._options`), so that
+entries (hundreds of calls for a 2-pose task), not on arithmetic. :class:`SingleBase` evaluates the common case
+in far fewer calls and hands every other case back to the reference path (:meth:`.Evaluator._options`), so that
 what it returns is the reference's answer bit for bit (tests/evaluation/test_single_fast.py):
 
 1. the targets (eq. 4-5) and every IK solution, checked (eq. 3), exactly as the reference computes them;
