@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..ik import ClosedFormSolver
 from ..kinematics import wrap_angles
 from ..poses import targets_in_base
 from .arrays import reduce_short
@@ -54,7 +55,7 @@ class SingleBase:
         self.note_gain = note_gain
         task, robot, solver, lanes = evaluator.task, evaluator.task.robot, evaluator.solver, evaluator.lanes
         self.applies = bool(
-            type(solver).__name__ == "ClosedFormSolver"  # a closed form with FK-checked solutions (not damped)
+            isinstance(solver, ClosedFormSolver)  # a closed form with FK-checked solutions (not damped)
             and not getattr(solver, "redundant", False)
             and evaluator.cell is None
             and evaluator.free_order is None

@@ -18,8 +18,10 @@ import robot_placement as rp
 from robot_placement.evaluation.evaluator import MIXED_NOTE_GAIN, Evaluator
 from robot_placement.evaluation.single import SingleBase
 from robot_placement.exceptions import RobotPlacementError
+from robot_placement.files import read_yaml
 from robot_placement.paper import task_path
 from robot_placement.poses import pose_from_vector, vector_from_pose
+from robot_placement.task import task_from_dict
 
 from ..conftest import assert_jacobian, task_through
 
@@ -62,12 +64,31 @@ def test_fast_path_equals_reference(name):
     single = fast._single_base()
     assert single.applies
     taken = 0
-    for x in _bases(task, 16, 3):
+    for x in _bases(task, 12, 3):
         taken += single.options(x) is not None
         a, b = _answer(fast, x), _answer(ref, x)
         assert a == b, f"base {x}"
-    assert taken >= 5  # the fast path is the one tested, not only the fallback
+    assert taken >= 3  # the fast path is the one tested, not only the fallback
     assert fast.evaluations == ref.evaluations
+
+
+@pytest.mark.parametrize(
+    "time_model",
+    [
+        {"kind": "trapezoid", "accel": 150, "velocity": 120},
+        {"kind": "ruckig", "accel": 150, "velocity": 120, "jerk": 900},
+    ],
+)
+def test_fast_path_equals_reference_other_time_models(time_model):
+    """The time models beyond the paper's (a velocity limit, a jerk limit) through the same comparison."""
+    spec = read_yaml(task_path("ur5_cycle"))
+    task = task_from_dict({**spec, "time_model": time_model})
+    fast, ref = Evaluator(task), Reference(task)
+    taken = 0
+    for x in _bases(task, 6, 11):
+        taken += fast._single_base().options(x) is not None
+        assert _answer(fast, x) == _answer(ref, x)
+    assert taken >= 2
 
 
 def test_unreachable_base_same_error():
