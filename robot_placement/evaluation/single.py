@@ -80,6 +80,15 @@ class SingleBase:
         self.starts = np.array([i for i, _ in task.moves], dtype=int)
         self.ends = np.array([j for _, j in task.moves], dtype=int)
         self.cycle = is_cycle(task.moves, len(task.poses))
+        # read-only arrays every call's options share: an unreachable option's fields, each branch's labels (B, 1, N)
+        N, B = len(task.poses), len(robot.branch_names)
+        self.unreachable = Option(
+            np.full(1, np.inf), np.zeros((1, N, nv)), None, np.zeros((1, N), bool), np.zeros(1, bool)
+        )
+        self.labels = np.repeat(np.arange(B)[:, None, None], N, axis=2)
+        for arr in (self.unreachable.time, self.unreachable.q, self.unreachable.singular, self.unreachable.suspect):
+            arr.flags.writeable = False
+        self.labels.flags.writeable = False
 
     def options(self, x_b: np.ndarray):
         """``(options, sols)`` as :meth:`.Evaluator._options` returns them for ``auto`` at base x_b, or None.
@@ -128,13 +137,12 @@ class SingleBase:
         t_min = times.min()
         # the reference's pick (Evaluator._pick): the first branch within 1e-9 of the fastest
         best = times[int(np.argmax(times <= t_min * (1 + 1e-9)))]
+        at = {int(b): i for i, b in enumerate(rows)}
+        none, labels_of = self.unreachable, self.labels
         options = {}
-        for b, name in enumerate(names):
-            at = np.nonzero(rows == b)[0]
-            qb = q[at] if len(at) else np.zeros((1, N, robot.nv))
-            options[name] = Option(
-                times[b : b + 1].copy(), qb, np.full((1, N), b), np.zeros((1, N), bool), np.zeros(1, bool)
-            )
+        for b, name in enumerate(names):  # views: evaluate() reads them, and q is this call's own
+            qb = q[at[b] : at[b] + 1] if b in at else none.q
+            options[name] = Option(times[b : b + 1], qb, labels_of[b], none.singular, none.suspect)
         if self._mixed_bound(u, Q, ok, V, V_ok) * (1 - BOUND_MARGIN) < best * (1 - self.note_gain):
             # mixed may be noted: the reference's candidates and selection, as its _select runs them (its
             # fallback and settling read the candidates' folded values, which these unpruned ones do not fold)
@@ -185,17 +193,18 @@ class SingleBase:
         K = Vs.shape[-1]
         Vr, okr = Vs.reshape(Br * L, N, K), oks.reshape(Br * L, N, K)
         a, b = self.starts, self.ends  # the least motion of every row and move, as wraps.move_bound
-        D = np.abs(Vr[:, b, None, :] - Vr[:, a, :, None])  # (rows, moves, Ka, Kb)
-        D = np.where(okr[:, a, :, None] & okr[:, b, None, :], D, np.inf)
-        cap = D.min(axis=(-1, -2)) * (1.0 + 1e-12) + 1e-300  # the reference's strict cap, (rows, moves)
-        caps = list(cap.T)
+        Vt, okt = Vr.transpose(2, 0, 1), okr.transpose(2, 0, 1)  # (K, rows, N): the shifts first, a fast reduction
+        D = np.abs(Vt[None, :, :, b] - Vt[:, None, :, a])  # (Ka, Kb, rows, moves)
+        D = np.where(okt[:, None, :, a] & okt[None, :, :, b], D, np.inf)
+        cap = D.reshape(K * K, -1).min(axis=0) * (1.0 + 1e-12) + 1e-300  # the reference's strict cap
+        caps = list(cap.reshape(Br * L, -1).T)  # per move, (rows,)
         feasible, shifts = lane_dp(Vr, okr, caps, self.evaluator.task.moves, self.cycle)
         if not feasible.all():
             return q, False
         k = self.evaluator.lanes.k  # (L, K) integers
         shifts = shifts.reshape(Br, L, N)
-        for lane in range(L):
-            q[:, :, self.lane_joint[lane]] += 2 * np.pi * k[lane][shifts[:, lane]]
+        # one addition per lane joint, as the reference's (a lane's joint is its own)
+        q[:, :, self.lane_joint] += 2 * np.pi * k[np.arange(L)[None, :, None], shifts].transpose(0, 2, 1)
         return q, True
 
     def _mixed_bound(self, u, Q, ok, V, V_ok) -> float:
@@ -211,9 +220,11 @@ class SingleBase:
         a, b = self.starts, self.ends  # every move at once: (moves, Sa, Sb, ...)
         d = np.abs(Q[b][:, None, :, :] - Q[a][:, :, None, :])  # (moves, Sa, Sb, nv)
         if len(self.lane_ctrl):
-            D = np.abs(V[b][:, None, :, :, None, :] - V[a][:, :, None, :, :, None])  # (moves, Sa, Sb, L, Ka, Kb)
-            D = np.where(V_ok[a][:, :, None, :, :, None] & V_ok[b][:, None, :, :, None, :], D, np.inf)
-            d[..., self.lane_ctrl] = D.min(axis=(-1, -2))
+            K = V.shape[-1]
+            Vt, okt = np.moveaxis(V, -1, 0), np.moveaxis(V_ok, -1, 0)  # (K, N, S, L): the shifts first
+            D = np.abs(Vt[None, :, b, None, :, :] - Vt[:, None, a, :, None, :])  # (Ka, Kb, moves, Sa, Sb, L)
+            D = np.where(okt[:, None, a, :, None, :] & okt[None, :, b, None, :, :], D, np.inf)
+            d[..., self.lane_ctrl] = D.reshape(K * K, *D.shape[2:]).min(axis=0)
         t = tm.joint_times(d).max(axis=-1)
         costs = np.where(ok[a][:, :, None] & ok[b][:, None, :], t, np.inf)  # (moves, Sa, Sb) [s]
         S = ok.shape[1]
