@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import robot_placement as rp  # noqa: E402
 from robot_placement.evaluation import Evaluator  # noqa: E402
-from robot_placement.optimize import sequential_lp  # noqa: E402
+from robot_placement.optimize import local  # noqa: E402
 from robot_placement.poses import BASE_DOFS, vector_from_pose  # noqa: E402
 from tests.optimize.scale_tasks import scale_task  # noqa: E402
 
@@ -67,22 +67,22 @@ def timed(fn, budget: float | None = None):
 
 def slsqp(fn):
     """Run fn with minimax on SLSQP whatever the moves (today's code)."""
-    saved = sequential_lp.SPARSE_MOVES
-    sequential_lp.SPARSE_MOVES = 10**9
+    saved = local.SPARSE_MOVES
+    local.SPARSE_MOVES = 10**9
     try:
         return fn()
     finally:
-        sequential_lp.SPARSE_MOVES = saved
+        local.SPARSE_MOVES = saved
 
 
 def slp(fn):
     """Run fn with minimax on the sequential LP whatever the moves."""
-    saved = sequential_lp.SPARSE_MOVES
-    sequential_lp.SPARSE_MOVES = 0
+    saved = local.SPARSE_MOVES
+    local.SPARSE_MOVES = 0
     try:
         return fn()
     finally:
-        sequential_lp.SPARSE_MOVES = saved
+        local.SPARSE_MOVES = saved
 
 
 def threshold():

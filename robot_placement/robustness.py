@@ -25,8 +25,9 @@ nearest the taught configuration), :class:`Program`. Three answers, all for that
   ``t_i(|dq_ij(c)| + |G_ij| h + r_ij)`` (monotone). A cell is smooth when every sample is
   feasible and the linear bounds keep the joints inside their limits and the manipulability
   above the singular level; otherwise it is split in two along its widest relative side, up to
-  ``MAX_CELLS`` cells. A sample that is not feasible makes the whole box infeasible (with that
-  base as the witness); a box not certified within the cell budget is reported as not feasible.
+  ``MAX_CELLS`` cells (fewer for a program of more than ``BUDGET_POSES`` poses, :func:`cell_budget`). A
+  sample that is not feasible makes the whole box infeasible (with that base as the witness); a box not
+  certified within the cell budget is reported as not feasible.
   Every cell's 2^k vertices are sampled too (their gradient variation enters V, and the model plus
   the remainder must contain the program's values there): a *validated estimate*, not a proof.
 * **The proven bound** (:func:`prove_box`): where :mod:`robot_placement.validated`'s interval
@@ -65,6 +66,10 @@ if TYPE_CHECKING:
 
 SAFETY = 1.5  # the measured variation of the gradient over a cell is inflated by half in the remainder bound
 MAX_CELLS = 64  # cells a box may be split into before it is reported as not certified
+# the cell budgets (MAX_CELLS, PROVEN_CELLS) are for tasks of up to BUDGET_POSES poses; a longer program gets
+# proportionally fewer cells (each cell evaluates every pose at its samples), so that the work is bounded and linear in
+# the poses (a 100-pose program near a singularity took 50 cells x 77 samples x 100 poses, minutes, before)
+BUDGET_POSES = 16
 SCAN_STEPS = 8  # steps of the outward scan along each DOF (event distances)
 SCAN_RANGE = 4.0  # the scan's reach, in tolerances of that DOF
 REFINE_ROUNDS, REFINE_POINTS = 4, 7  # the bracket of an event refined 8-fold per round: 1/4 tolerance / 8^4
@@ -77,6 +82,14 @@ EVENT_TEXT = {
     LIMIT: "joint limit",
 }
 KIND_KEY = {REACH: "reach", SINGULAR: "singularity", LIMIT: "joint_limit"}
+
+
+def cell_budget(cells: int, n_poses: int) -> int:
+    """A budget of ``cells`` cells for a program of at most ``BUDGET_POSES`` poses, scaled down for a longer one.
+
+    ``max(1, cells BUDGET_POSES // n_poses)``: the cells times the poses stay below ``cells BUDGET_POSES``.
+    """
+    return cells if n_poses <= BUDGET_POSES else max(1, cells * BUDGET_POSES // n_poses)
 
 
 def default_tolerance(planar: bool) -> np.ndarray:
@@ -173,13 +186,13 @@ class Program:
     def _fallback_piece(self):
         """minimax's continuation (damped or redundant IK): one base at a time, slower, the same program."""
         if self._piece is None:
-            from .optimize.minimax import _Continuation
+            from .optimize.pieces import Continuation
             from .optimize.problem import Problem
 
             free = ("x", "y", "r") if self.task.planar else BASE_DOFS
             task = replace(self.task, free=free, bounds={})
             self._prob = Problem(task, self.ref.base_vector, None)
-            self._piece = _Continuation(self._prob, self.ref)
+            self._piece = Continuation(self._prob, self.ref)
         return self._piece
 
     def solve(self, X: np.ndarray):
@@ -526,7 +539,7 @@ def prove_box(
     prog: Program,
     center: np.ndarray,
     delta: np.ndarray,
-    max_cells: int = PROVEN_CELLS,
+    max_cells: int | None = None,
     gap: float = PROVEN_GAP,
 ) -> ProvenBound:
     """A proven upper bound of the program's task time over the box ``center +- delta`` [m, rad] (branch and bound).
@@ -537,11 +550,14 @@ def prove_box(
     same enclosure (inside the limits), the manipulability above ``|det J(c)| (1 - beta)^m`` (above the
     singular level), then the tangent bound of step 2. A cell that does not close, or whose bound exceeds the
     best time sampled by more than ``gap``, is split in two along its widest relative side; past ``max_cells``
-    the refinement stops (the bound still holds if every cell closed).
+    the refinement stops (the bound still holds if every cell closed); None: ``PROVEN_CELLS`` scaled by
+    :func:`cell_budget` to the program's poses.
     """
     from .validated import jacobian_enclosure
 
     robot, task = prog.robot, prog.task
+    if max_cells is None:
+        max_cells = cell_budget(PROVEN_CELLS, len(task.poses))
     tm = task.time_model
     if not prog.batched:
         return ProvenBound(np.inf, False, -np.inf, 0)
@@ -638,18 +654,22 @@ def certify_box(
     prog: Program,
     center: np.ndarray,
     delta: np.ndarray,
-    max_cells: int = MAX_CELLS,
+    max_cells: int | None = None,
     validate: bool = True,
     prove: bool = True,
 ) -> BoxCertificate:
     """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module).
 
     Args:
+        max_cells: cells the box may be split into; None: ``MAX_CELLS`` scaled by :func:`cell_budget` to the
+            program's poses.
         validate: sample every cell's 2^k vertices too (:func:`cell_bounds` ``vertices``); False: the face
             centres only (the robust search's cheaper score, not the reported certificate).
         prove: once the box is decided feasible, replace the bound by :func:`prove_box`'s proven one where that
             closes within its budget (``proven``).
     """
+    if max_cells is None:
+        max_cells = cell_budget(MAX_CELLS, len(prog.task.poses))
     dofs = np.nonzero(delta > 0)[0]
     pending_c, pending_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
     worst, sampled, cells = -np.inf, -np.inf, 1
@@ -920,7 +940,8 @@ class Robustness:
             if c.witness is not None:
                 notes.append(f"not every base of the box {box} is usable: {_witness_text(self)}")
             else:
-                notes.append(f"the box {box} could not be certified within {MAX_CELLS} cells (an event lies inside)")
+                cells = cell_budget(MAX_CELLS, len(self.pose_branches))
+                notes.append(f"the box {box} could not be certified within {cells} cells (an event lies inside)")
         return tuple(notes)
 
     def to_dict(self) -> dict:

@@ -176,9 +176,9 @@ def _optimize(
     elif method == "paper":
         out = paper_descent(prob, initial.branch, alpha, np.asarray(dof_alpha_scale, float), max_iterations)
     elif method == "minimax":  # as asked
-        from .minimax import minimax  # scipy.optimize is imported only when minimax runs
+        from .local import local_minimax  # scipy.optimize is imported only when minimax runs
 
-        out = minimax(prob, z0, initial.branch, max_iterations)
+        out = local_minimax(prob, z0, initial.branch, max_iterations)
         if out is None:
             raise InfeasibleError("no iterate from the initial base keeps the singularity margin; try --method global")
     else:

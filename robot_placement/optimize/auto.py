@@ -20,8 +20,8 @@ from .problem import Problem
 
 
 def minimax(*args, **kwargs):
-    """:func:`.minimax.minimax`, imported when first run (it loads scipy.optimize)."""
-    from .minimax import minimax as run
+    """:func:`.local.local_minimax`, imported when first run (it loads scipy.optimize)."""
+    from .local import local_minimax as run
 
     return run(*args, **kwargs)
 

@@ -100,7 +100,7 @@ def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iteratio
     # scipy.stats (about 1 s) and scipy.optimize are imported only when the global method runs
     from scipy.stats import qmc
 
-    from .minimax import minimax
+    from .local import local_minimax as minimax
 
     pts = qmc.Sobol(d=k, scramble=True, seed=seed).random(options.n_seeds)
     seeds = np.vstack([prob.x0[prob.free], prob.lo + pts * (prob.hi - prob.lo)])

@@ -1,7 +1,7 @@
 """The base and the visiting order together (``order: free``): minimax rounds, each for one fixed order.
 
 The free-order time ``T(x) = min over orders o of T_o(x)`` is a minimum of smooth pieces. A round
-polishes the base for one order ``o`` (:func:`~.minimax.minimax` on the task with ``o`` fixed), then
+polishes the base for one order ``o`` (the local minimax on the task with ``o`` fixed), then
 the order is solved again at the base reached (:mod:`robot_placement.evaluation.order`); a new order
 starts a new round, until the order is stable (it comes back, or ``MAX_ROUNDS``). Two chains of rounds
 are run: from the free order at the initial base and from the listed order (when it keeps the
@@ -19,20 +19,18 @@ from .problem import Problem
 MAX_ROUNDS = 8  # orders polished in one chain of rounds
 
 
-def _chain(prob: Problem, z0: np.ndarray, branch: str, order, max_iterations: int, stall: int):
+def _chain(prob: Problem, z0: np.ndarray, branch: str, order, max_iterations: int, stall: int, polish):
     """Rounds from ``order`` at z0 on ``branch``: (z, free-order evaluation, iterations, history, times) or None.
 
     The order is solved again on the task's branch rule (``auto``: every branch); the next round
-    polishes on the branch of that evaluation.
+    polishes on the branch of that evaluation, with ``polish`` (:func:`minimax_orders`).
     """
-    from .minimax import minimax
-
     z, seen, iterations = np.asarray(z0, float), set(), 0
     history, times, best = [], [], None
     for _ in range(MAX_ROUNDS):
         seen.add(order)
         fixed = Problem(fixed_task(prob.task, order), prob.x0, prob.min_manipulability)
-        out = minimax(fixed, z, branch, max(1, max_iterations - iterations), stall)
+        out = polish(fixed, z, branch, max(1, max_iterations - iterations), stall)
         prob.evaluator.evaluations += fixed.evaluator.evaluations
         prob.evaluator.gradient_evaluations += fixed.evaluator.gradient_evaluations
         if out is None:
@@ -56,8 +54,12 @@ def _chain(prob: Problem, z0: np.ndarray, branch: str, order, max_iterations: in
     return best[0], best[1], iterations, history, times
 
 
-def minimax_orders(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, stall: int):
-    """:func:`~.minimax.minimax` for a free-order task, with the same arguments and result tuple.
+def minimax_orders(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, stall: int, polish):
+    """Minimax for a free-order task, with the same arguments and result tuple as ``polish``.
+
+    Args:
+        polish: the fixed-order minimax of each round (:func:`.local.local_minimax`, passed in so that
+            this module does not import the solvers that dispatch to it).
 
     Returns:
         (z, evaluation, iterations, history, times, message), or None when no round finds a base
@@ -77,7 +79,7 @@ def minimax_orders(prob: Problem, z0: np.ndarray, branch: str, max_iterations: i
             starts.append((listed, ev_listed.branch))
     best, iterations, rounds = None, 0, []
     for order, b in starts:
-        out = _chain(prob, z0, b, order, max_iterations, stall)
+        out = _chain(prob, z0, b, order, max_iterations, stall, polish)
         if out is None:
             continue
         iterations += out[2]

@@ -25,13 +25,13 @@ of less than ``DESCENT_TOL`` of t0 (a stationary point of the piece: the KKT con
 epigraph form hold to that tolerance), where the trust region is below ``TRUST_MIN`` of the
 span, or at the iteration budget.
 
-The piece is :class:`.minimax._Continuation` evaluated for every pose at once
+The piece is :class:`.pieces.Continuation` evaluated for every pose at once
 (:class:`BatchedContinuation`: one vectorized choice of the continued solutions and
 :func:`joint_sensitivities`, eq. 12 of every pose from the batched Jacobians of
 :meth:`robot_placement.kinematics.Chain.jacobians`); a redundant or damped-IK arm keeps the
 per-pose continuation.
 
-:func:`.minimax.minimax` hands a task of ``SPARSE_MOVES`` moves or more to :func:`sequential_lp`
+:func:`.local.local_minimax` hands a task of ``SPARSE_MOVES`` moves or more to :func:`sequential_lp`
 (measured in benchmarks/bench_scale.py); shipped tasks have at most 4 moves and keep SLSQP.
 """
 
@@ -44,16 +44,14 @@ from scipy.optimize import linprog
 from scipy.sparse import csr_array
 
 from ..evaluation import MIXED, targets_in_base
-from ..evaluation.redundancy import can_continue
 from ..ik import manipulability_of_frames
 from ..poses import base_twist_jacobian
 from ..sensitivity import SINGULAR_RATIO
-from .constraints import Layout, ManipulabilityMargin, SparseRows, TimeEpigraph, groups_of, stack_sparse
-from .minimax import DESCENT_TOL, MAX_ROUNDS, STALL_ITERATIONS, TIME_UNIT, _Continuation
+from .constraints import ManipulabilityMargin, SparseRows, TimeEpigraph, stack_sparse
+from .pieces import DESCENT_TOL, MAX_ROUNDS, STALL_ITERATIONS, TIME_UNIT, Continuation, epigraph_of
 from .problem import Problem, respects_margin
 from .progress import IterationProgress
 
-SPARSE_MOVES = 12  # minimax takes this method from this many moves on (SLSQP below; benchmarks/bench_scale.py)
 TRUST_START = 0.1  # first trust region, a fraction of each free DOF's span (its bounds; 1 m or 1 rad unbounded)
 TRUST_MAX = 0.5
 TRUST_MIN = 1e-9
@@ -104,7 +102,7 @@ def joint_sensitivities(robot, u: np.ndarray, p_in_base: np.ndarray, x_b: np.nda
 
 @dataclass(frozen=True)
 class BatchedPiece:
-    """:class:`.minimax._Piece` with every pose's manipulability.
+    """:class:`.pieces.Piece` with every pose's manipulability.
 
     Attributes:
         time: task time of these configurations [s].
@@ -123,8 +121,8 @@ class BatchedPiece:
     base_vector: np.ndarray | None = None
 
 
-class BatchedContinuation(_Continuation):
-    """:class:`.minimax._Continuation` with every pose continued at once (a closed-form IK of a non-redundant arm).
+class BatchedContinuation(Continuation):
+    """:class:`.pieces.Continuation` with every pose continued at once (a closed-form IK of a non-redundant arm).
 
     The same piece: each pose keeps its reference's branch label and takes, of that label's
     solutions, the 2-pi wraps nearest the reference configuration, the first of equal distances
@@ -341,37 +339,22 @@ def sequential_lp(prob: Problem, z0: np.ndarray, branch: str, max_iterations: in
         None when no point visited keeps the guard or the margin. The history's times are the
         pieces' (the true time is at most that: the evaluator's selection is the fastest).
     """
-    task, robot = prob.task, prob.task.robot
-    reselect = "auto" if task.branch == "auto" else branch
-    ev0 = prob.evaluate(z0, branch, gradient=True)
-    if ev0 is None:
+    ep = epigraph_of(prob, z0, branch)
+    if ep is None:
         return None
-    t0 = ev0.time
-    k = prob.free.size
-    moves = task.moves
-    nm, n = len(moves), len(task.poses)
-    starts = np.array([i for i, _ in moves])
-    ends = np.array([j for _, j in moves])
-    unit_model = task.time_model.normalized()
-    dq0 = np.abs(ev0.q_controller[ends] - ev0.q_controller[starts])
-    theta = np.max(unit_model.joint_times(dq0), axis=1)
-    if not t0 > 0.0 or not np.sum(theta) > 0.0:
-        return z0.copy(), ev0, 0, [z0.copy()], [t0], "the task takes 0 s (its poses are identical): nothing to optimize"
-    theta_u = TIME_UNIT * float(np.sum(theta))
+    if ep.idle:
+        return ep.idle_result(z0)
+    task, robot, t0 = prob.task, prob.task.robot, ep.t0
+    k, nm = prob.free.size, len(task.moves)
     per_s = TIME_UNIT * (t0 - nm * task.time_model.move_overhead_s)  # seconds of task time per unit of sum(s)
-    layout = Layout(prob.free, starts, ends, n)
-    rows = _Rows(groups_of(layout, robot, unit_model, theta_u, prob.guard, prob.evaluator.cell), k, prob.guard)
-    lazy = robot.nv > robot.task_dim and can_continue(task, prob.evaluator.solver)
-    use_pieces = robot.nv <= robot.task_dim or lazy
+    rows = _Rows(ep.groups, k, prob.guard)
+    use_pieces = ep.use_pieces
     span = np.where(np.isfinite(prob.hi - prob.lo), prob.hi - prob.lo, 1.0)
-
-    def scaled_times(piece) -> np.ndarray:
-        dq = np.abs(piece.q_controller[ends] - piece.q_controller[starts])
-        return np.max(unit_model.joint_times(dq), axis=1) / theta_u * (1 + 1e-9) + 1e-9
+    scaled_times = ep.scaled_times
 
     history, times, on = [z0.copy()], [t0], [branch]
     bar = IterationProgress(max_iterations, f"minimax (sequential LP), {nm} moves")
-    z, selection, used, message = z0.copy(), ev0, 0, "iteration limit reached"
+    z, selection, used, message = z0.copy(), ep.ev0, 0, "iteration limit reached"
     for _ in range(MAX_ROUNDS if use_pieces else 1):
         if use_pieces:
             evaluate = BatchedContinuation(prob, selection).evaluate
@@ -435,7 +418,7 @@ def sequential_lp(prob: Problem, z0: np.ndarray, branch: str, max_iterations: in
             if len(round_times) > stall and max(round_times[-stall - 1 :]) - min(round_times[-stall - 1 :]) < 1e-7 * t0:
                 message = f"converged: {stall} steps changed the time by less than 1e-7 of the initial {t0:.6g} s"
                 break
-        ev_true = prob.evaluate(z, reselect, gradient=True)
+        ev_true = prob.evaluate(z, ep.reselect, gradient=True)
         if not use_pieces or ev_true is None or not ev_true.time < piece.time * (1 - 1e-12):
             break
         selection = ev_true  # a faster selection there: its piece next, on its branch

@@ -1,7 +1,7 @@
 """Minimax's constraint groups: every group's Jacobian against finite differences of its own rows.
 
 The rows are evaluated on one smooth piece (each pose's IK solution continued from the start,
-:class:`robot_placement.optimize.minimax._Continuation`), so that the differences see one branch
+:class:`robot_placement.optimize.pieces.Continuation`), so that the differences see one branch
 and one wrap; the scaled move times s are varied as well as the free base DOFs.
 """
 
@@ -18,7 +18,7 @@ from robot_placement.optimize.constraints import (
     groups_of,
     stack,
 )
-from robot_placement.optimize.minimax import TIME_UNIT, _Continuation
+from robot_placement.optimize.pieces import TIME_UNIT, Continuation
 from robot_placement.optimize.problem import Problem
 from robot_placement.paper import task_path
 from robot_placement.poses import vector_from_pose
@@ -35,7 +35,7 @@ def test_every_group_jacobian_matches_finite_differences(name, z):
     task = rp.load_task(task_path(name))
     prob = Problem(task, vector_from_pose(task.base), None)
     ev = prob.evaluate(z, task.branch if task.branch != "auto" else "auto", gradient=True)
-    piece = _Continuation(prob, ev)
+    piece = Continuation(prob, ev)
     moves = task.moves
     layout = Layout(prob.free, np.array([i for i, _ in moves]), np.array([j for _, j in moves]), len(task.poses))
     unit_model = task.time_model.normalized()

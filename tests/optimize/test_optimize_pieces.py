@@ -15,7 +15,7 @@ import pytest
 import robot_placement as rp
 from robot_placement.evaluation import Evaluator
 from robot_placement.optimize import GUARD, optimize
-from robot_placement.optimize.minimax import _Continuation
+from robot_placement.optimize.pieces import Continuation
 from robot_placement.optimize.problem import Problem
 from robot_placement.paper import task_path
 from robot_placement.poses import BASE_DOFS, vector_from_pose
@@ -125,7 +125,7 @@ def test_a_piece_is_the_exact_time_and_gradient_of_its_selection(m10ia):
     prob = Problem(task, x0, None)
     z = np.array([0.29, 0.28, -0.2])
     ev = prob.evaluate(z, "auto", gradient=True)
-    piece = _Continuation(prob, ev)
+    piece = Continuation(prob, ev)
     at = piece.evaluate(z)
     assert at.time == pytest.approx(ev.time, rel=1e-12)  # the evaluator's own selection, continued
     np.testing.assert_allclose(at.joint_jacobians, ev.joint_jacobians, rtol=1e-9, atol=1e-12)

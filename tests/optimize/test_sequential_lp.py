@@ -1,7 +1,7 @@
 """Minimax for many moves (robot_placement.optimize.sequential_lp) against independent references.
 
 * the batched eq. 12 against the per-pose :func:`joint_sensitivity` (Pinocchio's Jacobians);
-* the batched piece against :class:`_Continuation` (the per-pose continuation);
+* the batched piece against :class:`Continuation` (the per-pose continuation);
 * every group's :class:`SparseRows` against its dense rows (whose Jacobians test_constraints.py checks
   against finite differences);
 * the reduced trust-region programme (rows dropped, moves substituted) against the full dense one;
@@ -21,10 +21,10 @@ import robot_placement as rp
 from robot_placement.evaluation import Evaluator, targets_in_base
 from robot_placement.optimize import GUARD
 from robot_placement.optimize.constraints import Layout, groups_of, sparse_of, stack_sparse
-from robot_placement.optimize.minimax import TIME_UNIT, _Continuation
+from robot_placement.optimize.local import SPARSE_MOVES
+from robot_placement.optimize.pieces import TIME_UNIT, Continuation
 from robot_placement.optimize.problem import Problem
 from robot_placement.optimize.sequential_lp import (
-    SPARSE_MOVES,
     BatchedContinuation,
     joint_sensitivities,
     trust_region_step,
@@ -67,7 +67,7 @@ def test_batched_piece_matches_the_per_pose_piece(s800_100):
     prob = _problem(s800_100)
     ref = prob.evaluate(prob.x0[prob.free], s800_100.branch, gradient=True)
     z = prob.x0[prob.free] + np.array([0.02, -0.03, 0.01])
-    a, b = BatchedContinuation(prob, ref).evaluate(z), _Continuation(prob, ref).evaluate(z)
+    a, b = BatchedContinuation(prob, ref).evaluate(z), Continuation(prob, ref).evaluate(z)
     assert np.array_equal(a.q, b.q)
     assert a.time == pytest.approx(b.time, rel=1e-14)
     assert np.max(np.abs(a.joint_jacobians - b.joint_jacobians)) <= 1e-10 * np.max(np.abs(b.joint_jacobians))
