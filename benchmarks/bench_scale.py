@@ -6,10 +6,11 @@ single-branch and cyclic mixed, poses reachable from the whole base box). Sectio
 
 * ``threshold``: minimax's two solvers, SLSQP (the path of tasks below ``SPARSE_MOVES`` moves) and the
   sequential LP, on S-800 tasks of 4 to 32 poses: the wall time of each and their optima;
-* ``scale``: at every size, ``minimax`` (sequential LP) against today's minimax (SLSQP, forced, stopped
-  after ``--budget`` s), the best cell of a dense ``--grid``^3 grid of the base over the bounds
-  (evaluate_many; skipped where its measured rate says it would take more than ``--budget`` s), and
-  ``paper`` (its time per step over 5 steps; the evaluator's call dominates it);
+* ``scale``: at every size, ``minimax`` (sequential LP; the method's own time, the notes, the robustness
+  of its optimum and the whole ``rp.optimize`` call) against today's minimax (SLSQP, forced, stopped
+  after ``--budget`` s; the method and its notes), the best cell of a dense ``--grid``^3 grid of the
+  base over the bounds (evaluate_many; skipped where its measured rate says it would take more than
+  ``--budget`` s), and ``paper`` (its time per step over 5 steps; the evaluator's call dominates it);
 * ``global``: the global method (32 seeds) with sequential-LP polishes against SLSQP polishes.
 
 Every figure is printed with the load average (os.getloadavg()) beside it: on a shared machine the
@@ -33,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import robot_placement as rp  # noqa: E402
 from robot_placement.evaluation import Evaluator  # noqa: E402
 from robot_placement.optimize import local  # noqa: E402
+from robot_placement.optimize.api import _optimize  # noqa: E402
 from robot_placement.poses import BASE_DOFS, vector_from_pose  # noqa: E402
 from tests.optimize.scale_tasks import scale_task  # noqa: E402
 
@@ -90,8 +92,9 @@ def threshold():
     print(f"{'poses':>5} {'SLSQP s':>8} {'SLP s':>8} {'ratio':>6} {'SLSQP time':>12} {'SLP time':>12}")
     for n in (4, 8, 12, 16, 24, 32):
         task = scale_task("s800", n, False, "single", seed=n)
-        a, ta = timed(lambda task=task: slsqp(lambda: rp.optimize(task, "minimax")))
-        b, tb = timed(lambda task=task: slp(lambda: rp.optimize(task, "minimax")))
+        a, _ = timed(lambda task=task: slsqp(lambda: method_only(task, "minimax")))
+        b, _ = timed(lambda task=task: slp(lambda: method_only(task, "minimax")))
+        ta, tb = a.wall_time_s, b.wall_time_s
         print(
             f"{n:5d} {ta:8.2f} {tb:8.2f} {ta / tb:6.2f} {a.optimal.time:12.6f} {b.optimal.time:12.6f}  {load()}",
             flush=True,
@@ -114,25 +117,45 @@ def grid_best(task, n: int, budget: float):
     return float(np.min(np.concatenate(T))), time.perf_counter() - t
 
 
+def method_only(task, method: str, max_iterations: int | None = None, n_seeds: int | None = None):
+    """The method's run as :func:`rp.optimize` makes it (its notes included), without the robustness of its optimum
+    (its ``wall_time_s`` is the method's own time)."""
+    return _optimize(task, method, None, 0, None, 1e4, (1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3), n_seeds, None, max_iterations)
+
+
 def scale(sizes, budget: float, grid: int):
     print(f"== scale: minimax (sequential LP) against today's (SLSQP, stopped after {budget:g} s), a {grid}^3 grid")
-    head = f"{'task':<34} {'SLP s':>7} {'SLSQP s':>9} {'ratio':>6} {'SLP time':>12} {'SLSQP time':>12}"
-    print(head + f" {'grid best':>12} {'SLP/grid':>9} {'paper s/step':>12}")
+    print(
+        "   SLP: rp.optimize(task, 'minimax') split into the method (result.wall_time_s), its notes, the robustness "
+        "of the optimum (result.robustness.wall_time_s) and the whole call; SLSQP: the method and its notes"
+    )
+    head = f"{'task':<34} {'method':>7} {'notes':>6} {'robust':>7} {'total':>7} {'SLSQP':>8} {'ratio':>6}"
+    print(head + f" {'SLP time':>12} {'SLSQP time':>12} {'grid best':>12} {'SLP/grid':>9} {'paper s/step':>12}")
+    warm = scale_task("s800", 16, False, "single")  # scipy.optimize and HiGHS loaded before the first figure
+    rp.optimize(warm, "minimax")
     for n in sizes:
-        for robot, cycle, kind in (("s800", False, "single"), ("ur10", True, "single"), ("s800", True, "mixed")):
+        for robot, cycle, kind in (
+            ("s800", False, "single"),
+            ("ur10", True, "single"),
+            ("s800", True, "mixed"),
+            ("ur10", False, "mixed"),
+        ):
             task = scale_task(robot, n, cycle, kind)
             new, t_new = timed(lambda task=task: rp.optimize(task, "minimax"))
-            old, t_old = timed(lambda task=task: slsqp(lambda: rp.optimize(task, "minimax")), budget)
+            method = new.wall_time_s
+            robust = new.robustness.wall_time_s
+            notes = t_new - method - robust
+            old, t_old = timed(lambda task=task: slsqp(lambda: method_only(task, "minimax")), budget)
             best, t_grid = grid_best(task, grid, budget)
-            paper, t_paper = timed(lambda task=task: rp.optimize(task, "paper", max_iterations=5))
-            old_s = f"{t_old:9.2f}" if old else f">{budget:8.0f}"
-            ratio = f"{t_old / t_new:6.2f}" if old else f">{budget / t_new:5.1f}"
+            paper, t_paper = timed(lambda task=task: method_only(task, "paper", max_iterations=5))
+            old_s = f"{old.wall_time_s:8.2f}" if old else f">{budget:7.0f}"
+            ratio = f"{old.wall_time_s / method:6.2f}" if old else f">{budget / method:5.1f}"
             old_t = f"{old.optimal.time:12.4f}" if old else f"{'stopped':>12}"
             grid_s = f"{best:12.4f} {new.optimal.time / best:9.5f}" if best else f"{'(>budget)':>12} {'':>9}"
-            per_step = t_paper / max(paper.evaluations, 1)
+            per_step = paper.wall_time_s / max(paper.evaluations, 1)
             print(
-                f"{task.name:<34} {t_new:7.2f} {old_s} {ratio} {new.optimal.time:12.4f} {old_t} {grid_s} "
-                f"{per_step:12.3f}  {load()}",
+                f"{task.name:<34} {method:7.2f} {notes:6.2f} {robust:7.2f} {t_new:7.2f} {old_s} {ratio} "
+                f"{new.optimal.time:12.4f} {old_t} {grid_s} {per_step:12.3f}  {load()}",
                 flush=True,
             )
 
@@ -141,9 +164,10 @@ def global_(sizes, budget: float):
     print(f"== global (32 seeds): sequential-LP polishes against SLSQP polishes (stopped after {budget:g} s)")
     for n in sizes:
         task = scale_task("s800", n, False, "single")
-        new, t_new = timed(lambda task=task: rp.optimize(task, "global", n_seeds=32))
-        old, t_old = timed(lambda task=task: slsqp(lambda: rp.optimize(task, "global", n_seeds=32)), budget)
-        old_s = f"{t_old:7.2f} s, time {old.optimal.time:.4f}" if old else f"> {budget:g} s (stopped)"
+        new, _ = timed(lambda task=task: method_only(task, "global", n_seeds=32))
+        old, _ = timed(lambda task=task: slsqp(lambda: method_only(task, "global", n_seeds=32)), budget)
+        t_new = new.wall_time_s
+        old_s = f"{old.wall_time_s:7.2f} s, time {old.optimal.time:.4f}" if old else f"> {budget:g} s (stopped)"
         print(f"{task.name:<34} SLP {t_new:7.2f} s, time {new.optimal.time:.4f}; SLSQP {old_s}  {load()}", flush=True)
 
 

@@ -67,8 +67,9 @@ if TYPE_CHECKING:
 SAFETY = 1.5  # the measured variation of the gradient over a cell is inflated by half in the remainder bound
 MAX_CELLS = 64  # cells a box may be split into before it is reported as not certified
 # the cell budgets (MAX_CELLS, PROVEN_CELLS) are for tasks of up to BUDGET_POSES poses; a longer program gets
-# proportionally fewer cells (each cell evaluates every pose at its samples), so that the work is bounded and linear in
-# the poses (a 100-pose program near a singularity took 50 cells x 77 samples x 100 poses, minutes, before)
+# proportionally fewer cells, counted as evaluated (each evaluates every pose at its 1 + 2k + 2^k samples), so that the
+# work stays below the budget's for BUDGET_POSES poses (a 100-pose program near a singularity took 99 cells x 77
+# samples x 100 poses, minutes, before)
 BUDGET_POSES = 16
 SCAN_STEPS = 8  # steps of the outward scan along each DOF (event distances)
 SCAN_RANGE = 4.0  # the scan's reach, in tolerances of that DOF
@@ -661,20 +662,23 @@ def certify_box(
     """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module).
 
     Args:
-        max_cells: cells the box may be split into; None: ``MAX_CELLS`` scaled by :func:`cell_budget` to the
-            program's poses.
+        max_cells: cells the box may be split into; None: ``MAX_CELLS``, and for a program of more than
+            ``BUDGET_POSES`` poses :func:`cell_budget`'s count of cells evaluated (split or not).
         validate: sample every cell's 2^k vertices too (:func:`cell_bounds` ``vertices``); False: the face
             centres only (the robust search's cheaper score, not the reported certificate).
         prove: once the box is decided feasible, replace the bound by :func:`prove_box`'s proven one where that
             closes within its budget (``proven``).
     """
+    # a long program's budget counts the cells evaluated (the work), a short one's the cells the box is split into
+    long = max_cells is None and len(prog.task.poses) > BUDGET_POSES
     if max_cells is None:
         max_cells = cell_budget(MAX_CELLS, len(prog.task.poses))
     dofs = np.nonzero(delta > 0)[0]
     pending_c, pending_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
-    worst, sampled, cells = -np.inf, -np.inf, 1
+    worst, sampled, cells, evaluated = -np.inf, -np.inf, 1, 0
     while len(pending_c):
         cb = cell_bounds(prog, pending_c, pending_h, dofs, vertices=validate)
+        evaluated += len(pending_c)
         bad = np.nonzero(cb.status == 1)[0]
         if bad.size:
             i = bad[0]
@@ -688,7 +692,7 @@ def certify_box(
         split = np.nonzero(~done)[0]
         if not split.size:
             break
-        if cells + split.size > max_cells:
+        if (evaluated + 2 * split.size if long else cells + split.size) > max_cells:
             return BoxCertificate(np.inf, False, False, sampled, cells, None, OK, -1, -1)
         new_c, new_h = [], []
         for i in split:
