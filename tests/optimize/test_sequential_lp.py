@@ -46,6 +46,12 @@ def ur10_100_cycle():
     return scale_task("ur10", 100, True, "single")
 
 
+def _optimize(task, method, **kwargs):
+    """:func:`rp.optimize` with the robustness over a zero box (the optimizer is tested here, not the certificate
+    of its optimum, whose cells cost seconds at 100 poses)."""
+    return rp.optimize(task, method, tolerance=np.zeros(6), **kwargs)
+
+
 def _problem(task):
     return Problem(task, vector_from_pose(task.base), None)
 
@@ -190,7 +196,7 @@ def _local_grid(task, result, n=5, rel=0.02):
 def test_minimax_on_100_poses_is_stationary(which, request):
     task = request.getfixturevalue(which)
     assert len(task.moves) >= SPARSE_MOVES  # the sequential LP runs
-    result = rp.optimize(task, "minimax")
+    result = _optimize(task, "minimax")
     assert result.optimal.time < result.initial.time
     assert "converged" in result.message
     assert _check_no_descent(task, result) >= 6
@@ -200,7 +206,7 @@ def test_minimax_on_100_poses_reaches_the_best_cell_of_a_dense_grid(ur10_100_cyc
     """The UR10 cycle's box has one basin and its optimum keeps clear of the guard: the local optimum is at most
     the best cell of a dense grid of the whole box, and of a fine grid around it, x 1.001."""
     task = ur10_100_cycle
-    result = rp.optimize(task, "minimax")
+    result = _optimize(task, "minimax")
     assert _least_manipulability(task, result.optimal.base_vector) > 1.5 * GUARD  # the grids' cells are its problem's
     free = [BASE_DOFS.index(d) for d in task.free]
     axes = [np.linspace(*task.bounds[d], 5) for d in task.free]
@@ -213,7 +219,7 @@ def test_minimax_on_100_poses_reaches_the_best_cell_of_a_dense_grid(ur10_100_cyc
 
 def test_minimax_on_100_poses_mixed_is_stationary():
     task = scale_task("s800", 100, False, "mixed")
-    result = rp.optimize(task, "minimax")
+    result = _optimize(task, "minimax")
     assert result.optimal.time < result.initial.time
     assert _check_no_descent(task, result) >= 6
 
@@ -229,6 +235,6 @@ def test_global_on_100_poses_reaches_the_best_cell_of_a_dense_grid(s800_100):
     """The S-800 box has two basins (minimax from the reference ends in the slower one); global's seeds find the
     other, and its sequential-LP polishes end at most at the best cell of a dense grid of the whole box x 1.001."""
     best = _dense_grid_best(s800_100)
-    local = rp.optimize(s800_100, "minimax").optimal.time
+    local = _optimize(s800_100, "minimax").optimal.time
     assert local > best * 1.001  # the task tells a local method from a global one
-    assert rp.optimize(s800_100, "global", n_seeds=32).optimal.time <= best * 1.001
+    assert _optimize(s800_100, "global", n_seeds=32).optimal.time <= best * 1.001
