@@ -28,11 +28,19 @@ def _pose(xyz_m, quat_xyzw) -> dict:
     return {"xyz": xyz.tolist(), "wpr": wpr.tolist()}
 
 
-def cobra_spec(path: Path, collision: dict | None = None) -> dict:
-    """A task dict (mm, deg) of a CoBRA JSON with the UR10; the base free in x y z inside the task's region."""
+def cobra_spec(path: Path, collision: dict | None = None, drop_missing_meshes: bool = False) -> dict:
+    """A task dict (mm, deg) of a CoBRA JSON with the UR10; the base free in x y z inside the task's region.
+
+    Args:
+        drop_missing_meshes: leave out the mesh obstacles the digest marks ``available: false`` (the machine tools'
+            STL files are Git-LFS objects not in the copies; ``import-cobra`` does the same), else such a task
+            raises ValueError.
+    """
     d = json.loads(Path(path).read_text())
     obstacles = []
     for o in d["obstacles"]:
+        if drop_missing_meshes and o["type"] == "mesh" and o.get("available") is False:
+            continue
         if o["type"] != "box":
             raise ValueError(f"{path}: obstacle {o['id']!r} is a {o['type']}; the box tasks are BOX_TASKS")
         pose = _pose(o["center_xyz"], o["quat_xyzw"])
