@@ -39,6 +39,7 @@ from .poses import rotation_entries
 
 CAPSULE_RADIUS_OF_REACH = 0.05  # a capsule's default radius: 5 % of the chain's reach (60 mm for a 1.2 m arm)
 BATCH = 4096  # configurations per call of the broad-phase pool (bounds its (nq, batch) array)
+PATH_STRIDES = (16, 4)  # the rounds of path samples before the rest: every 16th, every 4th (paths_collide)
 
 
 class CollisionError(UnreachableError):
@@ -405,12 +406,25 @@ class Cell:
         return ua[owner] + s[:, None] * (ub - ua)[owner], owner
 
     def paths_collide(self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
-        """Which moves ua -> ub (URDF [rad], shape (K, nv)) with bases X (K, 6) collide between their ends."""
+        """Which moves ua -> ub (URDF [rad], shape (K, nv)) with bases X (K, 6) collide between their ends.
+
+        The samples are checked coarse to fine (every ``PATH_STRIDES[0]``-th first, then the finer ones of the moves
+        still free): a colliding move is usually found among its first few samples and its other samples are not
+        checked. A free move has every sample checked, so the answer is that of checking every sample.
+        """
         samples, owner = self.path_samples(ua, ub)
         out = np.zeros(len(np.atleast_2d(ua)), dtype=bool)
-        if len(owner):
-            hit = self.collides(np.broadcast_to(X, (len(out), 6))[owner], samples)
-            np.logical_or.at(out, owner[hit], True)
+        if not len(owner):
+            return out
+        X = np.broadcast_to(X, (len(out), 6))
+        index = np.arange(len(owner)) - np.searchsorted(owner, owner)  # the sample's place along its move
+        todo = np.ones(len(owner), dtype=bool)
+        for stride in (*PATH_STRIDES, 1):
+            rows = np.nonzero(todo & ~out[owner] & (index % stride == stride // 2 % stride))[0]
+            if len(rows):
+                hit = self.collides(X[owner[rows]], samples[rows])
+                out[owner[rows[hit]]] = True
+                todo[rows] = False
         return out
 
     def path_hit(self, x_b: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> tuple[tuple[str, str] | None, float]:

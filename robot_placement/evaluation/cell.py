@@ -28,8 +28,7 @@ from .results import Option
 
 MIXED = "mixed"
 NEAR = 0.01  # free_sequence checks the moves on sequences within 1 % of the least time in one batch
-NEAR_BATCH = 256  # moves per batch at most
-MAX_MOVE_CHECKS = 512  # free_sequence's budget of move checks per base: beyond it the base is reported colliding
+NEAR_BATCH = 32  # moves per batch at most (more: fewer rounds, but more free moves checked that are never used)
 
 
 @dataclass(frozen=True, eq=False)
@@ -226,10 +225,13 @@ def free_sequence(cell, task, x_b: np.ndarray, cands: list[np.ndarray]) -> tuple
         cands: per pose, the URDF values of its collision-free solutions with every wrap inside the limits [rad],
             shape (K_k, nv) each (the poses themselves are not checked here).
 
+    There is no budget of move checks: one made the answer depend on the batch size and reported bases as
+    colliding that have a free sequence (2 of 30 bases of the CoBRA task whitman2020_3g3o_72 on its 9^3 grid).
+    Proving that no sequence is free can take every pair of candidates of a move; a colliding move costs few
+    samples (:meth:`Cell.paths_collide` checks coarse to fine).
+
     Returns:
-        (task time [s], the configurations (N, nv)), or None when every sequence has a colliding move, or when
-        ``MAX_MOVE_CHECKS`` moves were checked without a free sequence (conservative: proving that none is free
-        can take every pair of candidates of every move).
+        (task time [s], the configurations (N, nv)), or None when every sequence has a colliding move.
     """
     robot, tm = task.robot, task.time_model
     N = len(cands)
@@ -244,8 +246,7 @@ def free_sequence(cell, task, x_b: np.ndarray, cands: list[np.ndarray]) -> tuple
     Qc = [robot.to_controller(c) for c in cands]
     costs = [tm.joint_times(Qc[b][None] - Qc[a][:, None]).max(axis=2) for a, b in moves]
     checked = [np.zeros(c.shape, dtype=bool) for c in costs]
-    spent = 0
-    while spent < MAX_MOVE_CHECKS:
+    while True:
         path, total = _least_sequence(costs, cycle)
         if not np.isfinite(total):
             return None
@@ -256,9 +257,7 @@ def free_sequence(cell, task, x_b: np.ndarray, cands: list[np.ndarray]) -> tuple
         ua = np.array([cands[moves[k][0]][i] for k, i, _ in todo])
         ub = np.array([cands[moves[k][1]][j] for k, _, j in todo])
         hit = cell.paths_collide(np.tile(x_b, (len(todo), 1)), ua, ub)
-        spent += len(todo)
         for (k, i, j), h in zip(todo, hit, strict=True):
             checked[k][i, j] = True
             if h:
                 costs[k][i, j] = np.inf
-    return None  # the budget is spent: conservative, the base is reported colliding (docs/collisions.md)
