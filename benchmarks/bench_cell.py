@@ -6,11 +6,16 @@ converted by :func:`robot_placement.cobra.import_cobra` for the robot, then time
 same bases: an ``n x n x n`` grid over the base region (x, y, z, the base unrotated) and ``rotated``
 bases drawn uniformly over the whole region and W, R in [-180, 180], P in [-90, 90] deg (seeded).
 
-Variants, each the best of ``repeat`` runs (the wall clock; other load on the machine inflates it):
+Variants, each the best of ``repeat`` runs (the wall clock; other load on the machine inflates it), the runs
+interleaved (free, poses, paths, free, ...) so that a burst of load on the shared machine hits every variant alike:
 
 * ``free``: the task without ``obstacles`` and ``collision`` (today's numbers);
 * ``poses``: the converted task as written (boxes, ``collision: {self: true}``), the poses checked;
 * ``paths``: the same with ``collision.paths: true`` (the joint-interpolated moves checked too).
+
+With ``--mixed`` the three run again with ``branch: mixed`` (each pose on its own branch; with paths the choice is
+made again over every free solution and wrap, :func:`robot_placement.evaluation.cell.free_sequence`), the ratios
+against the mixed run without obstacles.
 
 ``poses`` and ``paths`` run only when the task loader knows the ``obstacles`` key (issue 17's core);
 before that they print ``-``. The columns: reach % and best time without obstacles;
@@ -49,16 +54,18 @@ def bases(task, n: int, rotated: int, seed: int = 0) -> np.ndarray:
     return np.vstack([grid, sample])
 
 
-def best_of(task, X: np.ndarray, repeat: int):
-    """(best wall time [s], slowest / fastest, the Evaluations of the last run)."""
+def best_of(tasks: dict, X: np.ndarray, repeat: int, branch: str | None = None):
+    """Per variant: (best wall time [s], slowest / fastest, the Evaluations of the last run), the runs interleaved."""
     from robot_placement.evaluation import evaluate_many
 
-    times, ev = [], None
+    times = {k: [] for k in tasks}
+    last = {}
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        ev = evaluate_many(task, X)
-        times.append(time.perf_counter() - t0)
-    return min(times), max(times) / min(times), ev
+        for k, task in tasks.items():
+            t0 = time.perf_counter()
+            last[k] = evaluate_many(task, X, branch=branch)
+            times[k].append(time.perf_counter() - t0)
+    return {k: (min(t), max(t) / min(t), last[k]) for k, t in times.items()}
 
 
 def _best(ev) -> float:
@@ -86,6 +93,7 @@ def main(argv=None) -> int:
     parser.add_argument("--n", type=int, default=9, help="grid points per axis over x, y, z (default 9)")
     parser.add_argument("--rotated", type=int, default=729, help="rotated bases drawn over the region (default 729)")
     parser.add_argument("--repeat", type=int, default=3, help="runs per variant, the best kept (default 3)")
+    parser.add_argument("--mixed", action="store_true", help="also branch: mixed (each pose on its own branch)")
     args = parser.parse_args(argv)
     warnings.simplefilter("ignore")
 
@@ -96,10 +104,10 @@ def main(argv=None) -> int:
     files = sorted(Path(args.tasks).glob("*.json"))
     print(
         f"evaluate_many on {len(files)} CoBRA tasks, {args.robot}: {args.n}^3 grid + {args.rotated} rotated "
-        f"bases, best of {args.repeat}"
+        f"bases, best of {args.repeat} interleaved runs"
     )
-    header = f"{'task':<32}{'bases':>6}{'reach %':>8}{'best [s]':>9}{'free %':>8}{'best [s]':>9}{'wall [s]':>9}"
-    header += f"{'bases/s':>8}"
+    header = f"{'task':<32}{'branch':>7}{'bases':>6}{'reach %':>8}{'best [s]':>9}{'free %':>8}{'best [s]':>9}"
+    header += f"{'wall [s]':>9}{'bases/s':>8}"
     print(header + f"{'spread':>7}{'poses':>7}{'paths':>7}{'load':>6}")
     with tempfile.TemporaryDirectory() as folder:
         for src in files:
@@ -107,20 +115,21 @@ def main(argv=None) -> int:
             import_cobra(src, robot, path)
             tasks = variants(path)
             X = bases(tasks["free"], args.n, args.rotated)
-            t_free, spread, ev = best_of(tasks["free"], X, args.repeat)
-            ratios, checked = {}, None
-            for name in ("poses", "paths"):
-                if name in tasks:
-                    t, _, ev_name = best_of(tasks[name], X, args.repeat)
-                    ratios[name] = t / t_free
-                    checked = ev_name if name == "poses" else checked
-            cells = "".join(f"{ratios[k]:>6.2f}x" if k in ratios else f"{'-':>7}" for k in ("poses", "paths"))
-            free_cells = f"{100 * ev.reachable.mean():>8.1f}{_best(ev):>9.4f}"
-            checked_cells = f"{100 * checked.reachable.mean():>8.1f}{_best(checked):>9.4f}" if checked else f"{'-':>17}"
-            print(
-                f"{src.stem:<32}{len(X):>6}{free_cells}{checked_cells}{t_free:>9.3f}"
-                f"{len(X) / t_free:>8.0f}{spread:>7.2f}{cells}{os.getloadavg()[0]:>6.2f}"
-            )
+            for branch in ("auto", "mixed") if args.mixed else ("auto",):
+                runs = best_of(tasks, X, args.repeat, branch)
+                t_free, spread, ev = runs["free"]
+                ratios = {k: runs[k][0] / t_free for k in ("poses", "paths") if k in runs}
+                checked = runs["poses"][2] if "poses" in runs else None
+                cells = "".join(f"{ratios[k]:>6.2f}x" if k in ratios else f"{'-':>7}" for k in ("poses", "paths"))
+                free_cells = f"{100 * ev.reachable.mean():>8.1f}{_best(ev):>9.4f}"
+                checked_cells = (
+                    f"{100 * checked.reachable.mean():>8.1f}{_best(checked):>9.4f}" if checked else f"{'-':>17}"
+                )
+                print(
+                    f"{src.stem:<32}{branch:>7}{len(X):>6}{free_cells}{checked_cells}{t_free:>9.3f}"
+                    f"{len(X) / t_free:>8.0f}{spread:>7.2f}{cells}{os.getloadavg()[0]:>6.2f}",
+                    flush=True,
+                )
     return 0
 
 

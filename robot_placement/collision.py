@@ -39,7 +39,7 @@ from .poses import rotation_entries
 
 CAPSULE_RADIUS_OF_REACH = 0.05  # a capsule's default radius: 5 % of the chain's reach (60 mm for a 1.2 m arm)
 BATCH = 4096  # configurations per call of the broad-phase pool (bounds its (nq, batch) array)
-PATH_STRIDES = (16, 4)  # the rounds of path samples before the rest: every 16th, every 4th (paths_collide)
+PATH_STRIDES = (64, 16, 4)  # the rounds of path samples before the rest (paths_collide); each divides the one before
 
 
 class CollisionError(UnreachableError):
@@ -408,23 +408,34 @@ class Cell:
     def paths_collide(self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
         """Which moves ua -> ub (URDF [rad], shape (K, nv)) with bases X (K, 6) collide between their ends.
 
-        The samples are checked coarse to fine (every ``PATH_STRIDES[0]``-th first, then the finer ones of the moves
-        still free): a colliding move is usually found among its first few samples and its other samples are not
-        checked. A free move has every sample checked, so the answer is that of checking every sample.
+        The samples of :meth:`path_samples` (``s = j / n``, j = 1 .. n - 1) are checked coarse to fine and made
+        only when checked: first every j divisible by ``PATH_STRIDES[0]`` (64), then those by the next stride
+        not yet checked, ..., then the rest, each round only for the moves not found colliding yet. A colliding
+        move is usually found among its first few samples; a free move has every sample checked, so the answer
+        is that of checking every sample.
         """
-        samples, owner = self.path_samples(ua, ub)
-        out = np.zeros(len(np.atleast_2d(ua)), dtype=bool)
-        if not len(owner):
+        ua, ub = np.atleast_2d(ua), np.atleast_2d(ub)
+        out = np.zeros(len(ua), dtype=bool)
+        if not self.pairs or not len(ua):
             return out
-        X = np.broadcast_to(X, (len(out), 6))
-        index = np.arange(len(owner)) - np.searchsorted(owner, owner)  # the sample's place along its move
-        todo = np.ones(len(owner), dtype=bool)
-        for stride in (*PATH_STRIDES, 1):
-            rows = np.nonzero(todo & ~out[owner] & (index % stride == stride // 2 % stride))[0]
-            if len(rows):
-                hit = self.collides(X[owner[rows]], samples[rows])
-                out[owner[rows[hit]]] = True
-                todo[rows] = False
+        X = np.broadcast_to(X, (len(ua), 6))
+        steps = np.maximum(np.ceil(np.abs(ub - ua).max(axis=1) / self.options.path_step), 1).astype(int)
+        strides = (*PATH_STRIDES, 1)
+        for level, stride in enumerate(strides):
+            live = np.nonzero(~out & (steps > stride))[0]
+            if not len(live):
+                break
+            counts = (steps[live] - 1) // stride  # j = stride * t, t = 1 .. counts, below the end
+            owner = np.repeat(live, counts)
+            t = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts) + 1
+            if level:  # the multiples of the coarser stride were checked in the round before
+                keep = t % (strides[level - 1] // stride) != 0
+                owner, t = owner[keep], t[keep]
+            if not len(owner):
+                continue
+            s = (stride * t / steps[owner])[:, None]
+            hit = self.collides(X[owner], ua[owner] + s * (ub - ua)[owner])
+            out[owner[hit]] = True
         return out
 
     def path_hit(self, x_b: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> tuple[tuple[str, str] | None, float]:

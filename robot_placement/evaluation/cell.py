@@ -27,8 +27,8 @@ from .dp import backtrack, is_cycle
 from .results import Option
 
 MIXED = "mixed"
-NEAR = 0.01  # free_sequence checks the moves on sequences within 1 % of the least time in one batch
-NEAR_BATCH = 32  # moves per batch at most (more: fewer rounds, but more free moves checked that are never used)
+NEAR_BATCH = 32  # free_sequence's first batch of moves besides the least sequence's; doubled every round
+MAX_NEAR_BATCH = 4096  # ... up to this many (a round's cost is mostly its overhead while its batch is small)
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,12 +187,12 @@ def _least_sequence(costs: list[np.ndarray], cycle: bool) -> tuple[list[int], fl
     return path, float(best[s0, last])
 
 
-def _near_moves(costs, checked, moves, total: float, have: set) -> list[tuple[int, int, int]]:
-    """Unchecked moves that lie on a sequence within ``NEAR`` of the least ``total``, checked in the same batch.
+def _near_moves(costs, checked, moves, limit: int, have: set) -> list[tuple[int, int, int]]:
+    """The ``limit`` unchecked moves on the least sequences, checked in the same batch as the least one's.
 
     Only a speed-up (fewer rounds of :func:`free_sequence`; the answer does not depend on it): the least time through
     a move (i, j) of move k is bounded below by the least from pose 0 to i, the move, and the least from j on (a
-    cycle's start is not matched here, which only widens the set). At most ``NEAR_BATCH`` moves, nearest first.
+    cycle's start is not matched here, which only widens the set); the moves of least bound come first.
     """
     n = len(moves)
     fwd = [np.zeros(costs[0].shape[0])]
@@ -202,13 +202,21 @@ def _near_moves(costs, checked, moves, total: float, have: set) -> list[tuple[in
     for c in reversed(costs[1:]):
         bwd.append((c + bwd[-1][None, :]).min(axis=1))
     bwd.reverse()  # bwd[k]: from the end of move k on
+    through = [np.where(checked[k], np.inf, fwd[k][:, None] + c + bwd[k][None, :]) for k, c in enumerate(costs)]
+    flat = np.concatenate([t.ravel() for t in through])
+    take = min(limit + len(have), int(np.isfinite(flat).sum()))
+    if not take:
+        return []
+    best = np.argpartition(flat, take - 1)[:take]
+    best = best[np.argsort(flat[best], kind="stable")]
+    starts = np.cumsum([0] + [t.size for t in through])
+    k = np.searchsorted(starts, best, side="right") - 1
     out = []
-    for k, c in enumerate(costs):
-        through = fwd[k][:, None] + c + bwd[k][None, :]
-        i, j = np.nonzero((through <= total * (1 + NEAR)) & ~checked[k] & np.isfinite(c))
-        out += [(k, int(a), int(b), float(through[a, b])) for a, b in zip(i, j, strict=True)]
-    out.sort(key=lambda t: t[3])
-    return [t[:3] for t in out if t[:3] not in have][:NEAR_BATCH]
+    for kk, f in zip(k.tolist(), (best - starts[k]).tolist(), strict=True):
+        i, j = divmod(f, costs[kk].shape[1])
+        if (kk, i, j) not in have:
+            out.append((kk, i, j))
+    return out[:limit]
 
 
 def free_sequence(cell, task, x_b: np.ndarray, cands: list[np.ndarray]) -> tuple[float, np.ndarray] | None:
@@ -246,6 +254,7 @@ def free_sequence(cell, task, x_b: np.ndarray, cands: list[np.ndarray]) -> tuple
     Qc = [robot.to_controller(c) for c in cands]
     costs = [tm.joint_times(Qc[b][None] - Qc[a][:, None]).max(axis=2) for a, b in moves]
     checked = [np.zeros(c.shape, dtype=bool) for c in costs]
+    batch = NEAR_BATCH
     while True:
         path, total = _least_sequence(costs, cycle)
         if not np.isfinite(total):
@@ -253,7 +262,8 @@ def free_sequence(cell, task, x_b: np.ndarray, cands: list[np.ndarray]) -> tuple
         todo = [(k, path[a], path[b]) for k, (a, b) in enumerate(moves) if not checked[k][path[a], path[b]]]
         if not todo:
             return total + len(moves) * tm.move_overhead_s, np.array([cands[k][i] for k, i in enumerate(path)])
-        todo += _near_moves(costs, checked, moves, total, set(todo))
+        todo += _near_moves(costs, checked, moves, batch, set(todo))
+        batch = min(2 * batch, MAX_NEAR_BATCH)
         ua = np.array([cands[moves[k][0]][i] for k, i, _ in todo])
         ub = np.array([cands[moves[k][1]][j] for k, _, j in todo])
         hit = cell.paths_collide(np.tile(x_b, (len(todo), 1)), ua, ub)

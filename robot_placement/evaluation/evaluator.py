@@ -134,6 +134,7 @@ class Evaluator:
 
         self.cell = cell_of(task)
         self.verdict: cell_checks.CellVerdict | None = None  # the last _options' collision checks
+        self.ik_reach: np.ndarray | None = None  # the last _options' bases whose poses all have an IK solution
         self._unmasked: IKSolutions | None = None
         # order: free: each evaluation also chooses the visiting order (.order)
         self.free_order = FreeOrder(self) if task.visit_order is not None else None
@@ -333,6 +334,8 @@ class Evaluator:
             # the slot map names the one slot of this branch: the others need no wrap candidates
             keep = np.nonzero(self.solver.label_map == names.index(wanted[0]))[0]
             sols = IKSolutions(sols.u[:, :, keep], sols.valid[:, :, keep], sols.branch[:, :, keep], None, False)
+        on_branch = sols.valid if len(wanted) > 1 else sols.valid & (sols.branch == names.index(wanted[0]))
+        ik_reach = on_branch.any(axis=2).all(axis=1)  # every pose solved on a branch searched, joint limits aside
         labels = [names.index(b) for b in wanted] if branch != MIXED else []
         if branch == MIXED or (compare_mixed and len(wanted) > 1):
             labels.append(None)
@@ -369,6 +372,7 @@ class Evaluator:
             self.verdict = cell_checks.check_options(
                 self.cell, self.task, X, options, self._pick, branch, masked, check_all, hit, reach, repair
             )
+        self.ik_reach = ik_reach  # set last: the suspect rows' _options above set it for their rows only
         return options, sols
 
     def _mixed_repair(self, X: np.ndarray, sols: IKSolutions, options: dict[str, Option]):
@@ -508,6 +512,7 @@ class Evaluator:
         ends = np.array([j for _, j in task.moves])
         angles = np.full((M, N), np.nan) if hasattr(self.solver, "arm_angles") else None
         collides = None if self.cell is None else np.zeros(M, dtype=bool)
+        limited = np.zeros(M, dtype=bool)
         for a in range(0, M, chunk):
             Xc = X[a : a + chunk]
             self.evaluations += len(Xc)
@@ -525,6 +530,7 @@ class Evaluator:
                 br = np.array([names.index(b) for b in singles])[first]
             ok = np.isfinite(t)
             sl = slice(a, a + len(Xc))
+            limited[sl] = self.ik_reach & ~ok & (True if collides is None else ~collides[sl])
             for col, b in enumerate(searched):
                 branch_times[sl, col] = options[b].time
             time[sl] = t
@@ -555,6 +561,7 @@ class Evaluator:
             branch_times,
             angles,
             collides,
+            limited=limited,
         )
 
     def evaluate(self, x_b: np.ndarray, gradient: bool = False, branch: str | None = None) -> Evaluation:

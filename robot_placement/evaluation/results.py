@@ -160,6 +160,9 @@ class Evaluations:
         order_solvers: the order solver of each base (``held-karp``, ``lkh``), shape (M,), or None.
         order_gaps: each base's gap to a lower bound over every order, shape (M,) (NaN where unreachable),
             or None.
+        limited: the bases where every pose has an IK solution (on the branches searched) but no choice of them
+            is inside the joint limits, shape (M,) (``status`` says ``joint limit`` there); None where not
+            computed (the compiled core, ``order: free``).
     """
 
     bases: np.ndarray
@@ -178,15 +181,18 @@ class Evaluations:
 
     @property
     def status(self) -> np.ndarray:
-        """``reachable``, ``collides`` or ``unreachable`` per base, shape (M,)."""
+        """``reachable``, ``collides``, ``joint limit`` or ``unreachable`` per base, shape (M,)."""
         out = np.where(self.reachable, "reachable", "unreachable").astype(object)
         if self.collides is not None:
             out[self.collides & ~self.reachable] = "collides"
+        if self.limited is not None:
+            out[self.limited & ~self.reachable] = "joint limit"
         return out
 
     orders: np.ndarray | None = None
     order_solvers: np.ndarray | None = None
     order_gaps: np.ndarray | None = None
+    limited: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)

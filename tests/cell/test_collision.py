@@ -159,3 +159,24 @@ def test_quaternions_equal_pinocchios():
         want = pin.Quaternion(pose_from_vector(x).rotation)
         w = np.array([want.x, want.y, want.z, want.w])
         assert min(np.abs(qk - w).max(), np.abs(qk + w).max()) < 1e-12
+
+
+def test_paths_checked_coarse_to_fine_equal_every_sample_checked(oven):
+    """paths_collide checks a path's samples coarse to fine and stops at a collision: the same answer as every
+    sample of path_samples checked (and each of those against coal called directly on a few moves)."""
+    cell = cell_of(oven)
+    rng = np.random.default_rng(7)
+    K = 300
+    X = np.zeros((K, 6))
+    X[:, :3] = rng.uniform([-1.8, 0.0, -0.5], [-0.4, 1.4, 0.9], (K, 3))
+    ua = rng.uniform(-np.pi, np.pi, (K, 6))
+    ub = ua + rng.uniform(-1, 1, (K, 6)) * rng.uniform(0, 3, (K, 1))  # from a few samples to a few hundred
+    got = cell.paths_collide(X, ua, ub)
+    samples, owner = cell.path_samples(ua, ub)
+    hit = cell.collides(X[owner], samples)
+    want = np.zeros(K, dtype=bool)
+    want[owner[hit]] = True
+    assert 20 < want.sum() < K - 20  # free and colliding moves both
+    np.testing.assert_array_equal(got, want)
+    for k in np.nonzero(~want)[0][:2]:
+        assert not any(_direct(oven, X[k], u) for u in samples[owner == k])
