@@ -339,7 +339,9 @@ class Evaluator:
         labels = [names.index(b) for b in wanted] if branch != MIXED else []
         if branch == MIXED or (compare_mixed and len(wanted) > 1):
             labels.append(None)
-        masked = self.cell is not None and None in labels  # mixed: the colliding slots removed before selecting
+        # mixed, and a redundant arm on any branch: the colliding slots removed before selecting, so that
+        # collisions enter the choice (of each pose's solution; of the arm angle on the redundancy grid)
+        masked = self.cell is not None and (None in labels or redundant)
         if self.cell is not None:
             reach = cell_checks.reach_of(sols)
             hit = np.zeros(sols.valid.shape[:2], dtype=int)
@@ -369,9 +371,11 @@ class Evaluator:
         if self.cell is not None:  # a colliding option is no option (evaluation/cell.py)
             repair = self._mixed_repair(X, sols, options) if masked and self.cell.options.paths else None
             check_all = every or len(X) == 1
+            # a redundant arm's arm angles are polished off the grid: its chosen configurations are checked again
             self.verdict = cell_checks.check_options(
-                self.cell, self.task, X, options, self._pick, branch, masked, check_all, hit, reach, repair
-            )
+                self.cell, self.task, X, options, self._pick, branch, masked and not redundant, check_all, hit, reach,
+                repair,
+            )  # fmt: skip
         self.ik_reach = ik_reach  # set last: the suspect rows' _options above set it for their rows only
         return options, sols
 
