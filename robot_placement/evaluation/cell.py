@@ -27,9 +27,8 @@ from .dp import backtrack, is_cycle
 from .results import Option
 
 MIXED = "mixed"
-NEAR = 0.01  # free_sequence checks the moves on sequences within 1 % of the least time in one batch
-NEAR_BATCH = 256  # moves per batch at most
-MAX_MOVE_CHECKS = 512  # free_sequence's budget of move checks per base: beyond it the base is reported colliding
+NEAR_BATCH = 32  # free_sequence's first batch of moves besides the least sequence's; doubled every round
+MAX_NEAR_BATCH = 4096  # ... up to this many (a round's cost is mostly its overhead while its batch is small)
 
 
 @dataclass(frozen=True, eq=False)
@@ -188,12 +187,12 @@ def _least_sequence(costs: list[np.ndarray], cycle: bool) -> tuple[list[int], fl
     return path, float(best[s0, last])
 
 
-def _near_moves(costs, checked, moves, total: float, have: set) -> list[tuple[int, int, int]]:
-    """Unchecked moves that lie on a sequence within ``NEAR`` of the least ``total``, checked in the same batch.
+def _near_moves(costs, checked, moves, limit: int, have: set) -> list[tuple[int, int, int]]:
+    """The ``limit`` unchecked moves on the least sequences, checked in the same batch as the least one's.
 
     Only a speed-up (fewer rounds of :func:`free_sequence`; the answer does not depend on it): the least time through
     a move (i, j) of move k is bounded below by the least from pose 0 to i, the move, and the least from j on (a
-    cycle's start is not matched here, which only widens the set). At most ``NEAR_BATCH`` moves, nearest first.
+    cycle's start is not matched here, which only widens the set); the moves of least bound come first.
     """
     n = len(moves)
     fwd = [np.zeros(costs[0].shape[0])]
@@ -203,13 +202,21 @@ def _near_moves(costs, checked, moves, total: float, have: set) -> list[tuple[in
     for c in reversed(costs[1:]):
         bwd.append((c + bwd[-1][None, :]).min(axis=1))
     bwd.reverse()  # bwd[k]: from the end of move k on
+    through = [np.where(checked[k], np.inf, fwd[k][:, None] + c + bwd[k][None, :]) for k, c in enumerate(costs)]
+    flat = np.concatenate([t.ravel() for t in through])
+    take = min(limit + len(have), int(np.isfinite(flat).sum()))
+    if not take:
+        return []
+    best = np.argpartition(flat, take - 1)[:take]
+    best = best[np.argsort(flat[best], kind="stable")]
+    starts = np.cumsum([0] + [t.size for t in through])
+    k = np.searchsorted(starts, best, side="right") - 1
     out = []
-    for k, c in enumerate(costs):
-        through = fwd[k][:, None] + c + bwd[k][None, :]
-        i, j = np.nonzero((through <= total * (1 + NEAR)) & ~checked[k] & np.isfinite(c))
-        out += [(k, int(a), int(b), float(through[a, b])) for a, b in zip(i, j, strict=True)]
-    out.sort(key=lambda t: t[3])
-    return [t[:3] for t in out if t[:3] not in have][:NEAR_BATCH]
+    for kk, f in zip(k.tolist(), (best - starts[k]).tolist(), strict=True):
+        i, j = divmod(f, costs[kk].shape[1])
+        if (kk, i, j) not in have:
+            out.append((kk, i, j))
+    return out[:limit]
 
 
 def free_sequence(cell, task, x_b: np.ndarray, cands: list[np.ndarray]) -> tuple[float, np.ndarray] | None:
@@ -226,10 +233,13 @@ def free_sequence(cell, task, x_b: np.ndarray, cands: list[np.ndarray]) -> tuple
         cands: per pose, the URDF values of its collision-free solutions with every wrap inside the limits [rad],
             shape (K_k, nv) each (the poses themselves are not checked here).
 
+    There is no budget of move checks: one made the answer depend on the batch size and reported bases as
+    colliding that have a free sequence (2 of 30 bases of the CoBRA task whitman2020_3g3o_72 on its 9^3 grid).
+    Proving that no sequence is free can take every pair of candidates of a move; a colliding move costs few
+    samples (:meth:`Cell.paths_collide` checks coarse to fine).
+
     Returns:
-        (task time [s], the configurations (N, nv)), or None when every sequence has a colliding move, or when
-        ``MAX_MOVE_CHECKS`` moves were checked without a free sequence (conservative: proving that none is free
-        can take every pair of candidates of every move).
+        (task time [s], the configurations (N, nv)), or None when every sequence has a colliding move.
     """
     robot, tm = task.robot, task.time_model
     N = len(cands)
@@ -244,21 +254,20 @@ def free_sequence(cell, task, x_b: np.ndarray, cands: list[np.ndarray]) -> tuple
     Qc = [robot.to_controller(c) for c in cands]
     costs = [tm.joint_times(Qc[b][None] - Qc[a][:, None]).max(axis=2) for a, b in moves]
     checked = [np.zeros(c.shape, dtype=bool) for c in costs]
-    spent = 0
-    while spent < MAX_MOVE_CHECKS:
+    batch = NEAR_BATCH
+    while True:
         path, total = _least_sequence(costs, cycle)
         if not np.isfinite(total):
             return None
         todo = [(k, path[a], path[b]) for k, (a, b) in enumerate(moves) if not checked[k][path[a], path[b]]]
         if not todo:
             return total + len(moves) * tm.move_overhead_s, np.array([cands[k][i] for k, i in enumerate(path)])
-        todo += _near_moves(costs, checked, moves, total, set(todo))
+        todo += _near_moves(costs, checked, moves, batch, set(todo))
+        batch = min(2 * batch, MAX_NEAR_BATCH)
         ua = np.array([cands[moves[k][0]][i] for k, i, _ in todo])
         ub = np.array([cands[moves[k][1]][j] for k, _, j in todo])
         hit = cell.paths_collide(np.tile(x_b, (len(todo), 1)), ua, ub)
-        spent += len(todo)
         for (k, i, j), h in zip(todo, hit, strict=True):
             checked[k][i, j] = True
             if h:
                 costs[k][i, j] = np.inf
-    return None  # the budget is spent: conservative, the base is reported colliding (docs/collisions.md)
