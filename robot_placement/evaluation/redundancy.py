@@ -59,6 +59,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..ik import POSITION_TOL, ROTATION_TOL
+from ..ik.panda import panda_geometry_arrays
 from ..ik.srs import arm_angle_grid, geometry_arrays, solve_srs_at
 from .dp import is_cycle
 from .results import Option
@@ -410,15 +411,16 @@ def _kernel():
 def _compiled_arrays(task, solver):
     """(geo, chain, lim, tim) of the kernels, or None where they do not apply (another time model or branch test)."""
     robot, tm = task.robot, task.time_model
-    if getattr(solver, "name", None) != "srs":  # the kernels are the SRS arithmetic (ik/srs_kernel.py)
+    name = getattr(solver, "name", None)
+    if name not in ("srs", "panda"):  # the kernels' closed forms (ik/srs_kernel.py)
         return None
     if tm.kind not in COMPILED_KINDS or robot.nv != 7 or not robot.revolute.all():
         return None
-    if any(t.type != "joint_sign" for t in robot.branch_tests):
-        return None
     c = robot.chain
     chain = tuple(np.ascontiguousarray(x, dtype=float) for x in (c.place_R, c.place_p, c.axes, c.tip_R, c.tip_p))
-    sj = np.array([t.joints[0] - 1 for t in robot.branch_tests], dtype=np.int64)
+    sj = branch_test_table(robot.branch_tests)
+    if sj is None:
+        return None
     lim = (
         *(np.ascontiguousarray(x, dtype=float) for x in (robot.C, robot.urdf_lower, robot.urdf_upper)),
         *(np.ascontiguousarray(x, dtype=float) for x in (robot.lower, robot.upper)),
@@ -428,7 +430,23 @@ def _compiled_arrays(task, solver):
     v = np.asarray(getattr(tm, "velocity", np.full(7, np.inf)), dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):
         dv = np.where(np.isfinite(v), v * v / a, np.inf)
-    return geometry_arrays(solver.params), chain, lim, (np.ascontiguousarray(a), np.ascontiguousarray(v), dv)
+    geo = panda_geometry_arrays(solver.params) if name == "panda" else geometry_arrays(solver.params)
+    return geo, chain, lim, (np.ascontiguousarray(a), np.ascontiguousarray(v), dv)
+
+
+TEST_KINDS = {"joint_sign": 0, "shoulder": 1, "elbow": 2}  # the kernels' codes (ik/srs_kernel._branch_label)
+
+
+def branch_test_table(tests) -> np.ndarray | None:
+    """The branch tests as the kernels' table (B, 4) of (kind, a, b, point), 0-based joints; None for another kind."""
+    rows = []
+    for t in tests:
+        if t.type not in TEST_KINDS:
+            return None
+        a = t.joints[0] - 1
+        b = t.joints[1] - 1 if len(t.joints) > 1 else a
+        rows.append((TEST_KINDS[t.type], a, b, a if t.point is None else t.point - 1))
+    return np.array(rows, dtype=np.int64).reshape(len(rows), 4)
 
 
 def _select_compiled(evaluator, sols, labels, R, p, arrays):
@@ -623,7 +641,7 @@ def families_of(solver, R, p, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def can_continue(task, solver) -> bool:
-    """Whether :func:`continue_polish` applies: an SRS solver and a time model the compiled kernels evaluate."""
+    """Whether :func:`continue_polish` applies: an SRS or Panda solver and a time model the compiled kernels evaluate."""
     return getattr(solver, "redundant", False) and _compiled_arrays(task, solver) is not None
 
 

@@ -52,6 +52,7 @@ __all__ = [
     "detect_panda",
     "make_panda_solver",
     "panda_branch_tests",
+    "panda_geometry_arrays",
     "solve_panda_at",
 ]
 
@@ -298,6 +299,16 @@ class PandaSolver:
         psi = arm_angle_grid(self.n_psi)
         u, ok = np.zeros((n, S, 7)), np.zeros((n, S), dtype=bool)
         branch, w = np.full((n, S), -1), np.zeros((n, S))
+        table = _test_table(robot)
+        if not checked and table is not None:  # compiled (srs_kernel.panda_solve), the arithmetic of solve_panda_at
+            from . import srs_kernel  # numba: compiled on first use
+
+            c = robot.chain
+            chain = tuple(np.ascontiguousarray(x, dtype=float) for x in (c.place_R, c.place_p, c.axes, c.tip_R, c.tip_p))
+            geo = panda_geometry_arrays(self.params)
+            srs_kernel.grid_solutions(geo, np.ascontiguousarray(R), np.ascontiguousarray(p), self.n_psi, u, ok)
+            srs_kernel.grid_labels(u, ok, table, chain, branch)
+            return IKSolutions(u, ok, branch, None, False)
         step = max(1, SOLVE_BATCH // S)
         for a in range(0, n, step):
             sl = slice(a, a + step)
@@ -343,6 +354,21 @@ class PandaSolver:
                 f"(e.g. u = {np.round(np.rad2deg(U[i]), 3).tolist()} deg)"
             )
         return ""
+
+
+def _test_table(robot):
+    """The robot's branch tests as the compiled kernels' table, or None (a kind they do not evaluate)."""
+    from ..evaluation.redundancy import branch_test_table  # evaluation imports the IK: imported at use
+
+    return branch_test_table(robot.branch_tests)
+
+
+def panda_geometry_arrays(params: PandaParameters) -> tuple:
+    """A Panda-like arm's geometry as the compiled kernels' arguments (:func:`robot_placement.ik.srs_kernel.panda_solve`):
+    (Z (7, 3), P (11, 3): the axis points, S, W, p0, e3; R0 (3, 3); sc (9,): five zeros, PANDA, K, rho, phi)."""
+    P = np.concatenate([params.P, [params.S, params.W, params.p0, params.e3]])
+    sc = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0, params.K, params.rho, params.phi])
+    return tuple(np.ascontiguousarray(x, dtype=float) for x in (params.z, P, params.R0, sc))
 
 
 def make_panda_solver(robot) -> tuple[PandaSolver | None, str]:

@@ -202,6 +202,74 @@ def _sp2(w1, w2, p, q, sign):
     return _sp1(w1, c, q), _sp1(w2, p, c), ok
 
 
+
+# -- the Panda's closed form (ik/panda.py, He & Liu 2021; q7 as the parameter) ---------------------------
+# geometry (panda_geometry_arrays): Z (7, 3) axes; P (11, 3) rows P_1..P_7 (axis points), S, W, p0, e3; R0 (3, 3);
+# sc = (0, 0, 0, 0, 0, PANDA, K, rho, phi) (len(sc) > 5 tells the Panda from an SRS arm; sc[4] = 0: no Newton steps)
+# per pose: pre = R R0^T (9, row-major), p (3), ..., pre[17] ok
+PANDA = 1.0
+
+
+@njit(cache=True)
+def panda_setup(R0, R, p, pre):
+    """The pose's R R0^T and p (the rest of He & Liu's steps depends on q7)."""
+    ok = True
+    for i in range(3):
+        for j in range(3):
+            ok = ok and math.isfinite(R[i, j])
+        ok = ok and math.isfinite(p[i])
+    RT = _mmt(_m(R), _m(R0))
+    for i in range(9):
+        pre[i] = RT[i]
+    for i in range(3):
+        pre[9 + i] = p[i]
+    pre[17] = 1.0 if ok else 0.0
+
+
+@njit(cache=True)
+def panda_solve(Z, P, sc, pre, q7, fam, u):
+    """Solution ``fam`` (slot ``4 i_shoulder + 2 i_elbow + i_wrist``) at joint 7's value q7 into u (7,):
+    :func:`robot_placement.ik.panda.solve_panda_at`, per scalar. True where the geometry admits it."""
+    if pre[17] == 0.0:
+        return False
+    ss = -1.0 if fam & 4 else 1.0
+    se = -1.0 if fam & 2 else 1.0
+    sw = -1.0 if fam & 1 else 1.0
+    K, rho, phi = sc[6], sc[7], sc[8]
+    z1, z2, z3, z4, z5, z6, z7 = _v(Z, 0), _v(Z, 1), _v(Z, 2), _v(Z, 3), _v(Z, 4), _v(Z, 5), _v(Z, 6)
+    P4, P7 = _v(P, 3), _v(P, 6)
+    S, W, p0, e3 = _v(P, 7), _v(P, 8), _v(P, 9), _v(P, 10)
+    RR0 = (pre[0], pre[1], pre[2], pre[3], pre[4], pre[5], pre[6], pre[7], pre[8])
+    p = (pre[9], pre[10], pre[11])
+    # 1. link 6: G = R R0^T R7^T, and the wrist point it carries
+    R7 = _rot(z7, q7)
+    G = _mmt(RR0, R7)
+    w7 = _sub(_add(_mtv(R7, _sub(W, P7)), P7), p0)
+    d = _sub(_add(_mv(RR0, w7), p), S)
+    D2 = _dot(d, d)
+    # 2. elbow: D^2 = K + 2 rho cos(u4 - phi)
+    cos4 = (D2 - K) / (2.0 * rho)
+    tol = 8.0 * _EPS * (1.0 + abs(K) / rho)
+    if not (abs(cos4) <= 1.0 + tol and math.isfinite(cos4)):
+        return False
+    u4 = phi + se * math.acos(min(max(cos4, -1.0), 1.0))
+    R4 = _rot(z4, u4)
+    # 3. wrist: R5 R6 c = R4^T (P4 - S) + (W - P4), c = G^T d
+    c = _mtv(G, d)
+    y = _add(_mtv(R4, _sub(P4, S)), _sub(W, P4))
+    r5, r6, ok_w = _sp2(z5, z6, c, y, sw)
+    # 4. shoulder: R1 R2 R3 = M = G (R4 R5 R6)^T
+    M = _mmt(G, _mm(_mm(R4, _rotcs(z5, r5[1], r5[2])), _rotcs(z6, r6[1], r6[2])))
+    r1, r2, ok_s = _sp2(z1, z2, z3, _mv(M, z3), ss)
+    R12 = _mm(_rotcs(z1, r1[1], r1[2]), _rotcs(z2, r2[1], r2[2]))
+    u3 = _sp1(z3, e3, _mtv(R12, _mv(M, e3)))[0]
+    u[0], u[1], u[2], u[3] = wrap(r1[0]), wrap(r2[0]), wrap(u3), wrap(u4)
+    u[4], u[5], u[6] = wrap(r5[0]), wrap(r6[0]), wrap(q7)
+    ok = ok_w and ok_s
+    for j in range(7):
+        ok = ok and math.isfinite(u[j])
+    return ok
+
 # -- the closed form ---------------------------------------------------------------------------------
 # geometry: Z (7, 3) axes; P (5, 3) rows S, E0, W0, w_tip, e_local; R0 (3, 3); sc = (a, b, phi0, offset, polish)
 # per pose: pre (29,) = W(3) C(3) rho v(3) r(3) s(3) D ok c4 s4, R R0^T (9, row-major)
@@ -211,6 +279,9 @@ PRE_SIZE = 29
 @njit(cache=True)
 def setup(Z, P, R0, sc, R, p, pre):
     """The pose's elbow circle (Shimizu: centre, radius, axis v, reference r, s = v x r) and elbow cosines."""
+    if len(sc) > 5:  # the Panda (panda_geometry_arrays)
+        panda_setup(R0, R, p, pre)
+        return
     a, b = sc[0], sc[1]
     S = _v(P, 0)
     w_tip = _v(P, 3)
@@ -261,6 +332,8 @@ def solve(Z, P, sc, pre, psi, fam, u):
     Returns:
         True where the geometry admits it (on the nearest SRS geometry of a near-SRS arm).
     """
+    if len(sc) > 5:  # the Panda: psi is joint 7's value
+        return panda_solve(Z, P, sc, pre, psi, fam, u)
     if pre[17] == 0.0:
         return False
     ss = -1.0 if fam & 4 else 1.0
@@ -422,11 +495,37 @@ def newton(PR, Pp, AX, FR, Fp, P, R, p, pre, psi, u, work):
 
 # -- limits, branches, times -----------------------------------------------------------------------------
 # robot: Cm (7, 7) controller map, lo_u, hi_u (7,) URDF limits, lo_c, hi_c (7,) controller limits,
-# sj (B,) the joints (0-based) of the branch tests (signs of sin(u_j), most significant first)
+# sj (B, 4) the branch tests, most significant first: (kind, a, b, point), 0-based joints; kind 0: the sign of
+# sin(u_a) (joint_sign), 1: (o_point - o_a) . (z_a x z_b) (shoulder), 2: ((o_b - o_a) x (o_point - o_b)) . z_a
+# (elbow), o and z the joint origins and axes (robot.branches.branch_value)
 
 
 @njit(cache=True)
-def usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Q):
+def _branch_label(u, sj, chain):
+    """The branch index of u (7,) (``RobotModel.branch_index``): the tests' signs, 1 for negative."""
+    frames = False
+    for t in range(sj.shape[0]):
+        frames = frames or sj[t, 0] != 0
+    Og = np.empty((7, 3))
+    Zw = np.empty((7, 3))
+    if frames:
+        PR, Pp, AX, FR, Fp = chain
+        _fk(PR, Pp, AX, FR, Fp, (0.0, 0.0, 0.0), u, Og, Zw)
+    label = 0
+    for t in range(sj.shape[0]):
+        kind, a, b, c = sj[t, 0], sj[t, 1], sj[t, 2], sj[t, 3]
+        if kind == 0:
+            value = math.sin(u[a])
+        elif kind == 1:
+            value = _dot(_sub(_v(Og, c), _v(Og, a)), _cross(_v(Zw, a), _v(Zw, b)))
+        else:
+            value = _dot(_cross(_sub(_v(Og, b), _v(Og, a)), _sub(_v(Og, c), _v(Og, b))), _v(Zw, a))
+        label = 2 * label + (1 if value < 0.0 else 0)
+    return label
+
+
+@njit(cache=True)
+def usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Q, chain):
     """Controller angles Q of u and its branch label, or -1 outside the limits (a 2 pi shift into them is taken)."""
     for j in range(7):
         x = u[j]
@@ -444,10 +543,7 @@ def usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Q):
         if not (acc >= lo_c[i] - LIMIT_TOL and acc <= hi_c[i] + LIMIT_TOL):
             return -1
         Q[i] = acc
-    label = 0
-    for t in range(len(sj)):
-        label = 2 * label + (1 if math.sin(u[sj[t]]) < 0.0 else 0)
-    return label
+    return _branch_label(u, sj, chain)
 
 
 @njit(cache=True, inline="always")
@@ -569,7 +665,7 @@ def _at(geo, chain, lim, R, p, pre, psi, fam, label, exact, u, Q, work):
         if not newton(PR, Pp, AX, FR, Fp, P, R, p, pre, psi, u, work):
             return False
     Cm, lo_u, hi_u, lo_c, hi_c, sj = lim
-    lab = usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Q)
+    lab = usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Q, chain)
     return lab >= 0 and (label < 0 or lab == label)
 
 
@@ -776,6 +872,19 @@ def grid_solutions(geo, TR, Tp, n_psi, U, OK):
                         U[t, s, j] = 0.0
 
 
+@njit(cache=True)
+def grid_labels(U, OK, sj, chain, LAB):
+    """The branch index (:func:`_branch_label`) of the slots U (n, S, 7) where OK (n, S), else -1, into LAB (n, S)."""
+    u = np.empty(7)
+    for t in range(U.shape[0]):
+        for s in range(U.shape[1]):
+            LAB[t, s] = -1
+            if OK[t, s]:
+                for j in range(7):
+                    u[j] = U[t, s, j]
+                LAB[t, s] = _branch_label(u, sj, chain)
+
+
 # -- the grid -------------------------------------------------------------------------------------------------
 
 
@@ -969,7 +1078,7 @@ def optimize_bases(
                 if OKg[mb, k, s]:
                     for i in range(7):
                         u[i] = Ug[mb, k, s, i]
-                    LABg[k, s] = usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Qg[k, s])
+                    LABg[k, s] = usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Qg[k, s], chain)
         for o in range(n_opt):
             bb = mixed_margin if opts[o] < 0 else margin
             n, c = _grid_option(
