@@ -79,6 +79,10 @@ COMPILED_KINDS = ("paper", "trapezoid", "fanuc")  # time models the compiled ker
 # compiled path, the rounds of the polish (redundancy_kernel.optimize_bases)
 MIXED_BB_MARGIN = 0.0  # mixed beside single branches: the grid's branch and bound up to the best cycle only
 COARSE_SHRINKS = 2  # the coarse round stops at the initial span / SHRINK**COARSE_SHRINKS
+# the in-limit windows between two grid samples (srs_kernel.window_probes)
+PROBES_PER_STEP = 2.0  # probe slots per grid step and pose, at most (beside the grid's 8)
+WINDOW_REACH = 4.0  # [rad / rad] a step is searched where its samples are outside by at most this times the step
+WINDOW_ITERS = 30  # golden-section levels (0.618^30: 5e-7 of the step)
 GRID_GAIN = 0.4  # [-] bound on a candidate's relative drop from its grid cost to its end (measured: <= 0.255)
 FINE_GAIN = 0.15  # [-] bound on its relative drop from the coarse round to the end (measured: <= 0.083)
 
@@ -449,6 +453,41 @@ def branch_test_table(tests) -> np.ndarray | None:
     return np.array(rows, dtype=np.int64).reshape(len(rows), 4)
 
 
+def _with_probes(geo, lim, TR, Tp, n_psi: int, sols):
+    """The grid's slots and the probes of the in-limit windows between its samples (``srs_kernel.window_probes``).
+
+    Returns:
+        u (M, N, S, 7), ok (M, N, S), psi (M, N, S) [rad] and family (M, N, S) of every slot, S = the grid's
+        8 n_psi and at most ``PROBES_PER_STEP`` n_psi probes (trimmed to the most any pose used).
+    """
+    M, N, G, nv = sols.u.shape
+    S = G + int(PROBES_PER_STEP * n_psi)
+    Ue, OKe = np.zeros((M * N, S, nv)), np.zeros((M * N, S), dtype=np.bool_)
+    Pe, Fe = np.zeros((M * N, S)), np.zeros((M * N, S), dtype=np.int64)
+    used = _kernel().window_probes(
+        geo,
+        lim,
+        TR.reshape(M * N, 3, 3),
+        Tp.reshape(M * N, 3),
+        n_psi,
+        np.ascontiguousarray(sols.u.reshape(M * N, G, nv), dtype=float),
+        np.ascontiguousarray(sols.valid.reshape(M * N, G), dtype=np.bool_),
+        WINDOW_REACH,
+        WINDOW_ITERS,
+        Ue,
+        OKe,
+        Pe,
+        Fe,
+    )
+    S = int(used.max(initial=G))
+    return (
+        np.ascontiguousarray(Ue[:, :S].reshape(M, N, S, nv)),
+        np.ascontiguousarray(OKe[:, :S].reshape(M, N, S)),
+        np.ascontiguousarray(Pe[:, :S].reshape(M, N, S)),
+        np.ascontiguousarray(Fe[:, :S].reshape(M, N, S)),
+    )
+
+
 def _select_compiled(evaluator, sols, labels, R, p, arrays):
     """:func:`select_redundant` with stages 1-2 compiled (one kernel call for every base, option and candidate)."""
 
@@ -481,15 +520,19 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
             GAIN,
         ]
     )
+    TR, Tp = np.ascontiguousarray(R, dtype=float), np.ascontiguousarray(p, dtype=float)
+    Ue, OKe, Pe, Fe = _with_probes(geo, lim, TR, Tp, solver.n_psi, sols)
     _kernel().optimize_bases(
         geo,
         chain,
         lim,
         tim,
-        np.ascontiguousarray(R, dtype=float),
-        np.ascontiguousarray(p, dtype=float),
-        np.ascontiguousarray(sols.u, dtype=float),
-        np.ascontiguousarray(sols.valid, dtype=np.bool_),
+        TR,
+        Tp,
+        Ue,
+        OKe,
+        Pe,
+        Fe,
         opts,
         solver.n_psi,
         _is_cycle(task),

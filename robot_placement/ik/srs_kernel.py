@@ -885,11 +885,135 @@ def grid_labels(U, OK, sj, chain, LAB):
                 LAB[t, s] = _branch_label(u, sj, chain)
 
 
+@njit(cache=True)
+def _violation(u, Cm, lo_u, hi_u, lo_c, hi_c):
+    """How far u (7,) is outside the limits [rad]: the largest signed distance to a limit (negative inside), each
+    joint turned by 2 pi where that brings it nearer its range (as :func:`usable`)."""
+    x = np.empty(7)
+    worst = -np.inf
+    for j in range(7):
+        v = u[j]
+        best, xb = max(lo_u[j] - v, v - hi_u[j]), v
+        for turn in (-TWO_PI, TWO_PI):
+            d = max(lo_u[j] - v - turn, v + turn - hi_u[j])
+            if d < best:
+                best, xb = d, v + turn
+        x[j] = xb
+        worst = max(worst, best)
+    for i in range(7):
+        acc = 0.0
+        for j in range(7):
+            acc += Cm[i, j] * x[j]
+        worst = max(worst, max(lo_c[i] - acc, acc - hi_c[i]))
+    return worst
+
+
+@njit(cache=True)
+def window_probes(geo, lim, TR, Tp, n_psi, Ug, OKg, reach, iters, Ue, OKe, Pe, Fe):
+    """In-limit windows of the arm angle between two grid samples, one probe each (the narrow windows of q7).
+
+    A family's solution can be inside the joint limits on an interval of psi narrower than the grid's step, with
+    both samples around it outside (a joint passing its limit and back, or one joint entering as another leaves):
+    the grid does not see it. For every pose, family and step whose two samples both have a solution and both are
+    outside the limits by at most ``reach`` times the step (the distance a joint can come back over one step,
+    radians of joint per radian of psi), or where the solution ends inside the step (the edge of its reach: the
+    step is shrunk to where it exists by bisection, and searched whatever its sample's distance), the violation (:func:`_violation`, a maximum of smooth functions of psi) is
+    minimized over the step by a golden-section search of ``iters`` levels; where it drops below zero the point (the
+    deepest in the window found) becomes one more slot.
+
+    Args:
+        Ug, OKg: the grid (n, 8 n_psi, 7), (n, 8 n_psi) (:func:`grid_solutions`).
+        Ue (n, S, 7), OKe (n, S), Pe (n, S), Fe (n, S): filled, the grid's slots first (S - 8 n_psi probes at most).
+
+    Returns:
+        the number of slots used, per target (n,).
+    """
+    Z, P, R0, sc = geo
+    Cm, lo_u, hi_u, lo_c, hi_c, _ = lim
+    n, G = Ug.shape[0], Ug.shape[1]
+    S = Ue.shape[1]
+    used = np.zeros(n, dtype=np.int64)
+    pre = np.zeros(PRE_SIZE)
+    u = np.empty(7)
+    ua = np.empty(7)
+    h = TWO_PI / n_psi
+    gr = (math.sqrt(5.0) - 1.0) / 2.0
+    for t in range(n):
+        for s in range(G):
+            OKe[t, s] = OKg[t, s]
+            Pe[t, s] = -math.pi + TWO_PI * (s // 8 + 0.5) / n_psi
+            Fe[t, s] = s % 8
+            for j in range(7):
+                Ue[t, s, j] = Ug[t, s, j]
+        c = G
+        setup(Z, P, R0, sc, TR[t], Tp[t], pre)
+        for i in range(n_psi):
+            i2 = (i + 1) % n_psi
+            for f in range(8):
+                sa, sb = 8 * i + f, 8 * i2 + f
+                oka, okb = OKg[t, sa], OKg[t, sb]
+                if not (oka or okb) or c >= S:
+                    continue
+                a = -math.pi + TWO_PI * (i + 0.5) / n_psi
+                b = a + h
+                va = _violation(Ug[t, sa], Cm, lo_u, hi_u, lo_c, hi_c) if oka else np.inf
+                vb = _violation(Ug[t, sb], Cm, lo_u, hi_u, lo_c, hi_c) if okb else np.inf
+                if va <= 0.0 or vb <= 0.0:  # a sample in the limits: the grid has this window
+                    continue
+                if oka and okb:
+                    if va + vb > 2.0 * reach * h:
+                        continue
+                else:
+                    # the solution ends inside the step (the edge of its reach, where its joints move fastest in
+                    # psi): the step shrunk to the part where it exists, by bisection
+                    inside, outside = (a, b) if oka else (b, a)
+                    for _ in range(iters):
+                        mid = 0.5 * (inside + outside)
+                        if solve(Z, P, sc, pre, mid, f, u):
+                            inside = mid
+                        else:
+                            outside = mid
+                    a, b = (a, inside) if oka else (inside, b)
+                x1, x2 = b - gr * (b - a), a + gr * (b - a)
+                f1 = _violation(u, Cm, lo_u, hi_u, lo_c, hi_c) if solve(Z, P, sc, pre, x1, f, u) else np.inf
+                f2 = _violation(u, Cm, lo_u, hi_u, lo_c, hi_c) if solve(Z, P, sc, pre, x2, f, u) else np.inf
+                found, best_x = False, 0.0
+                for _ in range(iters):
+                    if f1 < 0.0 or f2 < 0.0:
+                        found, best_x = True, x1 if f1 <= f2 else x2
+                        break
+                    if f1 <= f2:
+                        b, x2, f2 = x2, x1, f1
+                        x1 = b - gr * (b - a)
+                        f1 = _violation(u, Cm, lo_u, hi_u, lo_c, hi_c) if solve(Z, P, sc, pre, x1, f, u) else np.inf
+                    else:
+                        a, x1, f1 = x1, x2, f2
+                        x2 = a + gr * (b - a)
+                        f2 = _violation(u, Cm, lo_u, hi_u, lo_c, hi_c) if solve(Z, P, sc, pre, x2, f, u) else np.inf
+                if not found and (f1 < 0.0 or f2 < 0.0):
+                    found, best_x = True, x1 if f1 <= f2 else x2
+                if found and solve(Z, P, sc, pre, best_x, f, ua):
+                    OKe[t, c] = True
+                    Pe[t, c] = wrap(best_x)
+                    Fe[t, c] = f
+                    for j in range(7):
+                        Ue[t, c, j] = ua[j]
+                    c += 1
+        for s in range(c, S):
+            OKe[t, s] = False
+            Pe[t, s] = 0.0
+            Fe[t, s] = 0
+            for j in range(7):
+                Ue[t, s, j] = 0.0
+        used[t] = c
+    return used
+
+
 # -- the grid -------------------------------------------------------------------------------------------------
 
 
 @njit(cache=True)
-def _grid_option(Qg, LABg, opt, cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand_slots):
+def _grid_option(Qg, LABg, opt, cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand_slots, Pk, Fk):
     """Stage 1 for one option (a branch label, or -1 for mixed): exact DP over the grid's slots, then up to
     ``len(cand_slots)`` candidate sequences (the best, then the best ones 2 grid steps or more from those taken).
 
@@ -1000,9 +1124,9 @@ def _grid_option(Qg, LABg, opt, cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V,
             far = False
             for k in range(N):
                 sa, sb = st[k, paths[x, k]], cand_slots[n - 1, k]
-                step = abs(sa // 8 - sb // 8) % n_psi
-                step = min(step, n_psi - step)
-                if sa % 8 != sb % 8 or step >= 2:
+                # 2 grid steps or more apart (the grid's steps are multiples of 2 pi / n_psi; a probe's are not)
+                step = abs(wrap(Pk[k, sa] - Pk[k, sb])) * n_psi / TWO_PI
+                if Fk[k, sa] != Fk[k, sb] or step >= 1.5:
                     far = True
                     break
             free[x] = far
@@ -1011,7 +1135,7 @@ def _grid_option(Qg, LABg, opt, cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V,
 
 @njit(cache=True)
 def optimize_bases(
-    geo, chain, lim, tim, TR, Tp, Ug, OKg, opts, n_psi, cycle, n_cand, tune, max_levels, fw_steps,
+    geo, chain, lim, tim, TR, Tp, Ug, OKg, Pg, Fg, opts, n_psi, cycle, n_cand, tune, max_levels, fw_steps,
     out_psi, out_fam, out_u, out_F, out_grid, out_gcost, out_level,
 ):  # fmt: skip
     """Every base's options: each option's grid candidates (stage 1), their polish (stage 2, in two rounds),
@@ -1027,7 +1151,9 @@ def optimize_bases(
 
     Args:
         TR, Tp: targets in the base frames (M, N, 3, 3), (M, N, 3).
-        Ug, OKg: the grid, :func:`grid_solutions` of the targets, (M, N, S, 7) and (M, N, S).
+        Ug, OKg: the grid, :func:`grid_solutions` of the targets, (M, N, S, 7) and (M, N, S), S >= 8 n_psi (the
+            slots after the grid's are :func:`window_probes`); Pg (M, N, S), Fg (M, N, S): each slot's arm angle
+            and family.
         opts: the options (O,): a branch label, or -1 for mixed.
         n_cand: candidates per option, at most.
         tune: (grid margin, mixed branch-and-bound margin, grid_gain, fine_gain, h_coarse, psi_tol,
@@ -1040,7 +1166,7 @@ def optimize_bases(
     h_coarse, psi_tol, exact_span, gain = tune[4], tune[5], tune[6], tune[7]
     Z, P, R0, sc = geo
     M, N = Tp.shape[0], Tp.shape[1]
-    S = 8 * n_psi
+    S = Ug.shape[2]
     n_opt = len(opts)
     PRE = np.zeros((N, PRE_SIZE))
     Cm, lo_u, hi_u, lo_c, hi_c, sj = lim
@@ -1082,7 +1208,7 @@ def optimize_bases(
         for o in range(n_opt):
             bb = mixed_margin if opts[o] < 0 else margin
             n, c = _grid_option(
-                Qg, LABg, opts[o], cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand
+                Qg, LABg, opts[o], cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand, Pg[mb], Fg[mb]
             )
             ncand[o] = n
             for j in range(n):
@@ -1100,8 +1226,8 @@ def optimize_bases(
                 out_F[mb, o, j] = np.inf
             for j in range(ncand[o]):
                 for k in range(N):
-                    sp_psi[o, j, k] = -math.pi + TWO_PI * (slots[o, j, k] // 8 + 0.5) / n_psi
-                    sp_fam[o, j, k] = slots[o, j, k] % 8
+                    sp_psi[o, j, k] = Pg[mb, k, slots[o, j, k]]
+                    sp_fam[o, j, k] = Fg[mb, k, slots[o, j, k]]
                 span[o, j] = h0
                 FA[o, j] = gcost[o, j]
                 out_gcost[mb, o, j] = gcost[o, j]

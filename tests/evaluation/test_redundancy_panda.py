@@ -79,8 +79,10 @@ def evaluated(task):
 CASES = (0, 1, 3, 4)
 NARROW = pytest.mark.xfail(
     strict=True,
-    reason="the optimum needs pose 1 in a 1-degree-wide in-limit window of q7 (joint 2 at its limit), "
-    "between two of the 72 samples: the grid does not see it and the polish does not reach it (+2.9 %)",
+    reason="the optimum needs pose 1 in a 1.7-degree-wide in-limit window of q7 and pose 2 in a 0.29-degree one, "
+    "between two of the 72 samples: the window probes (srs_kernel.window_probes) find both (+2.9 % -> +0.09 %), "
+    "but the optimum has pose 3 on a joint limit (q7 = 60.21 deg, the window's edge) and the polish stops 0.5 deg "
+    "from it",
 )
 
 
