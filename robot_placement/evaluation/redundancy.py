@@ -684,7 +684,7 @@ def families_of(solver, R, p, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def can_continue(task, solver) -> bool:
-    """Whether :func:`continue_polish` applies: an SRS or Panda solver and a time model the compiled kernels evaluate."""
+    """Whether :func:`continue_polish` applies: an SRS or Panda solver, a time model the compiled kernels evaluate."""
     return getattr(solver, "redundant", False) and _compiled_arrays(task, solver) is not None
 
 

@@ -304,7 +304,7 @@ class PandaSolver:
             from . import srs_kernel  # numba: compiled on first use
 
             c = robot.chain
-            chain = tuple(np.ascontiguousarray(x, dtype=float) for x in (c.place_R, c.place_p, c.axes, c.tip_R, c.tip_p))
+            chain = tuple(np.ascontiguousarray(x, float) for x in (c.place_R, c.place_p, c.axes, c.tip_R, c.tip_p))
             geo = panda_geometry_arrays(self.params)
             srs_kernel.grid_solutions(geo, np.ascontiguousarray(R), np.ascontiguousarray(p), self.n_psi, u, ok)
             srs_kernel.grid_labels(u, ok, table, chain, branch)
@@ -364,7 +364,7 @@ def _test_table(robot):
 
 
 def panda_geometry_arrays(params: PandaParameters) -> tuple:
-    """A Panda-like arm's geometry as the compiled kernels' arguments (:func:`robot_placement.ik.srs_kernel.panda_solve`):
+    """A Panda-like arm's geometry as the compiled kernels' arguments (``robot_placement.ik.srs_kernel.panda_solve``):
     (Z (7, 3), P (11, 3): the axis points, S, W, p0, e3; R0 (3, 3); sc (9,): five zeros, PANDA, K, rho, phi)."""
     P = np.concatenate([params.P, [params.S, params.W, params.p0, params.e3]])
     sc = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0, params.K, params.rho, params.phi])

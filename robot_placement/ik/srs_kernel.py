@@ -202,7 +202,6 @@ def _sp2(w1, w2, p, q, sign):
     return _sp1(w1, c, q), _sp1(w2, p, c), ok
 
 
-
 # -- the Panda's closed form (ik/panda.py, He & Liu 2021; q7 as the parameter) ---------------------------
 # geometry (panda_geometry_arrays): Z (7, 3) axes; P (11, 3) rows P_1..P_7 (axis points), S, W, p0, e3; R0 (3, 3);
 # sc = (0, 0, 0, 0, 0, PANDA, K, rho, phi) (len(sc) > 5 tells the Panda from an SRS arm; sc[4] = 0: no Newton steps)
@@ -269,6 +268,7 @@ def panda_solve(Z, P, sc, pre, q7, fam, u):
     for j in range(7):
         ok = ok and math.isfinite(u[j])
     return ok
+
 
 # -- the closed form ---------------------------------------------------------------------------------
 # geometry: Z (7, 3) axes; P (5, 3) rows S, E0, W0, w_tip, e_local; R0 (3, 3); sc = (a, b, phi0, offset, polish)
@@ -914,12 +914,12 @@ def window_probes(geo, lim, TR, Tp, n_psi, Ug, OKg, reach, iters, Ue, OKe, Pe, F
 
     A family's solution can be inside the joint limits on an interval of psi narrower than the grid's step, with
     both samples around it outside (a joint passing its limit and back, or one joint entering as another leaves):
-    the grid does not see it. For every pose, family and step whose two samples both have a solution and both are
-    outside the limits by at most ``reach`` times the step (the distance a joint can come back over one step,
-    radians of joint per radian of psi), or where the solution ends inside the step (the edge of its reach: the
-    step is shrunk to where it exists by bisection, and searched whatever its sample's distance), the violation (:func:`_violation`, a maximum of smooth functions of psi) is
-    minimized over the step by a golden-section search of ``iters`` levels; where it drops below zero the point (the
-    deepest in the window found) becomes one more slot.
+    the grid does not see it. Searched: every pose, family and step whose two samples both have a solution and
+    both are outside the limits by at most ``reach`` times the step (the distance a joint can come back over one
+    step, radians of joint per radian of psi), and every step inside which the solution ends (the edge of its
+    reach: the step is shrunk to where it exists by bisection, and searched whatever its sample's distance).
+    The violation (:func:`_violation`, a maximum of smooth functions of psi) is minimized over the step by a
+    golden-section search of ``iters`` levels; where it drops below zero the point becomes one more slot.
 
     Args:
         Ug, OKg: the grid (n, 8 n_psi, 7), (n, 8 n_psi) (:func:`grid_solutions`).
@@ -1013,7 +1013,9 @@ def window_probes(geo, lim, TR, Tp, n_psi, Ug, OKg, reach, iters, Ue, OKe, Pe, F
 
 
 @njit(cache=True)
-def _grid_option(Qg, LABg, opt, cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand_slots, Pk, Fk):
+def _grid_option(
+    Qg, LABg, opt, cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand_slots, Pk, Fk
+):  # fmt: skip
     """Stage 1 for one option (a branch label, or -1 for mixed): exact DP over the grid's slots, then up to
     ``len(cand_slots)`` candidate sequences (the best, then the best ones 2 grid steps or more from those taken).
 
@@ -1208,8 +1210,9 @@ def optimize_bases(
         for o in range(n_opt):
             bb = mixed_margin if opts[o] < 0 else margin
             n, c = _grid_option(
-                Qg, LABg, opts[o], cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand, Pg[mb], Fg[mb]
-            )
+                Qg, LABg, opts[o], cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand,
+                Pg[mb], Fg[mb],
+            )  # fmt: skip
             ncand[o] = n
             for j in range(n):
                 gcost[o, j] = c[j]
