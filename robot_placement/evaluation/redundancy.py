@@ -9,9 +9,9 @@ base, so the task time of a base x_b is
 
 (the time model of the task, eq. 1-2 summed; q_i(k) the controller angles of pose k's solution
 ``f_k`` at arm angle ``psi_k``). The Panda's closed form (:mod:`robot_placement.ik.panda`, He & Liu 2021) has
-the same layout with joint 7's value as psi (8 solutions per q7); it takes the numpy path (its solver's
-``solve_parameter``), the compiled kernels being the SRS arithmetic. Per option (a branch for every pose, or
-``mixed``) it is found in two stages:
+the same layout with joint 7's value as psi (8 solutions per q7); the compiled kernels solve it too
+(``srs_kernel.panda_solve``), the numpy path by its solver's ``solve_parameter``. Per option (a branch for every
+pose, or ``mixed``) it is found in two stages:
 
 1. **Grid** (global): every pose's solutions at the solver's ``n_psi`` sampled arm angles (slots
    ``8 i + f``) and an exact dynamic programme over the pose sequence. A cycle's best sequence is found
@@ -34,6 +34,12 @@ Rounds (compiled path): the candidates of all options in ascending grid cost c a
 the end; where they hold, a candidate left out cannot end below the best polished one (its time, an upper
 bound, is then above the chosen time). They are measured, not proven (docs/method.md section 3b: drops of
 at most 25.5 % and 8.3 % on random cycles); ``GRID_GAIN = FINE_GAIN = 1`` polishes everything.
+
+Windows (compiled path): a family can be inside the joint limits on an interval of psi narrower than the
+grid's step, both samples outside (the Panda's q7, near the edge of a pose's reach). ``srs_kernel.window_probes``
+adds a slot (its own psi and family) in each such window it finds: a golden-section search of the limit violation
+over every step whose samples are both outside by at most ``WINDOW_REACH`` times the step, and over every step
+inside which the solution ends (shrunk to where it exists by bisection). The numpy path has the grid only.
 
 The time is then the minimum of F over the candidates to the resolution of the polish (F is Lipschitz in
 psi and in the base, so its minimum over psi is continuous in the base), except where a basin is not

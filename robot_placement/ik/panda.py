@@ -255,8 +255,8 @@ class PandaSolver:
     """He & Liu's closed form as an :class:`~robot_placement.ik.IKSolver`: 8 solutions at each sampled q7.
 
     The redundancy parameter is joint 7's value (the SRS solver's arm angle, here ``psi = u_7``): the
-    evaluation optimizes it per pose like the arm angle (:mod:`robot_placement.evaluation.redundancy`, its
-    numpy path; the compiled kernels are the SRS arithmetic). ``solve_many`` returns ``S = 8 n_psi`` slots per
+    evaluation optimizes it per pose like the arm angle (:mod:`robot_placement.evaluation.redundancy`, compiled:
+    ``srs_kernel.panda_solve`` is this closed form per scalar). ``solve_many`` returns ``S = 8 n_psi`` slots per
     target (slot ``8 i + k``: solution k at ``arm_angle_grid(n_psi)[i]``), each checked by FK (1e-9 m /
     1e-9 rad) and labelled by the robot's branch tests.
     """

@@ -137,7 +137,7 @@ def test_optimize_ends_at_the_brute_force_time_of_its_base(task):
         bounds={"x": (-0.05, 0.05), "y": (-0.05, 0.05)},
         name="panda2",
     )
-    res = rp.optimize(two, method="minimax", max_iterations=1)  # an evaluation costs ~1 s (numpy polish)
+    res = rp.optimize(two, method="minimax", max_iterations=1)
     assert res.optimal.ik == "panda"
     assert res.optimal.time <= res.initial.time
     x = res.optimal.base_vector
