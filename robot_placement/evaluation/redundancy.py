@@ -84,6 +84,10 @@ BATCH_VALUES = 400_000  # joint values per batch of the grid's move costs
 COMPILED_KINDS = ("paper", "trapezoid", "fanuc")  # time models the compiled kernels evaluate
 # compiled path, the rounds of the polish (redundancy_kernel.optimize_bases)
 MIXED_BB_MARGIN = 0.0  # mixed beside single branches: the grid's branch and bound up to the best cycle only
+# solvers whose mixed option beside single branches takes its full margin all the same: the Panda's q7 turns the
+# whole arm, and its best mixed sequence is often in a basin none of the grid's first starts reaches (panda_floor
+# at its initial base: 2.1584 s mixed, 2.1843 s with the grid's best start only, as the numpy path it took before)
+FULL_MIXED = ("panda",)
 COARSE_SHRINKS = 2  # the coarse round stops at the initial span / SHRINK**COARSE_SHRINKS
 # the in-limit windows between two grid samples (srs_kernel.window_probes)
 PROBES_PER_STEP = 2.0  # probe slots per grid step and pose, at most (beside the grid's 8)
@@ -517,7 +521,7 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
     tune = np.array(
         [
             margin,
-            MIXED_BB_MARGIN if singles else margin,
+            MIXED_BB_MARGIN if singles and solver.name not in FULL_MIXED else margin,
             GRID_GAIN,
             FINE_GAIN,
             h0 / SHRINK**COARSE_SHRINKS,
