@@ -9,9 +9,9 @@ base, so the task time of a base x_b is
 
 (the time model of the task, eq. 1-2 summed; q_i(k) the controller angles of pose k's solution
 ``f_k`` at arm angle ``psi_k``). The Panda's closed form (:mod:`robot_placement.ik.panda`, He & Liu 2021) has
-the same layout with joint 7's value as psi (8 solutions per q7); it takes the numpy path (its solver's
-``solve_parameter``), the compiled kernels being the SRS arithmetic. Per option (a branch for every pose, or
-``mixed``) it is found in two stages:
+the same layout with joint 7's value as psi (8 solutions per q7); the compiled kernels solve it too
+(``srs_kernel.panda_solve``), the numpy path by its solver's ``solve_parameter``. Per option (a branch for every
+pose, or ``mixed``) it is found in two stages:
 
 1. **Grid** (global): every pose's solutions at the solver's ``n_psi`` sampled arm angles (slots
    ``8 i + f``) and an exact dynamic programme over the pose sequence. A cycle's best sequence is found
@@ -34,6 +34,12 @@ Rounds (compiled path): the candidates of all options in ascending grid cost c a
 the end; where they hold, a candidate left out cannot end below the best polished one (its time, an upper
 bound, is then above the chosen time). They are measured, not proven (docs/method.md section 3b: drops of
 at most 25.5 % and 8.3 % on random cycles); ``GRID_GAIN = FINE_GAIN = 1`` polishes everything.
+
+Windows (compiled path): a family can be inside the joint limits on an interval of psi narrower than the
+grid's step, both samples outside (the Panda's q7, near the edge of a pose's reach). ``srs_kernel.window_probes``
+adds a slot (its own psi and family) in each such window it finds: a golden-section search of the limit violation
+over every step whose samples are both outside by at most ``WINDOW_REACH`` times the step, and over every step
+inside which the solution ends (shrunk to where it exists by bisection). The numpy path has the grid only.
 
 The time is then the minimum of F over the candidates to the resolution of the polish (F is Lipschitz in
 psi and in the base, so its minimum over psi is continuous in the base), except where a basin is not
@@ -59,6 +65,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..ik import POSITION_TOL, ROTATION_TOL
+from ..ik.panda import panda_geometry_arrays
 from ..ik.srs import arm_angle_grid, geometry_arrays, solve_srs_at
 from .dp import is_cycle
 from .results import Option
@@ -77,7 +84,15 @@ BATCH_VALUES = 400_000  # joint values per batch of the grid's move costs
 COMPILED_KINDS = ("paper", "trapezoid", "fanuc")  # time models the compiled kernels evaluate
 # compiled path, the rounds of the polish (redundancy_kernel.optimize_bases)
 MIXED_BB_MARGIN = 0.0  # mixed beside single branches: the grid's branch and bound up to the best cycle only
+# solvers whose mixed option beside single branches takes its full margin all the same: the Panda's q7 turns the
+# whole arm, and its best mixed sequence is often in a basin none of the grid's first starts reaches (panda_floor
+# at its initial base: 2.1584 s mixed, 2.1843 s with the grid's best start only, as the numpy path it took before)
+FULL_MIXED = ("panda",)
 COARSE_SHRINKS = 2  # the coarse round stops at the initial span / SHRINK**COARSE_SHRINKS
+# the in-limit windows between two grid samples (srs_kernel.window_probes)
+PROBES_PER_STEP = 2.0  # probe slots per grid step and pose, at most (beside the grid's 8)
+WINDOW_REACH = 4.0  # [rad / rad] a step is searched where its samples are outside by at most this times the step
+WINDOW_ITERS = 30  # golden-section levels (0.618^30: 5e-7 of the step)
 GRID_GAIN = 0.4  # [-] bound on a candidate's relative drop from its grid cost to its end (measured: <= 0.255)
 FINE_GAIN = 0.15  # [-] bound on its relative drop from the coarse round to the end (measured: <= 0.083)
 
@@ -410,15 +425,16 @@ def _kernel():
 def _compiled_arrays(task, solver):
     """(geo, chain, lim, tim) of the kernels, or None where they do not apply (another time model or branch test)."""
     robot, tm = task.robot, task.time_model
-    if getattr(solver, "name", None) != "srs":  # the kernels are the SRS arithmetic (ik/srs_kernel.py)
+    name = getattr(solver, "name", None)
+    if name not in ("srs", "panda"):  # the kernels' closed forms (ik/srs_kernel.py)
         return None
     if tm.kind not in COMPILED_KINDS or robot.nv != 7 or not robot.revolute.all():
         return None
-    if any(t.type != "joint_sign" for t in robot.branch_tests):
-        return None
     c = robot.chain
     chain = tuple(np.ascontiguousarray(x, dtype=float) for x in (c.place_R, c.place_p, c.axes, c.tip_R, c.tip_p))
-    sj = np.array([t.joints[0] - 1 for t in robot.branch_tests], dtype=np.int64)
+    sj = branch_test_table(robot.branch_tests)
+    if sj is None:
+        return None
     lim = (
         *(np.ascontiguousarray(x, dtype=float) for x in (robot.C, robot.urdf_lower, robot.urdf_upper)),
         *(np.ascontiguousarray(x, dtype=float) for x in (robot.lower, robot.upper)),
@@ -428,7 +444,58 @@ def _compiled_arrays(task, solver):
     v = np.asarray(getattr(tm, "velocity", np.full(7, np.inf)), dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):
         dv = np.where(np.isfinite(v), v * v / a, np.inf)
-    return geometry_arrays(solver.params), chain, lim, (np.ascontiguousarray(a), np.ascontiguousarray(v), dv)
+    geo = panda_geometry_arrays(solver.params) if name == "panda" else geometry_arrays(solver.params)
+    return geo, chain, lim, (np.ascontiguousarray(a), np.ascontiguousarray(v), dv)
+
+
+TEST_KINDS = {"joint_sign": 0, "shoulder": 1, "elbow": 2}  # the kernels' codes (ik/srs_kernel._branch_label)
+
+
+def branch_test_table(tests) -> np.ndarray | None:
+    """The branch tests as the kernels' table (B, 4) of (kind, a, b, point), 0-based joints; None for another kind."""
+    rows = []
+    for t in tests:
+        if t.type not in TEST_KINDS:
+            return None
+        a = t.joints[0] - 1
+        b = t.joints[1] - 1 if len(t.joints) > 1 else a
+        rows.append((TEST_KINDS[t.type], a, b, a if t.point is None else t.point - 1))
+    return np.array(rows, dtype=np.int64).reshape(len(rows), 4)
+
+
+def _with_probes(geo, lim, TR, Tp, n_psi: int, sols):
+    """The grid's slots and the probes of the in-limit windows between its samples (``srs_kernel.window_probes``).
+
+    Returns:
+        u (M, N, S, 7), ok (M, N, S), psi (M, N, S) [rad] and family (M, N, S) of every slot, S = the grid's
+        8 n_psi and at most ``PROBES_PER_STEP`` n_psi probes (trimmed to the most any pose used).
+    """
+    M, N, G, nv = sols.u.shape
+    S = G + int(PROBES_PER_STEP * n_psi)
+    Ue, OKe = np.zeros((M * N, S, nv)), np.zeros((M * N, S), dtype=np.bool_)
+    Pe, Fe = np.zeros((M * N, S)), np.zeros((M * N, S), dtype=np.int64)
+    used = _kernel().window_probes(
+        geo,
+        lim,
+        TR.reshape(M * N, 3, 3),
+        Tp.reshape(M * N, 3),
+        n_psi,
+        np.ascontiguousarray(sols.u.reshape(M * N, G, nv), dtype=float),
+        np.ascontiguousarray(sols.valid.reshape(M * N, G), dtype=np.bool_),
+        WINDOW_REACH,
+        WINDOW_ITERS,
+        Ue,
+        OKe,
+        Pe,
+        Fe,
+    )
+    S = int(used.max(initial=G))
+    return (
+        np.ascontiguousarray(Ue[:, :S].reshape(M, N, S, nv)),
+        np.ascontiguousarray(OKe[:, :S].reshape(M, N, S)),
+        np.ascontiguousarray(Pe[:, :S].reshape(M, N, S)),
+        np.ascontiguousarray(Fe[:, :S].reshape(M, N, S)),
+    )
 
 
 def _select_compiled(evaluator, sols, labels, R, p, arrays):
@@ -454,7 +521,7 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
     tune = np.array(
         [
             margin,
-            MIXED_BB_MARGIN if singles else margin,
+            MIXED_BB_MARGIN if singles and solver.name not in FULL_MIXED else margin,
             GRID_GAIN,
             FINE_GAIN,
             h0 / SHRINK**COARSE_SHRINKS,
@@ -463,15 +530,19 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
             GAIN,
         ]
     )
+    TR, Tp = np.ascontiguousarray(R, dtype=float), np.ascontiguousarray(p, dtype=float)
+    Ue, OKe, Pe, Fe = _with_probes(geo, lim, TR, Tp, solver.n_psi, sols)
     _kernel().optimize_bases(
         geo,
         chain,
         lim,
         tim,
-        np.ascontiguousarray(R, dtype=float),
-        np.ascontiguousarray(p, dtype=float),
-        np.ascontiguousarray(sols.u, dtype=float),
-        np.ascontiguousarray(sols.valid, dtype=np.bool_),
+        TR,
+        Tp,
+        Ue,
+        OKe,
+        Pe,
+        Fe,
         opts,
         solver.n_psi,
         _is_cycle(task),
@@ -623,7 +694,7 @@ def families_of(solver, R, p, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def can_continue(task, solver) -> bool:
-    """Whether :func:`continue_polish` applies: an SRS solver and a time model the compiled kernels evaluate."""
+    """Whether :func:`continue_polish` applies: an SRS or Panda solver, a time model the compiled kernels evaluate."""
     return getattr(solver, "redundant", False) and _compiled_arrays(task, solver) is not None
 
 

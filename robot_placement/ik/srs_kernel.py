@@ -202,6 +202,74 @@ def _sp2(w1, w2, p, q, sign):
     return _sp1(w1, c, q), _sp1(w2, p, c), ok
 
 
+# -- the Panda's closed form (ik/panda.py, He & Liu 2021; q7 as the parameter) ---------------------------
+# geometry (panda_geometry_arrays): Z (7, 3) axes; P (11, 3) rows P_1..P_7 (axis points), S, W, p0, e3; R0 (3, 3);
+# sc = (0, 0, 0, 0, 0, PANDA, K, rho, phi) (len(sc) > 5 tells the Panda from an SRS arm; sc[4] = 0: no Newton steps)
+# per pose: pre = R R0^T (9, row-major), p (3), ..., pre[17] ok
+PANDA = 1.0
+
+
+@njit(cache=True)
+def panda_setup(R0, R, p, pre):
+    """The pose's R R0^T and p (the rest of He & Liu's steps depends on q7)."""
+    ok = True
+    for i in range(3):
+        for j in range(3):
+            ok = ok and math.isfinite(R[i, j])
+        ok = ok and math.isfinite(p[i])
+    RT = _mmt(_m(R), _m(R0))
+    for i in range(9):
+        pre[i] = RT[i]
+    for i in range(3):
+        pre[9 + i] = p[i]
+    pre[17] = 1.0 if ok else 0.0
+
+
+@njit(cache=True)
+def panda_solve(Z, P, sc, pre, q7, fam, u):
+    """Solution ``fam`` (slot ``4 i_shoulder + 2 i_elbow + i_wrist``) at joint 7's value q7 into u (7,):
+    :func:`robot_placement.ik.panda.solve_panda_at`, per scalar. True where the geometry admits it."""
+    if pre[17] == 0.0:
+        return False
+    ss = -1.0 if fam & 4 else 1.0
+    se = -1.0 if fam & 2 else 1.0
+    sw = -1.0 if fam & 1 else 1.0
+    K, rho, phi = sc[6], sc[7], sc[8]
+    z1, z2, z3, z4, z5, z6, z7 = _v(Z, 0), _v(Z, 1), _v(Z, 2), _v(Z, 3), _v(Z, 4), _v(Z, 5), _v(Z, 6)
+    P4, P7 = _v(P, 3), _v(P, 6)
+    S, W, p0, e3 = _v(P, 7), _v(P, 8), _v(P, 9), _v(P, 10)
+    RR0 = (pre[0], pre[1], pre[2], pre[3], pre[4], pre[5], pre[6], pre[7], pre[8])
+    p = (pre[9], pre[10], pre[11])
+    # 1. link 6: G = R R0^T R7^T, and the wrist point it carries
+    R7 = _rot(z7, q7)
+    G = _mmt(RR0, R7)
+    w7 = _sub(_add(_mtv(R7, _sub(W, P7)), P7), p0)
+    d = _sub(_add(_mv(RR0, w7), p), S)
+    D2 = _dot(d, d)
+    # 2. elbow: D^2 = K + 2 rho cos(u4 - phi)
+    cos4 = (D2 - K) / (2.0 * rho)
+    tol = 8.0 * _EPS * (1.0 + abs(K) / rho)
+    if not (abs(cos4) <= 1.0 + tol and math.isfinite(cos4)):
+        return False
+    u4 = phi + se * math.acos(min(max(cos4, -1.0), 1.0))
+    R4 = _rot(z4, u4)
+    # 3. wrist: R5 R6 c = R4^T (P4 - S) + (W - P4), c = G^T d
+    c = _mtv(G, d)
+    y = _add(_mtv(R4, _sub(P4, S)), _sub(W, P4))
+    r5, r6, ok_w = _sp2(z5, z6, c, y, sw)
+    # 4. shoulder: R1 R2 R3 = M = G (R4 R5 R6)^T
+    M = _mmt(G, _mm(_mm(R4, _rotcs(z5, r5[1], r5[2])), _rotcs(z6, r6[1], r6[2])))
+    r1, r2, ok_s = _sp2(z1, z2, z3, _mv(M, z3), ss)
+    R12 = _mm(_rotcs(z1, r1[1], r1[2]), _rotcs(z2, r2[1], r2[2]))
+    u3 = _sp1(z3, e3, _mtv(R12, _mv(M, e3)))[0]
+    u[0], u[1], u[2], u[3] = wrap(r1[0]), wrap(r2[0]), wrap(u3), wrap(u4)
+    u[4], u[5], u[6] = wrap(r5[0]), wrap(r6[0]), wrap(q7)
+    ok = ok_w and ok_s
+    for j in range(7):
+        ok = ok and math.isfinite(u[j])
+    return ok
+
+
 # -- the closed form ---------------------------------------------------------------------------------
 # geometry: Z (7, 3) axes; P (5, 3) rows S, E0, W0, w_tip, e_local; R0 (3, 3); sc = (a, b, phi0, offset, polish)
 # per pose: pre (29,) = W(3) C(3) rho v(3) r(3) s(3) D ok c4 s4, R R0^T (9, row-major)
@@ -211,6 +279,9 @@ PRE_SIZE = 29
 @njit(cache=True)
 def setup(Z, P, R0, sc, R, p, pre):
     """The pose's elbow circle (Shimizu: centre, radius, axis v, reference r, s = v x r) and elbow cosines."""
+    if len(sc) > 5:  # the Panda (panda_geometry_arrays)
+        panda_setup(R0, R, p, pre)
+        return
     a, b = sc[0], sc[1]
     S = _v(P, 0)
     w_tip = _v(P, 3)
@@ -261,6 +332,8 @@ def solve(Z, P, sc, pre, psi, fam, u):
     Returns:
         True where the geometry admits it (on the nearest SRS geometry of a near-SRS arm).
     """
+    if len(sc) > 5:  # the Panda: psi is joint 7's value
+        return panda_solve(Z, P, sc, pre, psi, fam, u)
     if pre[17] == 0.0:
         return False
     ss = -1.0 if fam & 4 else 1.0
@@ -422,11 +495,37 @@ def newton(PR, Pp, AX, FR, Fp, P, R, p, pre, psi, u, work):
 
 # -- limits, branches, times -----------------------------------------------------------------------------
 # robot: Cm (7, 7) controller map, lo_u, hi_u (7,) URDF limits, lo_c, hi_c (7,) controller limits,
-# sj (B,) the joints (0-based) of the branch tests (signs of sin(u_j), most significant first)
+# sj (B, 4) the branch tests, most significant first: (kind, a, b, point), 0-based joints; kind 0: the sign of
+# sin(u_a) (joint_sign), 1: (o_point - o_a) . (z_a x z_b) (shoulder), 2: ((o_b - o_a) x (o_point - o_b)) . z_a
+# (elbow), o and z the joint origins and axes (robot.branches.branch_value)
 
 
 @njit(cache=True)
-def usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Q):
+def _branch_label(u, sj, chain):
+    """The branch index of u (7,) (``RobotModel.branch_index``): the tests' signs, 1 for negative."""
+    frames = False
+    for t in range(sj.shape[0]):
+        frames = frames or sj[t, 0] != 0
+    Og = np.empty((7, 3))
+    Zw = np.empty((7, 3))
+    if frames:
+        PR, Pp, AX, FR, Fp = chain
+        _fk(PR, Pp, AX, FR, Fp, (0.0, 0.0, 0.0), u, Og, Zw)
+    label = 0
+    for t in range(sj.shape[0]):
+        kind, a, b, c = sj[t, 0], sj[t, 1], sj[t, 2], sj[t, 3]
+        if kind == 0:
+            value = math.sin(u[a])
+        elif kind == 1:
+            value = _dot(_sub(_v(Og, c), _v(Og, a)), _cross(_v(Zw, a), _v(Zw, b)))
+        else:
+            value = _dot(_cross(_sub(_v(Og, b), _v(Og, a)), _sub(_v(Og, c), _v(Og, b))), _v(Zw, a))
+        label = 2 * label + (1 if value < 0.0 else 0)
+    return label
+
+
+@njit(cache=True)
+def usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Q, chain):
     """Controller angles Q of u and its branch label, or -1 outside the limits (a 2 pi shift into them is taken)."""
     for j in range(7):
         x = u[j]
@@ -444,10 +543,7 @@ def usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Q):
         if not (acc >= lo_c[i] - LIMIT_TOL and acc <= hi_c[i] + LIMIT_TOL):
             return -1
         Q[i] = acc
-    label = 0
-    for t in range(len(sj)):
-        label = 2 * label + (1 if math.sin(u[sj[t]]) < 0.0 else 0)
-    return label
+    return _branch_label(u, sj, chain)
 
 
 @njit(cache=True, inline="always")
@@ -569,7 +665,7 @@ def _at(geo, chain, lim, R, p, pre, psi, fam, label, exact, u, Q, work):
         if not newton(PR, Pp, AX, FR, Fp, P, R, p, pre, psi, u, work):
             return False
     Cm, lo_u, hi_u, lo_c, hi_c, sj = lim
-    lab = usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Q)
+    lab = usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Q, chain)
     return lab >= 0 and (label < 0 or lab == label)
 
 
@@ -776,11 +872,150 @@ def grid_solutions(geo, TR, Tp, n_psi, U, OK):
                         U[t, s, j] = 0.0
 
 
+@njit(cache=True)
+def grid_labels(U, OK, sj, chain, LAB):
+    """The branch index (:func:`_branch_label`) of the slots U (n, S, 7) where OK (n, S), else -1, into LAB (n, S)."""
+    u = np.empty(7)
+    for t in range(U.shape[0]):
+        for s in range(U.shape[1]):
+            LAB[t, s] = -1
+            if OK[t, s]:
+                for j in range(7):
+                    u[j] = U[t, s, j]
+                LAB[t, s] = _branch_label(u, sj, chain)
+
+
+@njit(cache=True)
+def _violation(u, Cm, lo_u, hi_u, lo_c, hi_c):
+    """How far u (7,) is outside the limits [rad]: the largest signed distance to a limit (negative inside), each
+    joint turned by 2 pi where that brings it nearer its range (as :func:`usable`)."""
+    x = np.empty(7)
+    worst = -np.inf
+    for j in range(7):
+        v = u[j]
+        best, xb = max(lo_u[j] - v, v - hi_u[j]), v
+        for turn in (-TWO_PI, TWO_PI):
+            d = max(lo_u[j] - v - turn, v + turn - hi_u[j])
+            if d < best:
+                best, xb = d, v + turn
+        x[j] = xb
+        worst = max(worst, best)
+    for i in range(7):
+        acc = 0.0
+        for j in range(7):
+            acc += Cm[i, j] * x[j]
+        worst = max(worst, max(lo_c[i] - acc, acc - hi_c[i]))
+    return worst
+
+
+@njit(cache=True)
+def window_probes(geo, lim, TR, Tp, n_psi, Ug, OKg, reach, iters, Ue, OKe, Pe, Fe):
+    """In-limit windows of the arm angle between two grid samples, one probe each (the narrow windows of q7).
+
+    A family's solution can be inside the joint limits on an interval of psi narrower than the grid's step, with
+    both samples around it outside (a joint passing its limit and back, or one joint entering as another leaves):
+    the grid does not see it. Searched: every pose, family and step whose two samples both have a solution and
+    both are outside the limits by at most ``reach`` times the step (the distance a joint can come back over one
+    step, radians of joint per radian of psi), and every step inside which the solution ends (the edge of its
+    reach: the step is shrunk to where it exists by bisection, and searched whatever its sample's distance).
+    The violation (:func:`_violation`, a maximum of smooth functions of psi) is minimized over the step by a
+    golden-section search of ``iters`` levels; where it drops below zero the point becomes one more slot.
+
+    Args:
+        Ug, OKg: the grid (n, 8 n_psi, 7), (n, 8 n_psi) (:func:`grid_solutions`).
+        Ue (n, S, 7), OKe (n, S), Pe (n, S), Fe (n, S): filled, the grid's slots first (S - 8 n_psi probes at most).
+
+    Returns:
+        the number of slots used, per target (n,).
+    """
+    Z, P, R0, sc = geo
+    Cm, lo_u, hi_u, lo_c, hi_c, _ = lim
+    n, G = Ug.shape[0], Ug.shape[1]
+    S = Ue.shape[1]
+    used = np.zeros(n, dtype=np.int64)
+    pre = np.zeros(PRE_SIZE)
+    u = np.empty(7)
+    ua = np.empty(7)
+    h = TWO_PI / n_psi
+    gr = (math.sqrt(5.0) - 1.0) / 2.0
+    for t in range(n):
+        for s in range(G):
+            OKe[t, s] = OKg[t, s]
+            Pe[t, s] = -math.pi + TWO_PI * (s // 8 + 0.5) / n_psi
+            Fe[t, s] = s % 8
+            for j in range(7):
+                Ue[t, s, j] = Ug[t, s, j]
+        c = G
+        setup(Z, P, R0, sc, TR[t], Tp[t], pre)
+        for i in range(n_psi):
+            i2 = (i + 1) % n_psi
+            for f in range(8):
+                sa, sb = 8 * i + f, 8 * i2 + f
+                oka, okb = OKg[t, sa], OKg[t, sb]
+                if not (oka or okb) or c >= S:
+                    continue
+                a = -math.pi + TWO_PI * (i + 0.5) / n_psi
+                b = a + h
+                va = _violation(Ug[t, sa], Cm, lo_u, hi_u, lo_c, hi_c) if oka else np.inf
+                vb = _violation(Ug[t, sb], Cm, lo_u, hi_u, lo_c, hi_c) if okb else np.inf
+                if va <= 0.0 or vb <= 0.0:  # a sample in the limits: the grid has this window
+                    continue
+                if oka and okb:
+                    if va + vb > 2.0 * reach * h:
+                        continue
+                else:
+                    # the solution ends inside the step (the edge of its reach, where its joints move fastest in
+                    # psi): the step shrunk to the part where it exists, by bisection
+                    inside, outside = (a, b) if oka else (b, a)
+                    for _ in range(iters):
+                        mid = 0.5 * (inside + outside)
+                        if solve(Z, P, sc, pre, mid, f, u):
+                            inside = mid
+                        else:
+                            outside = mid
+                    a, b = (a, inside) if oka else (inside, b)
+                x1, x2 = b - gr * (b - a), a + gr * (b - a)
+                f1 = _violation(u, Cm, lo_u, hi_u, lo_c, hi_c) if solve(Z, P, sc, pre, x1, f, u) else np.inf
+                f2 = _violation(u, Cm, lo_u, hi_u, lo_c, hi_c) if solve(Z, P, sc, pre, x2, f, u) else np.inf
+                found, best_x = False, 0.0
+                for _ in range(iters):
+                    if f1 < 0.0 or f2 < 0.0:
+                        found, best_x = True, x1 if f1 <= f2 else x2
+                        break
+                    if f1 <= f2:
+                        b, x2, f2 = x2, x1, f1
+                        x1 = b - gr * (b - a)
+                        f1 = _violation(u, Cm, lo_u, hi_u, lo_c, hi_c) if solve(Z, P, sc, pre, x1, f, u) else np.inf
+                    else:
+                        a, x1, f1 = x1, x2, f2
+                        x2 = a + gr * (b - a)
+                        f2 = _violation(u, Cm, lo_u, hi_u, lo_c, hi_c) if solve(Z, P, sc, pre, x2, f, u) else np.inf
+                if not found and (f1 < 0.0 or f2 < 0.0):
+                    found, best_x = True, x1 if f1 <= f2 else x2
+                if found and solve(Z, P, sc, pre, best_x, f, ua):
+                    OKe[t, c] = True
+                    Pe[t, c] = wrap(best_x)
+                    Fe[t, c] = f
+                    for j in range(7):
+                        Ue[t, c, j] = ua[j]
+                    c += 1
+        for s in range(c, S):
+            OKe[t, s] = False
+            Pe[t, s] = 0.0
+            Fe[t, s] = 0
+            for j in range(7):
+                Ue[t, s, j] = 0.0
+        used[t] = c
+    return used
+
+
 # -- the grid -------------------------------------------------------------------------------------------------
 
 
 @njit(cache=True)
-def _grid_option(Qg, LABg, opt, cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand_slots):
+def _grid_option(
+    Qg, LABg, opt, cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand_slots, Pk, Fk
+):  # fmt: skip
     """Stage 1 for one option (a branch label, or -1 for mixed): exact DP over the grid's slots, then up to
     ``len(cand_slots)`` candidate sequences (the best, then the best ones 2 grid steps or more from those taken).
 
@@ -891,9 +1126,9 @@ def _grid_option(Qg, LABg, opt, cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V,
             far = False
             for k in range(N):
                 sa, sb = st[k, paths[x, k]], cand_slots[n - 1, k]
-                step = abs(sa // 8 - sb // 8) % n_psi
-                step = min(step, n_psi - step)
-                if sa % 8 != sb % 8 or step >= 2:
+                # 2 grid steps or more apart (the grid's steps are multiples of 2 pi / n_psi; a probe's are not)
+                step = abs(wrap(Pk[k, sa] - Pk[k, sb])) * n_psi / TWO_PI
+                if Fk[k, sa] != Fk[k, sb] or step >= 1.5:
                     far = True
                     break
             free[x] = far
@@ -902,7 +1137,7 @@ def _grid_option(Qg, LABg, opt, cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V,
 
 @njit(cache=True)
 def optimize_bases(
-    geo, chain, lim, tim, TR, Tp, Ug, OKg, opts, n_psi, cycle, n_cand, tune, max_levels, fw_steps,
+    geo, chain, lim, tim, TR, Tp, Ug, OKg, Pg, Fg, opts, n_psi, cycle, n_cand, tune, max_levels, fw_steps,
     out_psi, out_fam, out_u, out_F, out_grid, out_gcost, out_level,
 ):  # fmt: skip
     """Every base's options: each option's grid candidates (stage 1), their polish (stage 2, in two rounds),
@@ -918,7 +1153,9 @@ def optimize_bases(
 
     Args:
         TR, Tp: targets in the base frames (M, N, 3, 3), (M, N, 3).
-        Ug, OKg: the grid, :func:`grid_solutions` of the targets, (M, N, S, 7) and (M, N, S).
+        Ug, OKg: the grid, :func:`grid_solutions` of the targets, (M, N, S, 7) and (M, N, S), S >= 8 n_psi (the
+            slots after the grid's are :func:`window_probes`); Pg (M, N, S), Fg (M, N, S): each slot's arm angle
+            and family.
         opts: the options (O,): a branch label, or -1 for mixed.
         n_cand: candidates per option, at most.
         tune: (grid margin, mixed branch-and-bound margin, grid_gain, fine_gain, h_coarse, psi_tol,
@@ -931,7 +1168,7 @@ def optimize_bases(
     h_coarse, psi_tol, exact_span, gain = tune[4], tune[5], tune[6], tune[7]
     Z, P, R0, sc = geo
     M, N = Tp.shape[0], Tp.shape[1]
-    S = 8 * n_psi
+    S = Ug.shape[2]
     n_opt = len(opts)
     PRE = np.zeros((N, PRE_SIZE))
     Cm, lo_u, hi_u, lo_c, hi_c, sj = lim
@@ -969,12 +1206,13 @@ def optimize_bases(
                 if OKg[mb, k, s]:
                     for i in range(7):
                         u[i] = Ug[mb, k, s, i]
-                    LABg[k, s] = usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Qg[k, s])
+                    LABg[k, s] = usable(u, Cm, lo_u, hi_u, lo_c, hi_c, sj, Qg[k, s], chain)
         for o in range(n_opt):
             bb = mixed_margin if opts[o] < 0 else margin
             n, c = _grid_option(
-                Qg, LABg, opts[o], cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand
-            )
+                Qg, LABg, opts[o], cycle, tim, margin, bb, n_psi, st, cnt, Cmat, V, costs, paths, back, cand,
+                Pg[mb], Fg[mb],
+            )  # fmt: skip
             ncand[o] = n
             for j in range(n):
                 gcost[o, j] = c[j]
@@ -991,8 +1229,8 @@ def optimize_bases(
                 out_F[mb, o, j] = np.inf
             for j in range(ncand[o]):
                 for k in range(N):
-                    sp_psi[o, j, k] = -math.pi + TWO_PI * (slots[o, j, k] // 8 + 0.5) / n_psi
-                    sp_fam[o, j, k] = slots[o, j, k] % 8
+                    sp_psi[o, j, k] = Pg[mb, k, slots[o, j, k]]
+                    sp_fam[o, j, k] = Fg[mb, k, slots[o, j, k]]
                 span[o, j] = h0
                 FA[o, j] = gcost[o, j]
                 out_gcost[mb, o, j] = gcost[o, j]
