@@ -6,7 +6,8 @@ fused (no (bases x poses x slots x joints) array). The numpy path of :mod:`.eval
 reference: the kernel flags every base where it cannot vouch for the numpy path's answer (near a
 limit, a singularity, a winding lane; see :mod:`.compiled_kernel`), and those bases are evaluated
 again on the numpy path. The results agree with the numpy path's to rounding (1e-12 s, tested in
-tests/evaluation/test_compiled.py); the core is opt-in (``evaluate_many(..., compiled=True)``).
+tests/evaluation/test_compiled.py); it is the default of ``evaluate_many`` where :func:`use_compiled` holds, and
+``evaluate_many(..., compiled=False)`` forces the numpy path.
 
 :func:`use_compiled` is the one predicate that sends a task to this core; a feature the kernel does
 not model (obstacles, a free visiting order, another IK family or time model) adds a condition there.
@@ -29,22 +30,29 @@ from .wraps import TOL
 BATCH = 16384  # bases per kernel call (progress granularity; the kernel itself needs no batches)
 
 
+IK_KINDS = {"opw": 0, "ur": 1, "planar2r": 2}  # the closed forms the kernel has (compiled_kernel._solve)
+SPACES = {"opw": "pose", "ur": "pose", "planar2r": "planar"}  # the task space each is written for
+
+
 def use_compiled(evaluator, branch: str) -> bool:
     """True when the compiled core evaluates this task as the numpy path does, to rounding (the one gate).
 
-    Conditions: the OPW closed form with a slot map that gives every branch one slot, the pose task
-    space, the paper time model (eq. 1-2), separable lanes, one branch or ``auto`` (not ``mixed``).
-    The evaluator uses the core only when asked (``compiled=True``): its times agree with the numpy
-    path's to 1e-12 s, not bit for bit, so the default keeps today's numbers.
+    Conditions: a closed form the kernel has (OPW, UR family, planar 2R) with a slot map that gives every
+    branch one slot, in its task space, the paper time model (eq. 1-2), separable lanes, one branch or
+    ``auto`` (not ``mixed``), no obstacles or self-collision, a fixed visiting order. Where it holds the
+    core is the default of :meth:`.Evaluator.evaluate_many`: its answers are the numpy path's to 1e-12 s
+    (the same statuses, branches and limiting joints), not always bit for bit (the two paths' libm
+    differ by an ulp), see tests/evaluation/test_compiled.py.
     """
     solver, task = evaluator.solver, evaluator.task
     robot = task.robot
+    name = getattr(solver, "name", "")
     label_map = getattr(solver, "label_map", None)
     return (
-        getattr(solver, "name", "") == "opw"
+        name in IK_KINDS
         and label_map is not None
         and sorted(label_map.tolist()) == list(range(len(robot.branch_names)))
-        and robot.task_space == "pose"
+        and robot.task_space == SPACES[name]
         and getattr(task.time_model, "kind", "") == "paper"
         and evaluator.lanes.separable
         and branch != "mixed"
@@ -54,24 +62,27 @@ def use_compiled(evaluator, branch: str) -> bool:
     )
 
 
+def _geometry(solver) -> np.ndarray:
+    """The closed form's parameters as the kernel reads them (:func:`.compiled_kernel._solve`)."""
+    g = solver.params
+    if solver.name == "planar2r":
+        return np.array([*g.origin, g.l1, g.l2, g.phi1, g.phi2, *g.signs], dtype=float)
+    if solver.name == "opw":
+        lengths, T_base, T_flange = [g.a1, g.a2, g.b, g.c1, g.c2, g.c3, g.c4], g.T_base_opw, g.T_flange_tip
+    else:  # ur
+        lengths, T_base, T_flange = [g.d1, g.a2, g.a3, g.d4, g.d5, g.d6, 0.0], g.T_base_ur, g.T_flange_tip
+    return np.concatenate(
+        [lengths, g.offsets, g.signs, T_base[:3, :3].ravel(), T_base[:3, 3], T_flange[:3, :3].ravel(), T_flange[:3, 3]]
+    ).astype(float)
+
+
 # -- the evaluator's side ----------------------------------------------------------------------------------
 
 
 def kernel_inputs(evaluator) -> dict:
     """The constant inputs of :func:`.compiled_kernel.evaluate_bases` for a task (built per call: no module cache)."""
     task, robot, solver = evaluator.task, evaluator.task.robot, evaluator.solver
-    g = solver.params
-    geo = np.concatenate(
-        [
-            [g.a1, g.a2, g.b, g.c1, g.c2, g.c3, g.c4],
-            g.offsets,
-            g.signs,
-            g.T_base_opw[:3, :3].ravel(),
-            g.T_base_opw[:3, 3],
-            g.T_flange_tip[:3, :3].ravel(),
-            g.T_flange_tip[:3, 3],
-        ]
-    ).astype(float)
+    geo = _geometry(solver)
     kinds = {"joint_sign": 0, "shoulder": 1, "elbow": 2}
     tests = np.array(
         [
@@ -119,6 +130,8 @@ def kernel_inputs(evaluator) -> dict:
         "ends": np.array([j for _, j in task.moves], dtype=np.int64),
         "cycle": bool(task.cycle),
         "w_singular": float(evaluator._w_singular),
+        "ik_kind": IK_KINDS[solver.name],
+        "planar": robot.task_space == "planar",
     }
 
 

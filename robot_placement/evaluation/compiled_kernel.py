@@ -34,8 +34,15 @@ import numpy as np
 from numba import njit, prange
 
 from ..ik import POSITION_TOL, ROTATION_TOL
+from .wraps import MAX_JOINT_LANES
 
 EDGE = 1e-10  # [rad or -] a value this close to a decision boundary sends its base to the numpy path
+# [-] a square root or acos/asin argument this close (relative) to its clip: the angle it gives is conditioned
+# as 1 / sqrt(argument), and the libm/SIMD rounding of the two paths (1e-16) would differ by more than 1e-13 rad
+REACH_EDGE = 1e-6
+# [-] an atan2 whose two arguments are this small (relative): its angle is conditioned as 1 / |(y, x)| (the wrist
+# axis 4 at sin(th5) ~ 0, axis 1 with the wrist centre on it); the two paths' angles would differ by 1e-16 / |(y, x)|
+CONDITION = 1e-4
 SINGULAR_MARGIN = 1.01  # manipulability below this times the singular threshold: the numpy path settles it
 CHECK_MARGIN = 1e-3  # FK errors must be below this fraction of the numpy path's tolerances
 _EPS = float(np.finfo(float).eps)
@@ -86,9 +93,11 @@ def _opw(g, Re, pe_tip, u, valid, edge, w):
     r2 = cx0 * cx0 + cy0 * cy0
     m2 = r2 - b * b
     lim_s = -8.0 * _EPS * (r2 + b * b)
-    if abs(m2 - lim_s) <= EDGE * (r2 + b * b + 1e-300):
+    if abs(m2 - lim_s) <= REACH_EDGE * (r2 + b * b + 1e-300):
         edge[0] = 1
     ok_s = m2 >= lim_s
+    if math.sqrt(r2) <= CONDITION * (abs(a1) + abs(a2) + abs(b) + abs(c1) + abs(c2) + abs(c3) + abs(c4)):
+        edge[0] = 1  # th1 = atan2(cy0, cx0) ill-conditioned: the wrist centre near axis 1
     m = math.sqrt(max(m2, 0.0))
     k = math.hypot(a2, c3)
     psi3 = math.atan2(a2, c3)
@@ -102,8 +111,10 @@ def _opw(g, Re, pe_tip, u, valid, edge, w):
         s2 = x * x + zz * zz
         f_out = (c2 + k) ** 2 - s2
         f_in = s2 - (c2 - k) ** 2
-        if abs(f_out + lim_e) <= EDGE * (c2 + k) ** 2 or abs(f_in + lim_e) <= EDGE * (c2 + k) ** 2:
+        if abs(f_out + lim_e) <= REACH_EDGE * (c2 + k) ** 2 or abs(f_in + lim_e) <= REACH_EDGE * (c2 + k) ** 2:
             edge[0] = 1
+        if s2 <= (CONDITION * (c2 + k)) ** 2:
+            edge[0] = 1  # th2 = atan2(x, zz) ill-conditioned
         ok_e = ok_s and f_out >= -lim_e and f_in >= -lim_e
         cos_b = min(max((s2 - c2 * c2 - k * k) / (2.0 * c2 * k), -1.0), 1.0)
         sb0 = math.sqrt(max(f_out, 0.0) * max(f_in, 0.0)) / (2.0 * c2 * k)
@@ -127,6 +138,8 @@ def _opw(g, Re, pe_tip, u, valid, edge, w):
             for j in range(3):
                 r0[j] = c23 * A0[j] - s23 * A2[j]
                 r2_[j] = s23 * A0[j] + c23 * A2[j]
+            if math.hypot(A1[2], r0[2]) <= CONDITION:
+                edge[0] = 1  # th4 ill-conditioned at sin(th5) ~ 0 (th4 + th6 is not)
             for iw in range(2):
                 sigma = 1.0 if iw == 0 else -1.0
                 th4 = math.atan2(sigma * A1[2], sigma * r0[2])
@@ -141,6 +154,133 @@ def _opw(g, Re, pe_tip, u, valid, edge, w):
                 for j in range(6):
                     u[s, j] = _wrap(off[j] + sg[j] * th[j])
                 valid[s] = ok_e
+
+
+@njit(cache=True)
+def _ur(g, Re, pe_tip, u, valid, edge, w):
+    """The 8 UR-family solutions of one tip target (:func:`robot_placement.ik.ur.solve_ur`, the same steps).
+
+    Args:
+        g: d1, a2, a3, d4, d5, d6, 0, then offsets (6), signs (6), Rb (9), tb (3), Rf (9), tf (3).
+        Re, pe_tip: the tip pose in the robot base frame (3, 3), (3,) [m].
+        u: out (8, 6) URDF values [rad]; valid: out (8,); edge: out (1,), 1 near a clip or a free theta6.
+        w: scratch (at least 21 values).
+    """
+    d1, a2, a3, d4, d5, d6 = g[0], g[1], g[2], g[3], g[4], g[5]
+    off = g[7:13]
+    sg = g[13:19]
+    Rb = g[19:28].reshape(3, 3)
+    tb = g[28:31]
+    Rf = g[31:40].reshape(3, 3)
+    tf = g[40:43]
+    # R06 = Rb^T R Rf^T; p06 = Rb^T (p - tb) - R06 tf
+    T = w[0:9].reshape(3, 3)
+    for i in range(3):
+        for j in range(3):
+            T[i, j] = Re[i, 0] * Rf[j, 0] + Re[i, 1] * Rf[j, 1] + Re[i, 2] * Rf[j, 2]
+    E = w[12:21].reshape(3, 3)
+    for i in range(3):
+        for j in range(3):
+            E[i, j] = Rb[0, i] * T[0, j] + Rb[1, i] * T[1, j] + Rb[2, i] * T[2, j]
+    p5 = w[9:12]
+    for i in range(3):
+        d0, d1_, d2 = pe_tip[0] - tb[0], pe_tip[1] - tb[1], pe_tip[2] - tb[2]
+        p06 = d0 * Rb[0, i] + d1_ * Rb[1, i] + d2 * Rb[2, i] - (E[i, 0] * tf[0] + E[i, 1] * tf[1] + E[i, 2] * tf[2])
+        p5[i] = p06 - d6 * E[i, 2]
+    r = math.hypot(p5[0], p5[1])
+    size = abs(a2) + abs(a3) + abs(d1) + abs(d4) + abs(d5) + abs(d6)
+    if r <= CONDITION * size:
+        edge[0] = 1  # phi = atan2(p5) ill-conditioned (the wrist point near axis 1)
+    phi = math.atan2(p5[1], p5[0])
+    if r > 0:
+        ratio = d4 / r
+    else:
+        ratio = 0.0 if d4 == 0.0 else np.inf
+    if abs(abs(ratio) - 1.0) <= REACH_EDGE:
+        edge[0] = 1
+    ok_s = abs(ratio) <= 1.0 + 1e-10
+    asn = math.asin(min(max(ratio, -1.0), 1.0))
+    for ish in range(2):
+        t1 = phi + asn if ish == 0 else phi + np.pi - asn
+        c1, s1 = math.cos(t1), math.sin(t1)
+        vx = E[0, 0] * s1 - E[1, 0] * c1
+        vy = E[0, 1] * s1 - E[1, 1] * c1
+        vz = E[0, 2] * s1 - E[1, 2] * c1
+        s5_abs = math.hypot(vx, vy)
+        if s5_abs <= CONDITION:
+            edge[0] = 1  # theta6 ill-conditioned, free at sin(theta5) = 0: the numpy path settles it
+        t5_abs = math.atan2(s5_abs, vz)
+        for iw in range(2):
+            sgn = 1.0 if iw == 0 else -1.0
+            t5 = sgn * t5_abs
+            t6 = math.atan2(-sgn * vy, sgn * vx)
+            c5, s5, c6, s6 = math.cos(t5), math.sin(t5), math.cos(t6), math.sin(t6)
+            # z4 = R06 (-s6, -c6, 0), x4 = R06 (c5 c6, -c5 s6, -s5)
+            z4x = E[0, 0] * -s6 + E[0, 1] * -c6
+            z4y = E[1, 0] * -s6 + E[1, 1] * -c6
+            z4z = E[2, 0] * -s6 + E[2, 1] * -c6
+            x4x = E[0, 0] * (c5 * c6) + E[0, 1] * (-c5 * s6) + E[0, 2] * -s5
+            x4y = E[1, 0] * (c5 * c6) + E[1, 1] * (-c5 * s6) + E[1, 2] * -s5
+            x4z = E[2, 0] * (c5 * c6) + E[2, 1] * (-c5 * s6) + E[2, 2] * -s5
+            p4x, p4y, p4z = p5[0] - d5 * z4x, p5[1] - d5 * z4y, p5[2] - d5 * z4z
+            px = c1 * p4x + s1 * p4y
+            py = p4z - d1
+            c3 = (px * px + py * py - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
+            if abs(abs(c3) - 1.0) <= REACH_EDGE:
+                edge[0] = 1
+            if math.hypot(px, py) <= CONDITION * size:
+                edge[0] = 1
+            ok_e = abs(c3) <= 1.0 + 1e-10
+            t3_abs = math.acos(min(max(c3, -1.0), 1.0))
+            t234 = math.atan2(x4z, c1 * x4x + s1 * x4y)
+            for ie in range(2):
+                t3 = t3_abs if ie == 0 else -t3_abs
+                t2 = math.atan2(py, px) - math.atan2(a3 * math.sin(t3), a2 + a3 * math.cos(t3))
+                t4 = t234 - t2 - t3
+                s = 4 * ish + 2 * iw + ie
+                th = (t1, t2, t3, t4, t5, t6)
+                for j in range(6):
+                    u[s, j] = _wrap((th[j] - off[j]) * sg[j])
+                valid[s] = ok_s and ok_e
+
+
+@njit(cache=True)
+def _planar2r(g, pe_tip, u, valid, edge):
+    """Both planar 2R solutions of a tip position (:func:`robot_placement.ik.planar2r.solve_planar2r`).
+
+    Args:
+        g: origin x, y [m], l1, l2 [m], phi1, phi2 [rad], signs (2).
+        pe_tip: the tip position in the base frame (3,) [m] (x, y used); u: out (2, 2); valid: out (2,).
+    """
+    l1, l2 = g[2], g[3]
+    dx, dy = pe_tip[0] - g[0], pe_tip[1] - g[1]
+    r2 = dx * dx + dy * dy
+    c = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    if abs(abs(c) - 1.0) <= REACH_EDGE:
+        edge[0] = 1
+    if math.sqrt(r2) <= CONDITION * (l1 + l2):
+        edge[0] = 1
+    ok = abs(c) <= 1.0 + 1e-12
+    beta = math.acos(min(max(c, -1.0), 1.0))
+    gamma = math.atan2(l2 * math.sin(beta), l1 + l2 * math.cos(beta))
+    phi = math.atan2(dy, dx)
+    for s in range(2):
+        t1 = (phi - gamma if s == 0 else phi + gamma) - g[4]
+        t2 = (beta if s == 0 else -beta) - (g[5] - g[4])
+        u[s, 0] = _wrap(t1 * g[6])
+        u[s, 1] = _wrap(t2 * g[7])
+        valid[s] = ok
+
+
+@njit(cache=True)
+def _solve(ik_kind, g, Re, pe_tip, u, valid, edge, w):
+    """The closed form of ``ik_kind`` (0 OPW, 1 UR, 2 planar 2R) into u (S, nv), valid (S,)."""
+    if ik_kind == 0:
+        _opw(g, Re, pe_tip, u, valid, edge, w)
+    elif ik_kind == 1:
+        _ur(g, Re, pe_tip, u, valid, edge, w)
+    else:
+        _planar2r(g, pe_tip, u, valid, edge)
 
 
 @njit(cache=True)
@@ -226,7 +366,7 @@ def evaluate_bases(
     X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
     tests, label_map, option_slots, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
     lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
-    out_times, out_move, out_lim, out_pick, out_flag, n_blocks,
+    out_times, out_move, out_lim, out_pick, out_flag, n_blocks, ik_kind=0, planar=False,
 ):  # fmt: skip
     """Every option's task time at every base, and the picked option's moves (see the module docstring).
 
@@ -261,8 +401,13 @@ def evaluate_bases(
         V = np.empty((N, S, L, Kk))
         Vok = np.zeros((N, S, L, Kk), dtype=np.bool_)
         Q = np.empty((N, S, nv))
-        us = np.empty((8, 6))
-        vs = np.zeros(8, dtype=np.bool_)
+        us = np.empty((S, nv))
+        vs = np.zeros(S, dtype=np.bool_)
+        is_lane_joint = np.zeros(nv, dtype=np.bool_)
+        is_lane_ctrl = np.zeros(nv, dtype=np.bool_)
+        for ln in range(L):
+            is_lane_joint[lane_joint[ln]] = True
+            is_lane_ctrl[lane_ctrl[ln]] = True
         edge = np.zeros(1, dtype=np.int64)
         o = np.empty((nv, 3))
         z = np.empty((nv, 3))
@@ -283,6 +428,8 @@ def evaluate_bases(
         reachk = np.zeros((N, Kk), dtype=np.bool_)
         back = np.zeros((N, Kk), dtype=np.int64)
         dmin = np.empty(nm)
+        dl = np.empty((L, nm))
+        failed = np.zeros(L, dtype=np.bool_)
         for mb in range(blk * M // nblk, (blk + 1) * M // nblk):
             _one_base(
                 mb, X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
@@ -290,8 +437,113 @@ def evaluate_bases(
                 lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
                 out_times, out_move, out_lim, out_pick, out_flag,
                 u, valid, ok, V, Vok, Q, us, vs, edge, o, z, Rt, pt, J, Rb_, R, p, w_fk, w_ik, need,
-                qb, qopt, shift, reachk, back, dmin,
+                qb, qopt, shift, reachk, back, dmin, is_lane_joint, is_lane_ctrl, ik_kind, planar, dl, failed,
             )  # fmt: skip
+
+
+@njit(cache=True)
+def _failed_lanes_dp(s, nf, failed, V, Vok, Q, dl, lane_ctrl, is_lane_ctrl, accel, starts, ends, cycle, shift):
+    """The shifts of the lanes that wind (at most ``MAX_JOINT_LANES``), as :func:`.dp.lanes_min_dp`: exactly.
+
+    The other lanes keep their least motions (``dl``, optimal whatever the winding ones do); the winding
+    lanes' shifts are one product state (C order, the first lane slowest, as ``np.unravel_index``), chosen
+    by a dynamic programme on ``sum_m max(T_m, max_l t_l(|dq_lm|))``, T_m the slowest other joint of move m
+    (eq. 1-2); ties go to the first state, as ``np.argmin``. Writes ``shift[n, lane]`` of the winding lanes.
+    """
+    N = V.shape[0]
+    Kk = V.shape[3]
+    nv = Q.shape[2]
+    nm = starts.shape[0]
+    L = failed.shape[0]
+    fl = np.empty(nf, dtype=np.int64)
+    c = 0
+    for ln in range(L):
+        if failed[ln]:
+            fl[c] = ln
+            c += 1
+    P = Kk**nf
+    stk = np.empty((P, nf), dtype=np.int64)  # the shift index of each lane in each state
+    for st in range(P):
+        r = st
+        for li in range(nf - 1, -1, -1):
+            stk[st, li] = r % Kk
+            r //= Kk
+    okst = np.zeros((N, P), dtype=np.bool_)
+    for n in range(N):
+        for st in range(P):
+            good = True
+            for li in range(nf):
+                good = good and Vok[n, s, fl[li], stk[st, li]]
+            okst[n, st] = good
+    others = np.zeros(nm)  # the slowest joint outside the winding lanes, per move [s]
+    for mv in range(nm):
+        a, bb = starts[mv], ends[mv]
+        t = 0.0
+        for i in range(nv):
+            skip = False
+            for li in range(nf):
+                skip = skip or lane_ctrl[fl[li]] == i
+            if skip:
+                continue
+            d = abs(Q[bb, s, i] - Q[a, s, i])
+            if is_lane_ctrl[i]:
+                for ln in range(L):
+                    if lane_ctrl[ln] == i:
+                        d = dl[ln, mv]
+            t = max(t, 2.0 * math.sqrt(d / accel[i]))
+        others[mv] = t
+    P0 = P if cycle else 1
+    nchain = nm - 1 if cycle else nm
+    best = np.empty((P0, P))
+    nxt = np.empty((P0, P))
+    back = np.zeros((max(nchain, 1), P0, P), dtype=np.int64)
+    cost = np.empty((P, P))
+    for a0 in range(P0):
+        for st in range(P):
+            best[a0, st] = 0.0 if okst[0, st] and (not cycle or a0 == st) else np.inf
+    for mv in range(nm):
+        a, bb = starts[mv], ends[mv]
+        for sa in range(P):
+            for sb in range(P):
+                if not (okst[a, sa] and okst[bb, sb]):
+                    cost[sa, sb] = np.inf
+                    continue
+                t = others[mv]
+                for li in range(nf):
+                    ln = fl[li]
+                    dq = abs(V[bb, s, ln, stk[sb, li]] - V[a, s, ln, stk[sa, li]])
+                    t = max(t, 2.0 * math.sqrt(dq / accel[lane_ctrl[ln]]))
+                cost[sa, sb] = t
+        if mv < nchain:
+            for a0 in range(P0):
+                for sb in range(P):
+                    bv = best[a0, 0] + cost[0, sb]
+                    ba = 0
+                    for sa in range(1, P):
+                        v = best[a0, sa] + cost[sa, sb]
+                        if v < bv:
+                            bv, ba = v, sa
+                    nxt[a0, sb] = bv
+                    back[mv, a0, sb] = ba
+            for a0 in range(P0):
+                for sb in range(P):
+                    best[a0, sb] = nxt[a0, sb]
+        else:  # the closing move of a cycle, N - 1 -> 0: back to the start state
+            for a0 in range(P0):
+                for sa in range(P):
+                    best[a0, sa] += cost[sa, a0]
+    bv = best[0, 0]
+    b0, bl = 0, 0
+    for a0 in range(P0):
+        for st in range(P):
+            if best[a0, st] < bv:
+                bv, b0, bl = best[a0, st], a0, st
+    cur = bl
+    for n in range(N - 1, -1, -1):
+        for li in range(nf):
+            shift[n, fl[li]] = stk[cur, li]
+        if n > 0:
+            cur = back[n - 1, b0, cur]
 
 
 @njit(cache=True)
@@ -301,7 +553,7 @@ def _one_base(
     lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
     out_times, out_move, out_lim, out_pick, out_flag,
     u, valid, ok, V, Vok, Q, us, vs, edge, o, z, Rt, pt, J, Rb_, R, p, w_fk, w_ik, need,
-    qb, qopt, shift, reachk, back, dmin,
+    qb, qopt, shift, reachk, back, dmin, is_lane_joint, is_lane_ctrl, ik_kind, planar, dl, failed,
 ):  # fmt: skip
     """Base mb of :func:`evaluate_bases`, in the caller's scratch arrays (see there)."""
     N = Rw.shape[0]
@@ -328,7 +580,7 @@ def _one_base(
         for i in range(3):
             p[i] = (Rb_[0, i] * d0 + Rb_[1, i] * d1) + Rb_[2, i] * d2
         edge[0] = 0
-        _opw(geo, R, p, us, vs, edge, w_ik)
+        _solve(ik_kind, geo, R, p, us, vs, edge, w_ik)
         if edge[0]:
             flag = True
         for s in range(S):
@@ -338,24 +590,81 @@ def _one_base(
             ok[n, s] = False
             if not valid[n, s]:
                 continue
-            # FK check, branch label, manipulability of this solution
+            # wraps first (cheap): non-lane joints shifted by their fixed turn, limits, lanes' shifts
+            good = True
+            for j in range(nv):
+                w = u[n, s, j]
+                if abs(abs(w) - np.pi) <= EDGE:
+                    flag = True
+                u[n, s, j] = w + TWO_PI * fixed_k[j]
+            for i in range(nv):
+                acc = 0.0
+                for j in range(nv):
+                    acc += C[i, j] * u[n, s, j]
+                Q[n, s, i] = acc
+            for j in range(nv):
+                if not is_lane_joint[j]:
+                    w = u[n, s, j]
+                    if abs(w - lo_u[j]) <= EDGE or abs(w - hi_u[j]) <= EDGE:
+                        flag = True
+                    if w < lo_u[j] or w > hi_u[j]:
+                        good = False
+            for i in range(nv):
+                if not is_lane_ctrl[i]:
+                    w = Q[n, s, i]
+                    if abs(w - lo_c[i]) <= EDGE or abs(w - hi_c[i]) <= EDGE:
+                        flag = True
+                    if w < lo_c[i] or w > hi_c[i]:
+                        good = False
+            for ln in range(L):
+                j, i = lane_joint[ln], lane_ctrl[ln]
+                anyk = False
+                for kk in range(Kk):
+                    sh = TWO_PI * lane_k[ln, kk]
+                    x = u[n, s, j] + sh
+                    v = Q[n, s, i] + lane_sign[ln] * sh
+                    V[n, s, ln, kk] = v
+                    if (
+                        abs(x - lo_u[j]) <= EDGE
+                        or abs(x - hi_u[j]) <= EDGE
+                        or abs(v - lo_c[i]) <= EDGE
+                        or abs(v - hi_c[i]) <= EDGE
+                    ):
+                        flag = True
+                    okk = lane_k_ok[ln, kk] and lo_u[j] <= x <= hi_u[j] and lo_c[i] <= v <= hi_c[i]
+                    Vok[n, s, ln, kk] = okk
+                    anyk = anyk or okk
+                if not anyk:
+                    good = False
+            ok[n, s] = good
+            if not good:
+                # outside the limits by more than EDGE (else flagged above): whatever the FK check, label and
+                # manipulability of this solution, the numpy path cannot use it either (its closed form's
+                # solution is this one to rounding, away from the flagged edges), so they are not computed
+                continue
+            # FK check, branch label, manipulability of this usable solution
             _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, u[n, s], o, z, Rt, pt, w_fk)
-            dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2 + (pt[2] - p[2]) ** 2)
-            # the angle of Rt^T R from its skew part and trace (accurate near 0, as pose_errors)
-            tr = 0.0
-            for i in range(3):
-                for j in range(3):
-                    tr += Rt[i, j] * R[i, j]
-            e21 = Rt[0, 2] * R[0, 1] + Rt[1, 2] * R[1, 1] + Rt[2, 2] * R[2, 1]
-            e12 = Rt[0, 1] * R[0, 2] + Rt[1, 1] * R[1, 2] + Rt[2, 1] * R[2, 2]
-            e02 = Rt[0, 0] * R[0, 2] + Rt[1, 0] * R[1, 2] + Rt[2, 0] * R[2, 2]
-            e20 = Rt[0, 2] * R[0, 0] + Rt[1, 2] * R[1, 0] + Rt[2, 2] * R[2, 0]
-            e10 = Rt[0, 1] * R[0, 0] + Rt[1, 1] * R[1, 0] + Rt[2, 1] * R[2, 0]
-            e01 = Rt[0, 0] * R[0, 1] + Rt[1, 0] * R[1, 1] + Rt[2, 0] * R[2, 1]
-            sa = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2) / 2.0
-            angle = math.atan2(sa, min(max((tr - 1.0) / 2.0, -1.0), 1.0))
+            if planar:
+                dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2)
+                angle = 0.0
+            else:
+                dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2 + (pt[2] - p[2]) ** 2)
+                # the angle of Rt^T R from its skew part and trace (accurate near 0, as pose_errors)
+                tr = 0.0
+                for i in range(3):
+                    for j in range(3):
+                        tr += Rt[i, j] * R[i, j]
+                e21 = Rt[0, 2] * R[0, 1] + Rt[1, 2] * R[1, 1] + Rt[2, 2] * R[2, 1]
+                e12 = Rt[0, 1] * R[0, 2] + Rt[1, 1] * R[1, 2] + Rt[2, 1] * R[2, 2]
+                e02 = Rt[0, 0] * R[0, 2] + Rt[1, 0] * R[1, 2] + Rt[2, 0] * R[2, 2]
+                e20 = Rt[0, 2] * R[0, 0] + Rt[1, 2] * R[1, 0] + Rt[2, 2] * R[2, 0]
+                e10 = Rt[0, 1] * R[0, 0] + Rt[1, 1] * R[1, 0] + Rt[2, 1] * R[2, 0]
+                e01 = Rt[0, 0] * R[0, 1] + Rt[1, 0] * R[1, 1] + Rt[2, 0] * R[2, 1]
+                sa = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2) / 2.0
+                angle = math.atan2(sa, min(max((tr - 1.0) / 2.0, -1.0), 1.0))
             if dp > CHECK_MARGIN * POSITION_TOL or angle > CHECK_MARGIN * ROTATION_TOL:
                 flag = True  # the numpy path polishes or drops it
+            # the label (its wraps do not change sin or the frames: read from the solver's values)
             lab = 0
             for t in range(nt):
                 a, bj, c = tests[t, 1], tests[t, 2], tests[t, 3]
@@ -391,63 +700,12 @@ def _one_base(
                 if j >= tip_joint:
                     for i in range(6):
                         J[i, j] = 0.0
-            if abs(_det(J)) < SINGULAR_MARGIN * w_singular:
+            if planar:
+                wm = abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0])
+            else:
+                wm = abs(_det(J))
+            if wm < SINGULAR_MARGIN * w_singular:
                 flag = True  # the numpy path settles singular poses
-            # wraps: non-lane joints shifted by their fixed turn, limits, lanes' shifts
-            good = True
-            for j in range(nv):
-                w = u[n, s, j]
-                if abs(abs(w) - np.pi) <= EDGE:
-                    flag = True
-                u[n, s, j] = w + TWO_PI * fixed_k[j]
-            for i in range(nv):
-                acc = 0.0
-                for j in range(nv):
-                    acc += C[i, j] * u[n, s, j]
-                Q[n, s, i] = acc
-            for j in range(nv):
-                is_lane = False
-                for ln in range(L):
-                    if lane_joint[ln] == j:
-                        is_lane = True
-                if not is_lane:
-                    w = u[n, s, j]
-                    if abs(w - lo_u[j]) <= EDGE or abs(w - hi_u[j]) <= EDGE:
-                        flag = True
-                    if w < lo_u[j] or w > hi_u[j]:
-                        good = False
-            for i in range(nv):
-                is_lane = False
-                for ln in range(L):
-                    if lane_ctrl[ln] == i:
-                        is_lane = True
-                if not is_lane:
-                    w = Q[n, s, i]
-                    if abs(w - lo_c[i]) <= EDGE or abs(w - hi_c[i]) <= EDGE:
-                        flag = True
-                    if w < lo_c[i] or w > hi_c[i]:
-                        good = False
-            for ln in range(L):
-                j, i = lane_joint[ln], lane_ctrl[ln]
-                anyk = False
-                for kk in range(Kk):
-                    sh = TWO_PI * lane_k[ln, kk]
-                    x = u[n, s, j] + sh
-                    v = Q[n, s, i] + lane_sign[ln] * sh
-                    V[n, s, ln, kk] = v
-                    if (
-                        abs(x - lo_u[j]) <= EDGE
-                        or abs(x - hi_u[j]) <= EDGE
-                        or abs(v - lo_c[i]) <= EDGE
-                        or abs(v - hi_c[i]) <= EDGE
-                    ):
-                        flag = True
-                    okk = lane_k_ok[ln, kk] and lo_u[j] <= x <= hi_u[j] and lo_c[i] <= v <= hi_c[i]
-                    Vok[n, s, ln, kk] = okk
-                    anyk = anyk or okk
-                if not anyk:
-                    good = False
-            ok[n, s] = good
     # per option: one slot per pose; per lane the least motions, reached by one shift sequence?
     best = np.inf
     for bo in range(B):
@@ -470,6 +728,7 @@ def _one_base(
                         if Vok[bb, s, ln, kb]:
                             d = min(d, abs(V[bb, s, ln, kb] - V[a, s, ln, ka]))
                 dmin[mv] = d * (1.0 + 1e-12) + 1e-300
+                dl[ln, mv] = d
             # a shift sequence within the least motions of every move (moves: a chain 0-1-...-N-1 [-0])
             found = False
             for k0 in range(Kk):
@@ -501,8 +760,15 @@ def _one_base(
                     shift[0, ln] = k0
                     found = True
                     break
-            if not found:
-                flag = True  # a lane winds: the numpy path's true-cost programme
+            failed[ln] = not found  # a lane that winds: chosen below by the true-cost programme
+        nf = 0
+        for ln in range(L):
+            if failed[ln]:
+                nf += 1
+        if nf > MAX_JOINT_LANES:
+            flag = True  # the numpy path's dynamic programme over every combination
+        elif nf > 0:
+            _failed_lanes_dp(s, nf, failed, V, Vok, Q, dl, lane_ctrl, is_lane_ctrl, accel, starts, ends, cycle, shift)
         total = 0.0
         for n in range(N):
             for j in range(nv):

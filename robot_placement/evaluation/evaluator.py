@@ -457,7 +457,7 @@ class Evaluator:
         progress=None,
         every_branch: bool = False,
         memory_budget: int | None = None,
-        compiled: bool = False,
+        compiled: bool | None = None,
     ) -> Evaluations:
         """The task at base vectors X (x, y, z, w, p, r) [m, rad], shape (M, 6).
 
@@ -471,16 +471,16 @@ class Evaluator:
                 ``branch_times`` are all collision-free; by default only the fastest free one is found.
             memory_budget: bound [bytes] on the arrays of the evaluation (results plus one batch); None for
                 ``MEMORY_BUDGET`` (512 MiB). A batch is never smaller than one base.
-            compiled: True for the compiled core where :func:`.compiled.use_compiled` says it applies (the
-                same answers to 1e-12 s, not bit for bit: opt-in, so that today's numbers stay as they are),
-                False for the numpy path (the reference).
+            compiled: None (default) or True for the compiled core where :func:`.compiled.use_compiled` says
+                it applies (the numpy path's answers to 1e-12 s, the same statuses; not always bit for bit),
+                False to force the numpy path (the reference).
         """
         X = check_bases(X)
         task, robot, tm = self.task, self.task.robot, self.task.time_model
         branch = task.branch if branch is None else branch
         if self.free_order is not None:
             return self.free_order.evaluate_many(X, branch, progress)
-        if compiled and use_compiled(self, branch):
+        if compiled is not False and use_compiled(self, branch):
             return evaluate_compiled(self, X, branch, progress, memory_budget)
         M, N = len(X), len(task.poses)
         nm = len(task.moves)
@@ -767,7 +767,7 @@ def evaluate_many(
     ik: str | None = None,
     progress=None,
     memory_budget: int | None = None,
-    compiled: bool = False,
+    compiled: bool | None = None,
 ) -> Evaluations:
     """The task at many base poses at once (the batched form of :func:`evaluate`, same rules and numbers).
 
@@ -781,8 +781,9 @@ def evaluate_many(
         progress: a callable taking the number of bases done, or None.
         memory_budget: bound [bytes] on the evaluation's arrays; None for 512 MiB (the bases are taken in
             batches that fit; the numbers do not depend on it).
-        compiled: True for the compiled core where it applies (OPW arms, paper time model, one branch or
-            ``auto``; the numpy path's answers to 1e-12 s), False for the numpy path.
+        compiled: None (default) or True for the compiled core where it applies (OPW, UR and planar 2R
+            closed forms, paper time model, one branch or ``auto``, no collisions; the numpy path's answers
+            to 1e-12 s), False to force the numpy path (the reference).
 
     Returns:
         :class:`Evaluations` (arrays; time inf where unreachable).
