@@ -9,8 +9,9 @@ average beside each figure (a busy machine slows every side alike; the ratios ar
    check, no branch test, no singularity test), of the project's ``evaluate_many`` (compiled core) and of
    its numpy path, for one branch and for ``auto`` (8 branches); the project / bound ratio, and the
    largest time difference of the bound against the project on the cells both reach.
-2. Planar, UR5 cycle and an M-20iA 3-pose mixed cycle: the project's ``time_map`` cells/s (the numpy
-   path: the core covers OPW arms with one branch or ``auto`` only so far).
+2. Planar (2R closed form) and UR5 cycle (UR family): cells/s of the core (``evaluate_many``'s default),
+   of the numpy path (``compiled=False``) and of ``time_map``; an M-20iA 3-pose cycle, ``mixed`` (the numpy
+   path: the core has one branch and ``auto`` only) and ``auto`` (the core).
 3. Per cell-pose cost of the compiled core from 2 to 1000 poses (S-800, ``auto``).
 4. Peak memory (tracemalloc: numpy's arrays) of ``evaluate_many`` at 1000 poses x 8 branches x M bases.
 """
@@ -170,12 +171,20 @@ def s800_figures(n: int):
 
 
 def other_figures():
-    for name, n in (("planar2_paper", 101), ("ur5_cycle", 41)):
+    for name, n in (("planar2_paper", 201), ("ur5_cycle", 101)):
         task = rp.load_task(task_path(name))
-        rp.time_map(task, n=5, progress=False)
-        r = _best_rate(lambda t=task, k=n: rp.time_map(t, n=k, progress=False), n * n)
+        ev = Evaluator(task)
+        X = _grid(task, n)
+        if task.planar:
+            X[:, 2] = 0.0
+        ev.evaluate_many(X[:50])
+        r_core = _best_rate(lambda e=ev, x=X: e.evaluate_many(x), len(X))
+        sub = X[:: max(1, len(X) // 2000)]
+        r_numpy = _best_rate(lambda e=ev, x=sub: e.evaluate_many(x, compiled=False), len(sub))
+        r_map = _best_rate(lambda t=task, k=n: rp.time_map(t, n=k, progress=False), n * n)
         print(
-            f"{name} map (auto, numpy path: no compiled core for {task.robot.ik.name} yet): {r:,.0f} cells/s; {load()}"
+            f"{name} (auto, {task.robot.ik.name}): core {r_core:,.0f} cells/s, numpy path {r_numpy:,.0f} "
+            f"(core / numpy {r_core / r_numpy:.1f}x), time_map {r_map:,.0f} cells/s; {load()}"
         )
     path = os.path.join(os.path.dirname(__file__), "..", "tests", "data", "vendor", "fanuc_m20ia.urdf")
     robot = rp.load_robot(path)
@@ -185,7 +194,14 @@ def other_figures():
     task = dataclasses.replace(task, bounds={"x": (-0.3, 0.3), "y": (-0.3, 0.3)})
     rp.time_map(task, n=5, progress=False)
     r = _best_rate(lambda: rp.time_map(task, n=21, progress=False), 21 * 21)
-    print(f"M-20iA-like 3-pose mixed cycle ({robot.ik.name}, numpy path): {r:,.0f} cells/s; {load()}")
+    ev = Evaluator(task)
+    X = _grid(task, 101)
+    ev.evaluate_many(X[:50], branch="auto")
+    r_auto = _best_rate(lambda: ev.evaluate_many(X, branch="auto"), len(X))
+    print(
+        f"M-20iA-like 3-pose cycle ({robot.ik.name}): mixed {r:,.0f} cells/s (numpy path: the core has no mixed "
+        f"option yet), auto {r_auto:,.0f} cells/s (core); {load()}"
+    )
 
 
 def _many_poses(task, n: int):

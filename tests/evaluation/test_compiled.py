@@ -1,40 +1,168 @@
-"""The compiled evaluation core against the numpy path (the reference): the same answers to 1e-12 s."""
+"""The compiled evaluation core against the numpy path (the reference): the same answers to 1e-12 s.
+
+The reference is ``evaluate_many(..., compiled=False)``, the numpy stages (closed form, FK check of every
+solution, wraps, dynamic programmes), computed in the test; the core is the default of ``evaluate_many``.
+Compared: reachability, the chosen branch, every pose's branch, the limiting joints, the singular flags
+(equal), and the task, move and branch times (to 1e-12 of the largest time). The kernel compiles once per
+machine (numba's disk cache); the grids are small.
+"""
 
 import dataclasses
 import subprocess
 import sys
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import robot_placement as rp
-from robot_placement.evaluation.compiled import use_compiled
+from robot_placement.evaluation.arrays import argmax_short
+from robot_placement.evaluation.compiled import run_kernel, use_compiled
 from robot_placement.evaluation.evaluator import Evaluator
+from robot_placement.evaluation.wraps import along_path, candidates
 from robot_placement.paper import task_path
+from robot_placement.poses import targets_in_base, vector_from_pose
 
 FIELDS = ("reachable", "branch", "pose_branches", "limiting_joint", "singular")
+TASKS = sorted(p.stem for p in (Path(rp.__file__).parent / "tasks").glob("*.yaml"))
+# the shipped tasks the core evaluates (the others: the FANUC filter time model, a 7-axis arm)
+GATED = {"abb_irb2400_floor", "planar2_paper", "s800_paper", "ur10_ceiling", "ur5_cycle"}
+VENDOR = Path(__file__).resolve().parents[1] / "data" / "vendor"
 
 
-def _bases(task, M: int, seed: int) -> np.ndarray:
-    """M random base vectors inside the task's bounds (x, y, z free; a small random rotation)."""
+def _bases(task, M: int, seed: int, span: float = 0.4) -> np.ndarray:
+    """M random base vectors about the task's base (x, y, z within +-span [m], a small rotation; planar: x, y, r)."""
     rng = np.random.default_rng(seed)
-    X = np.zeros((M, 6))
-    for j, dof in enumerate("xyz"):
-        lo, hi = task.bounds.get(dof, (-0.5, 0.5))
-        X[:, j] = rng.uniform(lo, hi, M)
-    X[:, 3:] = rng.uniform(-0.2, 0.2, (M, 3))
+    X = np.tile(vector_from_pose(task.base), (M, 1))
+    if task.planar:
+        X[:, :2] += rng.uniform(-span, span, (M, 2))
+        X[:, 5] += rng.uniform(-0.5, 0.5, M)
+    else:
+        X[:, :3] += rng.uniform(-span, span, (M, 3))
+        X[:, 3:] += rng.uniform(-0.2, 0.2, (M, 3))
     return X
 
 
-def _assert_same(fast, ref, scale: float):
+def _assert_same(fast, ref):
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
+    scale = max(float(np.max(ref.time[ref.reachable], initial=1.0)), 1.0)
     for name in ("time", "move_times", "branch_times"):
         a, b = getattr(fast, name), getattr(ref, name)
         np.testing.assert_array_equal(np.isfinite(a), np.isfinite(b), err_msg=name)
         fin = np.isfinite(b)
-        assert np.all(np.abs(a[fin] - b[fin]) <= 1e-12 * max(scale, 1.0)), name
+        assert np.all(np.abs(a[fin] - b[fin]) <= 1e-12 * scale), (name, np.max(np.abs(a[fin] - b[fin]), initial=0))
+
+
+def _compare(task, X, branch):
+    """The default (compiled where the gate holds) against the numpy path; returns the reference."""
+    fast = Evaluator(task).evaluate_many(X, branch=branch)
+    ref = Evaluator(task).evaluate_many(X, branch=branch, compiled=False)
+    _assert_same(fast, ref)
+    return ref
+
+
+@pytest.mark.parametrize("name", sorted(GATED))
+def test_every_shipped_task_matches_numpy(name):
+    """Auto, two named branches and mixed, open and cyclic, at random bases (reachable, unreachable, at limits)."""
+    task = rp.load_task(task_path(name))
+    assert use_compiled(Evaluator(task), "auto")
+    names = task.robot.branch_names
+    reached = unreached = 0
+    for cycle in (task.cycle, not task.cycle):
+        t = dataclasses.replace(task, cycle=cycle)
+        X = _bases(t, 120, 3 + cycle, span=0.15 if task.planar else 0.4)
+        for branch in ("auto", names[0], names[-1], "mixed"):
+            assert use_compiled(Evaluator(t), branch) == (branch != "mixed")
+            ref = _compare(t, X, branch)
+            reached += int(ref.reachable.sum())
+            unreached += int((~ref.reachable).sum())
+    assert reached > 50 and unreached > 50  # both kinds of cells compared
+
+
+def _at_configurations(task, qs, base):
+    """The task with its poses the tip poses of configurations qs (URDF [rad]) with the robot at ``base``."""
+    poses = tuple(base * task.robot.tip_pose(np.asarray(q, dtype=float)) for q in qs)
+    return dataclasses.replace(task, poses=poses, base=base)
+
+
+@pytest.mark.parametrize(
+    "name, qs",
+    [
+        # a wrist singularity (J5 = 0) and J4 at its +-360 deg range's end, 1e-11 rad inside
+        ("s800_paper", [[0.3, 0.2, -0.1, 0.0, 0.0, 0.5], [-0.4, 0.1, 0.2, 2 * np.pi - 1e-11, 0.7, -1.0]]),
+        # a wrist singularity (J5 = 0, theta6 free) and J1 at its limit
+        ("ur5_cycle", [[0.5, -1.2, 1.4, -1.5, 0.0, 0.3], [2 * np.pi - 1e-11, -1.0, 1.2, -1.2, -1.5, 0.2]]),
+        # the stretched planar arm (q2 = 0: the reach edge, singular)
+        ("planar2_paper", [[0.4, 0.0], [-0.3, 1.0]]),
+    ],
+)
+def test_singular_and_limit_cells_match_numpy(name, qs):
+    """Cells at and near a singular pose and a joint at its limit: the core hands them to the numpy path."""
+    task = rp.load_task(task_path(name))
+    task = _at_configurations(task, qs, task.base)
+    x0 = vector_from_pose(task.base)
+    steps = np.concatenate([[0.0], np.logspace(-12, -2, 21)])
+    rng = np.random.default_rng(9)
+    X = np.tile(x0, (len(steps) * 2, 1))
+    dirs = rng.normal(size=(len(X), 6))
+    if task.planar:
+        dirs[:, 2:5] = 0.0
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    X += np.concatenate([steps, steps])[:, None] * dirs
+    names = task.robot.branch_names
+    assert run_kernel(Evaluator(task), X[:1], names)[-1][0]  # the kernel hands the cell itself back
+    for branch in ("auto", names[0]):
+        ref = _compare(task, X, branch)
+        if branch == "auto":
+            assert ref.reachable[0] and ref.singular[0]  # the cell at the configurations itself
+
+
+@pytest.mark.parametrize("urdf", sorted(p.name for p in VENDOR.glob("*.urdf")))
+def test_vendor_arms_match_numpy(urdf):
+    """Every vendor arm whose closed form the core has: 3 poses, open and cyclic, auto and a named branch."""
+    robot = rp.load_robot(str(VENDOR / urdf))
+    rng = np.random.default_rng(4)
+    lo, hi = np.maximum(robot.urdf_lower, -np.pi), np.minimum(robot.urdf_upper, np.pi)
+    qs = rng.uniform(lo + 0.2 * (hi - lo), hi - 0.2 * (hi - lo), (3, robot.nv))
+    accel = rp.PaperTimeModel(np.full(robot.nv, np.deg2rad(150.0)))
+    poses = tuple(robot.tip_pose(q) for q in qs)
+    task = rp.Task(robot, poses, accel, cycle=False)
+    if not use_compiled(Evaluator(task), "auto"):
+        assert robot.ik.name not in ("opw", "ur") or robot.ik.label_map is None  # why the numpy path
+        return
+    reach = robot.chain.reach
+    for cycle in (False, True):
+        t = dataclasses.replace(task, cycle=cycle)
+        X = np.zeros((100, 6))
+        X[:, :3] = np.random.default_rng(5 + cycle).uniform(-0.4 * reach, 0.4 * reach, (100, 3))
+        X[:, 3:] = np.random.default_rng(6 + cycle).uniform(-0.3, 0.3, (100, 3))
+        X[0] = 0.0  # the base the poses were taught at: every pose reachable
+        for branch in ("auto", robot.branch_names[1]):
+            ref = _compare(t, X, branch)
+            if branch == "auto":
+                assert ref.reachable[0]
+
+
+def test_winding_lanes_are_chosen_in_the_kernel():
+    """The IRB 2400 cycle: J4/J6 wind over the cycle at many cells (the true-cost programme), none handed back."""
+    task = rp.load_task(task_path("abb_irb2400_floor"))
+    ev = Evaluator(task)
+    X = _bases(task, 300, 7)
+    # the numpy path's own count of cells with a winding lane (wraps.along_path's ``failed``)
+    R, p = targets_in_base(task, X)
+    sols = ev._solve(R, p, None)
+    c = candidates(task.robot, ev.lanes, sols.u, sols.valid)
+    winding = np.zeros(len(X), dtype=bool)
+    for label in range(len(task.robot.branch_names)):
+        allowed = c.ok & (sols.branch == label)
+        sel = along_path(c, task.time_model, task.moves, argmax_short(allowed, 2))
+        winding |= allowed.any(axis=2).all(axis=1) & sel.failed.any(axis=1)
+    assert winding.sum() >= 10
+    flagged = run_kernel(ev, X, task.robot.branch_names)[-1]
+    assert not flagged[winding].any()
+    _compare(task, X, "auto")
 
 
 def _many_poses(task, n: int, cycle: bool, seed: int = 5):
@@ -45,52 +173,40 @@ def _many_poses(task, n: int, cycle: bool, seed: int = 5):
     return dataclasses.replace(task, poses=tuple(poses), cycle=cycle)
 
 
-@pytest.mark.parametrize("branch", ["auto", "front-up-noflip", "back-down-flip"])
-def test_s800_paper_task_matches_numpy(branch):
-    task = rp.load_task(task_path("s800_paper"))
-    X = _bases(task, 500, 1)
-    ev = Evaluator(task)
-    assert use_compiled(ev, branch)
-    fast = ev.evaluate_many(X, branch=branch, compiled=True)
-    ref = Evaluator(task).evaluate_many(X, branch=branch, compiled=False)
-    assert 10 < ref.reachable.sum() < len(X)  # both reachable and unreachable bases are compared
-    _assert_same(fast, ref, float(np.nanmax(np.where(ref.reachable, ref.time, np.nan))))
-
-
 @pytest.mark.parametrize("cycle", [False, True])
 def test_many_pose_task_matches_numpy(cycle):
-    """Eight poses (open and cyclic): the lanes' wraps chosen over several moves, some bases flagged."""
+    """Eight poses (open and cyclic): the lanes' wraps chosen over several moves."""
     task = _many_poses(rp.load_task(task_path("s800_paper")), 8, cycle)
-    X = _bases(task, 300, 2) * np.array([0.1, 0.1, 0.1, 1, 1, 1])
-    fast = Evaluator(task).evaluate_many(X, compiled=True)
-    ref = Evaluator(task).evaluate_many(X, compiled=False)
+    X = _bases(task, 200, 2, span=0.05)
+    ref = _compare(task, X, "auto")
     assert ref.reachable.sum() > 50
-    _assert_same(fast, ref, float(np.nanmax(np.where(ref.reachable, ref.time, np.nan))))
 
 
-def test_the_gate():
+def test_the_gate_and_the_default():
     s800 = Evaluator(rp.load_task(task_path("s800_paper")))
-    assert use_compiled(s800, "auto")
-    assert use_compiled(s800, "front-up-flip")
+    assert use_compiled(s800, "auto") and use_compiled(s800, "front-up-flip")
     assert not use_compiled(s800, "mixed")
+    assert GATED < set(TASKS)
     assert not use_compiled(Evaluator(rp.load_task(task_path("s800_fanuc"))), "auto")  # its time model
-    assert not use_compiled(Evaluator(rp.load_task(task_path("ur5_cycle"))), "auto")  # UR family
-    # the default is the numpy path (today's numbers bit for bit): numba is not even imported
-    code = "import robot_placement as rp, sys, numpy as np\n"
-    code += f"rp.evaluate_many(rp.load_task({str(task_path('s800_paper'))!r}), np.zeros((300, 6)))\n"
-    code += "print('numba' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
-    assert out.stdout.strip() == "False"
+    assert use_compiled(Evaluator(rp.load_task(task_path("ur5_cycle"))), "auto")
+    # the default takes the core (numba loaded), compiled=False the numpy path (numba not even imported)
+    path = str(task_path("s800_paper"))
+    for option, loaded in (("", "True"), (", compiled=False", "False")):
+        code = "import robot_placement as rp, sys, numpy as np\n"
+        code += f"rp.evaluate_many(rp.load_task({path!r}), np.zeros((30, 6)){option})\n"
+        code += "print('numba' in sys.modules)"
+        out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+        assert out.stdout.strip() == loaded
 
 
 def test_concurrent_callers_get_their_own_answers():
     task = rp.load_task(task_path("s800_paper"))
     Xs = [_bases(task, 400, s) for s in (11, 12, 13)]
-    serial = [Evaluator(task).evaluate_many(X, compiled=True).time for X in Xs]
+    serial = [Evaluator(task).evaluate_many(X).time for X in Xs]
     got = [None] * len(Xs)
 
     def run(i):
-        got[i] = Evaluator(task).evaluate_many(Xs[i], compiled=True).time
+        got[i] = Evaluator(task).evaluate_many(Xs[i]).time
 
     threads = [threading.Thread(target=run, args=(i,)) for i in range(len(Xs))]
     for t in threads:
