@@ -10,6 +10,8 @@ the sibling modules.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pinocchio as pin
 
@@ -36,6 +38,7 @@ from .results import MIXED, OPTION_FIELDS, CollisionSummary, Evaluation, Evaluat
 from .selection import best_slots, bound_costs, exact_mixed
 from .wraps import Candidates, along_path, candidates, lanes_of, to_controller
 
+COMPILED_ENV = "ROBOT_PLACEMENT_COMPILED"  # "0": evaluate_many takes the numpy path (the reference) by default
 MIXED_NOTE_GAIN = 1e-3  # auto notes a mixed solution faster by more than this fraction
 CHUNK = 2048  # bases per batch, at least (bounds the memory of the mixed-branch Viterbi)
 # a small task (few poses, branches and joints) takes bigger batches, up to this many joint values
@@ -471,16 +474,19 @@ class Evaluator:
                 ``branch_times`` are all collision-free; by default only the fastest free one is found.
             memory_budget: bound [bytes] on the arrays of the evaluation (results plus one batch); None for
                 ``MEMORY_BUDGET`` (512 MiB). A batch is never smaller than one base.
-            compiled: None (default) or True for the compiled core where :func:`.compiled.use_compiled` says
-                it applies (the numpy path's answers to 1e-12 s, the same statuses; not always bit for bit),
-                False to force the numpy path (the reference).
+            compiled: True for the compiled core where :func:`.compiled.use_compiled` says it applies (the
+                numpy path's answers to 1e-12 s, the same statuses; not always bit for bit), False to force
+                the numpy path (the reference); None (default): True unless the environment variable
+                ``ROBOT_PLACEMENT_COMPILED`` is ``0``.
         """
         X = check_bases(X)
         task, robot, tm = self.task, self.task.robot, self.task.time_model
         branch = task.branch if branch is None else branch
         if self.free_order is not None:
             return self.free_order.evaluate_many(X, branch, progress)
-        if compiled is not False and use_compiled(self, branch):
+        if compiled is None:  # the environment's switch (the CLI has no option of its own): 0 forces numpy
+            compiled = os.environ.get(COMPILED_ENV, "1") != "0"
+        if compiled and use_compiled(self, branch):
             return evaluate_compiled(self, X, branch, progress, memory_budget)
         M, N = len(X), len(task.poses)
         nm = len(task.moves)
@@ -781,9 +787,9 @@ def evaluate_many(
         progress: a callable taking the number of bases done, or None.
         memory_budget: bound [bytes] on the evaluation's arrays; None for 512 MiB (the bases are taken in
             batches that fit; the numbers do not depend on it).
-        compiled: None (default) or True for the compiled core where it applies (OPW, UR and planar 2R
-            closed forms, paper time model, one branch or ``auto``, no collisions; the numpy path's answers
-            to 1e-12 s), False to force the numpy path (the reference).
+        compiled: True for the compiled core where it applies (OPW, UR and planar 2R closed forms, paper
+            time model, one branch or ``auto``, no collisions; the numpy path's answers to 1e-12 s), False to
+            force the numpy path (the reference); None (default): True unless ``ROBOT_PLACEMENT_COMPILED=0``.
 
     Returns:
         :class:`Evaluations` (arrays; time inf where unreachable).

@@ -8,6 +8,7 @@ machine (numba's disk cache); the grids are small.
 """
 
 import dataclasses
+import os
 import subprocess
 import sys
 import threading
@@ -190,12 +191,14 @@ def test_the_gate_and_the_default():
     assert not use_compiled(Evaluator(rp.load_task(task_path("s800_fanuc"))), "auto")  # its time model
     assert use_compiled(Evaluator(rp.load_task(task_path("ur5_cycle"))), "auto")
     # the default takes the core (numba loaded), compiled=False the numpy path (numba not even imported)
+    # (and so does ROBOT_PLACEMENT_COMPILED=0, the switch for the command line)
     path = str(task_path("s800_paper"))
-    for option, loaded in (("", "True"), (", compiled=False", "False")):
+    for option, env, loaded in (("", "1", "True"), (", compiled=False", "1", "False"), ("", "0", "False")):
         code = "import robot_placement as rp, sys, numpy as np\n"
         code += f"rp.evaluate_many(rp.load_task({path!r}), np.zeros((30, 6)){option})\n"
         code += "print('numba' in sys.modules)"
-        out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+        environ = {**os.environ, "ROBOT_PLACEMENT_COMPILED": env}
+        out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=environ)
         assert out.stdout.strip() == loaded
 
 
