@@ -484,6 +484,8 @@ class Evaluator:
         branch = task.branch if branch is None else branch
         if self.free_order is not None:
             return self.free_order.evaluate_many(X, branch, progress)
+        if memory_budget is not None and int(memory_budget) <= 0:
+            raise TaskError(f"memory_budget must be a positive number of bytes, got {memory_budget!r}")
         if compiled is None:  # the environment's switch (the CLI has no option of its own): 0 forces numpy
             compiled = os.environ.get(COMPILED_ENV, "1") != "0"
         if compiled and use_compiled(self, branch):

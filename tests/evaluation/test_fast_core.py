@@ -513,19 +513,22 @@ def test_wraps_along_path_equal_exhaustive_dp(case, branches, M, lane_dp_calls):
     compared = 0
     max_dt = max_dp = 0.0
     for b in branches:
-        evs = rp.evaluate_many(task, X, branch=b)
+        # the numpy path (its lane programmes counted) and the default (the compiled core where it applies)
+        both = [rp.evaluate_many(task, X, branch=b, compiled=False), rp.evaluate_many(task, X, branch=b)]
         for m, x in enumerate(X):
             cands = closed_form_candidates(task, x, [{b}] * len(task.poses))
             if cands is None:
-                assert not evs.reachable[m], (b, m)
+                assert not any(evs.reachable[m] for evs in both), (b, m)
                 continue
             _, t_sel = wraps.select_wraps(task.time_model, task.cycle, [robot.to_controller(c) for c in cands])
             t_dp = exact_dp(task, cands)
             assert abs(t_sel - t_dp) <= 1e-12  # select_wraps is exhaustive at these sizes
-            assert evs.reachable[m], (b, m)
-            assert abs(evs.time[m] - t_sel) <= 1e-12, (b, m, evs.time[m], t_sel)
-            assert np.all(evs.pose_branches[m] == b)
-            max_dt, max_dp = max(max_dt, abs(evs.time[m] - t_sel)), max(max_dp, abs(t_sel - t_dp))
+            for evs in both:
+                assert evs.reachable[m], (b, m)
+                assert abs(evs.time[m] - t_sel) <= 1e-12, (b, m, evs.time[m], t_sel)
+                assert np.all(evs.pose_branches[m] == b)
+                max_dt = max(max_dt, abs(evs.time[m] - t_sel))
+            max_dp = max(max_dp, abs(t_sel - t_dp))
             compared += 1
     assert compared >= M // 2
     if robot.name == "ur5":

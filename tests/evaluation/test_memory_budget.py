@@ -52,13 +52,13 @@ def test_peak_memory_under_budget_and_same_numbers(branch):
     done = []
     tracemalloc.start()
     try:
-        chunked = ev.evaluate_many(X, branch=branch, memory_budget=budget, progress=done.append)
+        chunked = ev.evaluate_many(X, branch=branch, memory_budget=budget, progress=done.append, compiled=False)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
     assert done == [6, 12, 18, 24]
     assert peak < budget, f"peak {peak / 2**20:.2f} MiB over the {budget / 2**20:.0f} MiB budget"
-    whole = Evaluator(task).evaluate_many(X, branch=branch, memory_budget=2**40)  # one batch of 24
+    whole = Evaluator(task).evaluate_many(X, branch=branch, memory_budget=2**40, compiled=False)  # one batch of 24
     assert chunked.reachable.sum() > 12
     _same(chunked, whole)
 

@@ -34,7 +34,7 @@ def _bases(task, seed: int) -> np.ndarray:
 def test_evaluate_equals_evaluate_many_rows(name):
     task = rp.load_task(task_path(name))
     X = _bases(task, 18)
-    many = rp.evaluate_many(task, X, branch="auto")
+    many = rp.evaluate_many(task, X, branch="auto", compiled=False)  # the numpy path: the same stages, bit for bit
     ev = Evaluator(task)
     reached = 0
     for m, x in enumerate(X):
