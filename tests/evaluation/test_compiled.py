@@ -193,13 +193,16 @@ def test_the_gate_and_the_default():
     # the default takes the core (numba loaded), compiled=False the numpy path (numba not even imported)
     # (and so does ROBOT_PLACEMENT_COMPILED=0, the switch for the command line)
     path = str(task_path("s800_paper"))
-    for option, env, loaded in (("", "1", "True"), (", compiled=False", "1", "False"), ("", "0", "False")):
-        code = "import robot_placement as rp, sys, numpy as np\n"
-        code += f"rp.evaluate_many(rp.load_task({path!r}), np.zeros((30, 6)){option})\n"
-        code += "print('numba' in sys.modules)"
+    code = "import robot_placement as rp, sys, numpy as np\n"
+    code += f"task = rp.load_task({path!r})\n"
+    code += "rp.evaluate_many(task, np.zeros((30, 6)), compiled=False)\n"
+    code += "print('numba' in sys.modules)\n"
+    code += "rp.evaluate_many(task, np.zeros((30, 6)))\n"
+    code += "print('numba' in sys.modules)"
+    for env, loaded in (("1", ["False", "True"]), ("0", ["False", "False"])):
         environ = {**os.environ, "ROBOT_PLACEMENT_COMPILED": env}
         out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=environ)
-        assert out.stdout.strip() == loaded
+        assert out.stdout.split() == loaded
 
 
 def test_concurrent_callers_get_their_own_answers():
