@@ -40,6 +40,10 @@ from .single import SingleBase
 from .wraps import Candidates, along_path, candidates, lanes_of, to_controller
 
 COMPILED_ENV = "ROBOT_PLACEMENT_COMPILED"  # "0": evaluate_many takes the numpy path (the reference) by default
+# by default the compiled core takes batches of at least this many bases (maps, studies): its first use
+# compiles for tens of seconds (once, cached on disk), which a smaller batch (an optimizer's seeds, a
+# robustness box) would not repay; below it the numbers are the numpy path's, bit for bit with evaluate
+COMPILED_MIN_BASES = 1024
 MIXED_NOTE_GAIN = 1e-3  # auto notes a mixed solution faster by more than this fraction
 CHUNK = 2048  # bases per batch, at least (bounds the memory of the mixed-branch Viterbi)
 # a small task (few poses, branches and joints) takes bigger batches, up to this many joint values
@@ -486,8 +490,9 @@ class Evaluator:
                 ``MEMORY_BUDGET`` (512 MiB). A batch is never smaller than one base.
             compiled: True for the compiled core where :func:`.compiled.use_compiled` says it applies (the
                 numpy path's answers to 1e-12 s, the same statuses; not always bit for bit), False to force
-                the numpy path (the reference); None (default): True unless the environment variable
-                ``ROBOT_PLACEMENT_COMPILED`` is ``0``.
+                the numpy path (the reference); None (default): True for batches of at least
+                ``COMPILED_MIN_BASES`` bases unless the environment variable ``ROBOT_PLACEMENT_COMPILED``
+                is ``0``.
         """
         X = check_bases(X)
         task, robot, tm = self.task, self.task.robot, self.task.time_model
@@ -497,7 +502,7 @@ class Evaluator:
         if memory_budget is not None and int(memory_budget) <= 0:
             raise TaskError(f"memory_budget must be a positive number of bytes, got {memory_budget!r}")
         if compiled is None:  # the environment's switch (the CLI has no option of its own): 0 forces numpy
-            compiled = os.environ.get(COMPILED_ENV, "1") != "0"
+            compiled = os.environ.get(COMPILED_ENV, "1") != "0" and len(X) >= COMPILED_MIN_BASES
         if compiled and use_compiled(self, branch):
             return evaluate_compiled(self, X, branch, progress, memory_budget)
         M, N = len(X), len(task.poses)
@@ -813,7 +818,8 @@ def evaluate_many(
             batches that fit; the numbers do not depend on it).
         compiled: True for the compiled core where it applies (OPW, UR and planar 2R closed forms, paper
             time model, one branch or ``auto``, no collisions; the numpy path's answers to 1e-12 s), False to
-            force the numpy path (the reference); None (default): True unless ``ROBOT_PLACEMENT_COMPILED=0``.
+            force the numpy path (the reference); None (default): True for at least 1024 bases unless
+            ``ROBOT_PLACEMENT_COMPILED=0``.
 
     Returns:
         :class:`Evaluations` (arrays; time inf where unreachable).

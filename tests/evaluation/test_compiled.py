@@ -57,8 +57,8 @@ def _assert_same(fast, ref):
 
 
 def _compare(task, X, branch):
-    """The default (compiled where the gate holds) against the numpy path; returns the reference."""
-    fast = Evaluator(task).evaluate_many(X, branch=branch)
+    """The compiled core (where the gate holds) against the numpy path; returns the reference."""
+    fast = Evaluator(task).evaluate_many(X, branch=branch, compiled=True)
     ref = Evaluator(task).evaluate_many(X, branch=branch, compiled=False)
     _assert_same(fast, ref)
     return ref
@@ -190,14 +190,17 @@ def test_the_gate_and_the_default():
     assert GATED < set(TASKS)
     assert not use_compiled(Evaluator(rp.load_task(task_path("s800_fanuc"))), "auto")  # its time model
     assert use_compiled(Evaluator(rp.load_task(task_path("ur5_cycle"))), "auto")
-    # the default takes the core (numba loaded), compiled=False the numpy path (numba not even imported)
-    # (and so does ROBOT_PLACEMENT_COMPILED=0, the switch for the command line)
+    # the default takes the core for a map-sized batch (numba loaded), the numpy path for an optimizer's
+    # few bases and with compiled=False (numba not even imported), and so with ROBOT_PLACEMENT_COMPILED=0,
+    # the switch for the command line
     path = str(task_path("s800_paper"))
     code = "import robot_placement as rp, sys, numpy as np\n"
+    code += "from robot_placement.evaluation.evaluator import COMPILED_MIN_BASES as n\n"
     code += f"task = rp.load_task({path!r})\n"
-    code += "rp.evaluate_many(task, np.zeros((30, 6)), compiled=False)\n"
+    code += "rp.evaluate_many(task, np.zeros((n, 6)), compiled=False)\n"
+    code += "rp.evaluate_many(task, np.zeros((n - 1, 6)))\n"
     code += "print('numba' in sys.modules)\n"
-    code += "rp.evaluate_many(task, np.zeros((30, 6)))\n"
+    code += "rp.evaluate_many(task, np.zeros((n, 6)))\n"
     code += "print('numba' in sys.modules)"
     for env, loaded in (("1", ["False", "True"]), ("0", ["False", "False"])):
         environ = {**os.environ, "ROBOT_PLACEMENT_COMPILED": env}
