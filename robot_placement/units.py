@@ -61,7 +61,9 @@ def sampled_reach(robot, centre: np.ndarray) -> float:
     lo = np.maximum(robot.urdf_lower, -np.pi)
     hi = np.minimum(robot.urdf_upper, np.pi)
     U = np.random.default_rng(0).uniform(lo, hi, size=(REACH_SAMPLES, robot.nv))
-    return max(float(np.linalg.norm(robot.tip_pose(u).translation - centre)) for u in U)
+    # the chain's batched forward kinematics: one call instead of 2048 (every unreachable base an
+    # optimizer tries builds this message, so it must cost little)
+    return float(np.max(np.linalg.norm(robot.chain.frames(U).tip_p - centre, axis=1)))
 
 
 def distance_text(robot, pose_world: pin.SE3, base: pin.SE3) -> str:
