@@ -48,7 +48,7 @@ def optimize(
         dof_alpha_scale: per-DOF factors on alpha for x y z w p r (small for
             orientation, so that it stays nearly fixed, as in the paper).
         n_seeds: global: number of Sobol seeds; None for 256 (``auto``: 128).
-        polish_per_branch: global: seeds polished per IK branch; None for 2 (``auto``: 1).
+        polish_per_branch: global: seeds polished per IK branch; None for 2 (``auto``: 0, the basins only).
         max_iterations: iteration cap of the local methods; None for 1000 accepted
             steps (paper) or 200 SLSQP iterations (minimax and each global polish).
         tolerance: half-widths of the installation tolerance box (x, y, z, w, p, r) [m, rad]
@@ -182,22 +182,19 @@ def _optimize(
         if out is None:
             raise InfeasibleError("no iterate from the initial base keeps the singularity margin; try --method global")
     else:
+        from dataclasses import replace
+
         defaults = auto.AUTO_GLOBAL if requested == "auto" else GlobalOptions()
-        options = GlobalOptions(
-            defaults.n_seeds if n_seeds is None else n_seeds,
-            defaults.polish_per_branch if polish_per_branch is None else polish_per_branch,
+        options = replace(
+            defaults,
+            n_seeds=defaults.n_seeds if n_seeds is None else n_seeds,
+            polish_per_branch=defaults.polish_per_branch if polish_per_branch is None else polish_per_branch,
         )
-        *out, optima = global_search(prob, seed, options, max_iterations)
-        if requested == "auto" and initial is not None:  # the initial base's basins too, on every branch
-            local_run = auto.best_branch_run(prob, z0, auto.reachable_branches(prob, z0), max_iterations)
-            if local_run is not None:
-                prob.mark(local_run[1].time)
-                optima = sorted([*optima, (local_run[0], local_run[1])], key=lambda o: o[1].time)
-                if local_run[1].time < out[1].time:
-                    out[:2] = local_run[:2]
-                    out[3:5] = local_run[3:5]
-                out[2] += local_run[2]
-                out[5] += ", and minimax from the initial base on every branch"
+        # auto: minimax from the initial base first, as method minimax runs it (auto is never slower)
+        known = auto.initial_run(prob, z0, initial, max_iterations) if requested == "auto" else ()
+        *out, optima = global_search(prob, seed, options, max_iterations, known)
+        if known:
+            out[5] += ", and minimax from the initial base"
     z, ev, iterations, history, times, message = out
     if initial_ok and ev.time > initial.time:
         z, ev, message = z0, initial, message + "; no improvement on the initial base"

@@ -1,10 +1,14 @@
 """The default method ``auto`` and the notes on an optimum: other branches, flat DOFs, bounds.
 
-``auto`` gives the best base the toolkit finds in about a second: minimax from the initial base on
-every IK branch it reaches (:func:`best_branch_run`) and, when every free DOF has bounds, the
-global method with fewer seeds than ``global``'s default (:data:`AUTO_GLOBAL`); the fastest kept. The
-notes say what a user would otherwise miss: a branch faster than the one minimax kept, a DOF the
-time does not depend on, an optimum on a bound of the base region.
+``auto`` gives the best base the toolkit finds in about a second. When every free DOF has bounds:
+minimax from the initial base on its branch, exactly as method ``minimax`` runs it
+(:func:`initial_run`, so that ``auto`` is never slower than ``minimax``), then the global method
+with fewer seeds and polishes than ``global``'s default (:data:`AUTO_GLOBAL`): short polishes of
+the seeds' 3 best basins and of the initial base on every other branch it reaches, the best of
+them polished to the end; the fastest optimum kept. Without bounds: minimax from the initial base
+on every IK branch it reaches (:func:`best_branch_run`). The notes say what a user would otherwise
+miss: a branch faster than the one minimax kept, a DOF the time does not depend on, an optimum on
+a bound of the base region.
 """
 
 from __future__ import annotations
@@ -26,7 +30,10 @@ def minimax(*args, **kwargs):
     return run(*args, **kwargs)
 
 
-AUTO_GLOBAL = GlobalOptions(n_seeds=128, polish_per_branch=1)  # auto's global: same optimum on the shipped tasks
+# auto's global: the optima of the old auto (global with 128 seeds and minimax from the initial base
+# on every branch) on the shipped tasks and the UR10 pick of tests/optimize/test_auto.py, at 0.5-0.85 of its
+# evaluations (benchmarks/bench_auto.py); 64 seeds miss the S-800's best basin (0.9902 s for 0.9877 s)
+AUTO_GLOBAL = GlobalOptions(n_seeds=128, polish_per_branch=0, max_polishes=3, full_polishes=1)
 FLAT_SAMPLES = 7  # values of a DOF across its bounds tried by the flatness test
 FLAT_RTOL = 1e-9  # flat: the time varies by less than this fraction of itself over the bounds
 BOUND_RTOL = 1e-6  # on a bound: within this fraction of the bounds' width
@@ -43,6 +50,22 @@ def reachable_branches(prob: Problem, z0: np.ndarray) -> list[str]:
     task = prob.task
     names = task.robot.branch_names if task.branch == "auto" else (task.branch,)
     return [b for b in names if prob.evaluate(z0, b) is not None]
+
+
+def initial_run(prob: Problem, z0: np.ndarray, initial: Evaluation | None, max_iterations: int):
+    """Minimax from the initial base on its branch, as method ``minimax`` runs it: ``((branch, output),)``.
+
+    Empty when the initial base reaches no pose set or no iterate keeps the singularity margin. The
+    run is the first on ``prob`` (its cache empty), so that its iterates are those of ``minimax``
+    asked for explicitly, and ``auto``'s optimum is at least as fast.
+    """
+    if initial is None:
+        return ()
+    out = minimax(prob, z0, initial.branch, max_iterations)
+    if out is None:
+        return ()
+    prob.mark(out[1].time)
+    return ((initial.branch, out),)
 
 
 def best_branch_run(prob: Problem, z0: np.ndarray, branches, max_iterations: int):

@@ -35,7 +35,7 @@ class GlobalOptions:
     stall_iterations_full_polish: int = 10
 
 
-def _polish_starts(prob: Problem, seeds: np.ndarray, branches, options: GlobalOptions):
+def _polish_starts(prob: Problem, seeds: np.ndarray, branches, options: GlobalOptions, always=()):
     """The seeds worth polishing, as (time [s], seed index, branch), from one batched evaluation.
 
     Every seed is scored on every branch (:func:`evaluate_many`). A seed starts a polish on a
@@ -43,7 +43,9 @@ def _polish_starts(prob: Problem, seeds: np.ndarray, branches, options: GlobalOp
     for a basin; a seed's time alone is a poor predictor of its basin's optimum), at most
     ``options.max_polishes`` of them, fastest first, plus the best ``options.polish_per_branch`` seeds of every
     branch. A branch whose time at a seed equals another's (the wrist flip of a spherical wrist
-    does not change |dq|) is the same problem there and is polished once.
+    does not change |dq|) is the same problem there and is polished once. The seeds ``always``
+    (indices; ``auto``: the initial base) start a polish on every branch that reaches them, beyond
+    the caps and the equal-time rule.
     """
     ev = prob.evaluator
     X = np.tile(prob.x0, (len(seeds), 1))
@@ -72,22 +74,34 @@ def _polish_starts(prob: Problem, seeds: np.ndarray, branches, options: GlobalOp
         order = feasible[np.argsort(t[feasible], kind="stable")]
         best = set(order[: options.polish_per_branch].tolist())
         for i in order:
-            if i in best or basin[np.searchsorted(feasible, i)]:
+            if i in best or i in always or basin[np.searchsorted(feasible, i)]:
                 candidates.append((float(t[i]), int(i), b))
     candidates.sort(key=lambda c: c[0])
     starts: list[tuple[float, int, str]] = []
     per_branch = dict.fromkeys(names, 0)
+    capped = 0  # the starts under the caps (not those of ``always``)
     for t, i, b in candidates:
+        if i in always:
+            starts.append((t, i, b))
+            continue
         if any(j == i and abs(t - u) <= 1e-9 * t for u, j, _ in starts):
             continue
-        if len(starts) < options.max_polishes or per_branch[b] < options.polish_per_branch:
+        if capped < options.max_polishes or per_branch[b] < options.polish_per_branch:
             starts.append((t, i, b))
             per_branch[b] += 1
+            capped += 1
     return starts
 
 
-def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iterations: int):
-    """Sobol seeds over the bounds on every branch, then minimax from the best of each branch."""
+def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iterations: int, known=()):
+    """Sobol seeds over the bounds on every branch, then minimax from the best of each branch.
+
+    Args:
+        known: minimax outputs ``(z, ev, iterations, history, times, message)`` of runs from the
+            initial base (seed 0) polished before (``auto``): the start at seed 0 on a branch a known
+            run started from is not polished again, and the known optima compete with the seeds'.
+            Each is given as ``(start branch, output)``.
+    """
     if not (np.all(np.isfinite(prob.lo)) and np.all(np.isfinite(prob.hi))):
         missing = [
             d
@@ -104,19 +118,23 @@ def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iteratio
 
     pts = qmc.Sobol(d=k, scramble=True, seed=seed).random(options.n_seeds)
     seeds = np.vstack([prob.x0[prob.free], prob.lo + pts * (prob.hi - prob.lo)])
-    starts = _polish_starts(prob, seeds, branches, options)
+    starts = _polish_starts(prob, seeds, branches, options, always=(0,) if known else ())
     if starts:
         prob.mark(starts[0][0])  # the best seed (the starts are sorted by time)
-    if not starts and prob.evaluator.cell is not None:
+    if known:  # the initial base's polish on its branch is done already
+        starts = [s for s in starts if not (s[1] == 0 and s[2] in {b for b, _ in known})]
+    if not starts and not known and prob.evaluator.cell is not None:
         raise InfeasibleError(no_free_base(prob, seeds))
-    if not starts:
+    if not starts and not known:
         raise InfeasibleError(
             f"no base pose among {len(seeds)} seeds inside base.bounds reaches every pose within the joint "
             "limits; widen the bounds or move the poses"
         )
-    optima: list[tuple[np.ndarray, Evaluation]] = []
-    iterations = 0
+    optima: list[tuple[np.ndarray, Evaluation]] = [(out[0], out[1]) for _, out in known]
+    iterations = sum(out[2] for _, out in known)
     history, times = [], []
+    for _, out in sorted(known, key=lambda k: k[1][1].time)[:1]:
+        history, times = out[3], out[4]
     # two rounds: a short polish of every start, then a full one of the best few
     short = []
     for _, i, b in sorted(starts, key=lambda s: s[0]):
