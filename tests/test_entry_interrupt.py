@@ -58,6 +58,7 @@ def test_ctrl_c_while_the_package_imports(delay_s):
 def test_the_entry_module_imports_nothing_heavy():
     # the catch must be in place before the package's import starts: the entry module alone loads none of it
     module, _ = _console_script()
-    code = f"import sys, {module}; print(sorted(m for m in sys.modules if m.split('.')[0] in ('robot_placement', 'numpy', 'pinocchio')))"
+    heavy = ("robot_placement", "numpy", "pinocchio")
+    code = f"import sys, {module}; print(sorted(m for m in sys.modules if m.split('.')[0] in {heavy!r}))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == "[]"
