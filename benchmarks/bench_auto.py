@@ -1,8 +1,12 @@
 """The default method ``auto`` against ``minimax`` and ``global`` on the shipped tasks (issue 21).
 
 ``python benchmarks/bench_auto.py [TASK ...]`` prints, per task, each method's time found [s],
-wall time [s] and wall-time ratio against ``minimax`` in the same process, with the load average
-(os.getloadavg()) beside each figure: on a shared machine the wall times scale with it, the ratios less.
+wall time [s], wall-time ratio against ``minimax`` in the same process and evaluations, with the
+load average (os.getloadavg()) beside each figure: on a shared machine the wall times scale with
+it, the ratios less. The imports the methods need (scipy.optimize for every one, scipy.stats for
+the Sobol seeds of ``auto`` and ``global``) are timed first, on their own: a fresh process (the
+command line) pays them once, on top of the figures below. The Panda (damped IK, minutes per
+optimization) is left out unless named.
 """
 
 from __future__ import annotations
@@ -23,7 +27,15 @@ def main(names: list[str]) -> None:
     from robot_placement.optimize import optimize
     from robot_placement.task import load_task
 
-    print(f"{'task':<20}{'method':<9}{'time [s]':>10}{'wall [s]':>10}{'x minimax':>11}{'load':>7}")
+    t0 = time.perf_counter()
+    import scipy.optimize  # noqa: F401
+
+    t1 = time.perf_counter()
+    from scipy.stats import qmc  # noqa: F401
+
+    t2 = time.perf_counter()
+    print(f"imports: scipy.optimize {t1 - t0:.2f} s, scipy.stats {t2 - t1:.2f} s (load {os.getloadavg()[0]:.1f})")
+    print(f"{'task':<20}{'method':<9}{'time [s]':>10}{'wall [s]':>10}{'x minimax':>11}{'evals':>7}{'load':>7}")
     for name in names:
         task = load_task(ROOT / "robot_placement" / "tasks" / f"{name}.yaml")
         base = None
@@ -32,7 +44,7 @@ def main(names: list[str]) -> None:
             r = optimize(task, method)
             wall = time.perf_counter() - t0
             base = wall if method == "minimax" else base
-            print(f"{name:<20}{method:<9}{r.optimal.time:>10.4f}{wall:>10.3f}{wall / base:>11.2f}"
+            print(f"{name:<20}{method:<9}{r.optimal.time:>10.4f}{wall:>10.3f}{wall / base:>11.2f}{r.evaluations:>7}"
                   f"{os.getloadavg()[0]:>7.1f}", flush=True)  # fmt: skip
 
 

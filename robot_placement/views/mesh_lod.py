@@ -15,6 +15,12 @@ import numpy as np
 
 LOD_CELL = 0.004  # the robot's meshes: cells of this fraction of the arm's reach (5 mm on a UR10)
 GHOST_LOD_CELL = 0.008  # the ghost (translucent, behind): coarser
+# at most this many triangles in all of a robot's meshes (the ghost's: a third): the UR10's 20,000 and
+# 6,800 stay as they are, the Panda's finer meshes (57,000 and 20,000 at the cells above) take coarser cells,
+# so that every shipped task's page stays under 2.5 MB (tests/views/test_first_frame.py)
+VIEW_TRIANGLES = 24_000
+GHOST_TRIANGLES = 8_000
+CELL_GROWTH = 1.25  # the cell grows by this factor until the budget holds
 
 
 @dataclass(frozen=True)
@@ -55,25 +61,41 @@ def cluster(vertices: np.ndarray, faces: np.ndarray, cell: float) -> Mesh:
     return Mesh(centres[used].astype(np.float32), compact.reshape(-1, 3).astype(np.uint32))
 
 
-def lighter_geometry(geometry, cell: float):
-    """A coal ``BVHModelOBBRSS`` of ``geometry`` (a loaded BVH mesh) clustered by :func:`cluster`; None to keep it.
+def bvh_triangles(geometry) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices [m], faces) of a coal BVH mesh (already scaled), shapes (V, 3) and (F, 3)."""
+    n = geometry.num_tris
+    faces = np.array([[t[i] for i in range(3)] for t in map(geometry.tri_indices, range(n))], dtype=np.int64)
+    return np.asarray(geometry.vertices()), faces.reshape(-1, 3)
 
-    None when the clustering would keep at least 80 % of the triangles (not worth a copy).
+
+def lighter_geometries(geometries, cell: float, budget: int) -> list:
+    """Coal ``BVHModelOBBRSS`` copies of loaded BVH meshes, clustered by :func:`cluster`; None to keep one.
+
+    One cell for all the meshes: ``cell`` [m], grown by ``CELL_GROWTH`` until the clustered meshes
+    hold at most ``budget`` triangles in all (a robot with finer meshes than a view needs gets
+    coarser cells, not a heavier page). None for a mesh the clustering would keep at 80 % of its
+    triangles or more (not worth a copy), or would empty.
     """
     import coal
 
-    n = geometry.num_tris
-    if n == 0:
-        return None
-    faces = np.array([[t[i] for i in range(3)] for t in map(geometry.tri_indices, range(n))], dtype=np.int64)
-    mesh = cluster(np.asarray(geometry.vertices()), faces, cell)
-    if len(mesh.faces) >= 0.8 * n or len(mesh.faces) == 0:
-        return None
-    out = coal.BVHModelOBBRSS()
-    out.beginModel(len(mesh.faces), len(mesh.vertices))
-    out.addVertices(mesh.vertices.astype(float))
-    out.addTriangles(mesh.faces.astype(np.int64))
-    out.endModel()
+    meshes = [bvh_triangles(g) if g.num_tris else None for g in geometries]
+    while True:
+        lighter = [None if m is None else cluster(m[0], m[1], cell) for m in meshes]
+        total = sum(len(m.faces) if m is not None else 0 for m in lighter)
+        if total <= budget:
+            break
+        cell *= CELL_GROWTH
+    out = []
+    for m, c in zip(meshes, lighter, strict=True):
+        if m is None or len(c.faces) >= 0.8 * len(m[1]) or len(c.faces) == 0:
+            out.append(None)
+            continue
+        bvh = coal.BVHModelOBBRSS()
+        bvh.beginModel(len(c.faces), len(c.vertices))
+        bvh.addVertices(c.vertices.astype(float))
+        bvh.addTriangles(c.faces.astype(np.int64))
+        bvh.endModel()
+        out.append(bvh)
     return out
 
 

@@ -170,17 +170,19 @@ class _Drawing:
         vm = robot.visual_model
         self.meshes = vm is not None and len(vm.geometryObjects) > 0
         if self.meshes:
-            from .mesh_lod import GHOST_LOD_CELL, LOD_CELL, lighter_geometry
+            from .mesh_lod import GHOST_LOD_CELL, GHOST_TRIANGLES, LOD_CELL, VIEW_TRIANGLES, lighter_geometries
 
             vm = vm.copy()
             cell = (LOD_CELL if color is None else GHOST_LOD_CELL) * robot.chain.reach
-            for obj in vm.geometryObjects:
-                if "BVH" in type(obj.geometry).__name__:  # a mesh Pinocchio has loaded (already scaled)
-                    obj.meshPath = ""
-                    obj.meshScale = np.ones(3)
-                    lighter = lighter_geometry(obj.geometry, cell)  # the view needs fewer triangles
-                    if lighter is not None:
-                        obj.geometry = lighter
+            meshes = [o for o in vm.geometryObjects if "BVH" in type(o.geometry).__name__]  # loaded, scaled
+            for obj in meshes:
+                obj.meshPath = ""
+                obj.meshScale = np.ones(3)
+            budget = VIEW_TRIANGLES if color is None else GHOST_TRIANGLES
+            lighter = lighter_geometries([o.geometry for o in meshes], cell, budget)  # the view needs fewer
+            for obj, geometry in zip(meshes, lighter, strict=True):
+                if geometry is not None:
+                    obj.geometry = geometry
             self.visual_model = vm
             self.viz = MeshcatVisualizer(robot.model, None, vm)
             self.viz.initViewer(viewer=vis)
