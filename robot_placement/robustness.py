@@ -503,6 +503,9 @@ PROVEN_GAP = 5e-3  # refine cells whose bound exceeds the best time sampled by m
 # more than GIVE_UP_VOLUME of the box still open after PROVEN_CELLS / 2^k cells: one more halving of every DOF would
 # already use the budget, so the enclosure is too wide for this box; give up early (the validated estimate is reported)
 GIVE_UP_VOLUME = 0.75
+REFINE_CELLS = 128  # cells the validated estimate may add to tighten its bound (branch and bound, certify_box)
+REFINE_WAYS = 3  # a refined cell is split along its 3 widest sides at once (8 children)
+REFINE_GAP = 5e-4  # refine cells whose validated bound exceeds the largest time sampled by more than this fraction
 
 
 @dataclass(frozen=True)
@@ -539,7 +542,7 @@ def prove_box(
     best time sampled by more than ``gap``, is split in two along its widest relative side; past ``max_cells``
     the refinement stops (the bound still holds if every cell closed).
     """
-    from .validated import jacobian_enclosure
+    from .validated import jacobian_enclosure, regularity_excess
 
     robot, task = prog.robot, prog.task
     tm = task.time_model
@@ -551,6 +554,7 @@ def prove_box(
     pend_c, pend_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
     done_worst, lower, cells = -np.inf, -np.inf, 0
     give_up = max(max_cells >> len(dofs), 16)
+    first = True
     while len(pend_c):
         cells += len(pend_c)
         P = prog.at(pend_c)
@@ -558,6 +562,13 @@ def prove_box(
         if np.any(code != OK):
             return ProvenBound(np.inf, False, lower, cells)
         du = np.einsum("ab,mnbk->mnak", robot.C_inv, P.S)
+        if first:
+            # the cost estimate: a cell closes only where beta < 1, and beta shrinks about linearly with the
+            # cell's width, so about beta^k cells are needed; beyond the budget, give up at once (cheaply)
+            first = False
+            beta = float(regularity_excess(robot, P.q, du, pend_c, pend_h).max())
+            if beta > 1.0 and len(dofs) * np.log(beta) > np.log(max_cells):
+                return ProvenBound(np.inf, False, float(program_time(prog, P).max()), cells)
         E = jacobian_enclosure(robot, P.q, du, pend_c, pend_h)
         hk = pend_h[:, dofs]
         hb = hk[:, None, None, :]
@@ -634,6 +645,52 @@ class BoxCertificate:
     proven_cells: int = 0
 
 
+def _halve(centers: np.ndarray, h: np.ndarray, delta: np.ndarray, ways: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Each cell (centres (C, 6), half-widths (C, 6)) halved along its ``ways`` widest sides relative to ``delta``.
+
+    Returns the 2^ways C children (centres, half-widths).
+    """
+    for _ in range(ways):
+        rel = np.where(delta > 0, h / np.where(delta > 0, delta, 1.0), 0.0)
+        d = np.argmax(rel, axis=1)
+        idx = np.arange(len(centers))
+        h = h.copy()
+        h[idx, d] /= 2.0
+        lo, hi = centers.copy(), centers.copy()
+        lo[idx, d] -= h[idx, d]
+        hi[idx, d] += h[idx, d]
+        centers, h = np.vstack([lo, hi]), np.vstack([h, h])
+    return centers, h
+
+
+def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap):
+    """Branch and bound of the certified cells (C, H, bounds W): halve those above ``sampled (1 + gap)``.
+
+    Returns (cells, half-widths, bounds, sampled, cells added); cells added is -1 when a sample of a refined cell is
+    not usable (cannot happen for a certified cell, but then the box is decided again rather than trusted).
+    """
+    extra = 0
+    while True:
+        loose = W > sampled * (1.0 + gap)
+        n = int(loose.sum())
+        # split along up to REFINE_WAYS sides at once (fewer batched rounds), fewer when the budget is short
+        ways = next((m for m in range(min(REFINE_WAYS, len(dofs)), 0, -1) if extra + (n << m) <= budget), 0)
+        if not n or not ways:
+            break
+        nc, nh = _halve(C[loose], H[loose], delta, ways)
+        cb = cell_bounds(prog, nc, nh, dofs, vertices=validate)
+        extra += len(nc)
+        if np.any(cb.status == 1):
+            return C, H, W, sampled, -1
+        sampled = max(sampled, float(cb.sampled.max()))
+        ok = cb.status == 0
+        # a child that is not certified (its own samples more demanding) keeps its parent's bound
+        parent_w = np.tile(W[loose], 1 << ways)
+        w_new = np.where(ok, np.minimum(cb.worst, parent_w), parent_w)
+        C, H, W = np.vstack([C[~loose], nc]), np.vstack([H[~loose], nh]), np.concatenate([W[~loose], w_new])
+    return C, H, W, sampled, extra
+
+
 def certify_box(
     prog: Program,
     center: np.ndarray,
@@ -641,6 +698,8 @@ def certify_box(
     max_cells: int = MAX_CELLS,
     validate: bool = True,
     prove: bool = True,
+    refine_cells: int = REFINE_CELLS,
+    refine_gap: float = REFINE_GAP,
 ) -> BoxCertificate:
     """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module).
 
@@ -649,10 +708,15 @@ def certify_box(
             centres only (the robust search's cheaper score, not the reported certificate).
         prove: once the box is decided feasible, replace the bound by :func:`prove_box`'s proven one where that
             closes within its budget (``proven``).
+        refine_cells, refine_gap: once decided, the cells whose bound exceeds the largest time sampled by more
+            than ``refine_gap`` (relative) are halved (branch and bound) while at most ``refine_cells`` more cells
+            are evaluated: the remainder of a cell shrinks with the square of its width, so the bound approaches
+            the sampled maximum (0: no refinement).
     """
     dofs = np.nonzero(delta > 0)[0]
     pending_c, pending_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
-    worst, sampled, cells = -np.inf, -np.inf, 1
+    sampled, cells = -np.inf, 1
+    done_c, done_h, done_w = [], [], []  # the certified cells and their bounds
     while len(pending_c):
         cb = cell_bounds(prog, pending_c, pending_h, dofs, vertices=validate)
         bad = np.nonzero(cb.status == 1)[0]
@@ -662,27 +726,24 @@ def certify_box(
                 np.inf, False, True, np.inf, cells, cb.witness[i], int(cb.event[i]), int(cb.pose[i]), int(cb.joint[i])
             )
         done = cb.status == 0
-        if done.any():
-            worst = max(worst, float(cb.worst[done].max()))
+        done_c.append(pending_c[done])
+        done_h.append(pending_h[done])
+        done_w.append(cb.worst[done])
         sampled = max(sampled, float(cb.sampled.max()))
         split = np.nonzero(~done)[0]
         if not split.size:
             break
         if cells + split.size > max_cells:
             return BoxCertificate(np.inf, False, False, sampled, cells, None, OK, -1, -1)
-        new_c, new_h = [], []
-        for i in split:
-            rel = np.where(delta > 0, pending_h[i] / np.where(delta > 0, delta, 1.0), 0.0)
-            d = int(np.argmax(rel))
-            h = pending_h[i].copy()
-            h[d] /= 2.0
-            for sgn in (-1.0, 1.0):
-                c = pending_c[i].copy()
-                c[d] += sgn * h[d]
-                new_c.append(c)
-                new_h.append(h)
         cells += split.size
-        pending_c, pending_h = np.array(new_c), np.array(new_h)
+        pending_c, pending_h = _halve(pending_c[split], pending_h[split], delta)
+    C, H, W = np.vstack(done_c), np.vstack(done_h), np.concatenate(done_w)
+    if refine_cells > 0:
+        C, H, W, sampled, extra = _refine(prog, C, H, W, sampled, delta, dofs, validate, refine_cells, refine_gap)
+        if extra < 0:  # a refined sample is not usable: the box is decided again from scratch, without refinement
+            return certify_box(prog, center, delta, max_cells, validate, prove, refine_cells=0)
+        cells += extra
+    worst = float(W.max())
     cert = BoxCertificate(worst, True, True, sampled, cells, None, OK, -1, -1)
     if prove:
         pb = prove_box(prog, center, delta)

@@ -182,6 +182,31 @@ def _du_enclosure(chain, rows, um, ur, Mm, Mr):
     return -Dm, Dr * (1.0 + ROUNDING), regular, w_low
 
 
+def regularity_excess(robot, u_c: np.ndarray, du_c: np.ndarray, centers: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """``beta = || |J(c)^-1| J_rad ||_inf`` of the first a priori joint box of each cell and pose, shape (C, N).
+
+    A cell closes only where beta < 1 (:func:`jacobian_enclosure`); beta grows about linearly with the cell's
+    width, so a box with beta ~ b needs about b^k cells of the k DOFs (the cost estimate of
+    :func:`robot_placement.robustness.prove_box`, which gives up at once when that exceeds its budget).
+    inf for a task Jacobian that is not square (nothing is proven there).
+    """
+    C, N, nv = u_c.shape
+    rows = robot.space.rows
+    if len(np.arange(6)[rows]) != nv:
+        return np.full((C, N), np.inf)
+    um = u_c.reshape(C * N, nv)
+    hk = np.repeat(h, N, axis=0)[:, None, :]
+    rho = GROWTH * np.sum(np.abs(du_c.reshape(C * N, nv, 6)) * hk, axis=-1) + 1e-12 * (1.0 + np.abs(um))
+    (Jm, Jr), _ = tip_enclosure(robot.chain, um, rho)
+    Jm, Jr = Jm[:, rows], Jr[:, rows]
+    try:
+        Y = np.linalg.inv(Jm)
+    except np.linalg.LinAlgError:
+        return np.full((C, N), np.inf)
+    beta = (np.abs(Y) @ Jr).sum(axis=-1).max(axis=-1)
+    return np.where(np.isfinite(beta), beta, np.inf).reshape(C, N)
+
+
 @dataclass(frozen=True, eq=False)
 class JacobianEnclosure:
     """:func:`jacobian_enclosure` of C cells and N poses.
