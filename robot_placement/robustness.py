@@ -700,6 +700,7 @@ def certify_box(
     prove: bool = True,
     refine_cells: int = REFINE_CELLS,
     refine_gap: float = REFINE_GAP,
+    prove_cells: int = PROVEN_CELLS,
 ) -> BoxCertificate:
     """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module).
 
@@ -712,6 +713,7 @@ def certify_box(
             than ``refine_gap`` (relative) are halved (branch and bound) while at most ``refine_cells`` more cells
             are evaluated: the remainder of a cell shrinks with the square of its width, so the bound approaches
             the sampled maximum (0: no refinement).
+        prove_cells: the cell budget of :func:`prove_box`.
     """
     dofs = np.nonzero(delta > 0)[0]
     pending_c, pending_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
@@ -741,12 +743,12 @@ def certify_box(
     if refine_cells > 0:
         C, H, W, sampled, extra = _refine(prog, C, H, W, sampled, delta, dofs, validate, refine_cells, refine_gap)
         if extra < 0:  # a refined sample is not usable: the box is decided again from scratch, without refinement
-            return certify_box(prog, center, delta, max_cells, validate, prove, refine_cells=0)
+            return certify_box(prog, center, delta, max_cells, validate, prove, 0, refine_gap, prove_cells)
         cells += extra
     worst = float(W.max())
     cert = BoxCertificate(worst, True, True, sampled, cells, None, OK, -1, -1)
     if prove:
-        pb = prove_box(prog, center, delta)
+        pb = prove_box(prog, center, delta, max_cells=prove_cells)
         if pb.proven:
             worst = max(pb.worst_time, sampled)
             cert = replace(cert, worst_time=worst, proven=True, proven_cells=pb.cells)
@@ -1109,16 +1111,19 @@ def tolerance_text(delta: np.ndarray) -> str:
     return ", ".join(f"{d} +-{v:g}" for d, v in zip(BASE_DOFS, np.concatenate([lin, ang]), strict=True) if v > 0)
 
 
-def robustness(task: Task, ev: Evaluation, delta: np.ndarray | None = None) -> Robustness:
+def robustness(
+    task: Task, ev: Evaluation, delta: np.ndarray | None = None, prove_cells: int = PROVEN_CELLS
+) -> Robustness:
     """The robustness of the base of ``ev`` over the box ``+-delta`` [m, rad] (None: the task's tolerance).
 
     The program is ``ev``'s selection (each pose's branch and wrap); see the module for the method.
+    ``prove_cells``: the cell budget of the proof (:func:`prove_box`; ``--robust`` gives its answer a larger one).
     """
     t_start = _time.perf_counter()
     delta = task_tolerance(task) if delta is None else np.asarray(delta, float)
     prog = Program(task, ev)
     x = np.asarray(ev.base_vector, float)
-    cert = certify_box(prog, x, delta)
+    cert = certify_box(prog, x, delta, prove_cells=prove_cells)
     if getattr(prog.solver, "redundant", False):
         # a redundant arm's IK polishes its arm angle: eq. 12's minimum-norm Jacobian is not the motion it follows,
         # so the linear bounds are an estimate there, not a certificate

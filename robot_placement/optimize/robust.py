@@ -12,13 +12,15 @@ optimum); the best certified centre is the answer, certified again with subdivis
 
 from __future__ import annotations
 
+from itertools import product
+
 import numpy as np
 from scipy.optimize import minimize
 
 from ..evaluation import Evaluation
 from ..exceptions import InfeasibleError
 from ..poses import BASE_DOFS, DEG, MM
-from ..robustness import OK, Program, cell_bounds, robustness, tolerance_text
+from ..robustness import OK, Program, base_status, cell_bounds, program_time, robustness, tolerance_text
 from .problem import Problem
 
 PENALTY = 10.0  # an unusable box scores this many times the start's time, plus its shortfall
@@ -26,6 +28,13 @@ MAX_EVALUATIONS = 150  # Nelder-Mead's objective evaluations per start
 RESTARTS = 0  # Nelder-Mead restarted at its end point while that lowers the worst case (each restart ~2x the cost)
 X_TOL = 5e-3  # Nelder-Mead's step tolerance, in tolerances (25 um of a 5 mm box)
 F_TOL = 1e-8  # its value tolerance, relative to the start's time
+PROVE_CELLS = 16384  # the proof's cell budget for the robust answer (4x the report's: --robust may take longer)
+POLISH_STARTS = 2  # the best Nelder-Mead end points polished by the minimax over the box points
+POLISH_ITERATIONS = 30  # SLSQP iterations of each polish
+SOBOL_CANDIDATES = 512  # Sobol centres in the bounds screened for other basins (seed 0)
+SOBOL_STARTS = 2  # the best of them (by their largest time over the box points) polished too
+SOBOL_APART = 4.0  # a Sobol centre closer than this many tolerances to a start is in its basin (left out)
+NOMINAL_WINDOW = 0.015  # a Sobol centre nominally slower than the fastest start by more than this is left out
 
 
 def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
@@ -43,6 +52,7 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
     best = None  # (worst, z, start)
     tightest = None  # (margin, z, start) of the least unusable centre seen
     evaluations = 0
+    finals = []  # (z, start) of every Nelder-Mead end point that is certified usable
     for ev0 in starts:
         prog = Program(task, ev0)
         z0 = np.asarray(ev0.base_vector, float)[prob.free]
@@ -92,16 +102,177 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
         value = objective(res.x)
         if value < t_ref * PENALTY and (best is None or value < best[0]):
             best = (value, z0 + res.x * scale, ev0)
+        if value < t_ref * PENALTY:
+            finals.append((z0 + res.x * scale, ev0))
     if best is None:
         _infeasible(prob, delta, tightest)
-    _, z, ev0 = best
+    # the minimax polish: from the best Nelder-Mead end points and the best Sobol candidates, the largest time
+    # over the box's centre and corners minimized (epigraph SLSQP, the program held); every end point is then
+    # certified (refined) and the lowest certified worst case wins
+    finals.sort(key=lambda f: _score(prob, f[1], f[0], delta))
+    seeds = finals[:POLISH_STARTS] + _sobol_starts(prob, starts, delta, scale)
+    polished = []
+    for z_s, ev_s in seeds:
+        z_p, n = _minimax_polish(prob, ev_s, z_s, delta, scale)
+        evaluations += n
+        if z_p is not None:
+            polished.append((z_p, ev_s))
+    candidates = [(best[1], best[2])] + polished
+    chosen = None
+    for z, ev0 in candidates:
+        rb, ev = _certified(prob, ev0, z, delta)
+        if rb is not None and rb.feasible and (chosen is None or rb.worst_time < chosen[0].worst_time):
+            chosen = (rb, ev, z)
+    if chosen is None:
+        _infeasible(prob, delta, tightest)
+    rb, ev, z = chosen
+    return z, ev, rb, evaluations, f"robust over {tolerance_text(delta)}: {evaluations} certificates"
+
+
+def _certified(prob: Problem, ev0: Evaluation, z: np.ndarray, delta: np.ndarray):
+    """(robustness, evaluation) at z of the evaluator's selection there, else of the program taught at ev0."""
+    task = prob.task
     branch = "mixed" if task.branch == "mixed" else ev0.branch
     ev = prob.evaluate(z, branch, gradient=True)
-    rb = robustness(task, ev, delta) if ev is not None else None
+    rb = robustness(task, ev, delta, prove_cells=PROVE_CELLS) if ev is not None else None
     if rb is None or not rb.feasible:
         # the evaluator's own selection at z is another program than the one searched: certify that one
         rb = _robustness_of_program(task, ev0, prob.full(z), delta)
-    return z, ev, rb, evaluations, f"robust over {tolerance_text(delta)}: {evaluations} certificates"
+        if ev is None:
+            return None, None
+    return rb, ev
+
+
+def box_points(delta: np.ndarray) -> np.ndarray:
+    """The centre and the 2^k corners of the box +-delta over the DOFs it spans, as offsets (1 + 2^k, 6) [m, rad]."""
+    dofs = np.nonzero(delta > 0)[0]
+    V = np.zeros((1 + (1 << dofs.size), 6))
+    V[1:, dofs] = np.array(list(product((-1.0, 1.0), repeat=dofs.size))) * delta[dofs]
+    return V
+
+
+def _score(prob: Problem, ev0: Evaluation, z: np.ndarray, delta: np.ndarray) -> float:
+    """The largest time of the program taught at ev0 over the box points around z (inf if one is not usable)."""
+    prog = Program(prob.task, ev0)
+    P = prog.at(prob.full(z) + box_points(delta), jacobians=False)
+    t = program_time(prog, P)
+    code, _, _ = base_status(prog, P)
+    return float(t.max()) if np.all(code == OK) else np.inf
+
+
+def _sobol_starts(prob: Problem, starts: list[Evaluation], delta: np.ndarray, scale: np.ndarray):
+    """Up to SOBOL_STARTS of SOBOL_CANDIDATES Sobol centres in the bounds, as (z, program) seeds of the polish.
+
+    Kept: nominally within NOMINAL_WINDOW of the fastest start and farther than SOBOL_APART tolerances from every
+    start (another basin), then ranked by :func:`_score` (their program: the evaluator's choice at the centre).
+    """
+    task = prob.task
+    if not np.all(np.isfinite(prob.lo) & np.isfinite(prob.hi)):
+        return []
+    from scipy.stats import qmc
+
+    Z = prob.lo + qmc.Sobol(d=len(prob.lo), scramble=True, seed=0).random(SOBOL_CANDIDATES) * (prob.hi - prob.lo)
+    X = np.tile(prob.x0, (len(Z), 1))
+    X[:, prob.free] = Z
+    t_best = min(float(e.time) for e in starts)
+    nominal = prob.evaluator.evaluate_many(X).time
+    Z0 = np.array([np.asarray(e.base_vector, float)[prob.free] for e in starts])
+    apart = np.min(np.max(np.abs(Z[:, None] - Z0[None]) / scale, axis=-1), axis=1) > SOBOL_APART
+    keep = np.nonzero((nominal <= t_best * (1 + NOMINAL_WINDOW)) & apart)[0]
+    out = []
+    for i in keep:
+        ev = prob.evaluate(Z[i], task.branch if task.branch != "auto" else "auto")
+        if ev is not None:
+            out.append((_score(prob, ev, Z[i], delta), Z[i], ev))
+    out.sort(key=lambda o: o[0])
+    return [(z, ev) for sc, z, ev in out[:SOBOL_STARTS] if np.isfinite(sc)]
+
+
+def _minimax_polish(prob: Problem, ev0: Evaluation, z0: np.ndarray, delta: np.ndarray, scale: np.ndarray):
+    """Minimize the largest time over the box points around z (the program taught at ev0 held): epigraph SLSQP.
+
+    Variables y (the centre in tolerances), s_vj (the time of move j at point v) and s: minimize s subject to
+    s_vj >= t_i(|dq_ij(z + v)|) for every joint i (eq. 1, gradient from eq. 12) and s >= sum_j s_vj + overheads.
+    Returns (z or None when a box point is not usable at the start, evaluations).
+    """
+    task = prob.task
+    tm = task.time_model
+    prog = Program(task, ev0)
+    V = box_points(delta)
+    starts_ = np.array([i for i, _ in task.moves])
+    ends = np.array([j for _, j in task.moves])
+    nV, nm, nv, nz = len(V), len(task.moves), task.robot.nv, len(z0)
+    overhead = tm.move_overhead_s * nm
+    cache: dict[bytes, tuple] = {}
+    count = 0
+    best = [np.inf, None]  # the lowest largest time seen at a usable centre, and its y
+
+    def pieces(y):
+        nonlocal count
+        key = y.tobytes()
+        if key not in cache:
+            count += 1
+            P = prog.at(prob.full(z0 + y * scale) + V)
+            code, _, _ = base_status(prog, P)
+            if np.any(code != OK):
+                raise _Unusable
+            dq = P.q_controller[:, ends] - P.q_controller[:, starts_]  # (nV, nm, nv)
+            G = (P.S[:, ends] - P.S[:, starts_])[..., prob.free] * scale  # (nV, nm, nv, nz)
+            t = tm.joint_times(np.abs(dq))
+            g = (tm.joint_time_slopes(np.abs(dq)) * np.sign(dq))[..., None] * G
+            worst = float((t.max(axis=-1).sum(axis=1) + overhead).max())
+            if worst < best[0]:
+                best[0], best[1] = worst, y.copy()
+            cache.clear()
+            cache[key] = (t, g)
+        return cache[key]
+
+    def cons(v):
+        t, _ = pieces(v[:nz])
+        sv = v[nz:-1].reshape(nV, nm)
+        return np.concatenate([(sv[..., None] - t).ravel(), v[-1] - sv.sum(axis=1) - overhead])
+
+    n1 = nV * nm * nv
+    jac0 = np.zeros((n1 + nV, nz + nV * nm + 1))
+    rows = np.arange(n1)
+    jac0[rows, nz + rows // nv] = 1.0
+    jac0[n1:, -1] = 1.0
+    for a in range(nV):
+        jac0[n1 + a, nz + a * nm : nz + (a + 1) * nm] = -1.0
+
+    def jac(v):
+        _, g = pieces(v[:nz])
+        J = jac0.copy()
+        J[:n1, :nz] = -g.reshape(n1, nz)
+        return J
+
+    y0 = np.zeros(nz)
+    try:
+        t, _ = pieces(y0)
+    except _Unusable:
+        return None, count
+    sv = t.max(axis=-1)
+    v0 = np.concatenate([y0, sv.ravel(), [(sv.sum(axis=1) + overhead).max()]])
+    lo, hi = (prob.lo - z0) / scale, (prob.hi - z0) / scale
+    bounds = list(zip(lo, hi, strict=True)) + [(None, None)] * (len(v0) - nz)
+    e_last = np.eye(len(v0))[-1]
+    try:
+        minimize(
+            lambda v: v[-1],
+            v0,
+            jac=lambda v: e_last,
+            method="SLSQP",
+            bounds=bounds,
+            constraints=[{"type": "ineq", "fun": cons, "jac": jac}],
+            options={"maxiter": POLISH_ITERATIONS, "ftol": F_TOL * 1e-2},
+        )
+    except _Unusable:
+        pass  # an iterate left the usable region: keep the best usable centre seen
+    return z0 + best[1] * scale, count
+
+
+class _Unusable(Exception):
+    """A box point of the polish is not usable (the polish keeps its best usable centre)."""
 
 
 def _robustness_of_program(task, ev0: Evaluation, x: np.ndarray, delta: np.ndarray):
@@ -112,7 +283,8 @@ def _robustness_of_program(task, ev0: Evaluation, x: np.ndarray, delta: np.ndarr
     prog = Program(task, ev0)
     t = float(program_time(prog, prog.at(x[None], jacobians=False))[0])
     events = event_distances(prog, Evaluator(task), x, delta)
-    return Robustness(delta, x, t, certify_box(prog, x, delta), events, prog.pose_branches, 0.0)
+    cert = certify_box(prog, x, delta, prove_cells=PROVE_CELLS)
+    return Robustness(delta, x, t, cert, events, prog.pose_branches, 0.0)
 
 
 def _infeasible(prob: Problem, delta: np.ndarray, tightest) -> None:
