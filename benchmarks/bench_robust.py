@@ -5,16 +5,18 @@ grid plus 2000 random points at +-5/0.5, +-1/0.1 and +-0.5/0.05 (mm/deg); ``... 
 out of the tests (the S-800 robust optimum against the nominal one and the issue's Sobol figure, the UR5 with
 ``auto`` and ``mixed`` against a dense sample).
 
-Run ``python benchmarks/bench_robust.py [minimax|global] [fast]`` (minimax by default; ``global`` takes
+Run ``python benchmarks/bench_robust.py [auto|minimax|global] [fast]`` (auto by default; ``global`` takes
 minutes on 2 busy cores; ``fast`` skips the Sobol reference, 33,000 evaluations per task). In one process,
 for the planar paper task, the S-800 paper task, UR5 cycle and UR10 ceiling:
 
 * the cost of the robustness report: ``Robustness.wall_time_s`` beside the optimize it is part of;
 * ``--robust`` against the nominal optimize, wall clock of each in the same process (ratio);
 * the certified worst case of the nominal and of the robust optimum, and the robust optimum's nominal time;
-* an independent reference: 512 Sobol centres over the bounds (seed 0), each scored by the largest time
-  over 65 box points (centre and the 64 corners, the evaluator re-selecting the
-  branch at each: a sample, not a certificate), the best kept;
+* the issue's baseline (:func:`sobol_reference`): 512 Sobol centres over the bounds (seed 0), each scored by
+  the largest time over 65 box points (centre and the 64 corners of the 6-D box), the evaluator re-selecting
+  the branch at each point (a sample, not a certificate), and the same with the program held; the best kept;
+* the smallest 65-point maximum SLSQP reaches with the program held (:func:`kept_minimax`): no upper bound of
+  the worst case in those basins can be below it;
 * the certificate against brute force: the maximum over the 3^6 grid of the box of the program's time at the
   robust optimum (the certificate must not be below it).
 
@@ -33,6 +35,7 @@ from scipy.stats import qmc
 
 import robot_placement as rp
 from robot_placement.evaluation.evaluator import Evaluator
+from robot_placement.optimize.robust import box_points
 from robot_placement.paper import task_path
 from robot_placement.parallel import single_blas_thread
 from robot_placement.poses import BASE_DOFS, vector_from_pose
@@ -45,21 +48,55 @@ def load() -> str:
     return f"load {os.getloadavg()[0]:.1f}"
 
 
-def sobol_reference(task, delta: np.ndarray, n_scored: int = 512) -> float:
-    """The best of 512 Sobol centres (the ``n_scored`` fastest) scored by their worst of 65 box points (re-selected)."""
+def sobol_reference(task, delta: np.ndarray, keep_program: bool = False) -> tuple[float, np.ndarray]:
+    """The issue's baseline: the best of 512 Sobol centres scored by their worst of 65 box points.
+
+    The centres: ``scipy.stats.qmc.Sobol(d, scramble=True, seed=0)``, 512 points scaled to ``base.bounds`` of the
+    free DOFs (the other DOFs at the task's base). The 65 box points of a centre: the centre and the 64 corners of
+    the 6-D box +-delta. The score: the largest time over them, the task's branch selection re-selecting at each
+    point (``keep_program=False``, the issue's wording: a sample, not a certificate), or with the program taught at
+    the centre held at every point (``True``: what ``--robust`` optimizes). Returns (best score [s], its centre).
+    """
     free = [BASE_DOFS.index(d) for d in task.free]
     lo = np.array([task.bounds[d][0] for d in task.free])
     hi = np.array([task.bounds[d][1] for d in task.free])
     Z = lo + qmc.Sobol(d=len(free), scramble=True, seed=0).random(512) * (hi - lo)
     X = np.tile(vector_from_pose(task.base), (len(Z), 1))
     X[:, free] = Z
-    V = np.vstack([np.zeros(6), np.array(list(product((-1.0, 1.0), repeat=6)))]) * delta
+    V = box_points(delta)
     ev = Evaluator(task)
-    nominal = ev.evaluate_many(X).time
+    nominal = ev.evaluate_many(X)
+    best, where = np.inf, None
+    for i in np.nonzero(np.isfinite(nominal.time))[0]:
+        if keep_program:
+            prog = Program(task, ev.evaluate(X[i]))
+            t = float(program_time(prog, prog.at(X[i] + V, jacobians=False)).max())
+        else:
+            t = float(ev.evaluate_many(X[i] + V).time.max())
+        if t < best:
+            best, where = t, X[i]
+    return best, where
+
+
+def kept_minimax(task, starts, delta: np.ndarray) -> float:
+    """The smallest largest time over the 65 box points that SLSQP reaches from each start with its program held.
+
+    Every base's worst case over its box is at least its 65-point maximum, so no upper bound of a base in these
+    basins can be below this figure: an upper bound of the worst case (``--robust``'s answer) is at least it.
+    """
+    from robot_placement.optimize.problem import Problem
+    from robot_placement.optimize.robust import _minimax_polish
+
     best = np.inf
-    for i in np.argsort(nominal)[:n_scored]:
-        if np.isfinite(nominal[i]):
-            best = min(best, float(ev.evaluate_many(X[i] + V).time.max()))
+    for ev0 in starts:
+        prob = Problem(task, ev0.base_vector, None)
+        scale = np.array([delta[BASE_DOFS.index(d)] for d in task.free])
+        z0 = np.asarray(ev0.base_vector, float)[prob.free]
+        z, _ = _minimax_polish(prob, ev0, z0, delta, scale)
+        if z is None:
+            continue
+        prog = Program(task, ev0)
+        best = min(best, float(program_time(prog, prog.at(prob.full(z) + box_points(delta), jacobians=False)).max()))
     return best
 
 
@@ -163,9 +200,19 @@ def main(method: str = "minimax", reference: bool = True) -> None:
         with single_blas_thread():
             if rr.feasible:
                 print(f"  brute force 3^6 grid at the robust optimum: {grid_max(task, robust):.4f} s [{load()}]")
+                print(f"  proven: {rr.certificate.proven} (robust optimum), {rn.certificate.proven} (nominal)")
             if reference and not task.planar:
+                ref, _ = sobol_reference(task, delta)
+                kept, _ = sobol_reference(task, delta, keep_program=True)
+                low = kept_minimax(task, [nominal.optimal, robust.optimal], delta)
                 print(
-                    f"  Sobol reference (64 of 512 by 65 box points): {sobol_reference(task, delta):.4f} s [{load()}]"
+                    f"  Sobol baseline (512 centres, worst of 65 box points): re-selected {ref:.4f} s, "
+                    f"program held {kept:.4f} s; robust optimum {rr.worst_time:.4f} s "
+                    f"({'below' if rr.worst_time < ref else 'NOT below'} the baseline) [{load()}]"
+                )
+                print(
+                    f"  smallest 65-point maximum with the program held (SLSQP from both optima): {low:.5f} s; "
+                    f"the robust optimum's bound is {100 * (rr.worst_time / low - 1):.3f} % above it [{load()}]"
                 )
         sys.stdout.flush()
 
@@ -176,4 +223,4 @@ if __name__ == "__main__":
     elif "claims" in sys.argv[1:]:
         check_claims()
     else:
-        main(sys.argv[1] if len(sys.argv) > 1 else "minimax", "fast" not in sys.argv[2:])
+        main(sys.argv[1] if len(sys.argv) > 1 else "auto", "fast" not in sys.argv[2:])
