@@ -503,7 +503,7 @@ PROVEN_GAP = 5e-3  # refine cells whose bound exceeds the best time sampled by m
 # more than GIVE_UP_VOLUME of the box still open after PROVEN_CELLS / 2^k cells: one more halving of every DOF would
 # already use the budget, so the enclosure is too wide for this box; give up early (the validated estimate is reported)
 GIVE_UP_VOLUME = 0.75
-REFINE_CELLS = 128  # cells the validated estimate may add to tighten its bound (branch and bound, certify_box)
+REFINE_CELLS = 16  # cells --robust's validated estimate may add to tighten its bound (branch and bound, certify_box)
 REFINE_WAYS = 3  # a refined cell is split along its 3 widest sides at once (8 children)
 REFINE_GAP = 5e-4  # refine cells whose validated bound exceeds the largest time sampled by more than this fraction
 
@@ -698,7 +698,7 @@ def certify_box(
     max_cells: int = MAX_CELLS,
     validate: bool = True,
     prove: bool = True,
-    refine_cells: int = REFINE_CELLS,
+    refine_cells: int = 0,
     refine_gap: float = REFINE_GAP,
     prove_cells: int = PROVEN_CELLS,
 ) -> BoxCertificate:
@@ -712,7 +712,8 @@ def certify_box(
         refine_cells, refine_gap: once decided, the cells whose bound exceeds the largest time sampled by more
             than ``refine_gap`` (relative) are halved (branch and bound) while at most ``refine_cells`` more cells
             are evaluated: the remainder of a cell shrinks with the square of its width, so the bound approaches
-            the sampled maximum (0: no refinement).
+            the sampled maximum (0, the default: no refinement; ``--robust`` refines its answer with
+            ``REFINE_CELLS``).
         prove_cells: the cell budget of :func:`prove_box`.
     """
     dofs = np.nonzero(delta > 0)[0]
@@ -1112,18 +1113,24 @@ def tolerance_text(delta: np.ndarray) -> str:
 
 
 def robustness(
-    task: Task, ev: Evaluation, delta: np.ndarray | None = None, prove_cells: int = PROVEN_CELLS
+    task: Task,
+    ev: Evaluation,
+    delta: np.ndarray | None = None,
+    prove_cells: int = PROVEN_CELLS,
+    refine_cells: int = 0,
 ) -> Robustness:
     """The robustness of the base of ``ev`` over the box ``+-delta`` [m, rad] (None: the task's tolerance).
 
     The program is ``ev``'s selection (each pose's branch and wrap); see the module for the method.
-    ``prove_cells``: the cell budget of the proof (:func:`prove_box`; ``--robust`` gives its answer a larger one).
+    ``prove_cells``: the cell budget of the proof (:func:`prove_box`; ``--robust`` gives its answer a larger one);
+    ``refine_cells``: the validated estimate's refinement budget (:func:`certify_box`; 0 for the report of every
+    optimize, within its 0.2 s; ``--robust`` refines its answer).
     """
     t_start = _time.perf_counter()
     delta = task_tolerance(task) if delta is None else np.asarray(delta, float)
     prog = Program(task, ev)
     x = np.asarray(ev.base_vector, float)
-    cert = certify_box(prog, x, delta, prove_cells=prove_cells)
+    cert = certify_box(prog, x, delta, prove_cells=prove_cells, refine_cells=refine_cells)
     if getattr(prog.solver, "redundant", False):
         # a redundant arm's IK polishes its arm angle: eq. 12's minimum-norm Jacobian is not the motion it follows,
         # so the linear bounds are an estimate there, not a certificate

@@ -11,6 +11,7 @@ from robot_placement.paper import task_path
 from robot_placement.parallel import single_blas_thread
 from robot_placement.poses import BASE_DOFS, vector_from_pose
 from robot_placement.robustness import (
+    REFINE_CELLS,
     Program,
     certify_box,
     default_tolerance,
@@ -74,7 +75,7 @@ def test_refined_estimate_is_tighter_and_never_below_a_dense_sample():
     task, x, prog = _ur5_program()
     delta = default_tolerance(False)
     plain = certify_box(prog, x, delta, prove=False, refine_cells=0)
-    refined = certify_box(prog, x, delta, prove=False)
+    refined = certify_box(prog, x, delta, prove=False, refine_cells=REFINE_CELLS)
     t = program_time(prog, prog.at(_dense(x, delta, levels=4), jacobians=False))
     assert np.all(np.isfinite(t))
     assert refined.feasible and refined.worst_time >= t.max()

@@ -20,7 +20,17 @@ from scipy.optimize import minimize
 from ..evaluation import Evaluation
 from ..exceptions import InfeasibleError
 from ..poses import BASE_DOFS, DEG, MM
-from ..robustness import OK, Program, base_status, cell_bounds, program_time, robustness, tolerance_text
+from ..robustness import (
+    OK,
+    REFINE_CELLS,
+    Program,
+    base_status,
+    cell_bounds,
+    certify_box,
+    program_time,
+    robustness,
+    tolerance_text,
+)
 from .problem import Problem
 
 PENALTY = 10.0  # an unusable box scores this many times the start's time, plus its shortfall
@@ -32,8 +42,10 @@ PROVE_CELLS = 16384  # the proof's cell budget for the robust answer (4x the rep
 POLISH_STARTS = 2  # the best Nelder-Mead end points polished by the minimax over the box points
 POLISH_ITERATIONS = 30  # SLSQP iterations of each polish
 SOBOL_CANDIDATES = 512  # Sobol centres in the bounds screened for other basins (seed 0)
+SOBOL_SCORED = 8  # the nominally fastest of the Sobol centres kept are scored over the box points
 SOBOL_STARTS = 2  # the best of them (by their largest time over the box points) polished too
 SOBOL_APART = 4.0  # a Sobol centre closer than this many tolerances to a start is in its basin (left out)
+REFINED_FINALISTS = 2  # candidates whose validated estimate is refined before the lowest is chosen
 NOMINAL_WINDOW = 0.015  # a Sobol centre nominally slower than the fastest start by more than this is left out
 
 
@@ -117,15 +129,25 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
         evaluations += n
         if z_p is not None:
             polished.append((z_p, ev_s))
-    candidates = [(best[1], best[2])] + polished
+    # ranked by the unrefined validated estimate; the best REFINED_FINALISTS refined, the lowest refined bound wins
+    ranked = []
+    for z, ev0 in [(best[1], best[2])] + polished:
+        c = certify_box(Program(task, ev0), prob.full(z), delta, prove=False)
+        if c.feasible:
+            ranked.append((c.worst_time, z, ev0))
+    ranked.sort(key=lambda r: r[0])
     chosen = None
-    for z, ev0 in candidates:
-        rb, ev = _certified(prob, ev0, z, delta)
-        if rb is not None and rb.feasible and (chosen is None or rb.worst_time < chosen[0].worst_time):
-            chosen = (rb, ev, z)
+    for _, z, ev0 in ranked[:REFINED_FINALISTS]:
+        c = certify_box(Program(task, ev0), prob.full(z), delta, prove=False, refine_cells=REFINE_CELLS)
+        if c.feasible and (chosen is None or c.worst_time < chosen[0]):
+            chosen = (c.worst_time, z, ev0)
     if chosen is None:
         _infeasible(prob, delta, tightest)
-    rb, ev, z = chosen
+    _, z, ev0 = chosen
+    rb, ev = _certified(prob, ev0, z, delta)
+    if rb is None or not rb.feasible:
+        _, z, ev0 = best
+        rb, ev = _certified(prob, ev0, z, delta)
     return z, ev, rb, evaluations, f"robust over {tolerance_text(delta)}: {evaluations} certificates"
 
 
@@ -134,7 +156,7 @@ def _certified(prob: Problem, ev0: Evaluation, z: np.ndarray, delta: np.ndarray)
     task = prob.task
     branch = "mixed" if task.branch == "mixed" else ev0.branch
     ev = prob.evaluate(z, branch, gradient=True)
-    rb = robustness(task, ev, delta, prove_cells=PROVE_CELLS) if ev is not None else None
+    rb = robustness(task, ev, delta, prove_cells=PROVE_CELLS, refine_cells=REFINE_CELLS) if ev is not None else None
     if rb is None or not rb.feasible:
         # the evaluator's own selection at z is another program than the one searched: certify that one
         rb = _robustness_of_program(task, ev0, prob.full(z), delta)
@@ -179,6 +201,7 @@ def _sobol_starts(prob: Problem, starts: list[Evaluation], delta: np.ndarray, sc
     Z0 = np.array([np.asarray(e.base_vector, float)[prob.free] for e in starts])
     apart = np.min(np.max(np.abs(Z[:, None] - Z0[None]) / scale, axis=-1), axis=1) > SOBOL_APART
     keep = np.nonzero((nominal <= t_best * (1 + NOMINAL_WINDOW)) & apart)[0]
+    keep = keep[np.argsort(nominal[keep])[:SOBOL_SCORED]]  # the nominally fastest of them scored
     out = []
     for i in keep:
         ev = prob.evaluate(Z[i], task.branch if task.branch != "auto" else "auto")
@@ -278,12 +301,12 @@ class _Unusable(Exception):
 def _robustness_of_program(task, ev0: Evaluation, x: np.ndarray, delta: np.ndarray):
     """The robustness at x of the program taught at ev0 (when the evaluator's selection at x differs)."""
     from ..evaluation.evaluator import Evaluator
-    from ..robustness import Robustness, certify_box, event_distances, program_time
+    from ..robustness import Robustness, event_distances
 
     prog = Program(task, ev0)
     t = float(program_time(prog, prog.at(x[None], jacobians=False))[0])
     events = event_distances(prog, Evaluator(task), x, delta)
-    cert = certify_box(prog, x, delta, prove_cells=PROVE_CELLS)
+    cert = certify_box(prog, x, delta, prove_cells=PROVE_CELLS, refine_cells=REFINE_CELLS)
     return Robustness(delta, x, t, cert, events, prog.pose_branches, 0.0)
 
 
