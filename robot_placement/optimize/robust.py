@@ -7,7 +7,15 @@ the program taught at the start (each pose's branch and wrap kept). A centre who
 certified usable scores ``PENALTY`` times the start's time plus its shortfall (the negative margin),
 so that the search climbs out of an unusable region first. Nelder-Mead (with the base bounds) in
 units of the tolerance is run from each start (the nominal optimum; for ``global`` every local
-optimum); the best certified centre is the answer, certified again with subdivision.
+optimum).
+
+The one-cell certificate is looser than the worst case by its remainder bound (0.2 % on the UR5 cycle), so its
+minimizer is not the worst case's. Two more stages follow: the **minimax polish**
+(:func:`_minimax_polish`: the largest time over the box's centre and 2^k corners minimized by an epigraph SLSQP,
+the program held, from the best ``POLISH_STARTS`` Nelder-Mead end points and the best ``SOBOL_STARTS`` Sobol
+centres of other basins, :func:`_sobol_starts`); then every end point is certified (validated estimate), the
+best ``REFINED_FINALISTS`` refined (:func:`robot_placement.robustness.certify_box` ``refine_cells``), and the
+lowest refined bound is the answer (its robustness with the refinement and a proof budget of ``PROVE_CELLS``).
 """
 
 from __future__ import annotations
