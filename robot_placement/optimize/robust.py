@@ -146,7 +146,7 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
     ranked.sort(key=lambda r: r[0])
     chosen = None
     for _, z, ev0 in ranked[:REFINED_FINALISTS]:
-        c = certify_box(Program(task, ev0), prob.full(z), delta, prove=False, refine_cells=REFINE_CELLS)
+        c = certify_box(Program(task, ev0), prob.full(z), delta, prove=False, refine_cells=refine_budget(delta))
         if c.feasible and (chosen is None or c.worst_time < chosen[0]):
             chosen = (c.worst_time, z, ev0)
     if chosen is None:
@@ -164,13 +164,20 @@ def _certified(prob: Problem, ev0: Evaluation, z: np.ndarray, delta: np.ndarray)
     task = prob.task
     branch = "mixed" if task.branch == "mixed" else ev0.branch
     ev = prob.evaluate(z, branch, gradient=True)
-    rb = robustness(task, ev, delta, prove_cells=PROVE_CELLS, refine_cells=REFINE_CELLS) if ev is not None else None
+    budget = refine_budget(delta)
+    rb = robustness(task, ev, delta, prove_cells=PROVE_CELLS, refine_cells=budget) if ev is not None else None
     if rb is None or not rb.feasible:
         # the evaluator's own selection at z is another program than the one searched: certify that one
         rb = _robustness_of_program(task, ev0, prob.full(z), delta)
         if ev is None:
             return None, None
     return rb, ev
+
+
+def refine_budget(delta: np.ndarray) -> int:
+    """The refinement's cells: ``REFINE_CELLS`` for six DOFs, more where a cell samples fewer bases (1 + 2k + 2^k)."""
+    k = int(np.count_nonzero(delta > 0))
+    return REFINE_CELLS * (1 + 2 * 6 + 2**6) // (1 + 2 * k + 2**k)
 
 
 def box_points(delta: np.ndarray) -> np.ndarray:
@@ -314,7 +321,7 @@ def _robustness_of_program(task, ev0: Evaluation, x: np.ndarray, delta: np.ndarr
     prog = Program(task, ev0)
     t = float(program_time(prog, prog.at(x[None], jacobians=False))[0])
     events = event_distances(prog, Evaluator(task), x, delta)
-    cert = certify_box(prog, x, delta, prove_cells=PROVE_CELLS, refine_cells=REFINE_CELLS)
+    cert = certify_box(prog, x, delta, prove_cells=PROVE_CELLS, refine_cells=refine_budget(delta))
     return Robustness(delta, x, t, cert, events, prog.pose_branches, 0.0)
 
 
