@@ -42,7 +42,7 @@ from ..robustness import (
 from .problem import Problem
 
 PENALTY = 10.0  # an unusable box scores this many times the start's time, plus its shortfall
-MAX_EVALUATIONS = 150  # Nelder-Mead's objective evaluations per start
+MAX_EVALUATIONS = 80  # Nelder-Mead's objective evaluations per start
 RESTARTS = 0  # Nelder-Mead restarted at its end point while that lowers the worst case (each restart ~2x the cost)
 X_TOL = 5e-3  # Nelder-Mead's step tolerance, in tolerances (25 um of a 5 mm box)
 F_TOL = 1e-8  # its value tolerance, relative to the start's time
