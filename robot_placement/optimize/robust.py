@@ -204,7 +204,7 @@ def _sobol_starts(prob: Problem, starts: list[Evaluation], delta: np.ndarray, sc
     start (another basin), then ranked by :func:`_score` (their program: the evaluator's choice at the centre).
     """
     task = prob.task
-    if not np.all(np.isfinite(prob.lo) & np.isfinite(prob.hi)):
+    if not np.all(np.isfinite(prob.lo) & np.isfinite(prob.hi)) or not Program(task, starts[0]).batched:
         return []
     from scipy.stats import qmc
 
@@ -236,6 +236,8 @@ def _minimax_polish(prob: Problem, ev0: Evaluation, z0: np.ndarray, delta: np.nd
     task = prob.task
     tm = task.time_model
     prog = Program(task, ev0)
+    if not prog.batched:  # one base at a time (damped or redundant IK): 65 points per step cost too much
+        return None, 0
     V = box_points(delta)
     starts_ = np.array([i for i, _ in task.moves])
     ends = np.array([j for _, j in task.moves])
@@ -292,7 +294,8 @@ def _minimax_polish(prob: Problem, ev0: Evaluation, z0: np.ndarray, delta: np.nd
     sv = t.max(axis=-1)
     v0 = np.concatenate([y0, sv.ravel(), [(sv.sum(axis=1) + overhead).max()]])
     lo, hi = (prob.lo - z0) / scale, (prob.hi - z0) / scale
-    bounds = list(zip(lo, hi, strict=True)) + [(None, None)] * (len(v0) - nz)
+    finite = [(a if np.isfinite(a) else None, b if np.isfinite(b) else None) for a, b in zip(lo, hi, strict=True)]
+    bounds = finite + [(None, None)] * (len(v0) - nz)
     e_last = np.eye(len(v0))[-1]
     try:
         minimize(
