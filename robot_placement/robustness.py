@@ -28,13 +28,16 @@ nearest the taught configuration), :class:`Program`. Three answers, all for that
   ``MAX_CELLS`` cells. A sample that is not feasible makes the whole box infeasible (with that
   base as the witness); a box not certified within the cell budget is reported as not feasible.
   Every cell's 2^k vertices are sampled too (their gradient variation enters V, and the model plus
-  the remainder must contain the program's values there): a *validated estimate*, not a proof.
+  the remainder must contain the program's values there): a *validated estimate*, not a proof. With
+  ``refine_cells`` (``--robust``'s answer), cells whose bound exceeds the sampled maximum by more than
+  ``REFINE_GAP`` are halved further (the remainder shrinks with the square of the width).
 * **The proven bound** (:func:`prove_box`): where :mod:`robot_placement.validated`'s interval
   kinematics encloses the joint Jacobians over every cell of a branch and bound (the IK continuation
   proven to stay in a joint box where J is regular), the remainder, the joint ranges and the
   manipulability are bounded over the whole cell, and the worst case is proven (``proven``); it
   replaces the estimate wherever it closes within ``PROVEN_CELLS`` (docs/robustness.md says exactly
-  what is proven and what is assumed).
+  what is proven and what is assumed). It gives up at once when the whole box's ``beta^k`` (the cells a
+  closing subdivision needs, :func:`robot_placement.validated.regularity_excess`) exceeds that budget.
 * **Distances to events** (:func:`event_distances`): along each free DOF, both ways, the first
   base (scanned in ``SCAN_STEPS`` steps up to ``SCAN_RANGE`` tolerances, then its bracket refined
   8-fold per round: a bisection in batches) where the program stops being feasible, where the
