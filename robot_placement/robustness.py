@@ -29,13 +29,16 @@ nearest the taught configuration), :class:`Program`. Three answers, all for that
   sample that is not feasible makes the whole box infeasible (with that base as the witness); a box not
   certified within the cell budget is reported as not feasible.
   Every cell's 2^k vertices are sampled too (their gradient variation enters V, and the model plus
-  the remainder must contain the program's values there): a *validated estimate*, not a proof.
+  the remainder must contain the program's values there): a *validated estimate*, not a proof. With
+  ``refine_cells`` (``--robust``'s answer), cells whose bound exceeds the sampled maximum by more than
+  ``REFINE_GAP`` are halved further (the remainder shrinks with the square of the width).
 * **The proven bound** (:func:`prove_box`): where :mod:`robot_placement.validated`'s interval
   kinematics encloses the joint Jacobians over every cell of a branch and bound (the IK continuation
   proven to stay in a joint box where J is regular), the remainder, the joint ranges and the
   manipulability are bounded over the whole cell, and the worst case is proven (``proven``); it
   replaces the estimate wherever it closes within ``PROVEN_CELLS`` (docs/robustness.md says exactly
-  what is proven and what is assumed).
+  what is proven and what is assumed). It gives up at once when the whole box's ``beta^k`` (the cells a
+  closing subdivision needs, :func:`robot_placement.validated.regularity_excess`) exceeds that budget.
 * **Distances to events** (:func:`event_distances`): along each free DOF, both ways, the first
   base (scanned in ``SCAN_STEPS`` steps up to ``SCAN_RANGE`` tolerances, then its bracket refined
   8-fold per round: a bisection in batches) where the program stops being feasible, where the
@@ -517,6 +520,9 @@ PROVEN_GAP = 5e-3  # refine cells whose bound exceeds the best time sampled by m
 # more than GIVE_UP_VOLUME of the box still open after PROVEN_CELLS / 2^k cells: one more halving of every DOF would
 # already use the budget, so the enclosure is too wide for this box; give up early (the validated estimate is reported)
 GIVE_UP_VOLUME = 0.75
+REFINE_CELLS = 16  # cells --robust's validated estimate may add to tighten its bound (branch and bound, certify_box)
+REFINE_WAYS = 3  # a refined cell is split along its 3 widest sides at once (8 children)
+REFINE_GAP = 5e-4  # refine cells whose validated bound exceeds the largest time sampled by more than this fraction
 
 
 @dataclass(frozen=True)
@@ -554,7 +560,7 @@ def prove_box(
     the refinement stops (the bound still holds if every cell closed); None: ``PROVEN_CELLS`` scaled by
     :func:`cell_budget` to the program's poses.
     """
-    from .validated import jacobian_enclosure
+    from .validated import jacobian_enclosure, regularity_excess
 
     robot, task = prog.robot, prog.task
     if max_cells is None:
@@ -568,6 +574,7 @@ def prove_box(
     pend_c, pend_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
     done_worst, lower, cells = -np.inf, -np.inf, 0
     give_up = max(max_cells >> len(dofs), 16)
+    first = True
     while len(pend_c):
         cells += len(pend_c)
         P = prog.at(pend_c)
@@ -575,6 +582,13 @@ def prove_box(
         if np.any(code != OK):
             return ProvenBound(np.inf, False, lower, cells)
         du = np.einsum("ab,mnbk->mnak", robot.C_inv, P.S)
+        if first:
+            # the cost estimate: a cell closes only where beta < 1, and beta shrinks about linearly with the
+            # cell's width, so about beta^k cells are needed; beyond the budget, give up at once (cheaply)
+            first = False
+            beta = float(regularity_excess(robot, P.q, du, pend_c, pend_h).max())
+            if beta > 1.0 and len(dofs) * np.log(beta) > np.log(max_cells):
+                return ProvenBound(np.inf, False, float(program_time(prog, P).max()), cells)
         E = jacobian_enclosure(robot, P.q, du, pend_c, pend_h)
         hk = pend_h[:, dofs]
         hb = hk[:, None, None, :]
@@ -651,6 +665,52 @@ class BoxCertificate:
     proven_cells: int = 0
 
 
+def _halve(centers: np.ndarray, h: np.ndarray, delta: np.ndarray, ways: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Each cell (centres (C, 6), half-widths (C, 6)) halved along its ``ways`` widest sides relative to ``delta``.
+
+    Returns the 2^ways C children (centres, half-widths).
+    """
+    for _ in range(ways):
+        rel = np.where(delta > 0, h / np.where(delta > 0, delta, 1.0), 0.0)
+        d = np.argmax(rel, axis=1)
+        idx = np.arange(len(centers))
+        h = h.copy()
+        h[idx, d] /= 2.0
+        lo, hi = centers.copy(), centers.copy()
+        lo[idx, d] -= h[idx, d]
+        hi[idx, d] += h[idx, d]
+        centers, h = np.vstack([lo, hi]), np.vstack([h, h])
+    return centers, h
+
+
+def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap):
+    """Branch and bound of the certified cells (C, H, bounds W): halve those above ``sampled (1 + gap)``.
+
+    Returns (cells, half-widths, bounds, sampled, cells added); cells added is -1 when a sample of a refined cell is
+    not usable (cannot happen for a certified cell, but then the box is decided again rather than trusted).
+    """
+    extra = 0
+    while True:
+        loose = W > sampled * (1.0 + gap)
+        n = int(loose.sum())
+        # split along up to REFINE_WAYS sides at once (fewer batched rounds), fewer when the budget is short
+        ways = next((m for m in range(min(REFINE_WAYS, len(dofs)), 0, -1) if extra + (n << m) <= budget), 0)
+        if not n or not ways:
+            break
+        nc, nh = _halve(C[loose], H[loose], delta, ways)
+        cb = cell_bounds(prog, nc, nh, dofs, vertices=validate)
+        extra += len(nc)
+        if np.any(cb.status == 1):
+            return C, H, W, sampled, -1
+        sampled = max(sampled, float(cb.sampled.max()))
+        ok = cb.status == 0
+        # a child that is not certified (its own samples more demanding) keeps its parent's bound
+        parent_w = np.tile(W[loose], 1 << ways)
+        w_new = np.where(ok, np.minimum(cb.worst, parent_w), parent_w)
+        C, H, W = np.vstack([C[~loose], nc]), np.vstack([H[~loose], nh]), np.concatenate([W[~loose], w_new])
+    return C, H, W, sampled, extra
+
+
 def certify_box(
     prog: Program,
     center: np.ndarray,
@@ -658,6 +718,9 @@ def certify_box(
     max_cells: int | None = None,
     validate: bool = True,
     prove: bool = True,
+    refine_cells: int = 0,
+    refine_gap: float = REFINE_GAP,
+    prove_cells: int | None = None,
 ) -> BoxCertificate:
     """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module).
 
@@ -668,14 +731,22 @@ def certify_box(
             centres only (the robust search's cheaper score, not the reported certificate).
         prove: once the box is decided feasible, replace the bound by :func:`prove_box`'s proven one where that
             closes within its budget (``proven``).
+        refine_cells, refine_gap: once decided, the cells whose bound exceeds the largest time sampled by more
+            than ``refine_gap`` (relative) are halved (branch and bound) while at most ``refine_cells`` more cells
+            are evaluated: the remainder of a cell shrinks with the square of its width, so the bound approaches
+            the sampled maximum (0, the default: no refinement; ``--robust`` refines its answer with
+            ``REFINE_CELLS``).
+        prove_cells: the cell budget of :func:`prove_box` (scaled to the poses as its own); None: its default.
     """
     # a long program's budget counts the cells evaluated (the work), a short one's the cells the box is split into
     long = max_cells is None and len(prog.task.poses) > BUDGET_POSES
+    asked = max_cells
     if max_cells is None:
         max_cells = cell_budget(MAX_CELLS, len(prog.task.poses))
     dofs = np.nonzero(delta > 0)[0]
     pending_c, pending_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
-    worst, sampled, cells, evaluated = -np.inf, -np.inf, 1, 0
+    sampled, cells, evaluated = -np.inf, 1, 0
+    done_c, done_h, done_w = [], [], []  # the certified cells and their bounds
     while len(pending_c):
         cb = cell_bounds(prog, pending_c, pending_h, dofs, vertices=validate)
         evaluated += len(pending_c)
@@ -686,30 +757,29 @@ def certify_box(
                 np.inf, False, True, np.inf, cells, cb.witness[i], int(cb.event[i]), int(cb.pose[i]), int(cb.joint[i])
             )
         done = cb.status == 0
-        if done.any():
-            worst = max(worst, float(cb.worst[done].max()))
+        done_c.append(pending_c[done])
+        done_h.append(pending_h[done])
+        done_w.append(cb.worst[done])
         sampled = max(sampled, float(cb.sampled.max()))
         split = np.nonzero(~done)[0]
         if not split.size:
             break
         if (evaluated + 2 * split.size if long else cells + split.size) > max_cells:
             return BoxCertificate(np.inf, False, False, sampled, cells, None, OK, -1, -1)
-        new_c, new_h = [], []
-        for i in split:
-            rel = np.where(delta > 0, pending_h[i] / np.where(delta > 0, delta, 1.0), 0.0)
-            d = int(np.argmax(rel))
-            h = pending_h[i].copy()
-            h[d] /= 2.0
-            for sgn in (-1.0, 1.0):
-                c = pending_c[i].copy()
-                c[d] += sgn * h[d]
-                new_c.append(c)
-                new_h.append(h)
         cells += split.size
-        pending_c, pending_h = np.array(new_c), np.array(new_h)
+        pending_c, pending_h = _halve(pending_c[split], pending_h[split], delta)
+    C, H, W = np.vstack(done_c), np.vstack(done_h), np.concatenate(done_w)
+    if refine_cells > 0:
+        budget = cell_budget(refine_cells, len(prog.task.poses))
+        C, H, W, sampled, extra = _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, refine_gap)
+        if extra < 0:  # a refined sample is not usable: the box is decided again from scratch, without refinement
+            return certify_box(prog, center, delta, asked, validate, prove, 0, refine_gap, prove_cells)
+        cells += extra
+    worst = float(W.max())
     cert = BoxCertificate(worst, True, True, sampled, cells, None, OK, -1, -1)
     if prove:
-        pb = prove_box(prog, center, delta)
+        budget = None if prove_cells is None else cell_budget(prove_cells, len(prog.task.poses))
+        pb = prove_box(prog, center, delta, max_cells=budget)
         if pb.proven:
             worst = max(pb.worst_time, sampled)
             cert = replace(cert, worst_time=worst, proven=True, proven_cells=pb.cells)
@@ -1073,16 +1143,25 @@ def tolerance_text(delta: np.ndarray) -> str:
     return ", ".join(f"{d} +-{v:g}" for d, v in zip(BASE_DOFS, np.concatenate([lin, ang]), strict=True) if v > 0)
 
 
-def robustness(task: Task, ev: Evaluation, delta: np.ndarray | None = None) -> Robustness:
+def robustness(
+    task: Task,
+    ev: Evaluation,
+    delta: np.ndarray | None = None,
+    prove_cells: int | None = None,
+    refine_cells: int = 0,
+) -> Robustness:
     """The robustness of the base of ``ev`` over the box ``+-delta`` [m, rad] (None: the task's tolerance).
 
     The program is ``ev``'s selection (each pose's branch and wrap); see the module for the method.
+    ``prove_cells``: the cell budget of the proof (:func:`prove_box`; ``--robust`` gives its answer a larger one);
+    ``refine_cells``: the validated estimate's refinement budget (:func:`certify_box`; 0 for the report of every
+    optimize, within its 0.2 s; ``--robust`` refines its answer).
     """
     t_start = _time.perf_counter()
     delta = task_tolerance(task) if delta is None else np.asarray(delta, float)
     prog = Program(task, ev)
     x = np.asarray(ev.base_vector, float)
-    cert = certify_box(prog, x, delta)
+    cert = certify_box(prog, x, delta, prove_cells=prove_cells, refine_cells=refine_cells)
     if getattr(prog.solver, "redundant", False):
         # a redundant arm's IK polishes its arm angle: eq. 12's minimum-norm Jacobian is not the motion it follows,
         # so the linear bounds are an estimate there, not a certificate
