@@ -66,6 +66,7 @@ import numpy as np
 
 from ..ik import POSITION_TOL, ROTATION_TOL
 from ..ik.panda import panda_geometry_arrays
+from ..ik.solutions import branch_test_table
 from ..ik.srs import arm_angle_grid, geometry_arrays, solve_srs_at
 from .dp import is_cycle
 from .results import Option
@@ -446,21 +447,6 @@ def _compiled_arrays(task, solver):
         dv = np.where(np.isfinite(v), v * v / a, np.inf)
     geo = panda_geometry_arrays(solver.params) if name == "panda" else geometry_arrays(solver.params)
     return geo, chain, lim, (np.ascontiguousarray(a), np.ascontiguousarray(v), dv)
-
-
-TEST_KINDS = {"joint_sign": 0, "shoulder": 1, "elbow": 2}  # the kernels' codes (ik/srs_kernel._branch_label)
-
-
-def branch_test_table(tests) -> np.ndarray | None:
-    """The branch tests as the kernels' table (B, 4) of (kind, a, b, point), 0-based joints; None for another kind."""
-    rows = []
-    for t in tests:
-        if t.type not in TEST_KINDS:
-            return None
-        a = t.joints[0] - 1
-        b = t.joints[1] - 1 if len(t.joints) > 1 else a
-        rows.append((TEST_KINDS[t.type], a, b, a if t.point is None else t.point - 1))
-    return np.array(rows, dtype=np.int64).reshape(len(rows), 4)
 
 
 def _with_probes(geo, lim, TR, Tp, n_psi: int, sols):

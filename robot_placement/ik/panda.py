@@ -43,7 +43,7 @@ import pinocchio as pin
 
 from ..kinematics import joint_axis, sample_configurations, wrap_angles
 from .lm_rules import POSITION_TOL, ROTATION_TOL
-from .solutions import IKSolutions, manipulability_of_frames, same_at_parameter
+from .solutions import IKSolutions, branch_test_table, manipulability_of_frames, same_at_parameter
 from .srs import _angle_between, _nearest_point, _rot, _sp1, _sp2, arm_angle_grid
 
 __all__ = [
@@ -358,8 +358,6 @@ class PandaSolver:
 
 def _test_table(robot):
     """The robot's branch tests as the compiled kernels' table, or None (a kind they do not evaluate)."""
-    from ..evaluation.redundancy import branch_test_table  # evaluation imports the IK: imported at use
-
     return branch_test_table(robot.branch_tests)
 
 

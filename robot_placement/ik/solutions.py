@@ -78,3 +78,18 @@ def same_at_parameter(robot, frames, u: np.ndarray, sols: np.ndarray, rows: np.n
         bound = PARAMETER_MATCH * tol / sigma  # (N, nv); inf along a direction neither moves
     c = np.einsum("nkj,nsj->nsk", Vt, d)
     return np.all(np.abs(c) <= bound[:, None, :], axis=2)
+
+
+TEST_KINDS = {"joint_sign": 0, "shoulder": 1, "elbow": 2}  # the kernels' codes (ik/srs_kernel._branch_label)
+
+
+def branch_test_table(tests) -> np.ndarray | None:
+    """The branch tests as the kernels' table (B, 4) of (kind, a, b, point), 0-based joints; None for another kind."""
+    rows = []
+    for t in tests:
+        if t.type not in TEST_KINDS:
+            return None
+        a = t.joints[0] - 1
+        b = t.joints[1] - 1 if len(t.joints) > 1 else a
+        rows.append((TEST_KINDS[t.type], a, b, a if t.point is None else t.point - 1))
+    return np.array(rows, dtype=np.int64).reshape(len(rows), 4)
