@@ -212,6 +212,12 @@ class Program:
         X = np.atleast_2d(np.asarray(X, float))
         if not self.batched:
             return self._at_fallback(X)
+        if solved is None:
+            from .held import held_at  # each pose's one slot solved and checked: the same values, faster
+
+            fast = held_at(self, X, jacobians, q_ref)
+            if fast is not None:
+                return fast
         robot, task = self.robot, self.task
         M, N, nv = len(X), len(task.poses), robot.nv
         p, sols = self.solve(X) if solved is None else solved
@@ -794,7 +800,10 @@ def rival_programs(prog: Program, x: np.ndarray) -> tuple[Program, ...]:
 
 def _events_at(prog: Program, rivals, evaluator: Evaluator, X: np.ndarray):
     """Event code at each base (OK, REACH, SINGULAR, LIMIT, or 'switch'), with pose and joint."""
-    solved = prog.solve(X) if prog.batched else None
+    from .held import held_slots
+
+    # the held slots solve each program apart (the closed form is cheap, the FK of every slot is not)
+    solved = prog.solve(X) if prog.batched and held_slots(prog) is None else None
     P = prog.at(X, jacobians=False, solved=solved)
     code, pose, joint = base_status(prog, P)
     kinds = code.astype(object)
