@@ -95,3 +95,76 @@ def held_at(prog: Program, X: np.ndarray, jacobians: bool, q_ref: np.ndarray | N
     w = np.where(solved, manipulability_of_frames(robot, frames), 0.0)
     S = prog._sensitivities(X, frames, p) if jacobians else None
     return ProgramAt(q, robot.to_controller(q), solved, any_solution, w, S)
+
+
+def swap_switches(prog: Program, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where a ``mixed`` selection would leave the held program: some pose's solution swapped alone is faster.
+
+    For each pose n and each other IK solution of it (a slot on another branch, FK-checked, its 2 pi wrap
+    nearest the held configuration, inside the joint limits), the task time with that pose alone replaced:
+    the held moves into and out of pose n re-timed, the rest unchanged (eq. 1-2 per move). Where one is
+    faster than the held program by more than 1e-9 of its time, the task's own selection (an exact minimum
+    over every selection) is not the held program there: a *branch switch*, certainly. A switch that needs
+    two or more poses changed at once, none of which alone is faster, is not seen (:mod:`robustness` runs
+    the exact mixed selection instead for programs of at most ``BUDGET_POSES`` poses).
+
+    Args:
+        prog: the program (``branch: mixed``).
+        X: bases (M, 6) [m, rad] where the held program is usable.
+        q: the held program there, URDF joint values (M, N, nv) [rad].
+
+    Returns:
+        switch (M,) bool; pose (M,) the first pose whose swap is faster (-1 where none); to_branch (M,) the
+        branch index of its fastest swap (-1 where none).
+    """
+    robot, task = prog.robot, prog.task
+    tm = task.time_model
+    M, N, nv = q.shape
+    R, p = targets_in_base(task, X)
+    # unchecked (every slot by the closed form); the few swaps found faster are FK-checked below
+    sols = prog.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3), checked=False)
+    S_ = sols.valid.shape[1]
+    u = sols.u.reshape(M, N, S_, nv)
+    label_map = np.asarray(prog.solver.label_map)
+    other = sols.valid.reshape(M, N, S_) & (label_map[None, None, :] != prog.labels[None, :, None])
+    k = np.round(np.divide(q[:, :, None] - u, prog.turn, out=np.zeros_like(u), where=prog.turn > 0))
+    cand = u + k * prog.turn
+    cc = robot.to_controller(cand)
+    tol = 1e-9
+    inside = np.all(
+        (cand >= robot.urdf_lower - tol)
+        & (cand <= robot.urdf_upper + tol)
+        & (cc >= robot.lower - tol)
+        & (cc <= robot.upper + tol),
+        axis=-1,
+    )
+    other &= inside
+    qc = robot.to_controller(q)
+    gain = np.zeros((M, N, S_))  # the task time's change with pose n's solution replaced by slot s [s]
+    held = np.zeros(M)
+    for i, j in task.moves:
+        t_held = tm.move_times(qc[:, j] - qc[:, i])  # (M,)
+        held += t_held
+        gain[:, j] += tm.move_times(cc[:, j] - qc[:, i, None]) - t_held[:, None]
+        gain[:, i] += tm.move_times(qc[:, j, None] - cc[:, i]) - t_held[:, None]
+    faster = other & (gain < -1e-9 * held[:, None, None])  # (M, N, S)
+    branch = np.full((M, N, S_), -1)
+    idx = np.nonzero(faster)
+    if idx[0].size:
+        # the solver's own check of a solution: FK within its tolerances, its branch test, not singular
+        uf = u[idx]
+        f = robot.chain.frames(uf)
+        dp, dR = robot.space.errors(f.tip_R, f.tip_p, R[idx[0], idx[1]], p[idx[0], idx[1]])
+        b = robot.branch_index(uf, f)
+        w = manipulability_of_frames(robot, f)
+        good = (dp <= POSITION_TOL) & (dR <= ROTATION_TOL) & (b != prog.labels[idx[1]]) & (w >= prog.w_singular)
+        faster[idx] = good
+        branch[idx] = np.where(good, b, -1)
+    gain = np.where(faster, gain, np.inf)
+    any_pose = faster.any(axis=2)
+    switch = any_pose.any(axis=1)
+    pose = np.where(switch, np.argmax(any_pose, axis=1), -1)
+    rows = np.arange(M)
+    best = np.argmin(gain[rows, np.maximum(pose, 0)], axis=-1)  # (M,)
+    to = np.where(switch, branch[rows, np.maximum(pose, 0), best], -1)
+    return switch, pose, to

@@ -816,7 +816,13 @@ def _events_at(prog: Program, rivals, evaluator: Evaluator, X: np.ndarray):
                     kinds[m], pose[m] = f"switch:{rv.branch}", -1
     elif prog.task.branch == "mixed":
         ok = np.nonzero(code == OK)[0]
-        if ok.size:
+        if ok.size and len(prog.task.poses) > BUDGET_POSES and held_slots(prog) is not None:
+            from .held import swap_switches  # a long program: the one-pose swaps, not the exact selection per base
+
+            sw, sp, to = swap_switches(prog, X[ok], P.q[ok])
+            for m, s, b in zip(ok[sw], sp[sw], to[sw], strict=True):
+                kinds[m], pose[m] = f"switch:{prog.robot.branch_names[b]}", int(s)
+        elif ok.size:
             res = evaluator.evaluate_many(X[ok], branch="mixed")
             want = np.array(prog.pose_branches)
             for m, row in zip(ok, res.pose_branches, strict=True):
