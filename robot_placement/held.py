@@ -168,3 +168,128 @@ def swap_switches(prog: Program, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarr
     best = np.argmin(gain[rows, np.maximum(pose, 0)], axis=-1)  # (M,)
     to = np.where(switch, branch[rows, np.maximum(pose, 0), best], -1)
     return switch, pose, to
+
+
+def selection_switches(prog: Program, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where a ``mixed`` selection would leave the held program, by a selection over the held wraps.
+
+    Each pose's options are the held configuration and every other branch's solution (the closed form's slot,
+    its 2 pi wrap nearest the held configuration, inside the joint limits); the fastest sequence of options
+    over the task's moves (a shortest path over poses, eq. 1-2 per move; for a cycle, one path per option of
+    the first pose) is found for every base at once. Where it is faster than the held program by more than
+    1e-9 of its time, with every solution it uses FK-checked (the solver's tolerances, its branch test, not
+    singular; a solution that fails is removed and the path found again), the task's own selection (an exact
+    minimum over every selection, which includes these options) is not the held program there: a *branch
+    switch*, certainly. A switch only the other wraps of a solution reach is not seen (:mod:`robustness` runs
+    the exact mixed selection instead for programs of at most ``BUDGET_POSES`` poses).
+
+    Args:
+        prog: the program (``branch: mixed``).
+        X: bases (M, 6) [m, rad] where the held program is usable.
+        q: the held program there, URDF joint values (M, N, nv) [rad].
+
+    Returns:
+        switch (M,) bool; pose (M,) the first pose whose option changes (-1 where none); to_branch (M,) that
+        option's branch index (-1 where none).
+    """
+    robot, task = prog.robot, prog.task
+    tm = task.time_model
+    M, N, nv = q.shape
+    R, p = targets_in_base(task, X)
+    sols = prog.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3), checked=False)
+    S_ = sols.valid.shape[1]
+    u = sols.u.reshape(M, N, S_, nv)
+    label_map = np.asarray(prog.solver.label_map)
+    k = np.round(np.divide(q[:, :, None] - u, prog.turn, out=np.zeros_like(u), where=prog.turn > 0))
+    cand = np.concatenate([q[:, :, None], u + k * prog.turn], axis=2)  # option 0: the held configuration
+    cc = robot.to_controller(cand)  # (M, N, O, nv)
+    tol = 1e-9
+    inside = np.all(
+        (cand >= robot.urdf_lower - tol)
+        & (cand <= robot.urdf_upper + tol)
+        & (cc >= robot.lower - tol)
+        & (cc <= robot.upper + tol),
+        axis=-1,
+    )
+    allowed = np.concatenate(
+        [np.ones((M, N, 1), bool), sols.valid.reshape(M, N, S_) & (label_map != prog.labels[:, None])[None]], axis=2
+    )
+    allowed &= inside
+    allowed[:, :, 0] = True
+    moves = task.moves
+    # move times between every pair of options, (M, nm, O, O) [s]
+    T = np.stack([tm.move_times(cc[:, j, None, :] - cc[:, i, :, None]) for i, j in moves], axis=1)
+    held = T[:, :, 0, 0].sum(axis=1)
+    checked = np.zeros_like(allowed)
+    checked[:, :, 0] = True
+    branch = np.full(allowed.shape, -1)
+    branch[:, :, 0] = prog.labels[None]
+    switch = np.zeros(M, bool)
+    pick = np.zeros((M, N), int)
+    todo = np.arange(M)
+    for _ in range(N + 1):  # each round removes at least one failing solution of every base it repeats
+        if not todo.size:
+            break
+        t_best, path = _fastest_path(T[todo], allowed[todo], task.cycle)
+        faster = t_best < held[todo] * (1 - 1e-9)
+        todo, path = todo[faster], path[faster]
+        if not todo.size:
+            break
+        need = ~checked[todo[:, None], np.arange(N)[None], path] & (path > 0)  # (A, N)
+        a, n = np.nonzero(need)
+        if a.size:
+            m, s = todo[a], path[a, n]
+            uf = cand[m, n, s]
+            f = robot.chain.frames(uf)
+            dp, dR = robot.space.errors(f.tip_R, f.tip_p, R[m, n], p[m, n])
+            b = robot.branch_index(uf, f)
+            good = (dp <= POSITION_TOL) & (dR <= ROTATION_TOL) & (b != prog.labels[n])
+            good &= manipulability_of_frames(robot, f) >= prog.w_singular
+            checked[m, n, s] = True
+            branch[m, n, s] = np.where(good, b, -1)
+            allowed[m, n, s] = good
+            retry = np.zeros(M, bool)
+            retry[m[~good]] = True
+        else:
+            retry = np.zeros(M, bool)
+        done = ~retry[todo]
+        switch[todo[done]] = True
+        pick[todo[done]] = path[done]
+        todo = todo[~done]
+    changed = pick != 0
+    pose = np.where(switch, np.argmax(changed, axis=1), -1)
+    rows = np.arange(M)
+    to = np.where(switch, branch[rows, np.maximum(pose, 0), pick[rows, np.maximum(pose, 0)]], -1)
+    return switch, pose, to
+
+
+def _fastest_path(T: np.ndarray, allowed: np.ndarray, cycle: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The fastest sequence of options: T (M, nm, O, O) move times [s], allowed (M, N, O); (times (M,), path (M, N)).
+
+    The moves are (n, n + 1) for n < N - 1, then (N - 1, 0) for a cycle (Task.moves); a cycle fixes the first
+    pose's option on an extra axis and closes the path with its move.
+    """
+    M, N, n_opt = allowed.shape
+    first = np.where(allowed[:, 0], 0.0, np.inf)  # (M, O)
+    if cycle:
+        cost = np.where(np.eye(n_opt, dtype=bool)[None], first[:, :, None], np.inf)  # (M, O0, O)
+    else:
+        cost = first[:, None, :]  # (M, 1, O)
+    back = np.empty((N - 1, *cost.shape), dtype=np.int64)
+    for n in range(N - 1):
+        tot = cost[..., :, None] + T[:, None, n]  # (M, O0, O, O')
+        back[n] = np.argmin(tot, axis=-2)
+        cost = np.take_along_axis(tot, back[n][..., None, :], axis=-2)[..., 0, :]
+        cost = np.where(allowed[:, None, n + 1], cost, np.inf)
+    if cycle:
+        cost = cost + np.swapaxes(T[:, N - 1], -1, -2)[:, :, :]  # (M, O0, O_last): the move back to pose 0's option
+    flat = cost.reshape(M, -1)
+    best = np.argmin(flat, axis=1)
+    o0, last = np.unravel_index(best, cost.shape[1:])
+    t = flat[np.arange(M), best]
+    path = np.empty((M, N), dtype=np.int64)
+    path[:, N - 1] = last
+    rows = np.arange(M)
+    for n in range(N - 2, -1, -1):
+        path[:, n] = back[n][rows, o0, path[:, n + 1]]
+    return t, path

@@ -817,9 +817,9 @@ def _events_at(prog: Program, rivals, evaluator: Evaluator, X: np.ndarray):
     elif prog.task.branch == "mixed":
         ok = np.nonzero(code == OK)[0]
         if ok.size and len(prog.task.poses) > BUDGET_POSES and held_slots(prog) is not None:
-            from .held import swap_switches  # a long program: the one-pose swaps, not the exact selection per base
+            from .held import selection_switches  # a long program: the held wraps' selection, not the exact one
 
-            sw, sp, to = swap_switches(prog, X[ok], P.q[ok])
+            sw, sp, to = selection_switches(prog, X[ok], P.q[ok])
             for m, s, b in zip(ok[sw], sp[sw], to[sw], strict=True):
                 kinds[m], pose[m] = f"switch:{prog.robot.branch_names[b]}", int(s)
         elif ok.size:

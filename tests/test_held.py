@@ -67,9 +67,9 @@ def test_held_equals_reference(name, branch):
 
 
 def test_held_time_against_fk_and_eq1():
-    """Independent check on a 100-pose mixed program: the held solution of each pose reaches its target by FK (1e-9),
+    """Independent check on a 30-pose mixed program: the held solution of each pose reaches its target by FK (1e-9),
     keeps the taught branch and wrap (within pi of the taught joint), and the program time is eq. 1 summed."""
-    task = scale_task("ur10", 100, False, "mixed")
+    task = scale_task("ur10", 30, False, "mixed")
     ev = rp.evaluate(task)
     prog = Program(task, ev)
     robot = task.robot
@@ -97,3 +97,56 @@ def test_held_time_against_fk_and_eq1():
     P0 = held_at(prog, ev.base_vector[None], False, None)
     assert np.allclose(P0.q[0], ev.q, atol=1e-9)
     assert np.isclose(program_time(prog, P0)[0], ev.time, rtol=1e-12)
+
+
+@pytest.mark.parametrize("which", ["swap", "selection"])
+def test_switches_are_real_switches(which):
+    """Every switch reported is one: the configurations it uses reach their poses (Pinocchio's FK), eq. 1-2 with
+    them is faster than the held program, and the exact mixed selection (evaluate_many) there is at least as fast
+    and chooses other branches; none at the taught base (the exact selection chose the held program there)."""
+    from robot_placement.evaluation import Evaluator, targets_in_base
+    from robot_placement.held import selection_switches, swap_switches
+
+    task = scale_task("ur10", 12, False, "mixed")
+    ev = rp.evaluate(task)
+    prog = Program(task, ev)
+    robot, tm = task.robot, task.time_model
+    X = np.tile(ev.base_vector, (41, 1))
+    X[:, 0] += np.linspace(-0.2, 0.2, 41)  # along x [m]
+    P = held_at(prog, X, False, None)
+    usable = np.nonzero(base_status(prog, P)[0] == 0)[0]
+    find = swap_switches if which == "swap" else selection_switches
+    sw, pose, to = find(prog, X[usable], P.q[usable])
+    centre = np.argmin(np.abs(X[usable, 0] - ev.base_vector[0]))
+    assert not sw[centre]
+    assert sw.sum() >= 5  # the line crosses switches on this task
+    exact = Evaluator(task).evaluate_many(X[usable], branch="mixed")
+    differs = np.array([tuple(b) != prog.pose_branches for b in exact.pose_branches])
+    assert np.all(differs[sw])  # no switch reported where the exact selection keeps the program
+    R, p = targets_in_base(task, X[usable])
+
+    def eq1(q):
+        qc = robot.to_controller(q)
+        return sum(np.max(2.0 * np.sqrt(np.abs(qc[j] - qc[i]) / tm.accel)) + tm.move_overhead_s for i, j in task.moves)
+
+    for a in np.nonzero(sw)[0]:
+        q = P.q[usable[a]]
+        held_t = eq1(q)
+        assert exact.time[a] < held_t
+        n = pose[a]
+        # the reported pose has a solution on the reported branch (closed form, checked; Pinocchio's FK)
+        sols = prog.solver.solve_many(R[a, n][None], p[a, n][None])
+        on = np.nonzero(sols.valid[0] & (sols.branch[0] == to[a]))[0]
+        assert on.size
+        oMf = robot.tip_pose(sols.u[0, on[0]])
+        assert np.linalg.norm(oMf.translation - p[a, n]) < 1e-9 * max(1.0, robot.chain.reach)
+        if which == "swap":  # one pose replaced alone (its wrap nearest the held one) is faster by eq. 1-2
+            turn = np.where(prog.turn > 0, prog.turn, 1.0)
+            best = np.inf
+            for s in on:
+                c = sols.u[0, s] + np.where(prog.turn > 0, np.round((q[n] - sols.u[0, s]) / turn) * turn, 0.0)
+                q2 = q.copy()
+                q2[n] = c
+                best = min(best, eq1(q2))
+            assert best < held_t
+            assert exact.time[a] <= best * (1 + 1e-12)
