@@ -91,10 +91,30 @@ def held_at(prog: Program, X: np.ndarray, jacobians: bool, q_ref: np.ndarray | N
         # the reference path (every slot checked) where a pose's held slot did not pass
         ref = prog.at(X[bad], jacobians=False, solved=prog.solve(X[bad]), q_ref=None if q_ref is None else q_ref[bad])
         q[bad], solved[bad], any_solution[bad] = ref.q, ref.solved, ref.any_solution
-    frames = robot.chain.frames(q)
+    # the frames of q: those of the checked slot where no joint was shifted by 2 pi (q is u there, bit for bit),
+    # computed again only where a wrap moved a joint or the reference path chose the configuration
+    again = (k != 0).any(axis=-1)
+    again[bad] = True
+    frames = f if not again.any() else _frames_replaced(robot, f, q, again)
     w = np.where(solved, manipulability_of_frames(robot, frames), 0.0)
     S = prog._sensitivities(X, frames, p) if jacobians else None
     return ProgramAt(q, robot.to_controller(q), solved, any_solution, w, S)
+
+
+def _frames_replaced(robot, f, q: np.ndarray, rows: np.ndarray):
+    """The frames f of a stack (M, N) with the configurations at ``rows`` (M, N) bool replaced by those of q."""
+    from .kinematics import Frames
+
+    g = robot.chain.frames(q[rows])
+    p, z, tip_p = f.p.copy(), np.array(f.z), f.tip_p.copy()
+    p[rows], z[rows], tip_p[rows] = g.p, g.z, g.tip_p
+
+    def rotations():
+        R, tip_R = f.R.copy(), f.tip_R.copy()
+        R[rows], tip_R[rows] = g.R, g.tip_R
+        return R, tip_R
+
+    return Frames(p, z, tip_p, rotations)
 
 
 def swap_switches(prog: Program, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
