@@ -54,6 +54,13 @@ def same(a, b) -> str:
     return "same" if cert and ev else ("cert same" if cert else "DIFFERS")
 
 
+def _event(e) -> str:
+    if e.distance is None:
+        return "none"
+    unit = 1e-3 if e.dof in "xyz" else 3.141592653589793 / 180
+    return f"{e.distance / unit:.4g} {'mm' if e.dof in 'xyz' else 'deg'} {e.kind} pose {e.pose + 1}"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 300])
@@ -79,6 +86,10 @@ def main() -> None:
                 f"{t_fast / res.wall_time_s:11.2f}  {verdict}  {load()}",
                 flush=True,
             )
+            if ref:
+                for x, y in zip(fast.events, ref.events, strict=True):
+                    if (x.distance, x.kind, x.pose) != (y.distance, y.kind, y.pose):
+                        print(f"    {x.direction:+d}{x.dof}: held {_event(x)}; reference {_event(y)}")
 
 
 if __name__ == "__main__":
