@@ -221,7 +221,15 @@ def selection_switches(prog: Program, X: np.ndarray, q: np.ndarray) -> tuple[np.
     u = sols.u.reshape(M, N, S_, nv)
     label_map = np.asarray(prog.solver.label_map)
     k = np.round(np.divide(q[:, :, None] - u, prog.turn, out=np.zeros_like(u), where=prog.turn > 0))
-    cand = np.concatenate([q[:, :, None], u + k * prog.turn], axis=2)  # option 0: the held configuration
+    valid = sols.valid.reshape(M, N, S_)
+    near = u + k * prog.turn
+    # each slot's wraps also chained along the poses (nearest the previous pose's same slot, where it exists):
+    # a switch of several poses in a row follows its own wraps, not the held program's
+    chain = near.copy()
+    for n in range(1, N):
+        kc = np.round(np.divide(chain[:, n - 1] - u[:, n], prog.turn, out=np.zeros_like(u[:, n]), where=prog.turn > 0))
+        chain[:, n] = np.where(valid[:, n - 1, :, None], u[:, n] + kc * prog.turn, near[:, n])
+    cand = np.concatenate([q[:, :, None], near, chain], axis=2)  # option 0: the held configuration
     cc = robot.to_controller(cand)  # (M, N, O, nv)
     tol = 1e-9
     inside = np.all(
@@ -231,9 +239,8 @@ def selection_switches(prog: Program, X: np.ndarray, q: np.ndarray) -> tuple[np.
         & (cc <= robot.upper + tol),
         axis=-1,
     )
-    allowed = np.concatenate(
-        [np.ones((M, N, 1), bool), sols.valid.reshape(M, N, S_) & (label_map != prog.labels[:, None])[None]], axis=2
-    )
+    other = valid & (label_map != prog.labels[:, None])[None]
+    allowed = np.concatenate([np.ones((M, N, 1), bool), other, other], axis=2)
     allowed &= inside
     allowed[:, :, 0] = True
     moves = task.moves
