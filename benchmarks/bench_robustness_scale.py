@@ -61,13 +61,38 @@ def _event(e) -> str:
     return f"{e.distance / unit:.4g} {'mm' if e.dof in 'xyz' else 'deg'} {e.kind} pose {e.pose + 1}"
 
 
+def shipped() -> None:
+    """The robustness of minimax's optimum on the shipped tasks, held and reference (issue 20: at most 0.2 s)."""
+    import time
+
+    import robot_placement as rp
+    from robot_placement.paper import task_path
+
+    print("== shipped tasks: robustness of minimax's optimum (second call), held and reference")
+    for name in ("s800_paper", "planar2_paper", "ur5_cycle", "ur10_ceiling", "abb_irb2400_floor"):
+        task = rp.load_task(task_path(name))
+        ev = rp.optimize(task, "minimax").optimal
+        robustness(task, ev)
+        t = time.perf_counter()
+        a = robustness(task, ev)
+        t_held = time.perf_counter() - t
+        t = time.perf_counter()
+        b = reference(lambda task=task, ev=ev: robustness(task, ev))
+        t_ref = time.perf_counter() - t
+        print(f"{name:<20} held {t_held:6.3f} s  reference {t_ref:6.3f} s  {same(a, b)}  {load()}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 300])
     ap.add_argument("--budget", type=float, default=120.0)
     ap.add_argument("--rows", type=int, nargs="*", default=None, help="indices of ROWS (default: all)")
+    ap.add_argument("--shipped", action="store_true", help="only the shipped tasks")
     args = ap.parse_args()
     print(f"{os.cpu_count()} cores, {load()}")
+    if args.shipped:
+        shipped()
+        return
     print(f"{'task':<34} {'method':>7} {'held':>7} {'ref':>8} {'ref/held':>8} {'held/method':>11}  answer")
     for n in args.sizes:
         for r, (robot, cycle, kind) in enumerate(ROWS):

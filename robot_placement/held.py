@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 def held_slots(prog: Program) -> np.ndarray | None:
     """The closed form's slot of each pose's branch, shape (N,), or None where the fast path does not apply.
 
-    It applies to a batched closed form whose ``label_map`` gives each branch exactly one slot.
+    It applies to a batched closed form of more than two slots whose ``label_map`` gives each branch exactly one.
     """
     from .ik import ClosedFormSolver
 
@@ -43,6 +43,8 @@ def held_slots(prog: Program) -> np.ndarray | None:
     if not prog.batched or not isinstance(solver, ClosedFormSolver) or label_map is None:
         return None
     label_map = np.asarray(label_map)
+    if len(label_map) <= 2:  # two slots (planar 2R): checking both costs less than the held path's fallback
+        return None
     n_branches = len(prog.robot.branch_names)
     if sorted(label_map.tolist()) != list(range(n_branches)):
         return None

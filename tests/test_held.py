@@ -31,7 +31,6 @@ CASES = [
     ("ur5_cycle", "auto"),
     ("ur10_ceiling", "auto"),
     ("abb_irb2400_floor", "auto"),
-    ("planar2_paper", "auto"),
     ("ur5_cycle", "mixed"),
 ]
 
