@@ -215,6 +215,12 @@ class Program:
         X = np.atleast_2d(np.asarray(X, float))
         if not self.batched:
             return self._at_fallback(X)
+        if solved is None:
+            from .held import held_at  # each pose's one slot solved and checked: the same values, faster
+
+            fast = held_at(self, X, jacobians, q_ref)
+            if fast is not None:
+                return fast
         robot, task = self.robot, self.task
         M, N, nv = len(X), len(task.poses), robot.nv
         p, sols = self.solve(X) if solved is None else solved
@@ -864,7 +870,10 @@ def rival_programs(prog: Program, x: np.ndarray) -> tuple[Program, ...]:
 
 def _events_at(prog: Program, rivals, evaluator: Evaluator, X: np.ndarray):
     """Event code at each base (OK, REACH, SINGULAR, LIMIT, or 'switch'), with pose and joint."""
-    solved = prog.solve(X) if prog.batched else None
+    from .held import held_slots
+
+    # the held slots solve each program apart (the closed form is cheap, the FK of every slot is not)
+    solved = prog.solve(X) if prog.batched and held_slots(prog) is None else None
     P = prog.at(X, jacobians=False, solved=solved)
     code, pose, joint = base_status(prog, P)
     kinds = code.astype(object)
@@ -877,7 +886,13 @@ def _events_at(prog: Program, rivals, evaluator: Evaluator, X: np.ndarray):
                     kinds[m], pose[m] = f"switch:{rv.branch}", -1
     elif prog.task.branch == "mixed":
         ok = np.nonzero(code == OK)[0]
-        if ok.size:
+        if ok.size and len(prog.task.poses) > BUDGET_POSES and held_slots(prog) is not None:
+            from .held import selection_switches  # a long program: the held wraps' selection, not the exact one
+
+            sw, sp, to = selection_switches(prog, X[ok], P.q[ok])
+            for m, s, b in zip(ok[sw], sp[sw], to[sw], strict=True):
+                kinds[m], pose[m] = f"switch:{prog.robot.branch_names[b]}", int(s)
+        elif ok.size:
             res = evaluator.evaluate_many(X[ok], branch="mixed")
             want = np.array(prog.pose_branches)
             for m, row in zip(ok, res.pose_branches, strict=True):
