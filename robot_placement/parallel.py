@@ -26,7 +26,7 @@ import weakref
 
 import numpy as np
 
-from .evaluation.evaluator import CHUNK, Evaluator
+from .evaluation.evaluator import CHUNK, Evaluator, default_compiled
 from .exceptions import TaskError
 from .task import Task
 
@@ -218,8 +218,13 @@ def _worker_evaluators() -> weakref.WeakKeyDictionary:
     return cache
 
 
-def _times(task: Task, segments: list[np.ndarray], branch: str | None, ik: str | None) -> list[np.ndarray]:
+def _times(
+    task: Task, segments: list[np.ndarray], branch: str | None, ik: str | None, compiled: list[bool] | None = None
+) -> list[np.ndarray]:
     """On a worker: the task times [s] of each segment of bases (M_s, 6), one :meth:`Evaluator.evaluate_many` each.
+
+    ``compiled``: per segment, whether its block takes the compiled core (decided for the whole block by the
+    caller, :func:`~robot_placement.evaluation.evaluator.default_compiled`); None: each segment's default.
 
     The evaluator is cached per worker for the scattered task (setting one up takes ~50 ms, a
     slice of a map ~100 ms); a closed-form evaluation keeps no state between calls, so the cache
@@ -232,7 +237,10 @@ def _times(task: Task, segments: list[np.ndarray], branch: str | None, ik: str |
         per_task[ik] = Evaluator(task, ik=ik)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return [per_task[ik].evaluate_many(X, branch=branch).time for X in segments]
+        flags = [None] * len(segments) if compiled is None else compiled
+        return [
+            per_task[ik].evaluate_many(X, branch=branch, compiled=c).time for X, c in zip(segments, flags, strict=True)
+        ]
 
 
 def piece_size(n_bases: int, n_workers: int) -> int:
@@ -301,7 +309,9 @@ def evaluate_times(
     [remote] = client.scatter([portable_task(task)], broadcast=True, hash=False)
     futures, where = [], {}
     for piece in work:
-        f = client.submit(_times, remote, [blocks[k][a:b] for k, a, b in piece], branch, ik, pure=False)
+        segments = [blocks[k][a:b] for k, a, b in piece]
+        flags = [default_compiled(len(blocks[k])) for k, _, _ in piece]
+        f = client.submit(_times, remote, segments, branch, ik, flags, pure=False)
         futures.append(f)
         where[f.key] = piece
     out = [np.empty(len(X)) for X in blocks]

@@ -116,6 +116,16 @@ def check_bases(X) -> np.ndarray:
     return X
 
 
+def default_compiled(n_bases: int) -> bool:
+    """Whether ``evaluate_many`` takes the compiled core by default for a batch of ``n_bases`` bases.
+
+    From ``COMPILED_MIN_BASES`` bases, unless the environment's switch ``ROBOT_PLACEMENT_COMPILED`` is ``0``
+    (the command line has no option of its own). Callers that cut a batch into pieces (Dask) decide once
+    for the whole batch, so that its numbers do not depend on the cutting.
+    """
+    return os.environ.get(COMPILED_ENV, "1") != "0" and n_bases >= COMPILED_MIN_BASES
+
+
 class Evaluator:
     """Evaluates one task at many base poses (cached state: IK solver, wrap lanes, damped warm starts).
 
@@ -501,8 +511,8 @@ class Evaluator:
             return self.free_order.evaluate_many(X, branch, progress)
         if memory_budget is not None and int(memory_budget) <= 0:
             raise TaskError(f"memory_budget must be a positive number of bytes, got {memory_budget!r}")
-        if compiled is None:  # the environment's switch (the CLI has no option of its own): 0 forces numpy
-            compiled = os.environ.get(COMPILED_ENV, "1") != "0" and len(X) >= COMPILED_MIN_BASES
+        if compiled is None:
+            compiled = default_compiled(len(X))
         if compiled and use_compiled(self, branch):
             return evaluate_compiled(self, X, branch, progress, memory_budget)
         M, N = len(X), len(task.poses)
