@@ -20,18 +20,36 @@ SI inside (m, rad).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
 from .evaluation import targets_in_base
 from .ik import POSITION_TOL, ROTATION_TOL, manipulability_of_frames
 
-if TYPE_CHECKING:
-    from .robustness import Program, ProgramAt
+
+@dataclass(frozen=True, eq=False)
+class ProgramAt:
+    """The program (:class:`robustness.Program`) at M bases; built by ``Program.at`` and by :func:`held_at`.
+
+    Attributes:
+        q: URDF joint values [rad], shape (M, N, nv) (meaningless where not ``solved``).
+        q_controller: controller angles [rad], shape (M, N, nv).
+        solved: the pose has a solution on its branch, shape (M, N).
+        any_solution: the pose has a solution on some branch, shape (M, N).
+        manipulability: sqrt(det(J J^T)) of the task Jacobian, shape (M, N) (0 where not solved).
+        S: d q_c / d x_b (eq. 12) [rad/m, rad/rad], shape (M, N, nv, 6), or None.
+    """
+
+    q: np.ndarray
+    q_controller: np.ndarray
+    solved: np.ndarray
+    any_solution: np.ndarray
+    manipulability: np.ndarray
+    S: np.ndarray | None
 
 
-def held_slots(prog: Program) -> np.ndarray | None:
+def held_slots(prog) -> np.ndarray | None:
     """The closed form's slot of each pose's branch, shape (N,), or None where the fast path does not apply.
 
     It applies to a batched closed form of more than two slots whose ``label_map`` gives each branch exactly one.
@@ -56,17 +74,15 @@ def held_slots(prog: Program) -> np.ndarray | None:
     return slot_of[labels]
 
 
-def held_at(prog: Program, X: np.ndarray, jacobians: bool, q_ref: np.ndarray | None) -> ProgramAt | None:
-    """:meth:`Program.at` of bases X (M, 6) [m, rad] by the held slots (see the module); None: not applicable.
+def held_at(prog, X: np.ndarray, jacobians: bool, q_ref: np.ndarray | None) -> ProgramAt | None:
+    """:meth:`robustness.Program.at` of bases X (M, 6) [m, rad] by the held slots; None: not applicable.
 
     Args:
-        prog: the program.
+        prog: the program (:class:`robustness.Program`).
         X: bases (M, 6) [m, rad].
         jacobians: also the sensitivities d q_c / d x_b (eq. 12).
         q_ref: taught configurations per base (M, N, nv) [rad], or None (the program's own).
     """
-    from .robustness import ProgramAt
-
     slots = held_slots(prog)
     if slots is None:
         return None
@@ -119,7 +135,7 @@ def _frames_replaced(robot, f, q: np.ndarray, rows: np.ndarray):
     return Frames(p, z, tip_p, rotations)
 
 
-def swap_switches(prog: Program, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def swap_switches(prog, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Where a ``mixed`` selection would leave the held program: some pose's solution swapped alone is faster.
 
     For each pose n and each other IK solution of it (a slot on another branch, FK-checked, its 2 pi wrap
@@ -192,7 +208,7 @@ def swap_switches(prog: Program, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarr
     return switch, pose, to
 
 
-def selection_switches(prog: Program, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def selection_switches(prog, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Where a ``mixed`` selection would leave the held program, by a selection over the held wraps.
 
     Each pose's options are the held configuration and every other branch's solution (the closed form's slot,

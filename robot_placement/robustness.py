@@ -60,6 +60,7 @@ import numpy as np
 from .evaluation import Evaluation, targets_in_base
 from .evaluation.evaluator import Evaluator
 from .exceptions import TaskError
+from .held import ProgramAt, held_at, held_slots, selection_switches
 from .ik import manipulability_of_frames, solver_named
 from .poses import BASE_DOFS, DEG, MM
 from .task import DEFAULT_TOLERANCE_MM_DEG, tolerance_vector  # the task file's base.tolerance
@@ -130,27 +131,6 @@ def check_tolerance(task: Task, delta: np.ndarray) -> None:
 # -- the program kept ---------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, eq=False)
-class ProgramAt:
-    """The program at M bases.
-
-    Attributes:
-        q: URDF joint values [rad], shape (M, N, nv) (meaningless where not ``solved``).
-        q_controller: controller angles [rad], shape (M, N, nv).
-        solved: the pose has a solution on its branch, shape (M, N).
-        any_solution: the pose has a solution on some branch, shape (M, N).
-        manipulability: sqrt(det(J J^T)) of the task Jacobian, shape (M, N) (0 where not solved).
-        S: d q_c / d x_b (eq. 12) [rad/m, rad/rad], shape (M, N, nv, 6), or None.
-    """
-
-    q: np.ndarray
-    q_controller: np.ndarray
-    solved: np.ndarray
-    any_solution: np.ndarray
-    manipulability: np.ndarray
-    S: np.ndarray | None
-
-
 class Program:
     """The program taught at a base: each pose's IK solution (branch label, wrap), continued to other bases.
 
@@ -216,8 +196,6 @@ class Program:
         if not self.batched:
             return self._at_fallback(X)
         if solved is None:
-            from .held import held_at  # each pose's one slot solved and checked: the same values, faster
-
             fast = held_at(self, X, jacobians, q_ref)
             if fast is not None:
                 return fast
@@ -870,7 +848,6 @@ def rival_programs(prog: Program, x: np.ndarray) -> tuple[Program, ...]:
 
 def _events_at(prog: Program, rivals, evaluator: Evaluator, X: np.ndarray):
     """Event code at each base (OK, REACH, SINGULAR, LIMIT, or 'switch'), with pose and joint."""
-    from .held import held_slots
 
     # the held slots solve each program apart (the closed form is cheap, the FK of every slot is not)
     solved = prog.solve(X) if prog.batched and held_slots(prog) is None else None
@@ -887,8 +864,6 @@ def _events_at(prog: Program, rivals, evaluator: Evaluator, X: np.ndarray):
     elif prog.task.branch == "mixed":
         ok = np.nonzero(code == OK)[0]
         if ok.size and len(prog.task.poses) > BUDGET_POSES and held_slots(prog) is not None:
-            from .held import selection_switches  # a long program: the held wraps' selection, not the exact one
-
             sw, sp, to = selection_switches(prog, X[ok], P.q[ok])
             for m, s, b in zip(ok[sw], sp[sw], to[sw], strict=True):
                 kinds[m], pose[m] = f"switch:{prog.robot.branch_names[b]}", int(s)
