@@ -25,12 +25,12 @@ CPU time of the benchmark's thread (:func:`clock`), not wall time:
 from __future__ import annotations
 
 import os
-import re
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from docs_block import write_block
 
 import robot_placement as rp
 from robot_placement.evaluation.evaluator import Evaluator, targets_in_base
@@ -138,20 +138,11 @@ def measure(name: str, rng: np.random.Generator) -> str:
 
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "evaluation.md"
-MARKS = (
-    "<!-- bench_evaluate: begin (written by benchmarks/bench_evaluate.py --docs) -->",
-    "<!-- bench_evaluate: end -->",
-)
 
 
 def write_docs(lines: list[str]) -> None:
-    """Replace the text between the markers of docs/evaluation.md with the printed lines (a text block)."""
-    text = DOCS.read_text()
-    block = "\n".join([MARKS[0], "", "```text", *lines, "```", "", MARKS[1]])
-    pattern = re.escape(MARKS[0]) + ".*?" + re.escape(MARKS[1])
-    if not re.search(pattern, text, flags=re.S):
-        raise SystemExit(f"{DOCS}: no bench_evaluate markers")
-    DOCS.write_text(re.sub(pattern, lambda _: block, text, flags=re.S))
+    """Replace the figures between this benchmark's markers in docs/evaluation.md with the printed lines."""
+    write_block(DOCS, "bench_evaluate", lines)
 
 
 def main() -> None:

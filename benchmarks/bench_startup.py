@@ -15,7 +15,6 @@ bytecode is never written). numpy's and Pinocchio's bytecode is present in both.
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import subprocess
 import sys
@@ -24,6 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from docs_block import write_block
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = 7
@@ -89,20 +89,11 @@ def main() -> None:
 
 
 DOCS = ROOT / "docs" / "evaluation.md"
-MARKS = (
-    "<!-- bench_startup: begin (written by benchmarks/bench_startup.py --docs) -->",
-    "<!-- bench_startup: end -->",
-)
 
 
 def write_docs(lines: list[str]) -> None:
-    """Replace the text between the markers of docs/evaluation.md with the printed lines (a text block)."""
-    text = DOCS.read_text()
-    block = "\n".join([MARKS[0], "", "```text", *lines, "```", "", MARKS[1]])
-    pattern = re.escape(MARKS[0]) + ".*?" + re.escape(MARKS[1])
-    if not re.search(pattern, text, flags=re.S):
-        raise SystemExit(f"{DOCS}: no bench_startup markers")
-    DOCS.write_text(re.sub(pattern, lambda _: block, text, flags=re.S))
+    """Replace the figures between this benchmark's markers in docs/evaluation.md with the printed lines."""
+    write_block(DOCS, "bench_startup", lines)
 
 
 if __name__ == "__main__":

@@ -135,6 +135,50 @@ def _frames_replaced(robot, f, q: np.ndarray, rows: np.ndarray):
     return Frames(p, z, tip_p, rotations)
 
 
+@dataclass(frozen=True, eq=False)
+class _Slots:
+    """Every closed-form solution of every pose at M bases, unchecked, each at its 2 pi wrap nearest the held one.
+
+    Attributes:
+        u: the solutions, URDF joint values [rad], shape (M, N, S, nv).
+        valid: the closed form has the slot, shape (M, N, S).
+        near: ``u`` wrapped by whole turns nearest the held configuration [rad], shape (M, N, S, nv).
+        label_map: each slot's branch index, shape (S,).
+        R, p: the targets in the base frame (eq. 4-5), shapes (M, N, 3, 3) and (M, N, 3) [m].
+    """
+
+    u: np.ndarray
+    valid: np.ndarray
+    near: np.ndarray
+    label_map: np.ndarray
+    R: np.ndarray
+    p: np.ndarray
+
+
+def _slots_near(prog, X: np.ndarray, q: np.ndarray) -> _Slots:
+    """The slots of every pose at bases X (M, 6) [m, rad], wrapped nearest the held program q (M, N, nv) [rad]."""
+    M, N, nv = q.shape
+    R, p = targets_in_base(prog.task, X)
+    sols = prog.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3), checked=False)
+    S_ = sols.valid.shape[1]
+    u = sols.u.reshape(M, N, S_, nv)
+    k = np.round(np.divide(q[:, :, None] - u, prog.turn, out=np.zeros_like(u), where=prog.turn > 0))
+    return _Slots(u, sols.valid.reshape(M, N, S_), u + k * prog.turn, np.asarray(prog.solver.label_map), R, p)
+
+
+def _inside_limits(robot, cand: np.ndarray, cc: np.ndarray | None = None) -> np.ndarray:
+    """Configurations (..., nv) [rad] inside the URDF's and the controller's limits (to 1e-9), shape (...)."""
+    cc = robot.to_controller(cand) if cc is None else cc
+    tol = 1e-9
+    return np.all(
+        (cand >= robot.urdf_lower - tol)
+        & (cand <= robot.urdf_upper + tol)
+        & (cc >= robot.lower - tol)
+        & (cc <= robot.upper + tol),
+        axis=-1,
+    )
+
+
 def swap_switches(prog, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Where a ``mixed`` selection would leave the held program: some pose's solution swapped alone is faster.
 
@@ -158,25 +202,13 @@ def swap_switches(prog, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.nd
     robot, task = prog.robot, prog.task
     tm = task.time_model
     M, N, nv = q.shape
-    R, p = targets_in_base(task, X)
     # unchecked (every slot by the closed form); the few swaps found faster are FK-checked below
-    sols = prog.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3), checked=False)
-    S_ = sols.valid.shape[1]
-    u = sols.u.reshape(M, N, S_, nv)
-    label_map = np.asarray(prog.solver.label_map)
-    other = sols.valid.reshape(M, N, S_) & (label_map[None, None, :] != prog.labels[None, :, None])
-    k = np.round(np.divide(q[:, :, None] - u, prog.turn, out=np.zeros_like(u), where=prog.turn > 0))
-    cand = u + k * prog.turn
+    slots = _slots_near(prog, X, q)
+    u, label_map, cand, R, p = slots.u, slots.label_map, slots.near, slots.R, slots.p
+    S_ = u.shape[2]
+    other = slots.valid & (label_map[None, None, :] != prog.labels[None, :, None])
     cc = robot.to_controller(cand)
-    tol = 1e-9
-    inside = np.all(
-        (cand >= robot.urdf_lower - tol)
-        & (cand <= robot.urdf_upper + tol)
-        & (cc >= robot.lower - tol)
-        & (cc <= robot.upper + tol),
-        axis=-1,
-    )
-    other &= inside
+    other &= _inside_limits(robot, cand, cc)
     qc = robot.to_controller(q)
     gain = np.zeros((M, N, S_))  # the task time's change with pose n's solution replaced by slot s [s]
     held = np.zeros(M)
@@ -233,14 +265,8 @@ def selection_switches(prog, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, 
     robot, task = prog.robot, prog.task
     tm = task.time_model
     M, N, nv = q.shape
-    R, p = targets_in_base(task, X)
-    sols = prog.solver.solve_many(R.reshape(-1, 3, 3), p.reshape(-1, 3), checked=False)
-    S_ = sols.valid.shape[1]
-    u = sols.u.reshape(M, N, S_, nv)
-    label_map = np.asarray(prog.solver.label_map)
-    k = np.round(np.divide(q[:, :, None] - u, prog.turn, out=np.zeros_like(u), where=prog.turn > 0))
-    valid = sols.valid.reshape(M, N, S_)
-    near = u + k * prog.turn
+    slots = _slots_near(prog, X, q)
+    u, label_map, valid, near, R, p = slots.u, slots.label_map, slots.valid, slots.near, slots.R, slots.p
     # each slot's wraps also chained along the poses (nearest the previous pose's same slot, where it exists):
     # a switch of several poses in a row follows its own wraps, not the held program's
     chain = near.copy()
@@ -249,14 +275,7 @@ def selection_switches(prog, X: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, 
         chain[:, n] = np.where(valid[:, n - 1, :, None], u[:, n] + kc * prog.turn, near[:, n])
     cand = np.concatenate([q[:, :, None], near, chain], axis=2)  # option 0: the held configuration
     cc = robot.to_controller(cand)  # (M, N, O, nv)
-    tol = 1e-9
-    inside = np.all(
-        (cand >= robot.urdf_lower - tol)
-        & (cand <= robot.urdf_upper + tol)
-        & (cc >= robot.lower - tol)
-        & (cc <= robot.upper + tol),
-        axis=-1,
-    )
+    inside = _inside_limits(robot, cand, cc)
     other = valid & (label_map != prog.labels[:, None])[None]
     allowed = np.concatenate([np.ones((M, N, 1), bool), other, other], axis=2)
     allowed &= inside
