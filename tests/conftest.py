@@ -114,3 +114,15 @@ def assert_jacobian(f, J: np.ndarray, x: np.ndarray, step: float = 1e-6, rel: fl
     err = np.abs(fd - J) / scale
     worst = np.unravel_index(int(np.argmax(err)), err.shape)
     assert err.max() <= rel, f"Jacobian entry {worst}: analytic {J[worst]:.6g}, finite differences {fd[worst]:.6g}"
+
+
+def sigint_default() -> None:
+    """A child's ``preexec_fn``: SIGINT back to its default, so that the child's Python raises KeyboardInterrupt.
+
+    A suite started with SIGINT ignored (a background job of a shell without job control) passes the ignore
+    on to its children, and a Python started so never installs its handler: the Ctrl-C tests would test the
+    runner, not the code.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

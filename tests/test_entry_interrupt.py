@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from .conftest import ROOT
+from .conftest import ROOT, sigint_default
 
 if sys.platform == "win32":  # pragma: no cover - SIGINT to a child is a POSIX thing
     pytest.skip("POSIX signals", allow_module_level=True)
@@ -33,7 +33,8 @@ def _interrupted(delay_s: float) -> subprocess.CompletedProcess:
     task = ROOT / "robot_placement" / "tasks" / "ur10_ceiling.yaml"
     cmd = [sys.executable, "-c", wrapper, "optimize", str(task), "--method", "global"]  # seconds of work
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+    pipe = subprocess.PIPE
+    p = subprocess.Popen(cmd, stdout=pipe, stderr=pipe, text=True, env=env, cwd=ROOT, preexec_fn=sigint_default)
     try:
         assert p.stdout.readline().strip() == "started"
         time.sleep(delay_s)

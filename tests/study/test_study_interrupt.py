@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from ..conftest import sigint_default
+
 pytest.importorskip("distributed")
 
 TASKS = Path(__file__).resolve().parents[1] / "data" / "study" / "tasks"
@@ -28,7 +30,9 @@ def _interrupted_study(tmp_path: Path, ready) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     cmd = [sys.executable, "-m", "robot_placement.cli", "study", str(study), "--out", str(out), "--workers", "2"]
     pipe = subprocess.PIPE
-    p = subprocess.Popen(cmd, stdout=pipe, stderr=pipe, text=True, env=env, start_new_session=True)
+    p = subprocess.Popen(
+        cmd, stdout=pipe, stderr=pipe, text=True, env=env, start_new_session=True, preexec_fn=sigint_default
+    )
     try:
         deadline = time.monotonic() + 120
         while not ready(out, p.pid) and p.poll() is None and time.monotonic() < deadline:
