@@ -445,21 +445,7 @@ def cell_bounds(
     G = S[:, :, ends] - S[:, :, starts]  # (C, s, nm, nv, k)
     a, lin, r = linear(dq, G)
     smooth = usable & (margin > 0) & checked
-    y0 = np.abs(a)
-    ext = lin + r
-    y_lo, y_hi = y0 - ext, y0 + ext
-    t0 = tm.joint_times(y0)
-    slope0 = tm.joint_time_slopes(y0)
-    probe = [tm.joint_time_slopes(np.maximum(y_lo + f * (y_hi - y_lo), 0.0)) for f in np.linspace(0.0, 1.0, 5)]
-    concave = np.all([probe[i] >= probe[i + 1] * (1 - 1e-12) - 1e-15 for i in range(4)], axis=0)
-    concave &= (probe[0] >= slope0 * (1 - 1e-12)) & (slope0 >= probe[-1] * (1 - 1e-12))
-    tangent = (y_lo > 0) & concave
-    const = np.where(tangent, t0 + slope0 * r, tm.joint_times(np.maximum(y_hi, 0.0)))
-    coef = np.where(tangent[..., None], (slope0 * np.sign(a))[..., None] * G[:, 0], 0.0)  # (C, nm, nv, k)
-    D = D_vert  # (C, 2^k, k)
-    vals = const[:, None] + np.einsum("cjik,cvk->cvji", coef, D)  # (C, 2^k, nm, nv)
-    task_t = np.sum(vals.max(axis=-1) + tm.move_overhead_s, axis=-1)  # (C, 2^k)
-    worst = np.where(smooth, task_t.max(axis=1), np.inf)
+    worst = np.where(smooth, _tangent_bound(tm, a, G[:, 0], r, hk, lin), np.inf)
     # a certificate is never below a sample it was built from
     sample_t = np.sum(tm.joint_times(np.abs(dq)).max(axis=-1) + tm.move_overhead_s, axis=-1)  # (C, s)
     sampled = np.where(usable, sample_t.max(axis=1), np.inf)
