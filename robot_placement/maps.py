@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from .evaluation import Evaluator
+from .evaluation.results import status_labels
 from .exceptions import TaskError, UnreachableError
 from .parallel import evaluate_times
 from .poses import BASE_DOFS, vector_from_pose
@@ -52,10 +53,7 @@ class TimeMap:
     @property
     def status(self) -> np.ndarray:
         """``reachable``, ``collides`` or ``unreachable`` at each point, shape (nv, nu)."""
-        out = np.where(self.reachable, "reachable", "unreachable").astype(object)
-        if self.collides is not None:
-            out[self.collides & ~self.reachable] = "collides"
-        return out
+        return status_labels(self.reachable, self.collides)
 
     @property
     def best(self) -> tuple[float, float, float]:

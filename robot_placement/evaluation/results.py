@@ -132,6 +132,21 @@ class Evaluation:
         return tuple(notes)
 
 
+def status_labels(reachable: np.ndarray, collides: np.ndarray | None, limited: np.ndarray | None = None) -> np.ndarray:
+    """``reachable``, ``collides``, ``joint limit`` or ``unreachable`` per base, an object array of reachable's shape.
+
+    Args:
+        reachable: the task is reachable there; collides: every choice of solutions collides there (or None);
+        limited: only joint limits stop it there (or None).
+    """
+    out = np.where(reachable, "reachable", "unreachable").astype(object)
+    if collides is not None:
+        out[collides & ~reachable] = "collides"
+    if limited is not None:
+        out[limited & ~reachable] = "joint limit"
+    return out
+
+
 @dataclass(frozen=True)
 class Evaluations:
     """The task at M base poses (:func:`evaluate_many`).
@@ -182,12 +197,7 @@ class Evaluations:
     @property
     def status(self) -> np.ndarray:
         """``reachable``, ``collides``, ``joint limit`` or ``unreachable`` per base, shape (M,)."""
-        out = np.where(self.reachable, "reachable", "unreachable").astype(object)
-        if self.collides is not None:
-            out[self.collides & ~self.reachable] = "collides"
-        if self.limited is not None:
-            out[self.limited & ~self.reachable] = "joint limit"
-        return out
+        return status_labels(self.reachable, self.collides, self.limited)
 
     orders: np.ndarray | None = None
     order_solvers: np.ndarray | None = None
