@@ -42,9 +42,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..kinematics import joint_axis, sample_configurations, wrap_angles
-from .lm_rules import POSITION_TOL, ROTATION_TOL
 from .solutions import IKSolutions, branch_test_table, manipulability_of_frames, same_at_parameter
-from .srs import _angle_between, _nearest_point, _rot, _sp1, _sp2, arm_angle_grid
+from .srs import ParameterSolver, _angle_between, _nearest_point, _rot, _sp1, _sp2, arm_angle_grid
 
 __all__ = [
     "PandaParameters",
@@ -251,7 +250,7 @@ def solve_panda_at(params: PandaParameters, R: np.ndarray, p: np.ndarray, q7: np
     return np.where(valid[..., None], u, np.nan), valid
 
 
-class PandaSolver:
+class PandaSolver(ParameterSolver):
     """He & Liu's closed form as an :class:`~robot_placement.ik.IKSolver`: 8 solutions at each sampled q7.
 
     The redundancy parameter is joint 7's value (the SRS solver's arm angle, here ``psi = u_7``): the
@@ -262,22 +261,12 @@ class PandaSolver:
     """
 
     name = "panda"
-    batched = True
-    redundant = True
-    label_map = None
 
     def __init__(self, robot, params: PandaParameters, note: str = "", n_psi: int = PARAMETER_SAMPLES):
         self.robot = robot
         self.params = params
         self.note = note
         self.n_psi = n_psi
-
-    def _check(self, u, valid, R, p):
-        robot = self.robot
-        u = np.where(valid[..., None], u, 0.0)
-        f = robot.chain.frames(u)
-        dp, dR = robot.space.errors(f.tip_R, f.tip_p, R, p)
-        return u, valid & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL), f
 
     def solve_parameter(self, R, p, psi, family, exact: bool = True):
         """Unchecked solutions at q7 = psi (:func:`solve_panda_at`; ``exact`` is the SRS interface's, always exact)."""

@@ -438,7 +438,24 @@ def _newton(params, chain, u, valid, R, p, psi):
 # -- the solver ---------------------------------------------------------------------------------------------
 
 
-class SRSSolver:
+class ParameterSolver:
+    """What the closed forms with a redundancy parameter (the SRS arm angle, the Panda's q7) share."""
+
+    batched = True
+    redundant = True
+    label_map = None
+
+    def _check(self, u, valid, R, p):
+        """The solutions u (..., 7) [rad] zeroed where not ``valid``, valid & FK within 1e-9 m / 1e-9 rad, frames."""
+        robot = self.robot
+        u = np.where(valid[..., None], u, 0.0)
+        f = robot.chain.frames(u)
+        dp, dR = robot.space.errors(f.tip_R, f.tip_p, R, p)
+        ok = valid & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
+        return u, ok, f
+
+
+class SRSSolver(ParameterSolver):
     """The SRS closed form as an :class:`~robot_placement.ik.IKSolver`: 8 solutions at each sampled arm angle.
 
     ``solve_many`` returns ``S = 8 n_psi`` slots per target (slot ``8 i + k``: solution k at
@@ -448,23 +465,12 @@ class SRSSolver:
     """
 
     name = "srs"
-    batched = True
-    redundant = True
-    label_map = None
 
     def __init__(self, robot, params: SRSParameters, note: str = "", n_psi: int = ARM_ANGLES):
         self.robot = robot
         self.params = params
         self.note = note
         self.n_psi = n_psi
-
-    def _check(self, u, valid, R, p):
-        robot = self.robot
-        u = np.where(valid[..., None], u, 0.0)
-        f = robot.chain.frames(u)
-        dp, dR = robot.space.errors(f.tip_R, f.tip_p, R, p)
-        ok = valid & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
-        return u, ok, f
 
     def solve_at(self, R: np.ndarray, p: np.ndarray, psi: np.ndarray, family=None):
         """Solutions at arm angles psi [rad] (:func:`solve_srs_at`), FK checked: u, ok, frames."""
