@@ -45,6 +45,7 @@ import pinocchio as pin
 import yaml
 
 from .exceptions import TaskError
+from .files import read_bytes
 from .poses import pose_to_mm_deg
 
 if TYPE_CHECKING:
@@ -410,11 +411,7 @@ def read_cobra(path: str | Path) -> CobraTask:
         CobraError: unreadable, not JSON, not a CoBRA task, or a bad value (the message starts with the path).
     """
     path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_JSON_BYTES + 1)
-    except OSError as e:
-        raise CobraError(f"cannot read CoBRA task {path}: {e.strerror or e}; check the path") from None
+    raw = read_bytes(path, MAX_JSON_BYTES + 1, "CoBRA task", CobraError)
     if len(raw) > MAX_JSON_BYTES:
         raise CobraError(f"{path} is larger than {MAX_JSON_BYTES // 2**20} MiB; a CoBRA task is a short JSON text")
     try:

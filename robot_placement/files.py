@@ -104,6 +104,15 @@ def _check_yaml_events(text: str) -> None:
             stack[-1][1] = total
 
 
+def read_bytes(path: Path, limit: int, what: str, error: type[RobotPlacementError]) -> bytes:
+    """At most ``limit`` bytes of the file at ``path``; ``error`` naming ``what`` when it cannot be read."""
+    try:
+        with open(path, "rb") as f:
+            return f.read(limit)
+    except OSError as e:
+        raise error(f"cannot read {what} {path}: {e.strerror or e}; check the path") from None
+
+
 def read_yaml(path: str | Path, what: str = "task file", error: type[RobotPlacementError] = TaskError):
     """The YAML file at ``path``, bounded and strict: at most 10 MiB of UTF-8, at most
     100,000 values after alias expansion, at most 32 levels deep, no duplicate keys.
@@ -113,11 +122,7 @@ def read_yaml(path: str | Path, what: str = "task file", error: type[RobotPlacem
         error: the exception raised for every problem.
     """
     path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_YAML_BYTES + 1)
-    except OSError as e:
-        raise error(f"cannot read {what} {path}: {e.strerror or e}; check the path") from None
+    raw = read_bytes(path, MAX_YAML_BYTES + 1, what, error)
     if len(raw) > MAX_YAML_BYTES:
         raise error(f"{what} {path} is larger than {MAX_YAML_BYTES // 2**20} MiB; a {what} is a short YAML text")
     try:
