@@ -34,7 +34,7 @@ IK_KINDS = {"opw": 0, "ur": 1, "planar2r": 2}  # the closed forms the kernel has
 SPACES = {"opw": "pose", "ur": "pose", "planar2r": "planar"}  # the task space each is written for
 
 
-def use_compiled(evaluator, branch: str) -> bool:
+def use_compiled(evaluator, branch: str, cell_ok: bool = False) -> bool:
     """True when the compiled core evaluates this task as the numpy path does, to rounding (the one gate).
 
     Conditions: a closed form the kernel has (OPW, UR family, planar 2R) with a slot map that gives every
@@ -42,7 +42,8 @@ def use_compiled(evaluator, branch: str) -> bool:
     ``auto`` (not ``mixed``), no obstacles or self-collision, a fixed visiting order. Where it holds the
     core is the default of :meth:`.Evaluator.evaluate_many`: its answers are the numpy path's to 1e-12 s
     (the same statuses, branches and limiting joints), not always bit for bit (the two paths' libm
-    differ by an ulp), see tests/evaluation/test_compiled.py.
+    differ by an ulp), see tests/evaluation/test_compiled.py. ``cell_ok``: a task with a cell passes too
+    (:mod:`.cell_compiled` checks the kernel's configurations for collisions).
     """
     solver, task = evaluator.solver, evaluator.task
     robot = task.robot
@@ -57,7 +58,7 @@ def use_compiled(evaluator, branch: str) -> bool:
         and evaluator.lanes.separable
         and branch != "mixed"
         and len(task.poses) >= 2
-        and evaluator.cell is None  # collisions and a free order: the numpy path
+        and (cell_ok or evaluator.cell is None)  # collisions: .cell_compiled; a free order: the numpy path
         and evaluator.free_order is None
     )
 

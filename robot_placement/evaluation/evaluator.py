@@ -30,6 +30,7 @@ from ..sensitivity import SINGULAR_RATIO, joint_sensitivity, move_time_gradient
 from ..task import Task, check_planar_base
 from . import cell as cell_checks
 from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
+from .cell_compiled import evaluate_cell_compiled, use_cell_compiled
 from .compiled import evaluate_compiled, use_compiled
 from .dp import select_wraps
 from .order import FreeOrder
@@ -515,6 +516,8 @@ class Evaluator:
             compiled = default_compiled(len(X))
         if compiled and use_compiled(self, branch):
             return evaluate_compiled(self, X, branch, progress, memory_budget)
+        if compiled and not every_branch and use_cell_compiled(self, branch):  # a cell: the kernel's options, checked
+            return evaluate_cell_compiled(self, X, branch, progress, memory_budget)
         M, N = len(X), len(task.poses)
         nm = len(task.moves)
         names = robot.branch_names
