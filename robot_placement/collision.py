@@ -10,9 +10,8 @@ per joint) or :data:`CAPSULE_RADIUS_OF_REACH` of the chain's reach.
 One Pinocchio model holds a free-flyer joint (the base pose in the world) carrying the arm, and one geometry model
 holds the links and the obstacles (fixed in the world). A batch of (base, configuration) pairs is one call of
 Pinocchio's broad-phase pool (``computeCollisionsInParallel``): coal's AABB tree skips the pairs whose bounding
-boxes are apart, the narrow phase (GJK on convex shapes) decides the rest. A batch of ``PRETEST_MIN`` or more goes
-through a compiled conservative pre-test first (bounding spheres of the links against boxes around the obstacles,
-:mod:`.collision_bounds`): coal is called only for the configurations it cannot prove free. The clearance is coal's ``security_margin``: a pair closer than it counts as a collision.
+boxes are apart (the cheap conservative pre-test), the narrow phase (GJK on convex shapes) decides the rest. The
+clearance is coal's ``security_margin``: a pair closer than it counts as a collision.
 
 Pairs checked: every link against every obstacle, and with ``self: true`` every pair of links except adjacent ones
 (joint j and j+1, or the same joint), pairs in contact at the home configuration (q = 0 clipped to the limits; as
@@ -40,9 +39,6 @@ from .poses import rotation_entries
 
 CAPSULE_RADIUS_OF_REACH = 0.05  # a capsule's default radius: 5 % of the chain's reach (60 mm for a 1.2 m arm)
 BATCH = 4096  # configurations per call of the broad-phase pool (bounds its (nq, batch) array)
-# a batch of at least this many configurations goes through the compiled pre-test first (.collision_bounds):
-# its first use compiles for a while (once, cached on disk), which a few configurations would not repay
-PRETEST_MIN = 1024
 PATH_STRIDES = (64, 16, 4)  # the rounds of path samples before the rest (paths_collide); each divides the one before
 
 
@@ -281,10 +277,6 @@ class Cell:
             for r in gd.collisionRequests:
                 r.security_margin = options.clearance
         self.configurations_checked = 0
-        self.configurations_proven = 0  # of those, proven free by the pre-test (coal not called)
-        self._bounds = None  # the pre-test's constants (.collision_bounds.LinkBounds), built on first use
-        self._tight = None  # a pool of the tight self pairs only (coal checks them after the pre-test)
-        self.pretest = True  # False: every configuration goes to coal (the reference for the pre-test's tests)
 
     def __getstate__(self) -> dict:  # Pinocchio's pools do not pickle: a Dask worker builds its own
         return {"robot": self.robot, "obstacles": self.obstacles, "options": self.options}
@@ -357,53 +349,10 @@ class Cell:
         if not self.pairs or not len(U):
             return out
         self.configurations_checked += len(U)
-        bounds = self._link_bounds() if self.pretest and len(U) >= PRETEST_MIN else None
-        if bounds is None:
-            return self._pool_collides(self.pool, X, U)
-        from .collision_bounds import proven_free
-
-        proven = proven_free(self, bounds, X, U)  # every pair but the tight ones is apart
-        todo = np.nonzero(~proven)[0]
-        out[todo] = self._pool_collides(self.pool, X[todo], U[todo])
-        proven = np.nonzero(proven)[0]
-        if len(bounds.pair_tight):
-            out[proven] = self._pool_collides(self._tight_pool(bounds), X[proven], U[proven])
-        self.configurations_proven += len(proven)
-        return out
-
-    @staticmethod
-    def _pool_collides(pool, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """Coal's answer (a broad-phase pool) for (base, configuration) pairs, shape (K,)."""
-        out = np.zeros(len(U), dtype=bool)
         for a in range(0, len(U), BATCH):
             q = base_configurations(X[a : a + BATCH], U[a : a + BATCH])
-            out[a : a + BATCH] = pin.computeCollisionsInParallel(1, pool, q, True)
+            out[a : a + BATCH] = pin.computeCollisionsInParallel(1, self.pool, q, True)
         return out
-
-    def _tight_pool(self, bounds):
-        """A broad-phase pool of the tight self pairs alone (their shapes as in the cell's geometry)."""
-        if self._tight is None:
-            idx = sorted({int(i) for pr in bounds.pair_tight for i in pr})
-            geom = pin.GeometryModel()
-            for i in idx:
-                o = self.geom.geometryObjects[i]
-                geom.addGeometryObject(pin.GeometryObject(o.name, o.parentJoint, o.parentFrame, o.placement, o.geometry))
-            for a, b in bounds.pair_tight:
-                geom.addCollisionPair(pin.CollisionPair(idx.index(int(a)), idx.index(int(b))))
-            pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, geom, 1)
-            for gd in pool.getGeometryDatas():
-                for r in gd.collisionRequests:
-                    r.security_margin = self.options.clearance
-            self._tight = pool
-        return self._tight
-
-    def _link_bounds(self):
-        """The pre-test's constants (:func:`.collision_bounds.link_bounds`), or None where it does not apply."""
-        if self._bounds is None:
-            from .collision_bounds import link_bounds
-
-            self._bounds = (link_bounds(self),)
-        return self._bounds[0]
 
     def colliding_pair(self, x_b: np.ndarray, u: np.ndarray) -> tuple[str, str] | None:
         """The first colliding pair (link, obstacle or link) of one configuration, or None."""
