@@ -9,9 +9,10 @@ per joint) or :data:`CAPSULE_RADIUS_OF_REACH` of the chain's reach.
 
 One Pinocchio model holds a free-flyer joint (the base pose in the world) carrying the arm, and one geometry model
 holds the links and the obstacles (fixed in the world). A batch of (base, configuration) pairs is one call of
-Pinocchio's broad-phase pool (``computeCollisionsInParallel``): coal's AABB tree skips the pairs whose bounding
-boxes are apart (the cheap conservative pre-test), the narrow phase (GJK on convex shapes) decides the rest. The
-clearance is coal's ``security_margin``: a pair closer than it counts as a collision.
+Pinocchio's broad-phase pool (``computeCollisionsInParallel``, on the cores the process may use, each
+configuration on its own): coal's AABB tree skips the pairs whose bounding boxes are apart (the cheap
+conservative pre-test), the narrow phase (GJK on convex shapes) decides the rest. The clearance
+is coal's ``security_margin``: a pair closer than it counts as a collision.
 
 Pairs checked: every link against every obstacle, and with ``self: true`` every pair of links except adjacent ones
 (joint j and j+1, or the same joint), pairs in contact at the home configuration (q = 0 clipped to the limits; as
@@ -25,6 +26,7 @@ samples no joint moves more than the step. Between samples nothing is checked; s
 from __future__ import annotations
 
 import math
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +41,8 @@ from .poses import rotation_entries
 
 CAPSULE_RADIUS_OF_REACH = 0.05  # a capsule's default radius: 5 % of the chain's reach (60 mm for a 1.2 m arm)
 BATCH = 4096  # configurations per call of the broad-phase pool (bounds its (nq, batch) array)
+MAX_THREADS = 8  # the broad-phase pool's threads: the cores this process may use, at most this many
+PARALLEL_MIN = 256  # a batch smaller than this runs on one thread (the threads' start costs more than they save)
 PATH_STRIDES = (64, 16, 4)  # the rounds of path samples before the rest (paths_collide); each divides the one before
 
 
@@ -234,6 +238,15 @@ def obstacle_shape(o: Obstacle) -> coal.CollisionGeometry:
     return bvh
 
 
+def _threads() -> int:
+    """The broad-phase pool's threads: the cores this process may run on, at most ``MAX_THREADS``."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        n = os.cpu_count() or 1
+    return max(1, min(n, MAX_THREADS))
+
+
 class Cell:
     """The robot and the cell as one Pinocchio model and geometry (cached state of a task's collision checks).
 
@@ -272,7 +285,8 @@ class Cell:
         self.gdata = pin.GeometryData(self.geom)
         for r in self.gdata.collisionRequests:
             r.security_margin = options.clearance
-        self.pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, self.geom, 1)
+        self.threads = _threads()
+        self.pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, self.geom, self.threads)
         for gd in self.pool.getGeometryDatas():
             for r in gd.collisionRequests:
                 r.security_margin = options.clearance
@@ -351,7 +365,8 @@ class Cell:
         self.configurations_checked += len(U)
         for a in range(0, len(U), BATCH):
             q = base_configurations(X[a : a + BATCH], U[a : a + BATCH])
-            out[a : a + BATCH] = pin.computeCollisionsInParallel(1, self.pool, q, True)
+            threads = self.threads if q.shape[1] >= PARALLEL_MIN else 1  # each configuration on its own: same answer
+            out[a : a + BATCH] = pin.computeCollisionsInParallel(threads, self.pool, q, True)
         return out
 
     def colliding_pair(self, x_b: np.ndarray, u: np.ndarray) -> tuple[str, str] | None:
