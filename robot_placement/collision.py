@@ -114,8 +114,17 @@ def base_configurations(X: np.ndarray, U: np.ndarray) -> np.ndarray:
         X: base vectors (x, y, z, w, p, r) [m, rad], shape (K, 6).
         U: URDF joint values [rad], shape (K, nv).
     """
+    return np.ascontiguousarray(np.hstack([base_parts(X), U]).T)
+
+
+def base_parts(X: np.ndarray) -> np.ndarray:
+    """The free flyer's part of the cell model's configurations (x, y, z, quaternion xyzw), shape (K, 7).
+
+    Args:
+        X: base vectors (x, y, z, w, p, r) [m, rad], shape (K, 6).
+    """
     X = np.asarray(X, dtype=float)
-    return np.ascontiguousarray(np.hstack([X[:, :3], quaternions(rotation_entries(X)), U]).T)
+    return np.hstack([X[:, :3], quaternions(rotation_entries(X))])
 
 
 def _resolved_urdf(robot) -> str | None:
@@ -347,24 +356,31 @@ class Cell:
 
     # -- checks ---------------------------------------------------------------
 
-    def collides(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+    def collides(self, X: np.ndarray, U: np.ndarray, owner: np.ndarray | None = None) -> np.ndarray:
         """Which (base, configuration) pairs are in collision or closer than the clearance.
 
         Args:
-            X: base vectors [m, rad], shape (K, 6) (or (6,) for one base).
+            X: base vectors [m, rad], shape (K, 6) (or (6,) for one base); with ``owner``, each base once, (B, 6).
             U: URDF joint values [rad], shape (K, nv).
+            owner: the row of X of each configuration, shape (K,) (the base's part of the configuration is made
+                once per base), or None.
 
         Returns:
             bool, shape (K,).
         """
         U = np.asarray(U, dtype=float).reshape(-1, self.robot.nv)
-        X = np.broadcast_to(np.asarray(X, dtype=float), (len(U), 6))
         out = np.zeros(len(U), dtype=bool)
         if not self.pairs or not len(U):
             return out
+        X = np.asarray(X, dtype=float).reshape(-1, 6)
+        if owner is None:
+            owner = np.zeros(len(U), dtype=int) if len(X) == 1 else np.arange(len(U))
+            if len(X) != 1 and len(X) != len(U):
+                raise ValueError(f"{len(X)} bases for {len(U)} configurations")
+        parts = base_parts(X)
         self.configurations_checked += len(U)
         for a in range(0, len(U), BATCH):
-            q = base_configurations(X[a : a + BATCH], U[a : a + BATCH])
+            q = np.ascontiguousarray(np.hstack([parts[owner[a : a + BATCH]], U[a : a + BATCH]]).T)
             threads = self.threads if q.shape[1] >= PARALLEL_MIN else 1  # each configuration on its own: same answer
             out[a : a + BATCH] = pin.computeCollisionsInParallel(threads, self.pool, q, True)
         return out
@@ -449,7 +465,7 @@ class Cell:
             if not len(owner):
                 continue
             s = (stride * t / steps[owner])[:, None]
-            hit = self.collides(X[owner], ua[owner] + s * (ub - ua)[owner])
+            hit = self.collides(X, ua[owner] + s * (ub - ua)[owner], owner)
             out[owner[hit]] = True
         return out
 

@@ -61,7 +61,7 @@ def free_slots(cell, X: np.ndarray, sols: IKSolutions) -> tuple[IKSolutions, np.
     at = np.nonzero(sols.valid)
     hit = np.zeros_like(sols.valid)
     if len(at[0]):
-        hit[at] = cell.collides(X[at[0]], sols.u[at])
+        hit[at] = cell.collides(X, sols.u[at], at[0])
     valid = sols.valid & ~hit
     return IKSolutions(sols.u, valid, sols.branch, sols.manipulability, sols.checked), hit.sum(axis=2)
 
@@ -71,7 +71,7 @@ def _option_collides(cell, task, X: np.ndarray, q: np.ndarray, poses: bool) -> n
     K, N, nv = q.shape
     out = np.zeros(K, dtype=bool)
     if poses:
-        out |= cell.collides(np.repeat(X, N, axis=0), q.reshape(-1, nv)).reshape(K, N).any(axis=1)
+        out |= cell.collides(X, q.reshape(-1, nv), np.repeat(np.arange(K), N)).reshape(K, N).any(axis=1)
     if cell.options.paths and task.moves:
         live = np.nonzero(~out)[0]
         if len(live):
