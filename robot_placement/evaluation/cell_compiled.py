@@ -26,7 +26,8 @@ from .arrays import argmax_short, reduce_short
 from .compiled import kernel_inputs, use_compiled
 from .results import Evaluations, Option
 
-BATCH = 4096  # bases per kernel call: bounds the (bases, options, poses, joints) configurations array
+BATCH = 4096  # bases per kernel call, at most
+Q_BYTES = 64 * 2**20  # [bytes] bound on a call's (bases, options, poses, joints) configurations array
 
 
 def use_cell_compiled(evaluator, branch: str) -> bool:
@@ -105,8 +106,9 @@ def evaluate_cell_compiled(evaluator, X: np.ndarray, branch: str, progress=None,
     redo = np.zeros(M, dtype=bool)
     starts = np.array([i for i, _ in task.moves], dtype=int)
     ends = np.array([j for _, j in task.moves], dtype=int)
-    for a in range(0, M, BATCH):
-        sl = slice(a, min(a + BATCH, M))
+    batch = max(1, min(BATCH, Q_BYTES // (8 * len(searched) * N * robot.nv)))
+    for a in range(0, M, batch):
+        sl = slice(a, min(a + batch, M))
         times, q, flag, solved = run_cell_kernel(evaluator, X[sl], searched)
         none = ~np.isfinite(times).any(axis=1)  # unreachable, or joint limits where every pose is solved
         redo[sl] = flag
