@@ -25,7 +25,6 @@ samples no joint moves more than the step. Between samples nothing is checked; s
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -117,6 +116,8 @@ def base_configurations(X: np.ndarray, U: np.ndarray) -> np.ndarray:
 def _resolved_urdf(robot) -> str | None:
     """The robot's URDF text with every ``<collision>`` mesh resolved to a file, or None (no collision meshes
     found, or a mesh missing)."""
+    import xml.etree.ElementTree as ET  # here: only a robot's collision meshes need it
+
     from .robot.urdf import package_search_dirs, resolve_mesh
 
     if robot.urdf_path is None:

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import logging
 import os
 import pickle
 import signal
@@ -120,6 +119,8 @@ def new_local_cluster(workers: int):
     unmapped again (measured: 3-4 times the system time of one process on a 3-D map). BLAS stays
     on one thread per worker.
     """
+    import logging  # here, as Dask: `import robot_placement` does not need it
+
     import dask
     from distributed import LocalCluster
 

@@ -331,11 +331,11 @@ def check_big_file(ctx):
 def check_csafe_loader(ctx):
     import yaml
 
-    from robot_placement import files
+    from robot_placement import strict_yaml
 
     if not yaml.__with_libyaml__:
         pytest.skip("PyYAML without libyaml")
-    assert issubclass(files._StrictLoader, yaml.CSafeLoader)
+    assert issubclass(strict_yaml.StrictLoader, yaml.CSafeLoader)
 
 
 def check_mixed_keys_api(ctx):

@@ -8,12 +8,14 @@ from pathlib import Path
 import pytest
 
 HEAVY = ("scipy.stats", "matplotlib", "numba", "meshcat")
+# loaded when a task or robot is read, a file written or a cluster started, not by the import (a third of its cost)
+LATER = ("yaml", "xml.etree.ElementTree", "importlib.resources", "tempfile", "logging", "uuid")
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _loaded_after(code: str) -> list[str]:
-    """The HEAVY modules in sys.modules of a fresh interpreter after running ``code``."""
-    probe = f"{code}\nimport sys\nprint(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
+def _loaded_after(code: str, modules: tuple[str, ...] = HEAVY) -> list[str]:
+    """The ``modules`` in sys.modules of a fresh interpreter after running ``code``."""
+    probe = f"{code}\nimport sys\nprint(' '.join(m for m in {modules!r} if m in sys.modules))"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     out = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True, env=env)
     return out.stdout.split()
@@ -21,6 +23,11 @@ def _loaded_after(code: str) -> list[str]:
 
 def test_import_loads_no_heavy_module():
     assert _loaded_after("import robot_placement") == []
+
+
+def test_import_defers_file_modules():
+    """PyYAML, ElementTree, importlib.resources, tempfile, logging and uuid wait for their first use."""
+    assert _loaded_after("import robot_placement", HEAVY + LATER) == []
 
 
 @pytest.mark.parametrize("name", ["s800_paper", "ur5_cycle"])

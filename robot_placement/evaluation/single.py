@@ -42,23 +42,24 @@ from .wraps import TOL, candidates, to_controller
 BOUND_MARGIN = 1e-9  # [-] relative: the mixed bound must clear the note's threshold by this much (rounding)
 
 
-class SingleBase:
-    """The fast one-base ``auto`` evaluation of one evaluator's task (cached constant arrays).
+class SingleBaseArrays:
+    """The constant arrays of the fast path for one task and solver (cached state, read-only; see :func:`arrays_of`).
 
     Args:
-        evaluator: the :class:`.Evaluator` whose task, solver, lanes and singular threshold are used.
-        note_gain: ``auto`` notes a mixed solution faster than the chosen branch by more than this fraction [-].
+        task: the task.
+        solver: the evaluator's IK solver.
+        lanes: the robot's lanes (:func:`.wraps.lanes_of`).
+        cell: the evaluator's collision cell, or None.
+        free_order: whether the task's visiting order is free.
     """
 
-    def __init__(self, evaluator, note_gain: float):
-        self.evaluator = evaluator
-        self.note_gain = note_gain
-        task, robot, solver, lanes = evaluator.task, evaluator.task.robot, evaluator.solver, evaluator.lanes
+    def __init__(self, task, solver, lanes, cell, free_order: bool):
+        robot = task.robot
         self.applies = bool(
             isinstance(solver, ClosedFormSolver)  # a closed form with FK-checked solutions (not damped)
             and not getattr(solver, "redundant", False)
-            and evaluator.cell is None
-            and evaluator.free_order is None
+            and cell is None
+            and not free_order
             and lanes.separable
             and len(task.poses) >= 2
         )
@@ -77,6 +78,7 @@ class SingleBase:
         self.lo_cj, self.hi_cj = lo_c[lanes.ctrl][:, None], hi_c[lanes.ctrl][:, None]
         self.revolute_all = bool(robot.revolute.all())
         self.fixed = 2 * np.pi * lanes.fixed_k if lanes.fixed_k.any() else None
+        self.moves = task.moves
         self.starts = np.array([i for i, _ in task.moves], dtype=int)
         self.ends = np.array([j for _, j in task.moves], dtype=int)
         self.cycle = is_cycle(task.moves, len(task.poses))
@@ -86,9 +88,45 @@ class SingleBase:
             np.full(1, np.inf), np.zeros((1, N, nv)), None, np.zeros((1, N), bool), np.zeros(1, bool)
         )
         self.labels = np.repeat(np.arange(B)[:, None, None], N, axis=2)
+        for arr in vars(self).values():
+            if isinstance(arr, np.ndarray):
+                arr.flags.writeable = False
         for arr in (self.unreachable.time, self.unreachable.q, self.unreachable.singular, self.unreachable.suspect):
             arr.flags.writeable = False
-        self.labels.flags.writeable = False
+
+
+def arrays_of(evaluator) -> SingleBaseArrays:
+    """The evaluator's :class:`SingleBaseArrays`, kept on its task for the robot's own solver.
+
+    ``rp.evaluate`` builds an evaluator per call: the arrays depend only on the task, the solver and the
+    robot's lanes, none of which changes, so they are built once per task (another solver, e.g. a forced
+    damped one, gets its own each time).
+    """
+    task = evaluator.task
+    own = evaluator.solver is task.robot.ik
+    arrays = task.__dict__.get("_single_base_arrays") if own else None
+    if arrays is None:
+        arrays = SingleBaseArrays(
+            task, evaluator.solver, evaluator.lanes, evaluator.cell, evaluator.free_order is not None
+        )
+        if own:
+            object.__setattr__(task, "_single_base_arrays", arrays)  # a frozen dataclass: its cache slot
+    return arrays
+
+
+class SingleBase:
+    """The fast one-base ``auto`` evaluation of one evaluator's task (cached constant arrays, :func:`arrays_of`).
+
+    Args:
+        evaluator: the :class:`.Evaluator` whose task, solver, lanes and singular threshold are used.
+        note_gain: ``auto`` notes a mixed solution faster than the chosen branch by more than this fraction [-].
+    """
+
+    def __init__(self, evaluator, note_gain: float):
+        self.evaluator = evaluator
+        self.note_gain = note_gain
+        self.arrays = arrays_of(evaluator)
+        self.applies = self.arrays.applies
 
     def options(self, x_b: np.ndarray):
         """``(options, sols)`` as :meth:`.Evaluator._options` returns them for ``auto`` at base x_b, or None.
@@ -101,6 +139,7 @@ class SingleBase:
             :class:`.Option` (M = 1; time inf where the branch does not reach every pose) and the IK solutions.
             ``mixed`` is absent: it cannot be faster by ``note_gain`` than the fastest branch.
         """
+        cst = self.arrays
         if not self.applies:
             return None
         ev = self.evaluator
@@ -131,14 +170,14 @@ class SingleBase:
         tm = task.time_model
         times = np.full(B, np.inf)
         qc = to_controller(q, robot.C)
-        total = reduce_short(np.maximum, tm.joint_times(qc[:, self.ends] - qc[:, self.starts]), -1).sum(axis=-1)
+        total = reduce_short(np.maximum, tm.joint_times(qc[:, cst.ends] - qc[:, cst.starts]), -1).sum(axis=-1)
         total += len(task.moves) * tm.move_overhead_s
         times[rows] = total
         t_min = times.min()
         # the reference's pick (Evaluator._pick): the first branch within 1e-9 of the fastest
         best = times[int(np.argmax(times <= t_min * (1 + 1e-9)))]
         at = {int(b): i for i, b in enumerate(rows)}
-        none, labels_of = self.unreachable, self.labels
+        none, labels_of = cst.unreachable, cst.labels
         options = {}
         for b, name in enumerate(names):  # views: evaluate() reads them, and q is this call's own
             qb = q[at[b] : at[b] + 1] if b in at else none.q
@@ -156,20 +195,21 @@ class SingleBase:
         The values are the reference's (the same elementwise expressions); the shifts it prunes (inside no
         limit at this base) are here with ``V_ok`` False.
         """
-        u = wrap_angles(u) if self.revolute_all else np.where(self.evaluator.task.robot.revolute, wrap_angles(u), u)
-        if self.fixed is not None:
-            u = u + self.fixed
+        cst = self.arrays
+        u = wrap_angles(u) if cst.revolute_all else np.where(self.evaluator.task.robot.revolute, wrap_angles(u), u)
+        if cst.fixed is not None:
+            u = u + cst.fixed
         Q = to_controller(u, self.evaluator.task.robot.C)
         ok = valid.copy()
-        if len(self.other_joint):
-            x = u[..., self.other_joint]
-            ok &= ((x >= self.lo_u) & (x <= self.hi_u)).all(axis=-1)
-        if len(self.other_ctrl):
-            x = Q[..., self.other_ctrl]
-            ok &= ((x >= self.lo_c) & (x <= self.hi_c)).all(axis=-1)
-        x = u[..., self.lane_joint, None] + self.shift  # (N, S, L, K)
-        V = Q[..., self.lane_ctrl, None] + self.sshift
-        V_ok = self.k_ok & (x >= self.lo_uj) & (x <= self.hi_uj) & (V >= self.lo_cj) & (V <= self.hi_cj)
+        if len(cst.other_joint):
+            x = u[..., cst.other_joint]
+            ok &= ((x >= cst.lo_u) & (x <= cst.hi_u)).all(axis=-1)
+        if len(cst.other_ctrl):
+            x = Q[..., cst.other_ctrl]
+            ok &= ((x >= cst.lo_c) & (x <= cst.hi_c)).all(axis=-1)
+        x = u[..., cst.lane_joint, None] + cst.shift  # (N, S, L, K)
+        V = Q[..., cst.lane_ctrl, None] + cst.sshift
+        V_ok = cst.k_ok & (x >= cst.lo_uj) & (x <= cst.hi_uj) & (V >= cst.lo_cj) & (V <= cst.hi_cj)
         ok &= V_ok.any(axis=-1).all(axis=-1)
         return u, Q, ok, V, V_ok
 
@@ -182,29 +222,30 @@ class SingleBase:
         Returns:
             q (Br, N, nv) URDF [rad], and False when a lane cannot reach its least motion in every move.
         """
+        cst = self.arrays
         Br, N = slots.shape
         n = np.arange(N)
         q = u[n, slots]  # (Br, N, nv), a copy
-        L = len(self.lane_joint)
+        L = len(cst.lane_joint)
         if not Br or not L:
             return q, True
         Vs = V[n, slots].transpose(0, 2, 1, 3)  # (Br, L, N, K)
         oks = V_ok[n, slots].transpose(0, 2, 1, 3)
         K = Vs.shape[-1]
         Vr, okr = Vs.reshape(Br * L, N, K), oks.reshape(Br * L, N, K)
-        a, b = self.starts, self.ends  # the least motion of every row and move, as wraps.move_bound
+        a, b = cst.starts, cst.ends  # the least motion of every row and move, as wraps.move_bound
         Vt, okt = Vr.transpose(2, 0, 1), okr.transpose(2, 0, 1)  # (K, rows, N): the shifts first, a fast reduction
         D = np.abs(Vt[None, :, :, b] - Vt[:, None, :, a])  # (Ka, Kb, rows, moves)
         D = np.where(okt[:, None, :, a] & okt[None, :, :, b], D, np.inf)
         cap = D.reshape(K * K, -1).min(axis=0) * (1.0 + 1e-12) + 1e-300  # the reference's strict cap
         caps = list(cap.reshape(Br * L, -1).T)  # per move, (rows,)
-        feasible, shifts = lane_dp(Vr, okr, caps, self.evaluator.task.moves, self.cycle)
+        feasible, shifts = lane_dp(Vr, okr, caps, self.evaluator.task.moves, cst.cycle)
         if not feasible.all():
             return q, False
         k = self.evaluator.lanes.k  # (L, K) integers
         shifts = shifts.reshape(Br, L, N)
         # one addition per lane joint, as the reference's (a lane's joint is its own)
-        q[:, :, self.lane_joint] += 2 * np.pi * k[np.arange(L)[None, :, None], shifts].transpose(0, 2, 1)
+        q[:, :, cst.lane_joint] += 2 * np.pi * k[np.arange(L)[None, :, None], shifts].transpose(0, 2, 1)
         return q, True
 
     def _mixed_bound(self, u, Q, ok, V, V_ok) -> float:
@@ -215,24 +256,25 @@ class SingleBase:
         bound summed over the moves (a min-plus chain over the slots; a cycle keeps its start slot) is at most
         the task time of any choice (eq. 2 summed): the quantity the reference's Viterbi minimizes.
         """
+        cst = self.arrays
         task = self.evaluator.task
         tm = task.time_model
-        a, b = self.starts, self.ends  # every move at once: (moves, Sa, Sb, ...)
+        a, b = cst.starts, cst.ends  # every move at once: (moves, Sa, Sb, ...)
         d = np.abs(Q[b][:, None, :, :] - Q[a][:, :, None, :])  # (moves, Sa, Sb, nv)
-        if len(self.lane_ctrl):
+        if len(cst.lane_ctrl):
             K = V.shape[-1]
             Vt, okt = np.moveaxis(V, -1, 0), np.moveaxis(V_ok, -1, 0)  # (K, N, S, L): the shifts first
             D = np.abs(Vt[None, :, b, None, :, :] - Vt[:, None, a, :, None, :])  # (Ka, Kb, moves, Sa, Sb, L)
             D = np.where(okt[:, None, a, :, None, :] & okt[None, :, b, None, :, :], D, np.inf)
-            d[..., self.lane_ctrl] = D.reshape(K * K, *D.shape[2:]).min(axis=0)
+            d[..., cst.lane_ctrl] = D.reshape(K * K, *D.shape[2:]).min(axis=0)
         t = tm.joint_times(d).max(axis=-1)
         costs = np.where(ok[a][:, :, None] & ok[b][:, None, :], t, np.inf)  # (moves, Sa, Sb) [s]
         S = ok.shape[1]
         # least bound from each start slot (rows) to each slot of the current pose (columns)
         f = np.where(np.eye(S, dtype=bool) & ok[0][:, None], 0.0, np.inf)
-        chain = costs[:-1] if self.cycle else costs
+        chain = costs[:-1] if cst.cycle else costs
         for c in chain:
             f = (f[:, :, None] + c[None, :, :]).min(axis=1)
-        if self.cycle:
+        if cst.cycle:
             f = f + costs[-1].T  # close on the start slot
         return float(f.min()) + len(task.moves) * tm.move_overhead_s

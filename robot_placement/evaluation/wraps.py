@@ -67,7 +67,22 @@ class Lanes:
 
 
 def lanes_of(robot) -> Lanes:
-    """The lanes of a robot from its URDF limits and controller map."""
+    """The lanes of a robot from its URDF limits and controller map, built once per robot and kept on it.
+
+    Every evaluator asks (``rp.evaluate`` builds one per call); the limits and the map do not change after
+    the robot is loaded. The arrays are read-only.
+    """
+    lanes = robot.__dict__.get("_lanes")
+    if lanes is None:
+        lanes = _lanes(robot)
+        for arr in (lanes.fixed_k, lanes.joint, lanes.ctrl, lanes.sign, lanes.k, lanes.k_ok):
+            arr.flags.writeable = False
+        robot._lanes = lanes
+    return lanes
+
+
+def _lanes(robot) -> Lanes:
+    """:func:`lanes_of`, computed."""
     nv = robot.nv
     fixed_k = np.zeros(nv, dtype=int)
     lanes: list[tuple[int, int, float, list[int]]] = []

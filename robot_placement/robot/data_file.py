@@ -7,7 +7,6 @@ file. Units as vendors write them: degrees, deg/s, deg/s^2.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +28,8 @@ def data_dir() -> Path:
     In a wheel they are package data (``robot_placement/urdf``); in a source
     checkout they are the top-level ``urdf/`` folder.
     """
+    from importlib import resources  # here: it loads tempfile and shutil, a twentieth of the package's import
+
     packaged = Path(str(resources.files("robot_placement"))) / "urdf"
     if packaged.is_dir():
         return packaged

@@ -230,8 +230,15 @@ class RobotModel:
 
     @property
     def branch_names(self) -> tuple[str, ...]:
-        """All branch names, e.g. ``front-up-noflip``; ``("any",)`` without tests."""
-        return branch_names(self.branch_tests)
+        """All branch names, e.g. ``front-up-noflip``; ``("any",)`` without tests.
+
+        Kept with the tests they were made from (every evaluation reads them several times).
+        """
+        tests, names = self.__dict__.get("_branch_names", (None, None))
+        if tests is not self.branch_tests:
+            tests, names = self.branch_tests, branch_names(self.branch_tests)
+            self._branch_names = (tests, names)
+        return names
 
     def branch_of(self, u: np.ndarray) -> str:
         """The branch name of configuration u [rad] (evaluates the sign tests)."""

@@ -11,9 +11,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-import tempfile
 import warnings
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -66,6 +64,8 @@ def chain_model(model: pin.Model, tip: str, q_ref: np.ndarray, name: str, geom=N
 @contextlib.contextmanager
 def captured_stderr():
     """Collect what C++ code (urdfdom) writes to file descriptor 2, so errors stay one line."""
+    import tempfile  # here and ElementTree below: loading a robot needs them, `import robot_placement` does not
+
     sys.stderr.flush()
     saved = os.dup(2)
     with tempfile.TemporaryFile(mode="w+b") as tmp:
@@ -83,6 +83,8 @@ def captured_stderr():
 def check_urdf_xml(urdf: Path) -> dict[str, str]:
     """What Pinocchio's URDF parser accepts silently: a link with two parents, a zero or
     non-numeric joint axis, a joint name used twice. Returns {joint: the joint it mimics}."""
+    import xml.etree.ElementTree as ET
+
     try:
         root = ET.parse(urdf).getroot()
     except (ET.ParseError, OSError, ValueError):
@@ -166,6 +168,8 @@ def visual_model(model: pin.Model, urdf: Path, dirs: tuple[str, ...], name: str)
     A URDF whose meshes are not all found is still a valid robot for kinematics and timing, so this warns
     once (:class:`MeshNotFoundWarning`, naming the first missing mesh and how to point at it) instead of failing.
     """
+    import xml.etree.ElementTree as ET
+
     try:
         root = ET.parse(urdf).getroot()
     except (ET.ParseError, OSError, ValueError):
