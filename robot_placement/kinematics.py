@@ -253,6 +253,8 @@ class Chain:
         Rs = np.empty((n, self.nv, 3, 3))
         ps = np.empty((n, self.nv, 3))
         zs = np.empty((n, self.nv, 3))
+        # every joint's sine and 1 - cosine in two calls (elementwise: the floats of per-joint calls)
+        sin_u, vers_u = np.sin(U), 1.0 - np.cos(U)
         for j in range(self.nv):
             # placement in the parent joint frame, then the joint's own motion
             R2 = R.reshape(-1, 3)
@@ -262,8 +264,7 @@ class Chain:
             if self.revolute[j]:
                 RK = (R.reshape(-1, 3) @ self._K[j]).reshape(n, 3, 3)
                 RK2 = (R.reshape(-1, 3) @ self._K2[j]).reshape(n, 3, 3)
-                sj, cj = np.sin(U[:, j])[:, None, None], np.cos(U[:, j])[:, None, None]
-                R = R + sj * RK + (1.0 - cj) * RK2
+                R = R + sin_u[:, j, None, None] * RK + vers_u[:, j, None, None] * RK2
             else:
                 p = p + z * U[:, j, None]
             Rs[:, j], ps[:, j], zs[:, j] = R, p, z
@@ -321,15 +322,16 @@ def pose_errors(tip_R: np.ndarray, tip_p: np.ndarray, R: np.ndarray, p: np.ndarr
     if planar:  # the norm of (dx, dy) written out (np.linalg.norm's reduction over 2 entries costs 5x more)
         dx, dy = tip_p[..., 0] - p[..., 0], tip_p[..., 1] - p[..., 1]
         return np.sqrt(dx * dx + dy * dy), np.zeros(tip_p.shape[:-1])
-    dp = np.linalg.norm(tip_p - p, axis=-1)
+    # the norms as np.linalg.norm computes them (sqrt of add.reduce of the squares: the same floats, without
+    # its Python overhead, which is most of this function's cost on a few poses)
+    d = tip_p - p
+    dp = np.sqrt(np.add.reduce(d * d, axis=-1))
     cos = (np.einsum("...ij,...ij->...", tip_R, R) - 1.0) / 2.0
     # acos loses precision near 0: the skew part gives sin of the angle
     E = np.swapaxes(tip_R, -1, -2) @ R
-    s = (
-        np.linalg.norm(
-            np.stack([E[..., 2, 1] - E[..., 1, 2], E[..., 0, 2] - E[..., 2, 0], E[..., 1, 0] - E[..., 0, 1]], -1),
-            axis=-1,
-        )
-        / 2
-    )
-    return dp, np.arctan2(s, np.clip(cos, -1.0, 1.0))
+    w = np.empty(E.shape[:-1])  # the skew part's (x, y, z), as np.stack would place them
+    w[..., 0] = E[..., 2, 1] - E[..., 1, 2]
+    w[..., 1] = E[..., 0, 2] - E[..., 2, 0]
+    w[..., 2] = E[..., 1, 0] - E[..., 0, 1]
+    s = np.sqrt(np.add.reduce(w * w, axis=-1)) / 2
+    return dp, np.arctan2(s, np.minimum(np.maximum(cos, -1.0), 1.0))  # np.clip's values

@@ -62,6 +62,46 @@ def joint_sensitivity(robot: Robot, u: np.ndarray, tip_in_base: pin.SE3, x_b: np
     return robot.C @ du
 
 
+def joint_sensitivities(robot: Robot, u: np.ndarray, tips_in_base, x_b: np.ndarray) -> np.ndarray:
+    """:func:`joint_sensitivity` of every pose at once, bit for bit: d q_c / d x_b, shape (N, nv, 6).
+
+    One Pinocchio Jacobian per pose (``computeJointJacobians``, then the tip's column block); the rest of
+    eq. 12-14 as stacked products (``B(x_b)`` once, every pose's ``-pinv(S J) S A B`` in one solve), the same
+    floats as the per-pose function (tests/test_sensitivity_batch.py) in a fraction of its numpy calls.
+
+    Args:
+        u: URDF joint values at each pose's IK solution [rad], shape (N, nv).
+        tips_in_base: the N tip poses in the base frame (eq. 4-5), ``pin.SE3``.
+        x_b: base pose (x, y, z, w, p, r) [m, rad], shape (6,).
+
+    Returns:
+        shape (N, nv, 6), [rad/m] for x, y, z and [rad/rad] for w, p, r.
+    """
+    model, data, tip, rows = robot.model, robot.data, robot.tip_id, robot.space.rows
+    N = len(u)
+    J = np.empty((N, 6, robot.nv))
+    A = np.zeros((N, 6, 6))
+    A[:] = np.eye(6)
+    for k in range(N):
+        pin.computeJointJacobians(model, data, u[k])
+        J[k] = pin.getFrameJacobian(model, data, tip, pin.LOCAL_WORLD_ALIGNED)
+        A[k, :3, 3:] = -pin.skew(tips_in_base[k].translation)
+    rhs = (A @ base_twist_jacobian(x_b))[:, rows]
+    J = J[:, rows]
+    m, n = J.shape[1:]
+    if m != n:  # redundant: the minimum-norm motion of every pose (see joint_sensitivity)
+        return np.array([robot.C @ (-np.linalg.pinv(J[k]) @ rhs[k]) for k in range(N)])
+    w = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, -1, -2)), 0.0))  # _manipulability of each J
+    regular = ~(w < SINGULAR_RATIO * robot.reference_manipulability)
+    du = np.empty((N, robot.nv, 6))
+    if regular.all():
+        du[:] = -np.linalg.solve(J, rhs)
+    else:  # a singular pose: the pseudo-inverse there, as joint_sensitivity
+        for k in range(N):
+            du[k] = -np.linalg.solve(J[k], rhs[k]) if regular[k] else -np.linalg.pinv(J[k]) @ rhs[k]
+    return robot.C @ du
+
+
 def move_time_gradient(time_model, dq: np.ndarray, limiting: int, S_start: np.ndarray, S_end: np.ndarray):
     """d t / d x_b of one move (eq. 9), along its limiting joint.
 

@@ -26,7 +26,7 @@ from ..ik import (
     solver_named,
 )
 from ..poses import pose_from_vector, targets_in_base, vector_from_pose
-from ..sensitivity import SINGULAR_RATIO, joint_sensitivity, move_time_gradient
+from ..sensitivity import SINGULAR_RATIO, joint_sensitivities
 from ..task import Task, check_planar_base
 from . import cell as cell_checks
 from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
@@ -639,26 +639,33 @@ class Evaluator:
             if t_mixed < total * (1 - MIXED_NOTE_GAIN):
                 mixed_time = t_mixed
         q_c = robot.to_controller(q)
-        moves = []
-        for i, j in task.moves:
-            dq = q_c[j] - q_c[i]
-            t, times, lim = task.time_model.move_time(dq)
-            moves.append(Move(i, j, dq, times, lim, t))
+        # every move's motion and joint times at once (elementwise: the floats of TimeModel.move_time per move)
+        tm, pairs = task.time_model, task.moves
+        starts, ends = [i for i, _ in pairs], [j for _, j in pairs]
+        dQ = q_c[ends] - q_c[starts]
+        T = tm.joint_times(dQ)
+        limits = np.argmax(T, axis=1).tolist()
+        overhead = tm.move_overhead_s
+        moves = tuple(
+            Move(i, j, dQ[m], T[m], lim, float(T[m, lim]) + overhead)
+            for m, ((i, j), lim) in enumerate(zip(pairs, limits, strict=True))
+        )
         grad = S = None
         if gradient:
             self.gradient_evaluations += 1
-            targets = self.targets(x_b)
-            S = np.array([joint_sensitivity(robot, q[k], targets[k], x_b) for k in range(len(targets))])
+            S = joint_sensitivities(robot, q, self.targets(x_b), x_b)
+            slopes = tm.joint_time_slopes(dQ)  # eq. 9 of every move, as move_time_gradient reads them
             grad = np.zeros(6)
-            for m in moves:
-                grad += move_time_gradient(task.time_model, m.dq, m.limiting_joint, S[m.start], S[m.end])
+            for m, (i, j) in enumerate(pairs):
+                lim = limits[m]
+                grad += slopes[m, lim] * (S[j, lim] - S[i, lim])
         names = robot.branch_names
         return Evaluation(
             time=total,
             branch=pick,
             base=pose_from_vector(x_b),
             base_vector=x_b.copy(),
-            moves=tuple(moves),
+            moves=moves,
             q=q,
             q_controller=q_c,
             gradient=grad,

@@ -171,7 +171,7 @@ class SingleBase:
         times = np.full(B, np.inf)
         qc = to_controller(q, robot.C)
         total = reduce_short(np.maximum, tm.joint_times(qc[:, cst.ends] - qc[:, cst.starts]), -1).sum(axis=-1)
-        total += len(task.moves) * tm.move_overhead_s
+        total += len(cst.moves) * tm.move_overhead_s
         times[rows] = total
         t_min = times.min()
         # the reference's pick (Evaluator._pick): the first branch within 1e-9 of the fastest
@@ -239,7 +239,7 @@ class SingleBase:
         D = np.where(okt[:, None, :, a] & okt[None, :, :, b], D, np.inf)
         cap = D.reshape(K * K, -1).min(axis=0) * (1.0 + 1e-12) + 1e-300  # the reference's strict cap
         caps = list(cap.reshape(Br * L, -1).T)  # per move, (rows,)
-        feasible, shifts = lane_dp(Vr, okr, caps, self.evaluator.task.moves, cst.cycle)
+        feasible, shifts = lane_dp(Vr, okr, caps, cst.moves, cst.cycle)
         if not feasible.all():
             return q, False
         k = self.evaluator.lanes.k  # (L, K) integers
@@ -263,7 +263,7 @@ class SingleBase:
         d = np.abs(Q[b][:, None, :, :] - Q[a][:, :, None, :])  # (moves, Sa, Sb, nv)
         if len(cst.lane_ctrl):
             K = V.shape[-1]
-            Vt, okt = np.moveaxis(V, -1, 0), np.moveaxis(V_ok, -1, 0)  # (K, N, S, L): the shifts first
+            Vt, okt = V.transpose(3, 0, 1, 2), V_ok.transpose(3, 0, 1, 2)  # (K, N, S, L): the shifts first
             D = np.abs(Vt[None, :, b, None, :, :] - Vt[:, None, a, :, None, :])  # (Ka, Kb, moves, Sa, Sb, L)
             D = np.where(okt[:, None, a, :, None, :] & okt[None, :, b, None, :, :], D, np.inf)
             d[..., cst.lane_ctrl] = D.reshape(K * K, *D.shape[2:]).min(axis=0)
@@ -277,4 +277,4 @@ class SingleBase:
             f = (f[:, :, None] + c[None, :, :]).min(axis=1)
         if cst.cycle:
             f = f + costs[-1].T  # close on the start slot
-        return float(f.min()) + len(task.moves) * tm.move_overhead_s
+        return float(f.min()) + len(cst.moves) * tm.move_overhead_s

@@ -350,7 +350,8 @@ def solve_opw(params: OPWParameters, R: np.ndarray, p: np.ndarray) -> tuple[np.n
         m2 = r2 - b * b
         ok_s = ok & (m2 >= -8.0 * _EPS * (r2 + b * b))
         m = np.sqrt(np.maximum(m2, 0.0))
-        cx1 = np.stack([m, -m], axis=1)
+        cx1 = np.empty((len(m), 2))  # [m, -m] per pose (the assignments np.stack makes, without its overhead)
+        cx1[:, 0], cx1[:, 1] = m, -m
         th1 = np.arctan2(cy0, cx0)[:, None] - np.arctan2(b, cx1)
 
         # 3. elbow, shape (N, 2, 2) [shoulder, elbow]
@@ -364,9 +365,10 @@ def solve_opw(params: OPWParameters, R: np.ndarray, p: np.ndarray) -> tuple[np.n
         edge = 8.0 * _EPS * (c2 + k) ** 2
         ok_e = ok_s[:, None] & (f_out >= -edge) & (f_in >= -edge)
         cos_b = np.clip((s2 - c2 * c2 - k * k) / (2.0 * c2 * k), -1.0, 1.0)
-        sin_b = np.sqrt(np.maximum(f_out, 0.0) * np.maximum(f_in, 0.0)) / (2.0 * c2 * k)
-        sin_b = np.stack([sin_b, -sin_b], axis=2)
-        cos_b = np.broadcast_to(cos_b[:, :, None], sin_b.shape)
+        sin_b1 = np.sqrt(np.maximum(f_out, 0.0) * np.maximum(f_in, 0.0)) / (2.0 * c2 * k)
+        sin_b = np.empty(sin_b1.shape + (2,))
+        sin_b[..., 0], sin_b[..., 1] = sin_b1, -sin_b1
+        cos_b = cos_b[:, :, None]  # broadcast over the elbow's two signs by the ufuncs
         beta = np.arctan2(sin_b, cos_b)
         th3 = beta - psi3
         th2 = np.arctan2(x, zz)[:, :, None] - np.arctan2(k * sin_b, c2 + k * cos_b)
@@ -389,7 +391,9 @@ def solve_opw(params: OPWParameters, R: np.ndarray, p: np.ndarray) -> tuple[np.n
         th6 = np.arctan2(row1[..., 0], row1[..., 1])
 
     shape = th4.shape  # (N, 2, 2, 2)
-    th = np.stack([np.broadcast_to(t[..., None], shape) for t in (th1, th2, th3)] + [th4, th5, th6], axis=-1)
+    th = np.empty(shape + (6,))
+    th[..., 0], th[..., 1], th[..., 2] = th1[..., None], th2[..., None], th3[..., None]
+    th[..., 3], th[..., 4], th[..., 5] = th4, th5, th6
     u = _wrap(params.offsets + params.signs * th.reshape(-1, 8, 6))
     valid = np.broadcast_to(ok_e[:, :, None, None], shape).reshape(-1, 8).copy()
     u[~valid] = np.nan
