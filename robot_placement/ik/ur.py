@@ -338,8 +338,9 @@ def solve_ur(params: URParameters, R: np.ndarray, p: np.ndarray) -> tuple[np.nda
     # r = 0 with d4 = 0: wrist point on axis 1, any theta1 (phi = 0 is kept)
     ratio = np.divide(d4, r, out=np.full(n, 0.0 if d4 == 0.0 else np.inf), where=r > 0)
     ok_s = np.abs(ratio) <= 1.0 + ARG_TOL
-    asin = np.arcsin(np.clip(ratio, -1.0, 1.0))
-    t1 = np.stack([phi + asin, phi + np.pi - asin], axis=1)  # (N, 2)
+    asin = np.arcsin(np.minimum(np.maximum(ratio, -1.0), 1.0))  # np.clip's values, without its overhead
+    t1 = np.empty((n, 2))  # (N, 2); here and below np.empty and assignments place what np.stack would
+    t1[:, 0], t1[:, 1] = phi + asin, phi + np.pi - asin
     c1, s1 = np.cos(t1), np.sin(t1)
 
     # Wrist, 2 solutions per shoulder: R06^T z1 = (s5 c6, -s5 s6, c5). |s5| comes from the first
@@ -351,17 +352,20 @@ def solve_ur(params: URParameters, R: np.ndarray, p: np.ndarray) -> tuple[np.nda
     vx, vy = dot_z1(x6), dot_z1(y6)
     s5_abs = np.hypot(vx, vy)
     t5_abs = np.arctan2(s5_abs, dot_z1(z6))
-    t5 = np.stack([t5_abs, -t5_abs], axis=2)  # (N, 2, 2)
+    t5 = np.empty(t5_abs.shape + (2,))  # (N, 2, 2)
+    t5[..., 0], t5[..., 1] = t5_abs, -t5_abs
     sgn = np.array([1.0, -1.0])  # sign of s5 in wrist solutions 0 and 1
     t6 = np.arctan2(-sgn * vy[..., None], sgn * vx[..., None])  # division by s5 replaced by its sign
-    free = np.broadcast_to((s5_abs <= WRIST_TOL)[..., None], t6.shape)
+    free = (s5_abs <= WRIST_TOL)[..., None]  # broadcast over t6's last axis by np.where
     if free.any() and d5 != 0.0:
         t6 = np.where(free, _free_theta6(p5, R06, c1, s1, d1, d5, max(abs(a2), abs(a3)))[..., None], t6)
     c5, s5, c6, s6 = np.cos(t5), np.sin(t5), np.cos(t6), np.sin(t6)
 
     # Elbow, 2 solutions per (shoulder, wrist): planar 2R to p4 in frame 1.
     def world(cx, cy, cz):  # R06 @ (cx, cy, cz), coefficients (N, 2, 2) -> (N, 2, 2, 3)
-        return np.einsum("nij,nabj->nabi", R06, np.stack([cx, cy, cz], axis=-1))
+        c = np.empty(cx.shape + (3,))
+        c[..., 0], c[..., 1], c[..., 2] = cx, cy, cz
+        return np.einsum("nij,nabj->nabi", R06, c)
 
     z4 = world(-s6, -c6, np.zeros_like(c5))
     x4 = world(c5 * c6, -c5 * s6, -s5)
@@ -371,24 +375,17 @@ def solve_ur(params: URParameters, R: np.ndarray, p: np.ndarray) -> tuple[np.nda
     py = p4[..., 2] - d1
     c3 = (px * px + py * py - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
     ok_e = np.abs(c3) <= 1.0 + ARG_TOL
-    t3_abs = np.arccos(np.clip(c3, -1.0, 1.0))
-    t3 = np.stack([t3_abs, -t3_abs], axis=3)  # (N, 2, 2, 2)
+    t3_abs = np.arccos(np.minimum(np.maximum(c3, -1.0), 1.0))
+    t3 = np.empty(t3_abs.shape + (2,))  # (N, 2, 2, 2)
+    t3[..., 0], t3[..., 1] = t3_abs, -t3_abs
     t2 = np.arctan2(py, px)[..., None] - np.arctan2(a3 * np.sin(t3), a2 + a3 * np.cos(t3))
     t234 = np.arctan2(x4[..., 2], c1b * x4[..., 0] + s1b * x4[..., 1])
     t4 = t234[..., None] - t2 - t3
 
     shape = (n, 2, 2, 2)
-    theta = np.stack(
-        [
-            np.broadcast_to(t1[:, :, None, None], shape),
-            t2,
-            t3,
-            t4,
-            np.broadcast_to(t5[..., None], shape),
-            np.broadcast_to(t6[..., None], shape),
-        ],
-        axis=-1,
-    )
+    theta = np.empty(shape + (6,))
+    theta[..., 0], theta[..., 1], theta[..., 2] = t1[:, :, None, None], t2, t3
+    theta[..., 3], theta[..., 4], theta[..., 5] = t4, t5[..., None], t6[..., None]
     u = wrap_angles((theta - params.offsets) * params.signs)  # eq. (1): signs are +-1
     valid = ok_s[:, None, None, None] & np.broadcast_to(ok_e[..., None], shape)
     return u.reshape(n, 8, 6), valid.reshape(n, 8)
