@@ -10,6 +10,9 @@ Two cases of Python's bytecode cache: "bytecode" runs with every module's compil
 installed package has after its first import); "sources compiled" runs a copy of the package without bytecode and
 with ``PYTHONDONTWRITEBYTECODE=1`` (every import compiles the package's sources again, as in a checkout where
 bytecode is never written). numpy's and Pinocchio's bytecode is present in both.
+
+``--before DIR`` also runs ``import robot_placement`` and ``evaluate --json`` of another checkout (e.g. the main
+checkout before a change) in the same loop, with its own bytecode: before and after under the same load.
 """
 
 from __future__ import annotations
@@ -35,10 +38,11 @@ def load() -> str:
 
 
 def run(argv: list[str], env: dict) -> tuple[float, float]:
-    """One child process: (CPU seconds user + system, wall seconds)."""
+    """One child process: (CPU seconds user + system, wall seconds), run in the checkout its PYTHONPATH names."""
     before = os.times()
     t0 = time.perf_counter()
-    subprocess.run(argv, env=env, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    cwd = env.get("BENCH_CWD", ROOT)
+    subprocess.run(argv, env=env, cwd=cwd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     after = os.times()
     return (after.children_user - before.children_user) + (after.children_system - before.children_system), wall
@@ -74,6 +78,13 @@ def main() -> None:
             "import, sources compiled": ([py, "-c", "import robot_placement"], compiled),
             "evaluate --json": ([py, "-m", "robot_placement.cli", "evaluate", TASK, "--json"], cached),
         }
+        if "--before" in sys.argv[1:]:
+            other = Path(sys.argv[sys.argv.index("--before") + 1]).resolve()
+            old = {**cached, "PYTHONPATH": str(other), "BENCH_CWD": str(other)}
+            prime = {**write, "PYTHONPATH": str(other)}  # its bytecode, under the same prefix (by source path)
+            subprocess.run([py, "-c", "import robot_placement.cli"], env=prime, cwd=other, check=True)
+            cases["import, before"] = ([py, "-c", "import robot_placement"], old)
+            cases["evaluate --json, before"] = ([py, "-m", "robot_placement.cli", "evaluate", TASK, "--json"], old)
         lines = [f"machine: {os.cpu_count()} cores; {RUNS} runs of each, medians; {load()}"]
         print(lines[0])
         res = measure(cases)

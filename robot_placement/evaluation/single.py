@@ -40,6 +40,8 @@ from .results import MIXED, Option
 from .wraps import TOL, candidates, to_controller
 
 BOUND_MARGIN = 1e-9  # [-] relative: the mixed bound must clear the note's threshold by this much (rounding)
+# [-] of a lane's angles: the rounding of its shifted controller angles (a few eps of angles up to a few pi)
+LANE_SLACK = 1e-12
 
 
 class SingleBaseArrays:
@@ -251,10 +253,15 @@ class SingleBase:
     def _mixed_bound(self, u, Q, ok, V, V_ok) -> float:
         """A lower bound of the ``mixed`` task time [s]: the least lane bound over every slot sequence.
 
-        The lane bound of a move between two slots (:func:`.wraps.move_bound`: every joint at its least
-        motion over the wraps) is at most its time with any wraps, so the least over slot sequences of the
-        bound summed over the moves (a min-plus chain over the slots; a cycle keeps its start slot) is at most
-        the task time of any choice (eq. 2 summed): the quantity the reference's Viterbi minimizes.
+        A lane's motion in a move between two slots is at least the distance of its unshifted motion ``dQ`` to
+        the nearest multiple of 2 pi (its shifts are multiples of 2 pi; those outside the limits only make the
+        least motion larger), less ``LANE_SLACK`` of the angles for the rounding of the shifted values; every
+        other joint's motion is ``|dQ|``. The move's time at those motions (eq. 1-2, monotone) is at most its
+        time with any wraps, so the least over slot sequences of the bound summed over the moves (a min-plus
+        chain over the slots; a cycle keeps its start slot) is at most the task time of any choice: the quantity
+        the reference's Viterbi minimizes. Only compared with the note's threshold (never returned), so it may be
+        weaker than the exact lane bound (:func:`.wraps.move_bound`): the price of a weaker one is the
+        reference's mixed selection run where it was not needed, never a different answer.
         """
         cst = self.arrays
         task = self.evaluator.task
@@ -262,11 +269,10 @@ class SingleBase:
         a, b = cst.starts, cst.ends  # every move at once: (moves, Sa, Sb, ...)
         d = np.abs(Q[b][:, None, :, :] - Q[a][:, :, None, :])  # (moves, Sa, Sb, nv)
         if len(cst.lane_ctrl):
-            K = V.shape[-1]
-            Vt, okt = V.transpose(3, 0, 1, 2), V_ok.transpose(3, 0, 1, 2)  # (K, N, S, L): the shifts first
-            D = np.abs(Vt[None, :, b, None, :, :] - Vt[:, None, a, :, None, :])  # (Ka, Kb, moves, Sa, Sb, L)
-            D = np.where(okt[:, None, a, :, None, :] & okt[None, :, b, None, :, :], D, np.inf)
-            d[..., cst.lane_ctrl] = D.reshape(K * K, *D.shape[2:]).min(axis=0)
+            x = d[..., cst.lane_ctrl]
+            turn = 2.0 * np.pi
+            near = np.abs(x - turn * np.round(x / turn))  # to the nearest multiple of 2 pi
+            d[..., cst.lane_ctrl] = np.maximum(near - LANE_SLACK * (x + turn), 0.0)
         t = tm.joint_times(d).max(axis=-1)
         costs = np.where(ok[a][:, :, None] & ok[b][:, None, :], t, np.inf)  # (moves, Sa, Sb) [s]
         S = ok.shape[1]
