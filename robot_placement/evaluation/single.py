@@ -11,7 +11,8 @@ what it returns is the reference's answer bit for bit (tests/evaluation/test_sin
 3. per branch, its one allowed slot at each pose, and the shifts of every lane from one call of
    :func:`.dp.lane_dp` over all (branch, lane) rows (the rows are independent: the same answer as the
    reference's per-lane calls), then the configurations and the task time with the reference's expressions;
-4. ``mixed`` first as a lower bound (the least lane bound over every slot sequence, a min-plus chain): when it
+4. ``mixed`` first as a lower bound (the least over every slot sequence, a min-plus chain, of a lane bound that
+   takes each lane's motion to the nearest turn, :meth:`SingleBase._mixed_bound`): when it
    is not faster than the fastest branch by the evaluator's ``MIXED_NOTE_GAIN``, ``auto``'s answer has no mixed
    note and the mixed option is not needed; otherwise the reference's candidates and selection
    (:func:`.wraps.candidates`, :meth:`.Evaluator._option`) compute it.
@@ -23,8 +24,8 @@ reference's product programme). Tasks the class does not model at all (a damped 
 redundant solver, obstacles, a free visiting order, lanes coupled by the controller map) never use it
 (:attr:`SingleBase.applies`).
 
-Cached state only (the lanes' constant arrays); it reads the task at every call. Thread safe: a call writes only
-its own arrays.
+Cached state only: the constant arrays (:class:`SingleBaseArrays`, built once per task and kept on it by
+:func:`arrays_of`, read-only); it reads the task at every call. Thread safe: a call writes only its own arrays.
 """
 
 from __future__ import annotations
