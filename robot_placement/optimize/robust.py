@@ -39,6 +39,7 @@ from ..robustness import (
     robustness,
     tolerance_text,
 )
+from .box_minimax import box_minimax
 from .problem import Problem
 
 PENALTY = 10.0  # an unusable box scores this many times the start's time, plus its shortfall
@@ -48,7 +49,7 @@ X_TOL = 5e-3  # Nelder-Mead's step tolerance, in tolerances (25 um of a 5 mm box
 F_TOL = 1e-8  # its value tolerance, relative to the start's time
 PROVE_CELLS = 16384  # the proof's cell budget for the robust answer (4x the report's: --robust may take longer)
 POLISH_STARTS = 2  # the best Nelder-Mead end points polished by the minimax over the box points
-POLISH_ITERATIONS = 30  # SLSQP iterations of each polish
+POLISH_ITERATIONS = 60  # LP iterations of each polish (box_minimax)
 SOBOL_CANDIDATES = 512  # Sobol centres in the bounds screened for other basins (seed 0)
 SOBOL_SCORED = 8  # the nominally fastest of the Sobol centres kept are scored over the box points
 SOBOL_STARTS = 2  # the best of them (by their largest time over the box points) polished too
@@ -227,93 +228,15 @@ def _sobol_starts(prob: Problem, starts: list[Evaluation], delta: np.ndarray, sc
 
 
 def _minimax_polish(prob: Problem, ev0: Evaluation, z0: np.ndarray, delta: np.ndarray, scale: np.ndarray):
-    """Minimize the largest time over the box points around z (the program taught at ev0 held): epigraph SLSQP.
+    """Minimize the largest time over the box points around z (the program taught at ev0 held).
 
-    Variables y (the centre in tolerances), s_vj (the time of move j at point v) and s: minimize s subject to
-    s_vj >= t_i(|dq_ij(z + v)|) for every joint i (eq. 1, gradient from eq. 12) and s >= sum_j s_vj + overheads.
+    :func:`.box_minimax.box_minimax` over :func:`box_points` (a trust-region sequential LP of the epigraph).
     Returns (z or None when a box point is not usable at the start, evaluations).
     """
-    task = prob.task
-    tm = task.time_model
-    prog = Program(task, ev0)
-    if not prog.batched:  # one base at a time (damped or redundant IK): 65 points per step cost too much
+    if not Program(prob.task, ev0).batched:  # one base at a time (damped or redundant IK): too slow for 65 points
         return None, 0
-    V = box_points(delta)
-    starts_ = np.array([i for i, _ in task.moves])
-    ends = np.array([j for _, j in task.moves])
-    nV, nm, nv, nz = len(V), len(task.moves), task.robot.nv, len(z0)
-    overhead = tm.move_overhead_s * nm
-    cache: dict[bytes, tuple] = {}
-    count = 0
-    best = [np.inf, None]  # the lowest largest time seen at a usable centre, and its y
-
-    def pieces(y):
-        nonlocal count
-        key = y.tobytes()
-        if key not in cache:
-            count += 1
-            P = prog.at(prob.full(z0 + y * scale) + V)
-            code, _, _ = base_status(prog, P)
-            if np.any(code != OK):
-                raise _Unusable
-            dq = P.q_controller[:, ends] - P.q_controller[:, starts_]  # (nV, nm, nv)
-            G = (P.S[:, ends] - P.S[:, starts_])[..., prob.free] * scale  # (nV, nm, nv, nz)
-            t = tm.joint_times(np.abs(dq))
-            g = (tm.joint_time_slopes(np.abs(dq)) * np.sign(dq))[..., None] * G
-            worst = float((t.max(axis=-1).sum(axis=1) + overhead).max())
-            if worst < best[0]:
-                best[0], best[1] = worst, y.copy()
-            cache.clear()
-            cache[key] = (t, g)
-        return cache[key]
-
-    def cons(v):
-        t, _ = pieces(v[:nz])
-        sv = v[nz:-1].reshape(nV, nm)
-        return np.concatenate([(sv[..., None] - t).ravel(), v[-1] - sv.sum(axis=1) - overhead])
-
-    n1 = nV * nm * nv
-    jac0 = np.zeros((n1 + nV, nz + nV * nm + 1))
-    rows = np.arange(n1)
-    jac0[rows, nz + rows // nv] = 1.0
-    jac0[n1:, -1] = 1.0
-    for a in range(nV):
-        jac0[n1 + a, nz + a * nm : nz + (a + 1) * nm] = -1.0
-
-    def jac(v):
-        _, g = pieces(v[:nz])
-        J = jac0.copy()
-        J[:n1, :nz] = -g.reshape(n1, nz)
-        return J
-
-    y0 = np.zeros(nz)
-    try:
-        t, _ = pieces(y0)
-    except _Unusable:
-        return None, count
-    sv = t.max(axis=-1)
-    v0 = np.concatenate([y0, sv.ravel(), [(sv.sum(axis=1) + overhead).max()]])
-    lo, hi = (prob.lo - z0) / scale, (prob.hi - z0) / scale
-    finite = [(a if np.isfinite(a) else None, b if np.isfinite(b) else None) for a, b in zip(lo, hi, strict=True)]
-    bounds = finite + [(None, None)] * (len(v0) - nz)
-    e_last = np.eye(len(v0))[-1]
-    try:
-        minimize(
-            lambda v: v[-1],
-            v0,
-            jac=lambda v: e_last,
-            method="SLSQP",
-            bounds=bounds,
-            constraints=[{"type": "ineq", "fun": cons, "jac": jac}],
-            options={"maxiter": POLISH_ITERATIONS, "ftol": F_TOL * 1e-2},
-        )
-    except _Unusable:
-        pass  # an iterate left the usable region: keep the best usable centre seen
-    return z0 + best[1] * scale, count
-
-
-class _Unusable(Exception):
-    """A box point of the polish is not usable (the polish keeps its best usable centre)."""
+    out = box_minimax(prob, ev0, z0, box_points(delta), scale, POLISH_ITERATIONS)
+    return out.z, out.evaluations
 
 
 def _robustness_of_program(task, ev0: Evaluation, x: np.ndarray, delta: np.ndarray):
