@@ -314,6 +314,9 @@ class CellBounds:
         witness: the first sample that is not usable, shape (C, 6), NaN where none.
         event: its :func:`base_status` code, (C,); pose: its pose, (C,); joint: its joint, (C,).
         sampled: the largest task time of the program at the samples [s], (C,) (inf if one is not usable).
+        spread: each DOF's share of the time bound's remainder, (C, 6) [s] (0 off the box's DOFs): per move the
+            largest over the joints of ``t_i'(|dq_ij(c)|) SAFETY V_ijk h_k / 2``, summed over the moves (where the
+            refinement splits a cell, :func:`_refine`).
     """
 
     worst: np.ndarray
@@ -324,6 +327,7 @@ class CellBounds:
     pose: np.ndarray
     joint: np.ndarray
     sampled: np.ndarray
+    spread: np.ndarray | None = None
 
 
 def _samples(centers: np.ndarray, h: np.ndarray, dofs: np.ndarray) -> np.ndarray:
@@ -400,6 +404,7 @@ def cell_bounds(
     has_vertices = s > n_face
     D_vert = signs[None] * hk[:, None, :]  # (C, 2^k, k): the vertices' offsets from the centre
     checked = np.ones(C, bool)  # the remainder bounds hold at every vertex sampled
+    variation = []  # each call's V (C, ..., k): the last is the joint motions'
 
     def linear(F, G):
         """(value at c, |G(c)| h, remainder r) of a quantity F (C, s, ...) with gradient G (C, s, ..., k)."""
@@ -410,6 +415,7 @@ def cell_bounds(
             # vertex where the signs of d match those of H_k (the face centres see each l alone)
             V = np.maximum(V, np.abs(G[:, n_face:] - G[:, :1]).max(axis=1))
         hb = hk.reshape(C, *([1] * (G.ndim - 3)), k)
+        variation.append(V * hb)
         lin = np.sum(np.abs(G[:, 0]) * hb, axis=-1)
         r = 0.5 * SAFETY * np.sum(V * hb, axis=-1)  # the remainder's integral of t (G(c + t d) - G(c)) d
         if has_vertices:
@@ -456,8 +462,11 @@ def cell_bounds(
     idx = np.arange(C)
     witness = np.where((~usable)[:, None], X[idx, first], np.nan)
     ev = np.where(usable, OK, code[idx, first])
+    slope = tm.joint_time_slopes(np.abs(a))  # (C, nm, nv)
+    spread = np.zeros((C, 6))
+    spread[:, dofs] = (0.5 * SAFETY * slope[..., None] * variation[-1]).max(axis=2).sum(axis=1)
     return CellBounds(
-        worst, status, margin, witness, ev, np.where(usable, -1, pose[idx, first]), joint[idx, first], sampled
+        worst, status, margin, witness, ev, np.where(usable, -1, pose[idx, first]), joint[idx, first], sampled, spread
     )
 
 
@@ -653,9 +662,31 @@ def _halve(centers: np.ndarray, h: np.ndarray, delta: np.ndarray, ways: int = 1)
     return centers, h
 
 
-def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap):
+def _halve_by(centers: np.ndarray, h: np.ndarray, spread: np.ndarray, ways: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each cell halved along the ``ways`` DOFs of largest ``spread`` (C, 6) (:attr:`CellBounds.spread`).
+
+    The share of the side halved is halved before the next side is chosen (the remainder is at least linear in each
+    side). Returns the 2^ways C children (centres, half-widths), in :func:`_halve`'s order.
+    """
+    spread = np.array(spread, float)
+    for _ in range(ways):
+        d = np.argmax(spread, axis=1)
+        idx = np.arange(len(centers))
+        h = h.copy()
+        h[idx, d] /= 2.0
+        lo, hi = centers.copy(), centers.copy()
+        lo[idx, d] -= h[idx, d]
+        hi[idx, d] += h[idx, d]
+        spread[idx, d] /= 2.0
+        centers, h, spread = np.vstack([lo, hi]), np.vstack([h, h]), np.vstack([spread, spread])
+    return centers, h
+
+
+def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap, spread=None):
     """Branch and bound of the certified cells (C, H, bounds W): halve those above ``sampled (1 + gap)``.
 
+    ``spread``: the cells' :attr:`CellBounds.spread`; a cell is then halved along the DOFs of its largest shares of
+    the remainder (:func:`_halve_by`) instead of its widest sides relative to ``delta`` (:func:`_halve`).
     Returns (cells, half-widths, bounds, sampled, cells added); cells added is -1 when a sample of a refined cell is
     not usable (cannot happen for a certified cell, but then the box is decided again rather than trusted).
     """
@@ -667,7 +698,10 @@ def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap):
         ways = next((m for m in range(min(REFINE_WAYS, len(dofs)), 0, -1) if extra + (n << m) <= budget), 0)
         if not n or not ways:
             break
-        nc, nh = _halve(C[loose], H[loose], delta, ways)
+        if spread is None:
+            nc, nh = _halve(C[loose], H[loose], delta, ways)
+        else:
+            nc, nh = _halve_by(C[loose], H[loose], spread[loose], ways)
         cb = cell_bounds(prog, nc, nh, dofs, vertices=validate)
         extra += len(nc)
         if np.any(cb.status == 1):
@@ -678,6 +712,8 @@ def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap):
         parent_w = np.tile(W[loose], 1 << ways)
         w_new = np.where(ok, np.minimum(cb.worst, parent_w), parent_w)
         C, H, W = np.vstack([C[~loose], nc]), np.vstack([H[~loose], nh]), np.concatenate([W[~loose], w_new])
+        if spread is not None:
+            spread = np.vstack([spread[~loose], cb.spread])
     return C, H, W, sampled, extra
 
 
@@ -691,6 +727,7 @@ def certify_box(
     refine_cells: int = 0,
     refine_gap: float = REFINE_GAP,
     prove_cells: int | None = None,
+    refine_spread: bool = False,
 ) -> BoxCertificate:
     """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module).
 
@@ -707,6 +744,8 @@ def certify_box(
             the sampled maximum (0, the default: no refinement; ``--robust`` refines its answer with
             ``REFINE_CELLS``).
         prove_cells: the cell budget of :func:`prove_box` (scaled to the poses as its own); None: its default.
+        refine_spread: the refinement halves a cell along the DOFs of its largest shares of the remainder
+            (:attr:`CellBounds.spread`; ``--robust``'s final answer) instead of its widest sides relative to delta.
     """
     # a long program's budget counts the cells evaluated (the work), a short one's the cells the box is split into
     long = max_cells is None and len(prog.task.poses) > BUDGET_POSES
@@ -716,7 +755,7 @@ def certify_box(
     dofs = np.nonzero(delta > 0)[0]
     pending_c, pending_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
     sampled, cells, evaluated = -np.inf, 1, 0
-    done_c, done_h, done_w = [], [], []  # the certified cells and their bounds
+    done_c, done_h, done_w, done_s = [], [], [], []  # the certified cells, their bounds and remainders' shares
     while len(pending_c):
         cb = cell_bounds(prog, pending_c, pending_h, dofs, vertices=validate)
         evaluated += len(pending_c)
@@ -730,6 +769,7 @@ def certify_box(
         done_c.append(pending_c[done])
         done_h.append(pending_h[done])
         done_w.append(cb.worst[done])
+        done_s.append(cb.spread[done])
         sampled = max(sampled, float(cb.sampled.max()))
         split = np.nonzero(~done)[0]
         if not split.size:
@@ -741,7 +781,8 @@ def certify_box(
     C, H, W = np.vstack(done_c), np.vstack(done_h), np.concatenate(done_w)
     if refine_cells > 0:
         budget = cell_budget(refine_cells, len(prog.task.poses))
-        C, H, W, sampled, extra = _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, refine_gap)
+        spread = np.vstack(done_s) if refine_spread else None
+        C, H, W, sampled, extra = _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, refine_gap, spread)
         if extra < 0:  # a refined sample is not usable: the box is decided again from scratch, without refinement
             return certify_box(prog, center, delta, asked, validate, prove, 0, refine_gap, prove_cells)
         cells += extra
@@ -1125,19 +1166,30 @@ def robustness(
     delta: np.ndarray | None = None,
     prove_cells: int | None = None,
     refine_cells: int = 0,
+    refine_gap: float = REFINE_GAP,
+    refine_spread: bool = False,
 ) -> Robustness:
     """The robustness of the base of ``ev`` over the box ``+-delta`` [m, rad] (None: the task's tolerance).
 
     The program is ``ev``'s selection (each pose's branch and wrap); see the module for the method.
     ``prove_cells``: the cell budget of the proof (:func:`prove_box`; ``--robust`` gives its answer a larger one);
     ``refine_cells``: the validated estimate's refinement budget (:func:`certify_box`; 0 for the report of every
-    optimize, within its 0.2 s; ``--robust`` refines its answer).
+    optimize, within its 0.2 s; ``--robust`` refines its answer); ``refine_gap``, ``refine_spread``: as
+    :func:`certify_box`'s.
     """
     t_start = _time.perf_counter()
     delta = task_tolerance(task) if delta is None else np.asarray(delta, float)
     prog = Program(task, ev)
     x = np.asarray(ev.base_vector, float)
-    cert = certify_box(prog, x, delta, prove_cells=prove_cells, refine_cells=refine_cells)
+    cert = certify_box(
+        prog,
+        x,
+        delta,
+        prove_cells=prove_cells,
+        refine_cells=refine_cells,
+        refine_gap=refine_gap,
+        refine_spread=refine_spread,
+    )
     if getattr(prog.solver, "redundant", False):
         # a redundant arm's IK polishes its arm angle: eq. 12's minimum-norm Jacobian is not the motion it follows,
         # so the linear bounds are an estimate there, not a certificate

@@ -42,7 +42,7 @@ RADIUS_MAX = 8.0
 RADIUS_MIN = 1e-4  # in tolerances (0.5 um of a 5 mm box)
 ACCEPT = 0.1  # a step is taken when f drops by this fraction of the predicted decrease
 GOOD = 0.75  # above this fraction, on the trust region's edge, the region doubles
-DESCENT_TOL = 1e-9  # stop when the programme predicts a decrease below this fraction of f
+DESCENT_TOL = 1e-7  # stop when the programme predicts a decrease below this fraction of f (the certificate: 2e-5)
 LP_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 
 

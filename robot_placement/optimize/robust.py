@@ -51,11 +51,14 @@ PROVE_CELLS = 16384  # the proof's cell budget for the robust answer (4x the rep
 POLISH_STARTS = 2  # the best Nelder-Mead end points polished by the minimax over the box points
 POLISH_ITERATIONS = 60  # LP iterations of each polish (box_minimax)
 SOBOL_CANDIDATES = 512  # Sobol centres in the bounds screened for other basins (seed 0)
-SOBOL_SCORED = 8  # the nominally fastest of the Sobol centres kept are scored over the box points
-SOBOL_STARTS = 2  # the best of them (by their largest time over the box points) polished too
-SOBOL_APART = 4.0  # a Sobol centre closer than this many tolerances to a start is in its basin (left out)
+SOBOL_SCREENED = 6  # the nominally fastest of the Sobol centres kept, polished for SCREEN_ITERATIONS LPs each
+SCREEN_ITERATIONS = 4
+SOBOL_STARTS = 2  # the lowest of their ends polished to the end
+SOBOL_APART = 8.0  # a Sobol centre closer than this many tolerances to a start is in its basin (left out)
 REFINED_FINALISTS = 2  # candidates whose validated estimate is refined before the lowest is chosen
-NOMINAL_WINDOW = 0.015  # a Sobol centre nominally slower than the fastest start by more than this is left out
+NOMINAL_WINDOW = 0.06  # a Sobol centre nominally slower than the fastest start by more than this is left out
+FINAL_REFINE_CELLS = 384  # the answer's refinement (six DOFs; final_refinement): the bound within 2e-5 of the max
+FINAL_REFINE_GAP = 2e-5
 
 
 def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
@@ -101,6 +104,12 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
 
         lo, hi = (prob.lo - z0) / scale, (prob.hi - z0) / scale  # the base bounds in y = (z - z0) / scale
         y = np.zeros(len(z0))
+        if objective(y) < t_ref * PENALTY and prog.batched:
+            # the start's box is certified usable: the minimax polish starts there (Nelder-Mead's descent of the
+            # one-cell bound ends in the same basin, at 80 certificates' cost)
+            best = (objective(y), z0, ev0) if best is None or objective(y) < best[0] else best
+            finals.append((z0, ev0))
+            continue
         for _ in range(RESTARTS + 1):
             # a fresh simplex of one tolerance at the point reached: Nelder-Mead stalls on the kinks of the max
             simplex = np.clip(y + np.vstack([np.zeros(len(z0)), np.eye(len(z0))]), lo, hi)
@@ -131,9 +140,15 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
     # over the box's centre and corners minimized (epigraph SLSQP, the program held); every end point is then
     # certified (refined) and the lowest certified worst case wins
     finals.sort(key=lambda f: _score(prob, f[1], f[0], delta))
-    seeds = finals[:POLISH_STARTS] + _sobol_starts(prob, starts, delta, scale)
     polished = []
-    for z_s, ev_s in seeds:
+    for z_s, ev_s in finals[:POLISH_STARTS]:
+        z_p, n = _minimax_polish(prob, ev_s, z_s, delta, scale)
+        evaluations += n
+        if z_p is not None:
+            polished.append((z_p, ev_s))
+    sobol, n = _sobol_starts(prob, starts, delta, scale)
+    evaluations += n
+    for z_s, ev_s in sobol:
         z_p, n = _minimax_polish(prob, ev_s, z_s, delta, scale)
         evaluations += n
         if z_p is not None:
@@ -165,8 +180,7 @@ def _certified(prob: Problem, ev0: Evaluation, z: np.ndarray, delta: np.ndarray)
     task = prob.task
     branch = "mixed" if task.branch == "mixed" else ev0.branch
     ev = prob.evaluate(z, branch, gradient=True)
-    budget = refine_budget(delta)
-    rb = robustness(task, ev, delta, prove_cells=PROVE_CELLS, refine_cells=budget) if ev is not None else None
+    rb = robustness(task, ev, delta, prove_cells=PROVE_CELLS, **final_refinement(delta)) if ev is not None else None
     if rb is None or not rb.feasible:
         # the evaluator's own selection at z is another program than the one searched: certify that one
         rb = _robustness_of_program(task, ev0, prob.full(z), delta)
@@ -179,6 +193,14 @@ def refine_budget(delta: np.ndarray) -> int:
     """The refinement's cells: ``REFINE_CELLS`` for six DOFs, more where a cell samples fewer bases (1 + 2k + 2^k)."""
     k = int(np.count_nonzero(delta > 0))
     return REFINE_CELLS * (1 + 2 * 6 + 2**6) // (1 + 2 * k + 2**k)
+
+
+def final_refinement(delta: np.ndarray) -> dict:
+    """The refinement of the answer's certificate (keywords of ``certify_box``): ``FINAL_REFINE_CELLS`` for six
+    DOFs (scaled as :func:`refine_budget`), to ``FINAL_REFINE_GAP``, the cells halved along their largest shares
+    of the remainder."""
+    cells = FINAL_REFINE_CELLS * refine_budget(delta) // REFINE_CELLS
+    return {"refine_cells": cells, "refine_gap": FINAL_REFINE_GAP, "refine_spread": True}
 
 
 def box_points(delta: np.ndarray) -> np.ndarray:
@@ -202,11 +224,14 @@ def _sobol_starts(prob: Problem, starts: list[Evaluation], delta: np.ndarray, sc
     """Up to SOBOL_STARTS of SOBOL_CANDIDATES Sobol centres in the bounds, as (z, program) seeds of the polish.
 
     Kept: nominally within NOMINAL_WINDOW of the fastest start and farther than SOBOL_APART tolerances from every
-    start (another basin), then ranked by :func:`_score` (their program: the evaluator's choice at the centre).
+    start (another basin); the SOBOL_SCREENED nominally fastest of them (their program: the evaluator's choice at
+    the centre) are polished for SCREEN_ITERATIONS LPs, and the SOBOL_STARTS lowest ends returned (the largest time
+    over the box points at a Sobol centre says little of its basin: on the S-800 the seventh fastest, 5 % slower
+    nominally and among the worst over its box, descends to the lowest basin). Returns (seeds, evaluations).
     """
     task = prob.task
     if not np.all(np.isfinite(prob.lo) & np.isfinite(prob.hi)) or not Program(task, starts[0]).batched:
-        return []
+        return [], 0
     from scipy.stats import qmc
 
     Z = prob.lo + qmc.Sobol(d=len(prob.lo), scramble=True, seed=0).random(SOBOL_CANDIDATES) * (prob.hi - prob.lo)
@@ -217,14 +242,19 @@ def _sobol_starts(prob: Problem, starts: list[Evaluation], delta: np.ndarray, sc
     Z0 = np.array([np.asarray(e.base_vector, float)[prob.free] for e in starts])
     apart = np.min(np.max(np.abs(Z[:, None] - Z0[None]) / scale, axis=-1), axis=1) > SOBOL_APART
     keep = np.nonzero((nominal <= t_best * (1 + NOMINAL_WINDOW)) & apart)[0]
-    keep = keep[np.argsort(nominal[keep])[:SOBOL_SCORED]]  # the nominally fastest of them scored
-    out = []
+    keep = keep[np.argsort(nominal[keep])[:SOBOL_SCREENED]]
+    V = box_points(delta)
+    out, count = [], 0
     for i in keep:
         ev = prob.evaluate(Z[i], task.branch if task.branch != "auto" else "auto")
-        if ev is not None:
-            out.append((_score(prob, ev, Z[i], delta), Z[i], ev))
+        if ev is None:
+            continue
+        r = box_minimax(prob, ev, Z[i], V, scale, SCREEN_ITERATIONS)
+        count += r.evaluations
+        if r.z is not None:
+            out.append((r.value, r.z, ev))
     out.sort(key=lambda o: o[0])
-    return [(z, ev) for sc, z, ev in out[:SOBOL_STARTS] if np.isfinite(sc)]
+    return [(z, ev) for _, z, ev in out[:SOBOL_STARTS]], count
 
 
 def _minimax_polish(prob: Problem, ev0: Evaluation, z0: np.ndarray, delta: np.ndarray, scale: np.ndarray):
@@ -247,7 +277,7 @@ def _robustness_of_program(task, ev0: Evaluation, x: np.ndarray, delta: np.ndarr
     prog = Program(task, ev0)
     t = float(program_time(prog, prog.at(x[None], jacobians=False))[0])
     events = event_distances(prog, Evaluator(task), x, delta)
-    cert = certify_box(prog, x, delta, prove_cells=PROVE_CELLS, refine_cells=refine_budget(delta))
+    cert = certify_box(prog, x, delta, prove_cells=PROVE_CELLS, **final_refinement(delta))
     return Robustness(delta, x, t, cert, events, prog.pose_branches, 0.0)
 
 
