@@ -1,7 +1,9 @@
 """Benchmark: robustness over an installation tolerance (+-5 mm / +-0.5 deg on all six DOFs), and ``--robust``.
 
 ``python benchmarks/bench_robust.py proof`` measures the validated estimate and the proven bound against the 5^k
-grid plus 2000 random points at +-5/0.5, +-1/0.1 and +-0.5/0.05 (mm/deg); ``... claims`` asserts the checks moved
+grid plus 2000 random points at +-5/0.5, +-1/0.1 and +-0.5/0.05 (mm/deg), printed as the markdown rows of
+docs/robustness.md's table; ``... sobol`` the issue's Sobol baseline both ways and the UR5's least 65-point
+maximum over a grid of its whole base region; ``... claims`` asserts the checks moved
 out of the tests (the S-800 robust optimum against the nominal one and the issue's Sobol figure, the UR5 with
 ``auto`` and ``mixed`` against a dense sample).
 
@@ -15,8 +17,8 @@ for the planar paper task, the S-800 paper task, UR5 cycle and UR10 ceiling:
 * the issue's baseline (:func:`sobol_reference`): 512 Sobol centres over the bounds (seed 0), each scored by
   the largest time over 65 box points (centre and the 64 corners of the 6-D box), the evaluator re-selecting
   the branch at each point (a sample, not a certificate), and the same with the program held; the best kept;
-* the smallest 65-point maximum SLSQP reaches with the program held (:func:`kept_minimax`): no upper bound of
-  the worst case in those basins can be below it;
+* the smallest 65-point maximum the polish (``optimize/box_minimax.py``) reaches with the program held
+  (:func:`kept_minimax`): no upper bound of the worst case in those basins can be below it;
 * the certificate against brute force: the maximum over the 3^6 grid of the box of the program's time at the
   robust optimum (the certificate must not be below it).
 
@@ -79,7 +81,7 @@ def sobol_reference(task, delta: np.ndarray, keep_program: bool = False) -> tupl
 
 
 def kept_minimax(task, starts, delta: np.ndarray) -> float:
-    """The smallest largest time over the 65 box points that SLSQP reaches from each start with its program held.
+    """The smallest largest time over the 65 box points the polish reaches from each start with its program held.
 
     Every base's worst case over its box is at least its 65-point maximum, so no upper bound of a base in these
     basins can be below this figure: an upper bound of the worst case (``--robust``'s answer) is at least it.
@@ -119,9 +121,17 @@ def dense_max(prog, x: np.ndarray, delta: np.ndarray, n_random: int = 2000) -> f
 
 
 def proof_figures(method: str = "minimax") -> None:
-    """The validated estimate and the proven bound at each robust optimum against the 5^k grid plus 2000 points."""
+    """The validated estimate and the proven bound at each robust optimum against the 5^k grid plus 2000 points.
+
+    Prints the rows of docs/robustness.md's table "The bounds against brute force" as markdown (pasted as printed);
+    the times are wall clocks [s] of ``certify_box`` alone (the validated estimate without, then with the proof),
+    the load average beside each row.
+    """
     from robot_placement.robustness import certify_box, tolerance_vector
 
+    print("| task, box | brute force | validated estimate | proven bound (cells) | certify with the proof | load |")
+    print("|---|---|---|---|---|---|")
+    labels = dict(zip(TASKS, ("planar", "S-800", "UR5 cycle", "UR10 ceiling"), strict=True))
     for name in TASKS:
         task = rp.load_task(task_path(name))
         ev = rp.optimize(task, method, robust=True).optimal
@@ -129,22 +139,65 @@ def proof_figures(method: str = "minimax") -> None:
         x = ev.base_vector
         for mm, deg in ((5.0, 0.5), (1.0, 0.1), (0.5, 0.05)):
             delta = tolerance_vector([mm] * 3, [deg] * 3, task.planar)
-            t0 = time.perf_counter()
-            est = certify_box(prog, x, delta, prove=False)
-            t_est = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            c = certify_box(prog, x, delta)
-            t_all = time.perf_counter() - t0
-            ref = dense_max(prog, x, delta)
-            bound = f"proven {c.worst_time:.5f} s ({c.proven_cells} cells)" if c.proven else "not proven"
-            print(
-                f"{name} +-{mm:g} mm/{deg:g} deg: 5^k grid + 2000 random {ref:.5f} s; validated estimate "
-                f"{est.worst_time:.5f} s (+{100 * (est.worst_time / ref - 1):.3f} %, {t_est * 1e3:.0f} ms); {bound}"
-                + (f" (+{100 * (c.worst_time / ref - 1):.3f} %)" if c.proven else "")
-                + f", {t_all * 1e3:.0f} ms with the proof [{load()}]"
-            )
+            with single_blas_thread():
+                t0 = time.perf_counter()
+                est = certify_box(prog, x, delta, prove=False)
+                t_est = time.perf_counter() - t0
+                t0 = time.perf_counter()
+                c = certify_box(prog, x, delta)
+                t_all = time.perf_counter() - t0
+                ref = dense_max(prog, x, delta)
             assert est.worst_time >= ref and c.worst_time >= ref
+            bound = (
+                f"{c.worst_time:.5f} s (+{100 * (c.worst_time / ref - 1):.2f} %, {c.proven_cells} cells)"
+                if c.proven
+                else f"not proven ({c.proven_cells} cell{'s' if c.proven_cells != 1 else ''})"
+            )
+            print(
+                f"| {labels[name]}, +-{mm:g} mm / +-{deg:g} deg | {ref:.5f} s | {est.worst_time:.5f} s "
+                f"(+{100 * (est.worst_time / ref - 1):.3f} %, {t_est:.3f} s) | {bound} | {t_all:.3f} s | "
+                f"{os.getloadavg()[0]:.1f} |"
+            )
         sys.stdout.flush()
+
+
+def sobol_figures() -> None:
+    """The issue's Sobol baseline both ways (re-selected at each box point, the program held), and for the UR5 the
+    least re-selected 65-point maximum over a 5 mm grid of the whole base region (no base can beat it)."""
+    from robot_placement.optimize.box_minimax import box_minimax
+    from robot_placement.optimize.problem import Problem
+
+    for name in TASKS[1:]:
+        task = rp.load_task(task_path(name))
+        delta = default_tolerance(task.planar)
+        with single_blas_thread():
+            again, _ = sobol_reference(task, delta)
+            held, _ = sobol_reference(task, delta, keep_program=True)
+        print(f"{name}: best of 512 Sobol centres: re-selected {again:.4f} s, program held {held:.4f} s [{load()}]")
+    task = rp.load_task(task_path("ur5_cycle"))
+    delta = default_tolerance(False)
+    V = box_points(delta)
+    ev0 = rp.optimize(task).optimal
+    prob = Problem(task, ev0.base_vector, None)
+    scale = np.array([delta[BASE_DOFS.index(d)] for d in task.free])
+    with single_blas_thread():
+        low = box_minimax(prob, ev0, np.asarray(ev0.base_vector)[prob.free], V, scale, 60)
+        g = np.arange(-300.0, 300.0 + 1e-9, 5.0) * 1e-3
+        X = np.tile(ev0.base_vector, (g.size**2, 1))
+        X[:, :2] = np.array(list(product(g, g)))
+        ev = Evaluator(task)
+        T = np.concatenate(
+            [
+                ev.evaluate_many((X[a : a + 500, None] + V[None]).reshape(-1, 6)).time.reshape(-1, len(V)).max(axis=1)
+                for a in range(0, len(X), 500)
+            ]
+        )
+    i = int(np.argmin(T))
+    print(
+        f"ur5_cycle: least re-selected 65-point maximum over the 5 mm grid of the base region {T[i]:.5f} s at "
+        f"{np.round(X[i, :2] * 1e3, 1)} mm; least with the program held (polish from the nominal optimum) "
+        f"{low.value:.5f} s at {np.round(low.z * 1e3, 2)} mm [{load()}]"
+    )
 
 
 def check_claims() -> None:
@@ -179,16 +232,17 @@ def main(method: str = "minimax", reference: bool = True) -> None:
     for name in TASKS:
         task = rp.load_task(task_path(name))
         delta = default_tolerance(task.planar)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         nominal = rp.optimize(task, method)
-        t_nominal = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        t_nominal, c_nominal = time.perf_counter() - t0, time.process_time() - c0
+        t0, c0 = time.perf_counter(), time.process_time()
         robust = rp.optimize(task, method, robust=True)
-        t_robust = time.perf_counter() - t0
+        t_robust, c_robust = time.perf_counter() - t0, time.process_time() - c0
         rn, rr = nominal.robustness, robust.robustness
         print(
             f"{name} ({method}): optimize {t_nominal:.2f} s of which the robustness report "
-            f"{rn.wall_time_s:.3f} s; --robust {t_robust:.2f} s = {t_robust / t_nominal:.2f}x nominal [{load()}]"
+            f"{rn.wall_time_s:.3f} s; --robust {t_robust:.2f} s = {t_robust / t_nominal:.2f}x nominal (wall), "
+            f"{c_robust / c_nominal:.2f}x (CPU: {c_nominal:.2f} s, {c_robust:.2f} s) [{load()}]"
         )
         print(
             f"  worst case (certified) nominal optimum {rn.worst_time:.4f} s -> robust optimum {rr.worst_time:.4f} s; "
@@ -211,7 +265,7 @@ def main(method: str = "minimax", reference: bool = True) -> None:
                     f"({'below' if rr.worst_time < ref else 'NOT below'} the baseline) [{load()}]"
                 )
                 print(
-                    f"  smallest 65-point maximum with the program held (SLSQP from both optima): {low:.5f} s; "
+                    f"  smallest 65-point maximum with the program held (polish from both optima): {low:.5f} s; "
                     f"the robust optimum's bound is {100 * (rr.worst_time / low - 1):.3f} % above it [{load()}]"
                 )
         sys.stdout.flush()
@@ -220,6 +274,8 @@ def main(method: str = "minimax", reference: bool = True) -> None:
 if __name__ == "__main__":
     if "proof" in sys.argv[1:]:
         proof_figures()
+    elif "sobol" in sys.argv[1:]:
+        sobol_figures()
     elif "claims" in sys.argv[1:]:
         check_claims()
     else:

@@ -769,7 +769,8 @@ def certify_box(
         done_c.append(pending_c[done])
         done_h.append(pending_h[done])
         done_w.append(cb.worst[done])
-        done_s.append(cb.spread[done])
+        if refine_spread:
+            done_s.append(cb.spread[done])
         sampled = max(sampled, float(cb.sampled.max()))
         split = np.nonzero(~done)[0]
         if not split.size:
