@@ -3,7 +3,7 @@
 ``python benchmarks/bench_robust.py proof`` measures the validated estimate and the proven bound against the 5^k
 grid plus 2000 random points at +-5/0.5, +-1/0.1 and +-0.5/0.05 (mm/deg), printed as the markdown rows of
 docs/robustness.md's table; ``... sobol`` the issue's Sobol baseline both ways and the UR5's least 65-point
-maximum over a grid of its whole base region; ``... claims`` asserts the checks moved
+maximum over a grid of its whole base region (``sobol grid``: the grid alone); ``... claims`` asserts the checks moved
 out of the tests (the S-800 robust optimum against the nominal one and the issue's Sobol figure, the UR5 with
 ``auto`` and ``mixed`` against a dense sample).
 
@@ -161,13 +161,14 @@ def proof_figures(method: str = "minimax") -> None:
         sys.stdout.flush()
 
 
-def sobol_figures() -> None:
+def sobol_figures(grid_only: bool = False) -> None:
     """The issue's Sobol baseline both ways (re-selected at each box point, the program held), and for the UR5 the
-    least re-selected 65-point maximum over a 5 mm grid of the whole base region (no base can beat it)."""
+    least re-selected 65-point maximum over a 5 mm grid of the whole base region (no base can beat it); the grid is
+    laid through the held minimum the polish finds from the nominal optimum (``grid_only``: the grid alone)."""
     from robot_placement.optimize.box_minimax import box_minimax
     from robot_placement.optimize.problem import Problem
 
-    for name in TASKS[1:]:
+    for name in [] if grid_only else TASKS[1:]:
         task = rp.load_task(task_path(name))
         delta = default_tolerance(task.planar)
         with single_blas_thread():
@@ -182,9 +183,10 @@ def sobol_figures() -> None:
     scale = np.array([delta[BASE_DOFS.index(d)] for d in task.free])
     with single_blas_thread():
         low = box_minimax(prob, ev0, np.asarray(ev0.base_vector)[prob.free], V, scale, 60)
-        g = np.arange(-300.0, 300.0 + 1e-9, 5.0) * 1e-3
-        X = np.tile(ev0.base_vector, (g.size**2, 1))
-        X[:, :2] = np.array(list(product(g, g)))
+        gx, gy = (low.z[i] + np.arange(-300.0, 300.0 + 1e-9, 5.0) * 1e-3 for i in (0, 1))
+        gx, gy = gx[np.abs(gx) <= 0.3], gy[np.abs(gy) <= 0.3]  # base.bounds: +-300 mm
+        X = np.tile(ev0.base_vector, (gx.size * gy.size, 1))
+        X[:, :2] = np.array(list(product(gx, gy)))
         ev = Evaluator(task)
         T = np.concatenate(
             [
@@ -245,7 +247,7 @@ def main(method: str = "minimax", reference: bool = True) -> None:
             f"{c_robust / c_nominal:.2f}x (CPU: {c_nominal:.2f} s, {c_robust:.2f} s) [{load()}]"
         )
         print(
-            f"  worst case (certified) nominal optimum {rn.worst_time:.4f} s -> robust optimum {rr.worst_time:.4f} s; "
+            f"  worst case (certified) nominal optimum {rn.worst_time:.5f} s -> robust optimum {rr.worst_time:.5f} s; "
             f"nominal time {nominal.optimal.time:.4f} s -> {robust.optimal.time:.4f} s "
             f"(+{100 * (robust.optimal.time / nominal.optimal.time - 1):.2f} %) [{load()}]"
         )
@@ -253,7 +255,7 @@ def main(method: str = "minimax", reference: bool = True) -> None:
         print(f"  the robust base moved by {np.round(moved * 1e3, 2)} mm/mrad along {task.free}")
         with single_blas_thread():
             if rr.feasible:
-                print(f"  brute force 3^6 grid at the robust optimum: {grid_max(task, robust):.4f} s [{load()}]")
+                print(f"  brute force 3^6 grid at the robust optimum: {grid_max(task, robust):.5f} s [{load()}]")
                 print(f"  proven: {rr.certificate.proven} (robust optimum), {rn.certificate.proven} (nominal)")
             if reference and not task.planar:
                 ref, _ = sobol_reference(task, delta)
@@ -275,7 +277,7 @@ if __name__ == "__main__":
     if "proof" in sys.argv[1:]:
         proof_figures()
     elif "sobol" in sys.argv[1:]:
-        sobol_figures()
+        sobol_figures("grid" in sys.argv[1:])
     elif "claims" in sys.argv[1:]:
         check_claims()
     else:

@@ -5,17 +5,18 @@ The objective at a centre z (free coordinates) is the certificate of one cell, t
 joint times (exact to first order, with the remainder bound of the gradient's variation), for
 the program taught at the start (each pose's branch and wrap kept). A centre whose box is not
 certified usable scores ``PENALTY`` times the start's time plus its shortfall (the negative margin),
-so that the search climbs out of an unusable region first. Nelder-Mead (with the base bounds) in
-units of the tolerance is run from each start (the nominal optimum; for ``global`` every local
-optimum).
+so that the search climbs out of an unusable region first: Nelder-Mead (with the base bounds) in
+units of the tolerance, from each start (the nominal optimum; for ``global`` and ``auto`` every local
+optimum) whose own box is not certified usable; a start whose box is goes straight to the polish.
 
 The one-cell certificate is looser than the worst case by its remainder bound (0.2 % on the UR5 cycle), so its
 minimizer is not the worst case's. Two more stages follow: the **minimax polish**
-(:func:`_minimax_polish`: the largest time over the box's centre and 2^k corners minimized by an epigraph SLSQP,
-the program held, from the best ``POLISH_STARTS`` Nelder-Mead end points and the best ``SOBOL_STARTS`` Sobol
-centres of other basins, :func:`_sobol_starts`); then every end point is certified (validated estimate), the
-best ``REFINED_FINALISTS`` refined (:func:`robot_placement.robustness.certify_box` ``refine_cells``), and the
-lowest refined bound is the answer (its robustness with the refinement and a proof budget of ``PROVE_CELLS``).
+(:func:`_minimax_polish`: the largest time over the box's centre and 2^k corners minimized by the trust-region
+sequential LP of :mod:`.box_minimax`, the program held) from the best ``POLISH_STARTS`` starts and Nelder-Mead end
+points and the best ``SOBOL_STARTS`` Sobol centres of other basins (:func:`_sobol_starts`: screened by a short
+polish); then every end point is certified (validated estimate), the best ``REFINED_FINALISTS`` refined
+(:func:`robot_placement.robustness.certify_box` ``refine_cells``), and the lowest refined bound is the answer (its
+robustness refined further by :func:`final_refinement`, with a proof budget of ``PROVE_CELLS``).
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ RESTARTS = 0  # Nelder-Mead restarted at its end point while that lowers the wor
 X_TOL = 5e-3  # Nelder-Mead's step tolerance, in tolerances (25 um of a 5 mm box)
 F_TOL = 1e-8  # its value tolerance, relative to the start's time
 PROVE_CELLS = 16384  # the proof's cell budget for the robust answer (4x the report's: --robust may take longer)
-POLISH_STARTS = 2  # the best Nelder-Mead end points polished by the minimax over the box points
+POLISH_STARTS = 2  # the best starts (Nelder-Mead end points where it ran) polished by the minimax over the box points
 POLISH_ITERATIONS = 60  # LP iterations of each polish (box_minimax)
 SOBOL_CANDIDATES = 512  # Sobol centres in the bounds screened for other basins (seed 0)
 SOBOL_SCREENED = 6  # the nominally fastest of the Sobol centres kept, polished for SCREEN_ITERATIONS LPs each
