@@ -77,7 +77,7 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
     best = None  # (worst, z, start)
     tightest = None  # (margin, z, start) of the least unusable centre seen
     evaluations = 0
-    finals = []  # (z, start) of every Nelder-Mead end point that is certified usable
+    finals = []  # (z, start) of every start (or Nelder-Mead end point where it ran) that is certified usable
     for ev0 in starts:
         prog = Program(task, ev0)
         z0 = np.asarray(ev0.base_vector, float)[prob.free]
@@ -137,9 +137,9 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
             finals.append((z0 + res.x * scale, ev0))
     if best is None:
         _infeasible(prob, delta, tightest)
-    # the minimax polish: from the best Nelder-Mead end points and the best Sobol candidates, the largest time
-    # over the box's centre and corners minimized (epigraph SLSQP, the program held); every end point is then
-    # certified (refined) and the lowest certified worst case wins
+    # the minimax polish: from the best starts (Nelder-Mead end points) and the best Sobol candidates, the largest
+    # time over the box's centre and corners minimized (box_minimax's sequential LP, the program held); every end
+    # point is then certified (refined) and the lowest certified worst case wins
     finals.sort(key=lambda f: _score(prob, f[1], f[0], delta))
     polished = []
     for z_s, ev_s in finals[:POLISH_STARTS]:
