@@ -368,6 +368,7 @@ def cell_bounds(
     solved=None,
     q_ref=None,
     vertices: bool = False,
+    shared: bool = False,
 ) -> CellBounds:
     """The certificate of each cell (centres (C, 6), half-widths (C, 6) [m, rad]) over the DOFs ``dofs`` (module doc).
 
@@ -377,6 +378,9 @@ def cell_bounds(
         vertices: also sample the 2^k vertices (the validated certificate of :func:`certify_box`): the gradient's
             variation is measured there too, and the remainder bound is checked against the program's joint motion,
             limits and manipulability at every vertex (a cell where it fails is split, not certified).
+        shared: evaluate the program once per distinct sample (the refinement's children share faces and vertices:
+            about half of their samples); samples within ``SHARED_ULP`` of each other (the same point, reached
+            by other float sums of the centres and half-widths) are evaluated at the first of them.
     """
     task, robot, tm = prog.task, prog.robot, prog.task.time_model
     C, k = len(centers), len(dofs)
@@ -389,7 +393,10 @@ def cell_bounds(
         X = np.concatenate([X, Xv], axis=1)
         solved = None  # the shared solve covers the face samples only
     s = X.shape[1]
-    P = prog.at(X.reshape(-1, 6), solved=solved, q_ref=None if q_ref is None else np.repeat(q_ref, s, axis=0))
+    if shared and solved is None and q_ref is None:
+        P = _at_distinct(prog, X.reshape(-1, 6))
+    else:
+        P = prog.at(X.reshape(-1, 6), solved=solved, q_ref=None if q_ref is None else np.repeat(q_ref, s, axis=0))
     code, pose, joint = base_status(prog, P)
     code, pose, joint = code.reshape(C, s), pose.reshape(C, s), joint.reshape(C, s)
     N, nv = len(task.poses), robot.nv
@@ -467,6 +474,27 @@ def cell_bounds(
     spread[:, dofs] = (0.5 * SAFETY * slope[..., None] * variation[-1]).max(axis=2).sum(axis=1)
     return CellBounds(
         worst, status, margin, witness, ev, np.where(usable, -1, pose[idx, first]), joint[idx, first], sampled, spread
+    )
+
+
+SHARED_ULP = 1e-12  # samples closer than this [m, rad] are one base for cell_bounds(shared=True)
+
+
+def _at_distinct(prog: Program, X: np.ndarray) -> ProgramAt:
+    """``prog.at(X)`` evaluated once per distinct base of X (M, 6), rounded to ``SHARED_ULP``."""
+    key = np.round(X / SHARED_ULP).astype(np.int64)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    if len(first) == len(X):
+        return prog.at(X)
+    P = prog.at(X[first])
+    return ProgramAt(
+        P.q[inverse],
+        P.q_controller[inverse],
+        P.solved[inverse],
+        P.any_solution[inverse],
+        P.manipulability[inverse],
+        None if P.S is None else P.S[inverse],
     )
 
 
@@ -702,7 +730,7 @@ def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap, spread=N
             nc, nh = _halve(C[loose], H[loose], delta, ways)
         else:
             nc, nh = _halve_by(C[loose], H[loose], spread[loose], ways)
-        cb = cell_bounds(prog, nc, nh, dofs, vertices=validate)
+        cb = cell_bounds(prog, nc, nh, dofs, vertices=validate, shared=spread is not None)
         extra += len(nc)
         if np.any(cb.status == 1):
             return C, H, W, sampled, -1

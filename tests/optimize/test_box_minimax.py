@@ -146,3 +146,20 @@ def test_robust_ur10_is_below_the_issues_sobol_figure_and_never_below_brute_forc
     prog = Program(task, robust.optimal)
     t = program_time(prog, prog.at(_dense(rb.base, rb.tolerance, 3, 500), jacobians=False))
     assert rb.worst_time >= t.max()
+
+
+def test_shared_samples_give_the_same_cell_bounds(ur10):
+    """cell_bounds(shared=True) over the 8 children of a 3-way split (about half their samples shared) equals the
+    plain evaluation of every sample: the same bounds, statuses, samples and remainder shares."""
+    from robot_placement.robustness import _halve_by, cell_bounds
+
+    task, prob, ev0, delta, scale = ur10
+    prog = Program(task, ev0)
+    dofs = np.arange(6)
+    spread = np.array([[1.0, 4.0, 0.5, 3.0, 2.0, 0.1]])
+    C, H = _halve_by(prob.full(np.asarray(ev0.base_vector)[prob.free])[None], delta[None], spread, 3)
+    plain = cell_bounds(prog, C, H, dofs, vertices=True)
+    shared = cell_bounds(prog, C, H, dofs, vertices=True, shared=True)
+    assert np.array_equal(plain.status, shared.status) and np.all(plain.status == 0)
+    for f in ("worst", "sampled", "margin", "spread"):
+        assert np.allclose(getattr(shared, f), getattr(plain, f), rtol=1e-12, atol=1e-15), f
