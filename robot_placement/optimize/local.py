@@ -40,4 +40,8 @@ def local_minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: in
         return minimax_orders(prob, z0, branch, max_iterations, stall, local_minimax)
     if len(prob.task.moves) >= SPARSE_MOVES:  # SLSQP's subproblem is dense in the moves: the sparse one
         return sequential_lp(prob, z0, branch, max_iterations, stall)
+    from . import redundant
+
+    if redundant.applies(prob):  # a redundant arm: the base and the arm angles together (.redundant)
+        return redundant.joint_minimax(prob, z0, branch, max_iterations, stall)
     return minimax(prob, z0, branch, max_iterations, stall)
