@@ -184,7 +184,7 @@ def _optimize(
     else:
         from dataclasses import replace
 
-        defaults = auto.AUTO_GLOBAL if requested == "auto" else GlobalOptions()
+        defaults = auto.auto_global(prob) if requested == "auto" else GlobalOptions()
         options = replace(
             defaults,
             n_seeds=defaults.n_seeds if n_seeds is None else n_seeds,

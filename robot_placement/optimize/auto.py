@@ -34,10 +34,22 @@ def minimax(*args, **kwargs):
 # on every branch) on the shipped tasks and the UR10 pick of tests/optimize/test_auto.py, at 0.5-0.85 of its
 # evaluations (benchmarks/bench_auto.py); 64 seeds miss the S-800's best basin (0.9902 s for 0.9877 s)
 AUTO_GLOBAL = GlobalOptions(n_seeds=128, polish_per_branch=0, max_polishes=3, full_polishes=1)
+# a redundant arm: minimax over the base and the arm angles (.redundant) converges in a few iterations, but each
+# seed's evaluation searches every pose's arm angle and family (~16 ms for the Panda): fewer seeds, the same
+# polishes (panda_floor: 16, 32, 64 and 128 seeds reach the same optimum, 1.962850 s)
+AUTO_GLOBAL_REDUNDANT = replace(AUTO_GLOBAL, n_seeds=32)
 FLAT_SAMPLES = 7  # values of a DOF across its bounds tried by the flatness test
 FLAT_RTOL = 1e-9  # flat: the time varies by less than this fraction of itself over the bounds
 BOUND_RTOL = 1e-6  # on a bound: within this fraction of the bounds' width
 DOF_NAMES = {"w": "w (roll)", "p": "p (pitch)", "r": "r (yaw)"}
+
+
+def auto_global(prob: Problem) -> GlobalOptions:
+    """``auto``'s global settings: :data:`AUTO_GLOBAL_REDUNDANT` where minimax optimizes the arm angles with the
+    base (:func:`.redundant.applies`), else :data:`AUTO_GLOBAL`."""
+    from . import redundant
+
+    return AUTO_GLOBAL_REDUNDANT if redundant.applies(prob) else AUTO_GLOBAL
 
 
 def has_bounds(prob: Problem) -> bool:
