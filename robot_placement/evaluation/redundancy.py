@@ -544,6 +544,7 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
         out_gcost,
         out_level,
     )
+    _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F)
     evaluator.last_levels = out_level  # how far each option was refined (tests, diagnostics)
     evaluator.last_candidates = (out_gcost, out_F)  # each candidate's grid cost and final F [s] (diagnostics)
     # the final configurations: FK checked, on their option's branch, wraps chosen (along_path)
@@ -574,6 +575,26 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
             )
         out.append(_fastest_option(ev, M, rows, t_rows, q_at))
     return out
+
+
+def _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F) -> None:
+    """Every base's fastest candidate finished exactly over its arm angles (:func:`.active_set.finish`, the joint
+    limits as active rows), in place where it is faster and keeps its option's branch."""
+    from .active_set import finish
+
+    robot = task.robot
+    cycle = _is_cycle(task)
+    M = out_F.shape[0]
+    flat = out_F.reshape(M, -1)
+    for m in np.nonzero(np.isfinite(flat).any(axis=1))[0]:
+        o, c = np.unravel_index(int(np.argmin(flat[m])), out_F.shape[1:])
+        got = finish(task, solver, R[m], p[m], out_psi[m, o, c], out_fam[m, o, c], out_u[m, o, c], cycle)
+        if got is None:
+            continue
+        psi, u, F = got
+        if opts[o] >= 0 and not np.all(robot.branch_index(u) == opts[o]):
+            continue
+        out_psi[m, o, c], out_u[m, o, c], out_F[m, o, c] = psi, u, F
 
 
 def _fastest_option(ev, M: int, rows: np.ndarray, t_rows: np.ndarray, q_rows: np.ndarray) -> Option:

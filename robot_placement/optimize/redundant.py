@@ -26,11 +26,11 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
-import pinocchio as pin
 from scipy.optimize import minimize
 
 from ..evaluation import MIXED, targets_in_base
-from ..evaluation.redundancy import can_continue, families_of
+from ..evaluation.active_set import sensitivities, solve_family
+from ..evaluation.redundancy import can_continue
 from ..poses import base_twist_jacobian
 from .constraints import Layout, groups_of, stack
 from .minimax import _best_visited, _descent_step, _feasible
@@ -78,7 +78,7 @@ class JointPiece:
         x = prob.full(z)
         R, p = targets_in_base(task, x[None])
         R, p = R[0], p[0]
-        u, ok = _solve(solver, R, p, psi, self.fam)
+        u, ok = solve_family(solver, R, p, psi, self.fam)
         out = None
         if np.all(ok):
             q = self.cont._nearest(u, self.cont.ref)
@@ -86,7 +86,7 @@ class JointPiece:
             S = np.zeros((N, robot.nv, 6 + N))
             M = base_twist_jacobian(x)
             for n in range(N):
-                du_dx, du_dpsi = _sensitivities(robot, solver, q[n], p[n], M)
+                du_dx, du_dpsi = sensitivities(solver, q[n], p[n], M)
                 S[n, :, :6] = robot.C @ du_dx
                 S[n, :, 6 + n] = robot.C @ du_dpsi
             q_c = robot.to_controller(q)
@@ -96,56 +96,6 @@ class JointPiece:
             self._cache.clear()
         self._cache[key] = out
         return out
-
-
-def _solve(solver, R, p, psi, fam):
-    """Solutions of families fam (N,) at arm angles psi (N,) of targets R (N, 3, 3), p (N, 3) on the real chain:
-    u (N, 7), ok (N,) (FK checked to the IK's tolerance)."""
-    own = getattr(solver, "solve_parameter", None)  # the Panda's closed form at q7 = psi
-    if own is not None:
-        u, ok = own(R, p, psi, fam)
-    else:
-        from ..ik.srs import solve_srs_at
-
-        chain = solver.robot.chain if solver.params.polish else None
-        u, ok = solve_srs_at(solver.params, R, p, psi, chain, fam, newton=solver.params.polish)
-    u = np.where(ok[:, None], u, 0.0)
-    from ..ik import POSITION_TOL, ROTATION_TOL
-
-    robot = solver.robot
-    dp, dR = robot.space.frame_errors(robot.chain.frames(u), R, p)
-    return u, ok & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
-
-
-def _parameter_row(robot, solver, u: np.ndarray) -> np.ndarray:
-    """g = d psi / d u at u (7,), the tip held: joint 7's row for the Panda, the arm angle's for an SRS arm."""
-    if getattr(solver, "name", None) == "panda":
-        g = np.zeros(robot.nv)
-        g[6] = 1.0
-        return g
-    from ..ik.srs import arm_angle_rows
-
-    return np.asarray(arm_angle_rows(solver.params, robot.chain.frames(u[None])))[0, 0]
-
-
-def _sensitivities(robot, solver, u: np.ndarray, p_tip: np.ndarray, M: np.ndarray):
-    """du / dx_b (7, 6) at a fixed arm angle and du / dpsi (7,) at a fixed base, of the solution u (URDF) of a
-    tip at p_tip (base frame [m]); M: :func:`~robot_placement.poses.base_twist_jacobian` of the base.
-
-    ``[J; g] du = [-A M dx_b; dpsi]`` with J the tip's LOCAL_WORLD_ALIGNED Jacobian and ``A M`` the tip's twist
-    per base DOF (as :func:`~robot_placement.sensitivity.joint_sensitivity`)."""
-    model, data = robot.model, robot.data
-    pin.computeJointJacobians(model, data, u)
-    J = pin.getFrameJacobian(model, data, robot.tip_id, pin.LOCAL_WORLD_ALIGNED)[robot.space.rows]
-    A = np.eye(6)
-    A[:3, 3:] = -pin.skew(p_tip)
-    rhs = (A @ M)[robot.space.rows]
-    K = np.vstack([J, _parameter_row(robot, solver, u)[None]])
-    B = np.zeros((robot.nv, 7))  # columns: the six base DOFs (tip held, psi fixed), then psi (base fixed)
-    B[:-1, :6] = -rhs
-    B[-1, 6] = 1.0
-    sol = np.linalg.solve(K, B)
-    return sol[:, :6], sol[:, 6]
 
 
 PSI_BOX = 0.5  # [rad] a round's arm angles stay within this of its start (SLSQP's first steps are unscaled)
@@ -191,7 +141,8 @@ def joint_minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: in
         if piece.evaluate(v) is None:
             break
         box = _box(prob, piece, v[k:])
-        bounds = [(lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None) for lo, hi in zip(box.lo, box.hi)]
+        finite = zip(box.lo, box.hi, strict=True)
+        bounds = [(lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None) for lo, hi in finite]
         bounds += [(0.0, None)] * nm
         last = {"J": None}
 

@@ -77,16 +77,9 @@ def evaluated(task):
 
 
 CASES = (0, 1, 3, 4)
-NARROW = pytest.mark.xfail(
-    strict=True,
-    reason="the optimum needs pose 1 in a 1.7-degree-wide in-limit window of q7 and pose 2 in a 0.29-degree one, "
-    "between two of the 72 samples: the window probes (srs_kernel.window_probes) find both (+2.9 % -> +0.09 %), "
-    "but the optimum has pose 3 on a joint limit (q7 = 60.21 deg, the window's edge) and the polish stops 0.5 deg "
-    "from it",
-)
 
 
-@pytest.mark.parametrize("i", [0, 1, 3, pytest.param(4, marks=NARROW)])
+@pytest.mark.parametrize("i", CASES)
 def test_evaluate_is_the_brute_force_over_q7(task, evaluated, i):
     """At fixed bases the evaluated time is the least over every pose's family and q7 (not above the brute force's
     grid optimum by more than 1e-6 of it, and not below by more than its resolution), reached by in-limit

@@ -1,0 +1,189 @@
+"""The exact finish of a redundant arm's arm angles at one base: the active set solved, joint limits included.
+
+The compiled polish (``srs_kernel.polish``: a pattern search on a product lattice of the arm angles and a step
+along the valley of F's kinks) can stop short of a point where F is not stationary: where the optimum has a
+pose on a joint limit at the edge of its in-limit window of psi and the other poses move with it (the Panda's
+narrow q7 windows, 0.5 deg short and +0.09 % in ``tests/evaluation/test_redundancy_panda.py``). This finish
+solves the epigraph form of F over the arm angles of one candidate (its families fixed) with SLSQP,
+
+    minimize sum_m tau_m  s.t.  d_i(tau_m) -+ (q_i(b; psi_b) - q_i(a; psi_a)) >= 0,  lower <= u(psi_k) <= upper,
+
+every row smooth in psi with its exact derivative ``du/dpsi`` from ``[J; g] du = [0; dpsi]`` (J the tip's
+Jacobian, g = d psi / d u: joint 7's row for the Panda, the arm angle's for an SRS arm), so a joint limit met at
+the optimum is an active row and the solution lies on it. It is taken only where it lowers F by more than
+``GAIN`` of itself, every pose solved, FK checked and inside the limits without tolerance: the kernel's answer
+stays otherwise. It runs once per base, on the fastest candidate (an upper bound of the other options' times
+stays one).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..ik import POSITION_TOL, ROTATION_TOL
+
+GAIN = 1e-12  # [-] the finish is taken where it lowers F by more than this fraction
+LIMIT_MARGIN = 1e-11  # [rad] the limit rows hold the joints this far inside (SLSQP keeps rows to ~1e-12)
+MAX_ITERATIONS = 30  # SLSQP iterations of one finish (4-8 on the Panda's narrow windows)
+TIME_UNIT = 0.7  # the move-time variables in units of this times the start's time (minimax's scaling)
+
+
+def solve_family(solver, R, p, psi, fam):
+    """Solutions of families fam (N,) at arm angles psi (N,) of targets R (N, 3, 3), p (N, 3) [m] on the real
+    chain: u (N, 7) [rad], ok (N,) (FK checked to the IK's tolerance)."""
+    own = getattr(solver, "solve_parameter", None)  # the Panda's closed form at q7 = psi
+    if own is not None:
+        u, ok = own(R, p, psi, fam)
+    else:
+        from ..ik.srs import solve_srs_at
+
+        chain = solver.robot.chain if solver.params.polish else None
+        u, ok = solve_srs_at(solver.params, R, p, psi, chain, fam, newton=solver.params.polish)
+    ok = np.asarray(ok, dtype=bool) & np.all(np.isfinite(u), axis=-1)
+    u = np.where(ok[:, None], u, 0.0)
+    robot = solver.robot
+    dp, dR = robot.space.frame_errors(robot.chain.frames(u), R, p)
+    return u, ok & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
+
+
+def parameter_row(solver, u: np.ndarray) -> np.ndarray:
+    """g = d psi / d u at u (7,) [rad], the tip held: joint 7's row for the Panda, the arm angle's for an SRS arm."""
+    if getattr(solver, "name", None) == "panda":
+        g = np.zeros(7)
+        g[6] = 1.0
+        return g
+    from ..ik.srs import arm_angle_rows
+
+    return np.asarray(arm_angle_rows(solver.params, solver.robot.chain.frames(u[None])))[0, 0]
+
+
+def sensitivities(solver, u: np.ndarray, p_tip: np.ndarray, M: np.ndarray | None):
+    """du / dx_b (7, 6) at a fixed arm angle (None without M) and du / dpsi (7,) at a fixed base, of the solution
+    u [rad] of a tip at p_tip (base frame [m]); M: :func:`~robot_placement.poses.base_twist_jacobian` of the base.
+
+    ``[J; g] du = [-A M dx_b; dpsi]``, J the tip's LOCAL_WORLD_ALIGNED Jacobian and ``A M`` the tip's twist per
+    base DOF (as :func:`~robot_placement.sensitivity.joint_sensitivity`).
+    """
+    robot = solver.robot
+    model, data = robot.model, robot.data
+    pin.computeJointJacobians(model, data, u)
+    J = pin.getFrameJacobian(model, data, robot.tip_id, pin.LOCAL_WORLD_ALIGNED)[robot.space.rows]
+    K = np.vstack([J, parameter_row(solver, u)[None]])
+    B = np.zeros((7, 7))  # columns: the six base DOFs (tip held, psi fixed), then psi (base fixed)
+    B[-1, 6] = 1.0
+    if M is not None:
+        A = np.eye(6)
+        A[:3, 3:] = -pin.skew(p_tip)
+        B[:-1, :6] = -(A @ M)[robot.space.rows]
+    sol = np.linalg.solve(K, B)
+    return (sol[:, :6] if M is not None else None), sol[:, 6]
+
+
+def _sequence_time(tm, Q: np.ndarray, moves) -> float:
+    """F of controller angles Q (N, nv) over the moves [s] (eq. 1-2 summed)."""
+    return float(sum(tm.move_time(Q[j] - Q[i])[0] for i, j in moves))
+
+
+def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray, cycle: bool):
+    """The candidate's arm angles psi0 (N,) [rad] finished exactly (module docstring), or None where it does not
+    lower F (the sequence time of its solutions u0 (N, 7), the kernel's) by more than ``GAIN``.
+
+    Args:
+        R, p: the targets in the base frame (N, 3, 3), (N, 3) [m]; fam: the families (N,); cycle: the moves close.
+
+    Returns:
+        (psi (N,), u (N, 7) in the limits, F [s]) or None.
+    """
+    from scipy.optimize import minimize  # imported where a finish runs (import robot_placement does not load it)
+
+    robot, tm = task.robot, task.time_model
+    N = len(psi0)
+    moves = [(k, k + 1) for k in range(N - 1)] + ([(N - 1, 0)] if cycle and N > 1 else [])
+    if not moves:
+        return None
+    a = np.array([m[0] for m in moves])
+    b = np.array([m[1] for m in moves])
+    nm, nv = len(moves), robot.nv
+    turn = np.where(robot.revolute, 2.0 * np.pi, 0.0)
+    unit_model = tm.normalized()
+    theta = np.max(unit_model.joint_times(np.abs(u0[b] @ robot.C.T - u0[a] @ robot.C.T)), axis=1)
+    theta_u = TIME_UNIT * float(np.sum(theta))
+    if not theta_u > 0.0:
+        return None
+    lo_u, hi_u = robot.urdf_lower + LIMIT_MARGIN, robot.urdf_upper - LIMIT_MARGIN
+    lo_c, hi_c = robot.lower + LIMIT_MARGIN, robot.upper - LIMIT_MARGIN
+    rows_u = np.isfinite(robot.urdf_lower), np.isfinite(robot.urdf_upper)
+    rows_c = np.isfinite(robot.lower), np.isfinite(robot.upper)
+    cache: dict[bytes, tuple | None] = {}
+
+    def at(psi):
+        key = psi.tobytes()
+        if key not in cache:
+            u, ok = solve_family(solver, R, p, psi, fam)
+            if not ok.all():
+                cache[key] = None
+            else:
+                k = np.round(np.divide(u0 - u, turn, out=np.zeros_like(u), where=turn > 0))
+                u = u + k * turn  # the turn nearest the kernel's (in its limits)
+                du = np.array([sensitivities(solver, u[n], p[n], None)[1] for n in range(N)])  # (N, 7)
+                cache[key] = (u, du)
+        return cache[key]
+
+    n_rows = 2 * nm * nv + N * int(sum(r.sum() for r in rows_u + rows_c))
+
+    def rows(v):
+        psi, s = v[:N], v[N:]
+        got = at(np.array(psi))
+        if got is None:
+            return -np.ones(n_rows), np.zeros((n_rows, N + nm))
+        u, du = got
+        Q, dQ = u @ robot.C.T, du @ robot.C.T  # (N, nv)
+        cap, dcap = unit_model.motion_caps(theta_u, s)  # (nm, nv)
+        dq = Q[b] - Q[a]
+        c = [(cap - dq).ravel(), (cap + dq).ravel()]
+        Jt = np.zeros((nm, nv, N + nm))
+        for m in range(nm):
+            Jt[m, :, b[m]] += dQ[b[m]]
+            Jt[m, :, a[m]] -= dQ[a[m]]
+            Jt[m, :, N + m] = dcap[m]
+        Jm = Jt.copy()
+        Jm[:, :, :N] *= -1.0  # cap - dq: d/dpsi = -d dq/dpsi (cap + dq: + d dq/dpsi)
+        J = [Jm.reshape(nm * nv, -1), Jt.reshape(nm * nv, -1)]
+        for vals, dvals, (lo_ok, hi_ok), lo, hi in ((u, du, rows_u, lo_u, hi_u), (Q, dQ, rows_c, lo_c, hi_c)):
+            for n in range(N):
+                Jn = np.zeros((nv, N + nm))
+                Jn[:, n] = dvals[n]
+                c += [(vals[n] - lo)[lo_ok], (hi - vals[n])[hi_ok]]
+                J += [Jn[lo_ok], -Jn[hi_ok]]
+        return np.concatenate(c), np.concatenate(J)
+
+    got = at(np.asarray(psi0, float))
+    if got is None:
+        return None
+    Q0 = got[0] @ robot.C.T
+    F0 = _sequence_time(tm, Q0, moves)
+    s0 = np.max(unit_model.joint_times(np.abs(Q0[b] - Q0[a])), axis=1) / theta_u * (1 + 1e-9) + 1e-9
+    res = minimize(
+        lambda v: float(np.sum(v[N:])),
+        np.concatenate([psi0, s0]),
+        jac=lambda v: np.concatenate([np.zeros(N), np.ones(nm)]),
+        method="SLSQP",
+        bounds=[(None, None)] * N + [(0.0, None)] * nm,
+        constraints=[{"type": "ineq", "fun": lambda v: rows(v)[0], "jac": lambda v: rows(v)[1]}],
+        options={"maxiter": MAX_ITERATIONS, "ftol": 1e-13},
+    )
+    psi = np.array(res.x[:N])
+    got = at(psi)
+    if got is None:
+        return None
+    u = got[0]
+    if not (np.all((u >= robot.urdf_lower) & (u <= robot.urdf_upper))):
+        return None
+    Q = u @ robot.C.T
+    if not np.all((Q >= robot.lower) & (Q <= robot.upper)):
+        return None
+    F = _sequence_time(tm, Q, moves)
+    if not F < F0 * (1.0 - GAIN):
+        return None
+    return psi, u, F
