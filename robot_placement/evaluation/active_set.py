@@ -23,9 +23,10 @@ import pinocchio as pin
 
 from ..ik import POSITION_TOL, ROTATION_TOL
 
+NEAR_LIMIT = np.deg2rad(2.0)  # [rad] the finish runs where a joint is this near a limit (narrow case: 0.71 deg)
 GAIN = 1e-12  # [-] the finish is taken where it lowers F by more than this fraction
 LIMIT_MARGIN = 1e-11  # [rad] the limit rows hold the joints this far inside (SLSQP keeps rows to ~1e-12)
-MAX_ITERATIONS = 30  # SLSQP iterations of one finish (4-8 on the Panda's narrow windows)
+MAX_ITERATIONS = 8  # SLSQP iterations of one finish (4 on the Panda's narrow window; its answer is taken if faster)
 TIME_UNIT = 0.7  # the move-time variables in units of this times the start's time (minimax's scaling)
 
 
@@ -80,6 +81,16 @@ def sensitivities(solver, u: np.ndarray, p_tip: np.ndarray, M: np.ndarray | None
     return (sol[:, :6] if M is not None else None), sol[:, 6]
 
 
+def near_limit(robot, u: np.ndarray) -> bool:
+    """Whether a joint of configurations u (N, nv) [rad] is within ``NEAR_LIMIT`` of a URDF or controller limit
+    (where the compiled polish stops short of the limit: the finish runs there)."""
+    Q = u @ robot.C.T
+    room = min(
+        np.min(u - robot.urdf_lower), np.min(robot.urdf_upper - u), np.min(Q - robot.lower), np.min(robot.upper - Q)
+    )
+    return bool(room <= NEAR_LIMIT)
+
+
 def _sequence_time(tm, Q: np.ndarray, moves) -> float:
     """F of controller angles Q (N, nv) over the moves [s] (eq. 1-2 summed)."""
     return float(sum(tm.move_time(Q[j] - Q[i])[0] for i, j in moves))
@@ -132,7 +143,16 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
 
     n_rows = 2 * nm * nv + N * int(sum(r.sum() for r in rows_u + rows_c))
 
+    done: dict[bytes, tuple] = {}
+
     def rows(v):
+        key = v.tobytes()
+        if key not in done:
+            done.clear()  # SLSQP asks for the values and then the Jacobian at the same point
+            done[key] = _rows(v)
+        return done[key]
+
+    def _rows(v):
         psi, s = v[:N], v[N:]
         got = at(np.array(psi))
         if got is None:

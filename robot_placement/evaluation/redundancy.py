@@ -580,7 +580,7 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
 def _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F) -> None:
     """Every base's fastest candidate finished exactly over its arm angles (:func:`.active_set.finish`, the joint
     limits as active rows), in place where it is faster and keeps its option's branch."""
-    from .active_set import finish
+    from .active_set import finish, near_limit
 
     robot = task.robot
     cycle = _is_cycle(task)
@@ -588,6 +588,8 @@ def _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F) ->
     flat = out_F.reshape(M, -1)
     for m in np.nonzero(np.isfinite(flat).any(axis=1))[0]:
         o, c = np.unravel_index(int(np.argmin(flat[m])), out_F.shape[1:])
+        if not near_limit(robot, out_u[m, o, c]):
+            continue
         got = finish(task, solver, R[m], p[m], out_psi[m, o, c], out_fam[m, o, c], out_u[m, o, c], cycle)
         if got is None:
             continue
