@@ -30,9 +30,36 @@ MAX_ITERATIONS = 8  # SLSQP iterations of one finish (4 on the Panda's narrow wi
 TIME_UNIT = 0.7  # the move-time variables in units of this times the start's time (minimax's scaling)
 
 
-def solve_family(solver, R, p, psi, fam):
+def kernel_solve(arrays, R, p, psi, fam):
+    """Solutions of families fam (N,) at arm angles psi (N,) of targets R (N, 3, 3), p (N, 3) [m] by the compiled
+    closed forms (``srs_kernel.setup``, ``solve`` and, for a near-SRS arm, ``newton`` on the real chain), the limits
+    not applied: u (N, 7) [rad], ok (N,). ``arrays``: ``redundancy._compiled_arrays`` (geo, chain, ...)."""
+    from ..ik import srs_kernel as K  # numba: compiled already where the arrays are (the evaluation ran)
+
+    geo, chain = arrays[0], arrays[1]
+    Z, P, R0, sc = geo
+    N = len(psi)
+    u, ok = np.zeros((N, 7)), np.zeros(N, dtype=bool)
+    pre, work = np.zeros(K.PRE_SIZE), np.zeros((4, 7, 7))
+    for n in range(N):
+        Rn, pn = np.ascontiguousarray(R[n], dtype=float), np.ascontiguousarray(p[n], dtype=float)
+        K.setup(Z, P, R0, sc, Rn, pn, pre)
+        ok[n] = K.solve(Z, P, sc, pre, float(psi[n]), int(fam[n]), u[n])
+        if ok[n] and len(sc) <= 5 and sc[4] > 0:  # near-SRS: Newton steps on the real chain
+            ok[n] = K.newton(*chain, P, Rn, pn, pre, float(psi[n]), u[n], work)
+    ok &= np.all(np.isfinite(u), axis=1)
+    return np.where(ok[:, None], u, 0.0), ok
+
+
+def solve_family(solver, R, p, psi, fam, arrays=None):
     """Solutions of families fam (N,) at arm angles psi (N,) of targets R (N, 3, 3), p (N, 3) [m] on the real
-    chain: u (N, 7) [rad], ok (N,) (FK checked to the IK's tolerance)."""
+    chain: u (N, 7) [rad], ok (N,) (FK checked to the IK's tolerance); by the compiled closed forms where
+    ``arrays`` are given (:func:`kernel_solve`)."""
+    if arrays is not None:
+        u, ok = kernel_solve(arrays, R, p, psi, fam)
+        robot = solver.robot
+        dp, dR = robot.space.frame_errors(robot.chain.frames(u), R, p)
+        return u, ok & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
     own = getattr(solver, "solve_parameter", None)  # the Panda's closed form at q7 = psi
     if own is not None:
         u, ok = own(R, p, psi, fam)
@@ -96,12 +123,13 @@ def _sequence_time(tm, Q: np.ndarray, moves) -> float:
     return float(sum(tm.move_time(Q[j] - Q[i])[0] for i, j in moves))
 
 
-def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray, cycle: bool):
+def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray, cycle: bool, arrays=None):
     """The candidate's arm angles psi0 (N,) [rad] finished exactly (module docstring), or None where it does not
     lower F (the sequence time of its solutions u0 (N, 7), the kernel's) by more than ``GAIN``.
 
     Args:
         R, p: the targets in the base frame (N, 3, 3), (N, 3) [m]; fam: the families (N,); cycle: the moves close.
+        arrays: the compiled kernels' arrays (:func:`kernel_solve`), or None for the numpy closed forms.
 
     Returns:
         (psi (N,), u (N, 7) in the limits, F [s]) or None.
@@ -131,7 +159,7 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
     def at(psi):
         key = psi.tobytes()
         if key not in cache:
-            u, ok = solve_family(solver, R, p, psi, fam)
+            u, ok = solve_family(solver, R, p, psi, fam, arrays)
             if not ok.all():
                 cache[key] = None
             else:

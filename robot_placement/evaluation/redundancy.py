@@ -544,7 +544,7 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
         out_gcost,
         out_level,
     )
-    _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F)
+    _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F, arrays)
     evaluator.last_levels = out_level  # how far each option was refined (tests, diagnostics)
     evaluator.last_candidates = (out_gcost, out_F)  # each candidate's grid cost and final F [s] (diagnostics)
     # the final configurations: FK checked, on their option's branch, wraps chosen (along_path)
@@ -577,7 +577,7 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
     return out
 
 
-def _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F) -> None:
+def _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F, arrays) -> None:
     """Every base's fastest candidate finished exactly over its arm angles (:func:`.active_set.finish`, the joint
     limits as active rows), in place where it is faster and keeps its option's branch."""
     from .active_set import finish, near_limit
@@ -590,7 +590,7 @@ def _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F) ->
         o, c = np.unravel_index(int(np.argmin(flat[m])), out_F.shape[1:])
         if not near_limit(robot, out_u[m, o, c]):
             continue
-        got = finish(task, solver, R[m], p[m], out_psi[m, o, c], out_fam[m, o, c], out_u[m, o, c], cycle)
+        got = finish(task, solver, R[m], p[m], out_psi[m, o, c], out_fam[m, o, c], out_u[m, o, c], cycle, arrays)
         if got is None:
             continue
         psi, u, F = got

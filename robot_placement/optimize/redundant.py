@@ -29,8 +29,8 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ..evaluation import MIXED, targets_in_base
-from ..evaluation.active_set import sensitivities, solve_family
-from ..evaluation.redundancy import can_continue
+from ..evaluation.active_set import kernel_solve, sensitivities
+from ..evaluation.redundancy import _compiled_arrays, can_continue
 from ..poses import base_twist_jacobian
 from .constraints import Layout, groups_of, stack
 from .minimax import _best_visited, _descent_step, _feasible
@@ -61,6 +61,7 @@ class JointPiece:
         self.cont = Continuation(prob, ref)  # the reference centred in the limits, its families and arm angles
         self.psi0, self.fam = self.cont.psi.copy(), self.cont.fam.copy()
         self.k = prob.free.size
+        self.arrays = _compiled_arrays(prob.task, prob.evaluator.solver)  # the compiled closed forms (applies())
         self._cache: dict[bytes, Piece | None] = {}
 
     def evaluate(self, v: np.ndarray) -> Piece | None:
@@ -78,7 +79,7 @@ class JointPiece:
         x = prob.full(z)
         R, p = targets_in_base(task, x[None])
         R, p = R[0], p[0]
-        u, ok = solve_family(solver, R, p, psi, self.fam)
+        u, ok = kernel_solve(self.arrays, R, p, psi, self.fam)
         out = None
         if np.all(ok):
             q = self.cont._nearest(u, self.cont.ref)
