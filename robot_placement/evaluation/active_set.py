@@ -75,15 +75,24 @@ def solve_family(solver, R, p, psi, fam, arrays=None):
     return u, ok & (dp <= POSITION_TOL) & (dR <= ROTATION_TOL)
 
 
+ROW_STEP = 1e-6  # [rad] central differences of an SRS arm's arm angle in the joints
+
+
 def parameter_row(solver, u: np.ndarray) -> np.ndarray:
-    """g = d psi / d u at u (7,) [rad], the tip held: joint 7's row for the Panda, the arm angle's for an SRS arm."""
+    """g = d psi / d u at u (7,) [rad]: joint 7's row for the Panda; for an SRS arm the arm angle's full gradient
+    (central differences of :func:`~robot_placement.ik.srs.arm_angles`, one batched FK: the wrist point moves with
+    the joints when the base does, so the row of the Newton steps, which holds it, is not the one needed)."""
     if getattr(solver, "name", None) == "panda":
         g = np.zeros(7)
         g[6] = 1.0
         return g
-    from ..ik.srs import arm_angle_rows
+    from ..ik.srs import arm_angles
 
-    return np.asarray(arm_angle_rows(solver.params, solver.robot.chain.frames(u[None])))[0, 0]
+    U = np.repeat(np.asarray(u, float)[None], 14, axis=0)
+    U[np.arange(7), np.arange(7)] += ROW_STEP
+    U[7 + np.arange(7), np.arange(7)] -= ROW_STEP
+    psi = arm_angles(solver.params, solver.robot.chain, U)
+    return np.angle(np.exp(1j * (psi[:7] - psi[7:]))) / (2.0 * ROW_STEP)
 
 
 def sensitivities(solver, u: np.ndarray, p_tip: np.ndarray, M: np.ndarray | None):
