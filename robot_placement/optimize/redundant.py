@@ -99,7 +99,10 @@ class JointPiece:
         return out
 
 
-PSI_BOX = 0.5  # [rad] a round's arm angles stay within this of its start (SLSQP's first steps are unscaled)
+# [rad] a round's arm angles stay within this of its start (SLSQP's first steps are unscaled); a round that ends on
+# the box starts again there. panda_floor's minimax from the initial base: 0.15 -> 2.1366 s, 0.3 -> 2.1434 s,
+# 0.5 and 1.0 -> 2.1597 s (the lazy pieces before: 2.1586 s); auto 1.962848 s with 0.3-1.0, 1.964339 s with 0.15
+PSI_BOX = 0.3
 
 
 def _box(prob: Problem, piece: JointPiece, psi: np.ndarray) -> SimpleNamespace:
