@@ -59,6 +59,28 @@ def _wrap(a):
 
 
 @njit(cache=True)
+def _frame(g, Re, pe_tip, dz, w):
+    """The target in the closed form's own frame, shared by :func:`_opw` and :func:`_ur`.
+
+    With Rb, tb, Rf, tf of ``g`` (see :func:`_opw`): ``E = Rb^T Re Rf^T`` and the wrist point
+    ``Rb^T (p - tb) - E tf - dz E[:, 2]`` [m] (dz: c4 for OPW, d6 for UR). Writes w[0:9] ``Re Rf^T``,
+    w[9:18] E (row-major), w[18:21] the wrist point. Indexes ``g`` and ``w`` in place (no views: a view
+    of an array costs a reference count, per pose).
+    """
+    for i in range(3):
+        for j in range(3):
+            w[3 * i + j] = Re[i, 0] * g[31 + 3 * j] + Re[i, 1] * g[32 + 3 * j] + Re[i, 2] * g[33 + 3 * j]
+    for i in range(3):
+        for j in range(3):
+            w[9 + 3 * i + j] = g[19 + i] * w[j] + g[22 + i] * w[3 + j] + g[25 + i] * w[6 + j]
+    for i in range(3):
+        d0, d1, d2 = pe_tip[0] - g[28], pe_tip[1] - g[29], pe_tip[2] - g[30]
+        e = 9 + 3 * i
+        pe = d0 * g[19 + i] + d1 * g[22 + i] + d2 * g[25 + i] - (w[e] * g[40] + w[e + 1] * g[41] + w[e + 2] * g[42])
+        w[18 + i] = pe - dz * w[e + 2]
+
+
+@njit(cache=True)
 def _opw(g, Re, pe_tip, u, valid, edge, w):
     """The 8 OPW solutions of one flange target (see :func:`robot_placement.ik.opw.solve_opw`, the same steps).
 
@@ -66,30 +88,13 @@ def _opw(g, Re, pe_tip, u, valid, edge, w):
         g: a1, a2, b, c1, c2, c3, c4, then offsets (6), signs (6), Rb (9), tb (3), Rf (9), tf (3).
         Re: the tip rotation in the robot base frame (3, 3); pe_tip: the tip position (3,) [m].
         u: out (8, 6) URDF values [rad]; valid: out (8,); edge: out (1,), 1 when near the reach edge.
-        w: scratch (at least 36 values): views, no allocation per call.
+        w: scratch (at least 21 values), indexed in place: no view, no allocation per call.
     """
     a1, a2, b, c1, c2, c3, c4 = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
-    off = g[7:13]
-    sg = g[13:19]
-    Rb = g[19:28].reshape(3, 3)
-    tb = g[28:31]
-    Rf = g[31:40].reshape(3, 3)
-    tf = g[40:43]
-    # Re_opw = Rb^T R Rf^T; pe = Rb^T (p - tb) - Re_opw tf
-    T = w[0:9].reshape(3, 3)
-    for i in range(3):
-        for j in range(3):
-            T[i, j] = Re[i, 0] * Rf[j, 0] + Re[i, 1] * Rf[j, 1] + Re[i, 2] * Rf[j, 2]
-    E = w[9:18].reshape(3, 3)
-    for i in range(3):
-        for j in range(3):
-            E[i, j] = Rb[0, i] * T[0, j] + Rb[1, i] * T[1, j] + Rb[2, i] * T[2, j]
-    c = w[18:21]
-    for i in range(3):
-        d0, d1, d2 = pe_tip[0] - tb[0], pe_tip[1] - tb[1], pe_tip[2] - tb[2]
-        pe = d0 * Rb[0, i] + d1 * Rb[1, i] + d2 * Rb[2, i] - (E[i, 0] * tf[0] + E[i, 1] * tf[1] + E[i, 2] * tf[2])
-        c[i] = pe - c4 * E[i, 2]
-    cx0, cy0, cz0 = c[0], c[1], c[2]
+    # Re_opw = Rb^T R Rf^T; pe = Rb^T (p - tb) - Re_opw tf; the wrist centre c = pe - c4 Re_opw[:, 2]
+    _frame(g, Re, pe_tip, c4, w)
+    e00, e01, e02, e10, e11, e12, e20, e21, e22 = w[9], w[10], w[11], w[12], w[13], w[14], w[15], w[16], w[17]
+    cx0, cy0, cz0 = w[18], w[19], w[20]
     r2 = cx0 * cx0 + cy0 * cy0
     m2 = r2 - b * b
     lim_s = -8.0 * _EPS * (r2 + b * b)
@@ -119,40 +124,33 @@ def _opw(g, Re, pe_tip, u, valid, edge, w):
         cos_b = min(max((s2 - c2 * c2 - k * k) / (2.0 * c2 * k), -1.0), 1.0)
         sb0 = math.sqrt(max(f_out, 0.0) * max(f_in, 0.0)) / (2.0 * c2 * k)
         c1_, s1_ = math.cos(th1), math.sin(th1)
+        # A = Rz(th1)^T E: rows A0, A1, A2 (A2 = E's last row)
+        a00, a01, a02 = c1_ * e00 + s1_ * e10, c1_ * e01 + s1_ * e11, c1_ * e02 + s1_ * e12
+        a10, a11, a12 = -s1_ * e00 + c1_ * e10, -s1_ * e01 + c1_ * e11, -s1_ * e02 + c1_ * e12
         for iel in range(2):
             sin_b = sb0 if iel == 0 else -sb0
             beta = math.atan2(sin_b, cos_b)
             th3 = beta - psi3
             th2 = math.atan2(x, zz) - math.atan2(k * sin_b, c2 + k * cos_b)
             c23, s23 = math.cos(th2 + th3), math.sin(th2 + th3)
-            A0 = w[21:24]
-            A1 = w[24:27]
-            A2 = w[27:30]
-            for j in range(3):
-                A0[j] = c1_ * E[0, j] + s1_ * E[1, j]
-                A1[j] = -s1_ * E[0, j] + c1_ * E[1, j]
-                A2[j] = E[2, j]
-            # Rce rows: c23 A0 - s23 A2, A1, s23 A0 + c23 A2
-            r0 = w[30:33]
-            r2_ = w[33:36]
-            for j in range(3):
-                r0[j] = c23 * A0[j] - s23 * A2[j]
-                r2_[j] = s23 * A0[j] + c23 * A2[j]
-            if math.hypot(A1[2], r0[2]) <= CONDITION:
+            # Rce rows: r0 = c23 A0 - s23 A2, A1, r2 = s23 A0 + c23 A2 (only r2's last entry is read)
+            r00, r01, r02 = c23 * a00 - s23 * e20, c23 * a01 - s23 * e21, c23 * a02 - s23 * e22
+            r22 = s23 * a02 + c23 * e22
+            if math.hypot(a12, r02) <= CONDITION:
                 edge[0] = 1  # th4 ill-conditioned at sin(th5) ~ 0 (th4 + th6 is not)
             for iw in range(2):
                 sigma = 1.0 if iw == 0 else -1.0
-                th4 = math.atan2(sigma * A1[2], sigma * r0[2])
+                th4 = math.atan2(sigma * a12, sigma * r02)
                 c4_, s4_ = math.cos(th4), math.sin(th4)
-                m02 = c4_ * r0[2] + s4_ * A1[2]
-                m10 = -s4_ * r0[0] + c4_ * A1[0]
-                m11 = -s4_ * r0[1] + c4_ * A1[1]
-                th5 = math.atan2(m02, r2_[2])
+                m02 = c4_ * r02 + s4_ * a12
+                m10 = -s4_ * r00 + c4_ * a10
+                m11 = -s4_ * r01 + c4_ * a11
+                th5 = math.atan2(m02, r22)
                 th6 = math.atan2(m10, m11)
                 s = 4 * ish + 2 * iel + iw
                 th = (th1, th2, th3, th4, th5, th6)
                 for j in range(6):
-                    u[s, j] = _wrap(off[j] + sg[j] * th[j])
+                    u[s, j] = _wrap(g[7 + j] + g[13 + j] * th[j])
                 valid[s] = ok_e
 
 
@@ -164,34 +162,18 @@ def _ur(g, Re, pe_tip, u, valid, edge, w):
         g: d1, a2, a3, d4, d5, d6, 0, then offsets (6), signs (6), Rb (9), tb (3), Rf (9), tf (3).
         Re, pe_tip: the tip pose in the robot base frame (3, 3), (3,) [m].
         u: out (8, 6) URDF values [rad]; valid: out (8,); edge: out (1,), 1 near a clip or a free theta6.
-        w: scratch (at least 21 values).
+        w: scratch (at least 21 values), indexed in place.
     """
     d1, a2, a3, d4, d5, d6 = g[0], g[1], g[2], g[3], g[4], g[5]
-    off = g[7:13]
-    sg = g[13:19]
-    Rb = g[19:28].reshape(3, 3)
-    tb = g[28:31]
-    Rf = g[31:40].reshape(3, 3)
-    tf = g[40:43]
-    # R06 = Rb^T R Rf^T; p06 = Rb^T (p - tb) - R06 tf
-    T = w[0:9].reshape(3, 3)
-    for i in range(3):
-        for j in range(3):
-            T[i, j] = Re[i, 0] * Rf[j, 0] + Re[i, 1] * Rf[j, 1] + Re[i, 2] * Rf[j, 2]
-    E = w[12:21].reshape(3, 3)
-    for i in range(3):
-        for j in range(3):
-            E[i, j] = Rb[0, i] * T[0, j] + Rb[1, i] * T[1, j] + Rb[2, i] * T[2, j]
-    p5 = w[9:12]
-    for i in range(3):
-        d0, d1_, d2 = pe_tip[0] - tb[0], pe_tip[1] - tb[1], pe_tip[2] - tb[2]
-        p06 = d0 * Rb[0, i] + d1_ * Rb[1, i] + d2 * Rb[2, i] - (E[i, 0] * tf[0] + E[i, 1] * tf[1] + E[i, 2] * tf[2])
-        p5[i] = p06 - d6 * E[i, 2]
-    r = math.hypot(p5[0], p5[1])
+    # R06 = Rb^T R Rf^T; p06 = Rb^T (p - tb) - R06 tf; the wrist point p5 = p06 - d6 R06[:, 2]
+    _frame(g, Re, pe_tip, d6, w)
+    e00, e01, e02, e10, e11, e12, e20, e21, e22 = w[9], w[10], w[11], w[12], w[13], w[14], w[15], w[16], w[17]
+    p5x, p5y, p5z = w[18], w[19], w[20]
+    r = math.hypot(p5x, p5y)
     size = abs(a2) + abs(a3) + abs(d1) + abs(d4) + abs(d5) + abs(d6)
     if r <= CONDITION * size:
         edge[0] = 1  # phi = atan2(p5) ill-conditioned (the wrist point near axis 1)
-    phi = math.atan2(p5[1], p5[0])
+    phi = math.atan2(p5y, p5x)
     if r > 0:
         ratio = d4 / r
     else:
@@ -203,9 +185,9 @@ def _ur(g, Re, pe_tip, u, valid, edge, w):
     for ish in range(2):
         t1 = phi + asn if ish == 0 else phi + np.pi - asn
         c1, s1 = math.cos(t1), math.sin(t1)
-        vx = E[0, 0] * s1 - E[1, 0] * c1
-        vy = E[0, 1] * s1 - E[1, 1] * c1
-        vz = E[0, 2] * s1 - E[1, 2] * c1
+        vx = e00 * s1 - e10 * c1
+        vy = e01 * s1 - e11 * c1
+        vz = e02 * s1 - e12 * c1
         s5_abs = math.hypot(vx, vy)
         if s5_abs <= CONDITION:
             edge[0] = 1  # theta6 ill-conditioned, free at sin(theta5) = 0: the numpy path settles it
@@ -216,13 +198,13 @@ def _ur(g, Re, pe_tip, u, valid, edge, w):
             t6 = math.atan2(-sgn * vy, sgn * vx)
             c5, s5, c6, s6 = math.cos(t5), math.sin(t5), math.cos(t6), math.sin(t6)
             # z4 = R06 (-s6, -c6, 0), x4 = R06 (c5 c6, -c5 s6, -s5)
-            z4x = E[0, 0] * -s6 + E[0, 1] * -c6
-            z4y = E[1, 0] * -s6 + E[1, 1] * -c6
-            z4z = E[2, 0] * -s6 + E[2, 1] * -c6
-            x4x = E[0, 0] * (c5 * c6) + E[0, 1] * (-c5 * s6) + E[0, 2] * -s5
-            x4y = E[1, 0] * (c5 * c6) + E[1, 1] * (-c5 * s6) + E[1, 2] * -s5
-            x4z = E[2, 0] * (c5 * c6) + E[2, 1] * (-c5 * s6) + E[2, 2] * -s5
-            p4x, p4y, p4z = p5[0] - d5 * z4x, p5[1] - d5 * z4y, p5[2] - d5 * z4z
+            z4x = e00 * -s6 + e01 * -c6
+            z4y = e10 * -s6 + e11 * -c6
+            z4z = e20 * -s6 + e21 * -c6
+            x4x = e00 * (c5 * c6) + e01 * (-c5 * s6) + e02 * -s5
+            x4y = e10 * (c5 * c6) + e11 * (-c5 * s6) + e12 * -s5
+            x4z = e20 * (c5 * c6) + e21 * (-c5 * s6) + e22 * -s5
+            p4x, p4y, p4z = p5x - d5 * z4x, p5y - d5 * z4y, p5z - d5 * z4z
             px = c1 * p4x + s1 * p4y
             py = p4z - d1
             c3 = (px * px + py * py - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
@@ -240,7 +222,7 @@ def _ur(g, Re, pe_tip, u, valid, edge, w):
                 s = 4 * ish + 2 * iw + ie
                 th = (t1, t2, t3, t4, t5, t6)
                 for j in range(6):
-                    u[s, j] = _wrap((th[j] - off[j]) * sg[j])
+                    u[s, j] = _wrap((th[j] - g[7 + j]) * g[13 + j])
                 valid[s] = ok_s and ok_e
 
 
@@ -291,50 +273,47 @@ def _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, q, o, 
     ``z = R axis``, then ``R = R + sin(q) R K + (1 - cos(q)) R K^2`` (revolute) or ``p += z q``.
     """
     nv = q.shape[0]
-    # scratch views of w (33 values): no allocation per call
-    R = w[0:9].reshape(3, 3)
-    p = w[9:12]
-    Rtj = w[12:21].reshape(3, 3)
-    ptj = w[21:24]
-    R2 = w[24:33].reshape(3, 3)
+    # scratch in w (33 values), indexed in place (no views: each costs a reference count per call):
+    # R = w[0:9], p = w[9:12], the tip joint's R and p = w[12:21], w[21:24], R place_R = w[24:33] (row-major)
     for i in range(3):
-        p[i] = 0.0
-        ptj[i] = 0.0
+        w[9 + i] = 0.0
+        w[21 + i] = 0.0
         for k in range(3):
-            R[i, k] = 1.0 if i == k else 0.0
-            Rtj[i, k] = R[i, k]
+            w[3 * i + k] = 1.0 if i == k else 0.0
+            w[12 + 3 * i + k] = w[3 * i + k]
     for j in range(nv):
         for i in range(3):
-            p[i] += R[i, 0] * chain_p[j, 0] + R[i, 1] * chain_p[j, 1] + R[i, 2] * chain_p[j, 2]
+            w[9 + i] += w[3 * i] * chain_p[j, 0] + w[3 * i + 1] * chain_p[j, 1] + w[3 * i + 2] * chain_p[j, 2]
         for i in range(3):
             for k in range(3):
-                R2[i, k] = R[i, 0] * chain_R[j, 0, k] + R[i, 1] * chain_R[j, 1, k] + R[i, 2] * chain_R[j, 2, k]
+                w[24 + 3 * i + k] = (
+                    w[3 * i] * chain_R[j, 0, k] + w[3 * i + 1] * chain_R[j, 1, k] + w[3 * i + 2] * chain_R[j, 2, k]
+                )
         for i in range(3):
-            z[j, i] = R2[i, 0] * axes[j, 0] + R2[i, 1] * axes[j, 1] + R2[i, 2] * axes[j, 2]
+            z[j, i] = w[24 + 3 * i] * axes[j, 0] + w[25 + 3 * i] * axes[j, 1] + w[26 + 3 * i] * axes[j, 2]
         if revolute[j]:
             sj, cj = math.sin(q[j]), math.cos(q[j])
             for i in range(3):
                 for k in range(3):
-                    rk = R2[i, 0] * K[j, 0, k] + R2[i, 1] * K[j, 1, k] + R2[i, 2] * K[j, 2, k]
-                    rk2 = R2[i, 0] * K2[j, 0, k] + R2[i, 1] * K2[j, 1, k] + R2[i, 2] * K2[j, 2, k]
-                    R[i, k] = R2[i, k] + sj * rk + (1.0 - cj) * rk2
+                    rk = w[24 + 3 * i] * K[j, 0, k] + w[25 + 3 * i] * K[j, 1, k] + w[26 + 3 * i] * K[j, 2, k]
+                    rk2 = w[24 + 3 * i] * K2[j, 0, k] + w[25 + 3 * i] * K2[j, 1, k] + w[26 + 3 * i] * K2[j, 2, k]
+                    w[3 * i + k] = w[24 + 3 * i + k] + sj * rk + (1.0 - cj) * rk2
         else:
+            for i in range(9):
+                w[i] = w[24 + i]
             for i in range(3):
-                for k in range(3):
-                    R[i, k] = R2[i, k]
-            for i in range(3):
-                p[i] += z[j, i] * q[j]
+                w[9 + i] += z[j, i] * q[j]
         for i in range(3):
-            o[j, i] = p[i]
+            o[j, i] = w[9 + i]
         if j == tip_joint - 1:
             for i in range(3):
-                ptj[i] = p[i]
-                for k in range(3):
-                    Rtj[i, k] = R[i, k]
+                w[21 + i] = w[9 + i]
+            for i in range(9):
+                w[12 + i] = w[i]
     for i in range(3):
-        pt[i] = ptj[i] + Rtj[i, 0] * tip_p[0] + Rtj[i, 1] * tip_p[1] + Rtj[i, 2] * tip_p[2]
+        pt[i] = w[21 + i] + w[12 + 3 * i] * tip_p[0] + w[13 + 3 * i] * tip_p[1] + w[14 + 3 * i] * tip_p[2]
         for k in range(3):
-            Rt[i, k] = Rtj[i, 0] * tip_R[0, k] + Rtj[i, 1] * tip_R[1, k] + Rtj[i, 2] * tip_R[2, k]
+            Rt[i, k] = w[12 + 3 * i] * tip_R[0, k] + w[13 + 3 * i] * tip_R[1, k] + w[14 + 3 * i] * tip_R[2, k]
 
 
 @njit(cache=True)
@@ -392,7 +371,7 @@ def evaluate_bases(
     L = lane_joint.shape[0]
     Kk = lane_k.shape[1]
     nm = starts.shape[0]
-    # blocks of bases: one block's scratch is allocated once and reused base after base
+    # blocks of bases: one block's scratch is allocated once and reused base after base, in one call of _block
     nblk = min(M, max(n_blocks, 1))
     for blk in prange(nblk):
         u = np.empty((N, S, nv))
@@ -430,15 +409,15 @@ def evaluate_bases(
         dmin = np.empty(nm)
         dl = np.empty((L, nm))
         failed = np.zeros(L, dtype=np.bool_)
-        for mb in range(blk * M // nblk, (blk + 1) * M // nblk):
-            _one_base(
-                mb, X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
-                tests, label_map, option_slots, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
-                lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
-                out_times, out_move, out_lim, out_pick, out_flag,
-                u, valid, ok, V, Vok, Q, us, vs, edge, o, z, Rt, pt, J, Rb_, R, p, w_fk, w_ik, need,
-                qb, qopt, shift, reachk, back, dmin, is_lane_joint, is_lane_ctrl, ik_kind, planar, dl, failed,
-            )  # fmt: skip
+        _block(
+            blk * M // nblk, (blk + 1) * M // nblk,
+            X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
+            tests, label_map, option_slots, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
+            lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
+            out_times, out_move, out_lim, out_pick, out_flag,
+            u, valid, ok, V, Vok, Q, us, vs, edge, o, z, Rt, pt, J, Rb_, R, p, w_fk, w_ik, need,
+            qb, qopt, shift, reachk, back, dmin, is_lane_joint, is_lane_ctrl, ik_kind, planar, dl, failed,
+        )  # fmt: skip
 
 
 @njit(cache=True)
@@ -547,15 +526,22 @@ def _failed_lanes_dp(s, nf, failed, V, Vok, Q, dl, lane_ctrl, is_lane_ctrl, acce
 
 
 @njit(cache=True)
-def _one_base(
-    mb, X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
+def _block(
+    lo, hi, X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
     tests, label_map, option_slots, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
     lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
     out_times, out_move, out_lim, out_pick, out_flag,
     u, valid, ok, V, Vok, Q, us, vs, edge, o, z, Rt, pt, J, Rb_, R, p, w_fk, w_ik, need,
     qb, qopt, shift, reachk, back, dmin, is_lane_joint, is_lane_ctrl, ik_kind, planar, dl, failed,
 ):  # fmt: skip
-    """Base mb of :func:`evaluate_bases`, in the caller's scratch arrays (see there)."""
+    """Bases lo to hi - 1 of :func:`evaluate_bases`, one after the other, in the caller's scratch arrays (see there).
+
+    One call per block of bases, not per base: a call passes each array by value and counts the references
+    of every array argument (an atomic add on its header, at entry and exit), which for these sixty arrays
+    cost more than a planar base's own arithmetic. The inputs that the per-solution calls (:func:`_solve`,
+    :func:`_fk`) take are copied into this thread's own arrays first: two threads counting references on
+    one shared array contend for its cache line.
+    """
     N = Rw.shape[0]
     nv = C.shape[0]
     S = label_map.shape[0]
@@ -564,256 +550,269 @@ def _one_base(
     Kk = lane_k.shape[1]
     nm = starts.shape[0]
     nt = tests.shape[0]
-    flag = False
-    # eq. 4-5: base rotation R = Rz(r) Ry(p) Rx(w)
-    cw, sw = math.cos(X[mb, 3]), math.sin(X[mb, 3])
-    cp, sp = math.cos(X[mb, 4]), math.sin(X[mb, 4])
-    cr, sr = math.cos(X[mb, 5]), math.sin(X[mb, 5])
-    Rb_[0, 0], Rb_[0, 1], Rb_[0, 2] = cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw
-    Rb_[1, 0], Rb_[1, 1], Rb_[1, 2] = sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw
-    Rb_[2, 0], Rb_[2, 1], Rb_[2, 2] = -sp, cp * sw, cp * cw
-    for n in range(N):
-        for i in range(3):
-            for j in range(3):
-                R[i, j] = Rb_[0, i] * Rw[n, 0, j] + Rb_[1, i] * Rw[n, 1, j] + Rb_[2, i] * Rw[n, 2, j]
-        d0, d1, d2 = pw[n, 0] - X[mb, 0], pw[n, 1] - X[mb, 1], pw[n, 2] - X[mb, 2]
-        for i in range(3):
-            p[i] = (Rb_[0, i] * d0 + Rb_[1, i] * d1) + Rb_[2, i] * d2
-        edge[0] = 0
-        _solve(ik_kind, geo, R, p, us, vs, edge, w_ik)
-        if edge[0]:
-            flag = True
-        for s in range(S):
-            valid[n, s] = vs[s] and need[s]
-            for j in range(nv):
-                u[n, s, j] = us[s, j] if vs[s] else 0.0
-            ok[n, s] = False
-            if not valid[n, s]:
-                continue
-            # wraps first (cheap): non-lane joints shifted by their fixed turn, limits, lanes' shifts
-            good = True
-            for j in range(nv):
-                w = u[n, s, j]
-                if abs(abs(w) - np.pi) <= EDGE:
-                    flag = True
-                u[n, s, j] = w + TWO_PI * fixed_k[j]
-            for i in range(nv):
-                acc = 0.0
-                for j in range(nv):
-                    acc += C[i, j] * u[n, s, j]
-                Q[n, s, i] = acc
-            for j in range(nv):
-                if not is_lane_joint[j]:
-                    w = u[n, s, j]
-                    if abs(w - lo_u[j]) <= EDGE or abs(w - hi_u[j]) <= EDGE:
-                        flag = True
-                    if w < lo_u[j] or w > hi_u[j]:
-                        good = False
-            for i in range(nv):
-                if not is_lane_ctrl[i]:
-                    w = Q[n, s, i]
-                    if abs(w - lo_c[i]) <= EDGE or abs(w - hi_c[i]) <= EDGE:
-                        flag = True
-                    if w < lo_c[i] or w > hi_c[i]:
-                        good = False
-            for ln in range(L):
-                j, i = lane_joint[ln], lane_ctrl[ln]
-                anyk = False
-                for kk in range(Kk):
-                    sh = TWO_PI * lane_k[ln, kk]
-                    x = u[n, s, j] + sh
-                    v = Q[n, s, i] + lane_sign[ln] * sh
-                    V[n, s, ln, kk] = v
-                    if (
-                        abs(x - lo_u[j]) <= EDGE
-                        or abs(x - hi_u[j]) <= EDGE
-                        or abs(v - lo_c[i]) <= EDGE
-                        or abs(v - hi_c[i]) <= EDGE
-                    ):
-                        flag = True
-                    okk = lane_k_ok[ln, kk] and lo_u[j] <= x <= hi_u[j] and lo_c[i] <= v <= hi_c[i]
-                    Vok[n, s, ln, kk] = okk
-                    anyk = anyk or okk
-                if not anyk:
-                    good = False
-            ok[n, s] = good
-            if not good:
-                # outside the limits by more than EDGE (else flagged above): whatever the FK check, label and
-                # manipulability of this solution, the numpy path cannot use it either (its closed form's
-                # solution is this one to rounding, away from the flagged edges), so they are not computed
-                continue
-            # FK check, branch label, manipulability of this usable solution
-            _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, u[n, s], o, z, Rt, pt, w_fk)
-            if planar:
-                dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2)
-                angle = 0.0
-            else:
-                dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2 + (pt[2] - p[2]) ** 2)
-                # the angle of Rt^T R from its skew part and trace (accurate near 0, as pose_errors)
-                tr = 0.0
-                for i in range(3):
-                    for j in range(3):
-                        tr += Rt[i, j] * R[i, j]
-                e21 = Rt[0, 2] * R[0, 1] + Rt[1, 2] * R[1, 1] + Rt[2, 2] * R[2, 1]
-                e12 = Rt[0, 1] * R[0, 2] + Rt[1, 1] * R[1, 2] + Rt[2, 1] * R[2, 2]
-                e02 = Rt[0, 0] * R[0, 2] + Rt[1, 0] * R[1, 2] + Rt[2, 0] * R[2, 2]
-                e20 = Rt[0, 2] * R[0, 0] + Rt[1, 2] * R[1, 0] + Rt[2, 2] * R[2, 0]
-                e10 = Rt[0, 1] * R[0, 0] + Rt[1, 1] * R[1, 0] + Rt[2, 1] * R[2, 0]
-                e01 = Rt[0, 0] * R[0, 1] + Rt[1, 0] * R[1, 1] + Rt[2, 0] * R[2, 1]
-                sa = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2) / 2.0
-                angle = math.atan2(sa, min(max((tr - 1.0) / 2.0, -1.0), 1.0))
-            if dp > CHECK_MARGIN * POSITION_TOL or angle > CHECK_MARGIN * ROTATION_TOL:
-                flag = True  # the numpy path polishes or drops it
-            # the label (its wraps do not change sin or the frames: read from the solver's values)
-            lab = 0
-            for t in range(nt):
-                a, bj, c = tests[t, 1], tests[t, 2], tests[t, 3]
-                if tests[t, 0] == 0:
-                    v = math.sin(u[n, s, a])
-                    scale = 1.0
-                else:
-                    if tests[t, 0] == 1:
-                        v1x, v1y, v1z = o[c, 0] - o[a, 0], o[c, 1] - o[a, 1], o[c, 2] - o[a, 2]
-                        v2x, v2y, v2z = z[a, 0], z[a, 1], z[a, 2]
-                        v3x, v3y, v3z = z[bj, 0], z[bj, 1], z[bj, 2]
-                    else:
-                        v1x, v1y, v1z = o[bj, 0] - o[a, 0], o[bj, 1] - o[a, 1], o[bj, 2] - o[a, 2]
-                        v2x, v2y, v2z = o[c, 0] - o[bj, 0], o[c, 1] - o[bj, 1], o[c, 2] - o[bj, 2]
-                        v3x, v3y, v3z = z[a, 0], z[a, 1], z[a, 2]
-                    v = (v1y * v2z - v1z * v2y) * v3x + (v1z * v2x - v1x * v2z) * v3y + (v1x * v2y - v1y * v2x) * v3z
-                    scale = reach * reach
-                if abs(v) <= 1e-9 * scale:
-                    flag = True
-                lab = 2 * lab + (1 if v < 0 else 0)
-            if lab != label_map[s]:
-                flag = True
-            for j in range(nv):
-                if revolute[j]:
-                    cx = z[j, 1] * (pt[2] - o[j, 2]) - z[j, 2] * (pt[1] - o[j, 1])
-                    cy = z[j, 2] * (pt[0] - o[j, 0]) - z[j, 0] * (pt[2] - o[j, 2])
-                    cz = z[j, 0] * (pt[1] - o[j, 1]) - z[j, 1] * (pt[0] - o[j, 0])
-                    J[0, j], J[1, j], J[2, j] = cx, cy, cz
-                    J[3, j], J[4, j], J[5, j] = z[j, 0], z[j, 1], z[j, 2]
-                else:
-                    J[0, j], J[1, j], J[2, j] = z[j, 0], z[j, 1], z[j, 2]
-                    J[3, j], J[4, j], J[5, j] = 0.0, 0.0, 0.0
-                if j >= tip_joint:
-                    for i in range(6):
-                        J[i, j] = 0.0
-            if planar:
-                wm = abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0])
-            else:
-                wm = abs(_det(J))
-            if wm < SINGULAR_MARGIN * w_singular:
-                flag = True  # the numpy path settles singular poses
-    # per option: one slot per pose; per lane the least motions, reached by one shift sequence?
-    best = np.inf
-    for bo in range(B):
-        s = option_slots[bo]
-        usable = True
+    geo = geo.copy()
+    chain_R, chain_p, axes, K, K2 = chain_R.copy(), chain_p.copy(), axes.copy(), K.copy(), K2.copy()
+    revolute, tip_R, tip_p = revolute.copy(), tip_R.copy(), tip_p.copy()
+    qs = np.empty(nv)  # the configuration _fk checks (a copy: a view of u would cost a reference count)
+    for mb in range(lo, hi):
+        flag = False
+        # eq. 4-5: base rotation R = Rz(r) Ry(p) Rx(w)
+        cw, sw = math.cos(X[mb, 3]), math.sin(X[mb, 3])
+        cp, sp = math.cos(X[mb, 4]), math.sin(X[mb, 4])
+        cr, sr = math.cos(X[mb, 5]), math.sin(X[mb, 5])
+        Rb_[0, 0], Rb_[0, 1], Rb_[0, 2] = cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw
+        Rb_[1, 0], Rb_[1, 1], Rb_[1, 2] = sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw
+        Rb_[2, 0], Rb_[2, 1], Rb_[2, 2] = -sp, cp * sw, cp * cw
         for n in range(N):
-            if not ok[n, s]:
-                usable = False
-        if not usable:
-            out_times[mb, bo] = np.inf
-            continue
-        for ln in range(L):
+            for i in range(3):
+                for j in range(3):
+                    R[i, j] = Rb_[0, i] * Rw[n, 0, j] + Rb_[1, i] * Rw[n, 1, j] + Rb_[2, i] * Rw[n, 2, j]
+            d0, d1, d2 = pw[n, 0] - X[mb, 0], pw[n, 1] - X[mb, 1], pw[n, 2] - X[mb, 2]
+            for i in range(3):
+                p[i] = (Rb_[0, i] * d0 + Rb_[1, i] * d1) + Rb_[2, i] * d2
+            edge[0] = 0
+            _solve(ik_kind, geo, R, p, us, vs, edge, w_ik)
+            if edge[0]:
+                flag = True
+            for s in range(S):
+                valid[n, s] = vs[s] and need[s]
+                for j in range(nv):
+                    u[n, s, j] = us[s, j] if vs[s] else 0.0
+                ok[n, s] = False
+                if not valid[n, s]:
+                    continue
+                # wraps first (cheap): non-lane joints shifted by their fixed turn, limits, lanes' shifts
+                good = True
+                for j in range(nv):
+                    w = u[n, s, j]
+                    if abs(abs(w) - np.pi) <= EDGE:
+                        flag = True
+                    u[n, s, j] = w + TWO_PI * fixed_k[j]
+                for i in range(nv):
+                    acc = 0.0
+                    for j in range(nv):
+                        acc += C[i, j] * u[n, s, j]
+                    Q[n, s, i] = acc
+                for j in range(nv):
+                    if not is_lane_joint[j]:
+                        w = u[n, s, j]
+                        if abs(w - lo_u[j]) <= EDGE or abs(w - hi_u[j]) <= EDGE:
+                            flag = True
+                        if w < lo_u[j] or w > hi_u[j]:
+                            good = False
+                for i in range(nv):
+                    if not is_lane_ctrl[i]:
+                        w = Q[n, s, i]
+                        if abs(w - lo_c[i]) <= EDGE or abs(w - hi_c[i]) <= EDGE:
+                            flag = True
+                        if w < lo_c[i] or w > hi_c[i]:
+                            good = False
+                for ln in range(L):
+                    j, i = lane_joint[ln], lane_ctrl[ln]
+                    anyk = False
+                    for kk in range(Kk):
+                        sh = TWO_PI * lane_k[ln, kk]
+                        x = u[n, s, j] + sh
+                        v = Q[n, s, i] + lane_sign[ln] * sh
+                        V[n, s, ln, kk] = v
+                        if (
+                            abs(x - lo_u[j]) <= EDGE
+                            or abs(x - hi_u[j]) <= EDGE
+                            or abs(v - lo_c[i]) <= EDGE
+                            or abs(v - hi_c[i]) <= EDGE
+                        ):
+                            flag = True
+                        okk = lane_k_ok[ln, kk] and lo_u[j] <= x <= hi_u[j] and lo_c[i] <= v <= hi_c[i]
+                        Vok[n, s, ln, kk] = okk
+                        anyk = anyk or okk
+                    if not anyk:
+                        good = False
+                ok[n, s] = good
+                if not good:
+                    # outside the limits by more than EDGE (else flagged above): whatever the FK check, label and
+                    # manipulability of this solution, the numpy path cannot use it either (its closed form's
+                    # solution is this one to rounding, away from the flagged edges), so they are not computed
+                    continue
+                # FK check, branch label, manipulability of this usable solution
+                for j in range(nv):
+                    qs[j] = u[n, s, j]
+                _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, qs, o, z, Rt, pt, w_fk)
+                if planar:
+                    dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2)
+                    angle = 0.0
+                else:
+                    dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2 + (pt[2] - p[2]) ** 2)
+                    # the angle of Rt^T R from its skew part and trace (accurate near 0, as pose_errors)
+                    tr = 0.0
+                    for i in range(3):
+                        for j in range(3):
+                            tr += Rt[i, j] * R[i, j]
+                    e21 = Rt[0, 2] * R[0, 1] + Rt[1, 2] * R[1, 1] + Rt[2, 2] * R[2, 1]
+                    e12 = Rt[0, 1] * R[0, 2] + Rt[1, 1] * R[1, 2] + Rt[2, 1] * R[2, 2]
+                    e02 = Rt[0, 0] * R[0, 2] + Rt[1, 0] * R[1, 2] + Rt[2, 0] * R[2, 2]
+                    e20 = Rt[0, 2] * R[0, 0] + Rt[1, 2] * R[1, 0] + Rt[2, 2] * R[2, 0]
+                    e10 = Rt[0, 1] * R[0, 0] + Rt[1, 1] * R[1, 0] + Rt[2, 1] * R[2, 0]
+                    e01 = Rt[0, 0] * R[0, 1] + Rt[1, 0] * R[1, 1] + Rt[2, 0] * R[2, 1]
+                    sa = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2) / 2.0
+                    angle = math.atan2(sa, min(max((tr - 1.0) / 2.0, -1.0), 1.0))
+                if dp > CHECK_MARGIN * POSITION_TOL or angle > CHECK_MARGIN * ROTATION_TOL:
+                    flag = True  # the numpy path polishes or drops it
+                # the label (its wraps do not change sin or the frames: read from the solver's values)
+                lab = 0
+                for t in range(nt):
+                    a, bj, c = tests[t, 1], tests[t, 2], tests[t, 3]
+                    if tests[t, 0] == 0:
+                        v = math.sin(u[n, s, a])
+                        scale = 1.0
+                    else:
+                        if tests[t, 0] == 1:
+                            v1x, v1y, v1z = o[c, 0] - o[a, 0], o[c, 1] - o[a, 1], o[c, 2] - o[a, 2]
+                            v2x, v2y, v2z = z[a, 0], z[a, 1], z[a, 2]
+                            v3x, v3y, v3z = z[bj, 0], z[bj, 1], z[bj, 2]
+                        else:
+                            v1x, v1y, v1z = o[bj, 0] - o[a, 0], o[bj, 1] - o[a, 1], o[bj, 2] - o[a, 2]
+                            v2x, v2y, v2z = o[c, 0] - o[bj, 0], o[c, 1] - o[bj, 1], o[c, 2] - o[bj, 2]
+                            v3x, v3y, v3z = z[a, 0], z[a, 1], z[a, 2]
+                        v = (
+                            (v1y * v2z - v1z * v2y) * v3x
+                            + (v1z * v2x - v1x * v2z) * v3y
+                            + (v1x * v2y - v1y * v2x) * v3z
+                        )
+                        scale = reach * reach
+                    if abs(v) <= 1e-9 * scale:
+                        flag = True
+                    lab = 2 * lab + (1 if v < 0 else 0)
+                if lab != label_map[s]:
+                    flag = True
+                for j in range(nv):
+                    if revolute[j]:
+                        cx = z[j, 1] * (pt[2] - o[j, 2]) - z[j, 2] * (pt[1] - o[j, 1])
+                        cy = z[j, 2] * (pt[0] - o[j, 0]) - z[j, 0] * (pt[2] - o[j, 2])
+                        cz = z[j, 0] * (pt[1] - o[j, 1]) - z[j, 1] * (pt[0] - o[j, 0])
+                        J[0, j], J[1, j], J[2, j] = cx, cy, cz
+                        J[3, j], J[4, j], J[5, j] = z[j, 0], z[j, 1], z[j, 2]
+                    else:
+                        J[0, j], J[1, j], J[2, j] = z[j, 0], z[j, 1], z[j, 2]
+                        J[3, j], J[4, j], J[5, j] = 0.0, 0.0, 0.0
+                    if j >= tip_joint:
+                        for i in range(6):
+                            J[i, j] = 0.0
+                if planar:
+                    wm = abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0])
+                else:
+                    wm = abs(_det(J))
+                if wm < SINGULAR_MARGIN * w_singular:
+                    flag = True  # the numpy path settles singular poses
+        # per option: one slot per pose; per lane the least motions, reached by one shift sequence?
+        best = np.inf
+        for bo in range(B):
+            s = option_slots[bo]
+            usable = True
+            for n in range(N):
+                if not ok[n, s]:
+                    usable = False
+            if not usable:
+                out_times[mb, bo] = np.inf
+                continue
+            for ln in range(L):
+                for mv in range(nm):
+                    a, bb = starts[mv], ends[mv]
+                    d = np.inf
+                    for ka in range(Kk):
+                        if not Vok[a, s, ln, ka]:
+                            continue
+                        for kb in range(Kk):
+                            if Vok[bb, s, ln, kb]:
+                                d = min(d, abs(V[bb, s, ln, kb] - V[a, s, ln, ka]))
+                    dmin[mv] = d * (1.0 + 1e-12) + 1e-300
+                    dl[ln, mv] = d
+                # a shift sequence within the least motions of every move (moves: a chain 0-1-...-N-1 [-0])
+                found = False
+                for k0 in range(Kk):
+                    if found:
+                        break
+                    if not Vok[0, s, ln, k0]:
+                        continue
+                    for kk in range(Kk):
+                        reachk[0, kk] = kk == k0
+                    for n in range(1, N):
+                        for kb in range(Kk):
+                            reachk[n, kb] = False
+                            if not Vok[n, s, ln, kb]:
+                                continue
+                            for ka in range(Kk):
+                                if reachk[n - 1, ka] and abs(V[n, s, ln, kb] - V[n - 1, s, ln, ka]) <= dmin[n - 1]:
+                                    reachk[n, kb] = True
+                                    back[n, kb] = ka
+                                    break
+                    for kl in range(Kk):
+                        if not reachk[N - 1, kl]:
+                            continue
+                        if cycle and not abs(V[0, s, ln, k0] - V[N - 1, s, ln, kl]) <= dmin[nm - 1]:
+                            continue
+                        kk = kl
+                        for n in range(N - 1, 0, -1):
+                            shift[n, ln] = kk
+                            kk = back[n, kk]
+                        shift[0, ln] = k0
+                        found = True
+                        break
+                failed[ln] = not found  # a lane that winds: chosen below by the true-cost programme
+            nf = 0
+            for ln in range(L):
+                if failed[ln]:
+                    nf += 1
+            if nf > MAX_JOINT_LANES:
+                flag = True  # the numpy path's dynamic programme over every combination
+            elif nf > 0:
+                _failed_lanes_dp(
+                    s, nf, failed, V, Vok, Q, dl, lane_ctrl, is_lane_ctrl, accel, starts, ends, cycle, shift
+                )
+            total = 0.0
+            for n in range(N):
+                for j in range(nv):
+                    qb[n, j] = u[n, s, j]
+                for ln in range(L):
+                    qb[n, lane_joint[ln]] += TWO_PI * lane_k[ln, shift[n, ln]]
+                for j in range(nv):
+                    qopt[bo, n, j] = qb[n, j]
             for mv in range(nm):
                 a, bb = starts[mv], ends[mv]
-                d = np.inf
-                for ka in range(Kk):
-                    if not Vok[a, s, ln, ka]:
-                        continue
-                    for kb in range(Kk):
-                        if Vok[bb, s, ln, kb]:
-                            d = min(d, abs(V[bb, s, ln, kb] - V[a, s, ln, ka]))
-                dmin[mv] = d * (1.0 + 1e-12) + 1e-300
-                dl[ln, mv] = d
-            # a shift sequence within the least motions of every move (moves: a chain 0-1-...-N-1 [-0])
-            found = False
-            for k0 in range(Kk):
-                if found:
+                tm = 0.0
+                for i in range(nv):
+                    dq = 0.0
+                    for j in range(nv):
+                        dq += C[i, j] * qb[bb, j] - C[i, j] * qb[a, j]
+                    tm = max(tm, 2.0 * math.sqrt(abs(dq) / accel[i]))
+                total += tm
+            total += nm * overhead
+            out_times[mb, bo] = total
+            best = min(best, total)
+        pick = -1
+        if best < np.inf:
+            for bo in range(B):
+                if out_times[mb, bo] <= best * (1 + 1e-9):
+                    pick = bo
                     break
-                if not Vok[0, s, ln, k0]:
-                    continue
-                for kk in range(Kk):
-                    reachk[0, kk] = kk == k0
-                for n in range(1, N):
-                    for kb in range(Kk):
-                        reachk[n, kb] = False
-                        if not Vok[n, s, ln, kb]:
-                            continue
-                        for ka in range(Kk):
-                            if reachk[n - 1, ka] and abs(V[n, s, ln, kb] - V[n - 1, s, ln, ka]) <= dmin[n - 1]:
-                                reachk[n, kb] = True
-                                back[n, kb] = ka
-                                break
-                for kl in range(Kk):
-                    if not reachk[N - 1, kl]:
-                        continue
-                    if cycle and not abs(V[0, s, ln, k0] - V[N - 1, s, ln, kl]) <= dmin[nm - 1]:
-                        continue
-                    kk = kl
-                    for n in range(N - 1, 0, -1):
-                        shift[n, ln] = kk
-                        kk = back[n, kk]
-                    shift[0, ln] = k0
-                    found = True
-                    break
-            failed[ln] = not found  # a lane that winds: chosen below by the true-cost programme
-        nf = 0
-        for ln in range(L):
-            if failed[ln]:
-                nf += 1
-        if nf > MAX_JOINT_LANES:
-            flag = True  # the numpy path's dynamic programme over every combination
-        elif nf > 0:
-            _failed_lanes_dp(s, nf, failed, V, Vok, Q, dl, lane_ctrl, is_lane_ctrl, accel, starts, ends, cycle, shift)
-        total = 0.0
-        for n in range(N):
-            for j in range(nv):
-                qb[n, j] = u[n, s, j]
-            for ln in range(L):
-                qb[n, lane_joint[ln]] += TWO_PI * lane_k[ln, shift[n, ln]]
-            for j in range(nv):
-                qopt[bo, n, j] = qb[n, j]
+        out_pick[mb] = pick
         for mv in range(nm):
-            a, bb = starts[mv], ends[mv]
-            tm = 0.0
-            for i in range(nv):
-                dq = 0.0
-                for j in range(nv):
-                    dq += C[i, j] * qb[bb, j] - C[i, j] * qb[a, j]
-                tm = max(tm, 2.0 * math.sqrt(abs(dq) / accel[i]))
-            total += tm
-        total += nm * overhead
-        out_times[mb, bo] = total
-        best = min(best, total)
-    pick = -1
-    if best < np.inf:
-        for bo in range(B):
-            if out_times[mb, bo] <= best * (1 + 1e-9):
-                pick = bo
-                break
-    out_pick[mb] = pick
-    for mv in range(nm):
-        out_move[mb, mv] = np.inf
-        out_lim[mb, mv] = -1
-    if pick >= 0:
-        for mv in range(nm):
-            a, bb = starts[mv], ends[mv]
-            tm = -1.0
-            li = -1
-            for i in range(nv):
-                qa = 0.0
-                qbb = 0.0
-                for j in range(nv):
-                    qa += C[i, j] * qopt[pick, a, j]
-                    qbb += C[i, j] * qopt[pick, bb, j]
-                t = 2.0 * math.sqrt(abs(qbb - qa) / accel[i])
-                if t > tm:
-                    tm = t
-                    li = i
-            out_move[mb, mv] = tm + overhead
-            out_lim[mb, mv] = li
-    out_flag[mb] = 1 if flag else 0
+            out_move[mb, mv] = np.inf
+            out_lim[mb, mv] = -1
+        if pick >= 0:
+            for mv in range(nm):
+                a, bb = starts[mv], ends[mv]
+                tm = -1.0
+                li = -1
+                for i in range(nv):
+                    qa = 0.0
+                    qbb = 0.0
+                    for j in range(nv):
+                        qa += C[i, j] * qopt[pick, a, j]
+                        qbb += C[i, j] * qopt[pick, bb, j]
+                    t = 2.0 * math.sqrt(abs(qbb - qa) / accel[i])
+                    if t > tm:
+                        tm = t
+                        li = i
+                out_move[mb, mv] = tm + overhead
+                out_lim[mb, mv] = li
+        out_flag[mb] = 1 if flag else 0
