@@ -554,6 +554,8 @@ def _block(
     chain_R, chain_p, axes, K, K2 = chain_R.copy(), chain_p.copy(), axes.copy(), K.copy(), K2.copy()
     revolute, tip_R, tip_p = revolute.copy(), tip_R.copy(), tip_p.copy()
     qs = np.empty(nv)  # the configuration _fk checks (a copy: a view of u would cost a reference count)
+    Rn, pn = np.empty((N, 3, 3)), np.empty((N, 3))  # each pose's target in the base frame [m]
+    usable_slot = np.zeros(S, dtype=np.bool_)  # the options whose poses are all within the limits
     for mb in range(lo, hi):
         flag = False
         # eq. 4-5: base rotation R = Rz(r) Ry(p) Rx(w)
@@ -570,6 +572,9 @@ def _block(
             d0, d1, d2 = pw[n, 0] - X[mb, 0], pw[n, 1] - X[mb, 1], pw[n, 2] - X[mb, 2]
             for i in range(3):
                 p[i] = (Rb_[0, i] * d0 + Rb_[1, i] * d1) + Rb_[2, i] * d2
+                pn[n, i] = p[i]
+                for j in range(3):
+                    Rn[n, i, j] = R[i, j]
             edge[0] = 0
             _solve(ik_kind, geo, R, p, us, vs, edge, w_ik)
             if edge[0]:
@@ -628,7 +633,18 @@ def _block(
                     if not anyk:
                         good = False
                 ok[n, s] = good
-                if not good:
+        # the options the numpy path can use: every pose's solution in its slot within the limits
+        for s in range(S):
+            usable_slot[s] = need[s]
+            for n in range(N):
+                usable_slot[s] = usable_slot[s] and ok[n, s]
+        for n in range(N):
+            for i in range(3):
+                p[i] = pn[n, i]
+                for j in range(3):
+                    R[i, j] = Rn[n, i, j]
+            for s in range(S):
+                if not ok[n, s]:
                     # outside the limits by more than EDGE (else flagged above): whatever the FK check, label and
                     # manipulability of this solution, the numpy path cannot use it either (its closed form's
                     # solution is this one to rounding, away from the flagged edges), so they are not computed
@@ -684,6 +700,10 @@ def _block(
                     lab = 2 * lab + (1 if v < 0 else 0)
                 if lab != label_map[s]:
                     flag = True
+                if not usable_slot[s]:
+                    # the numpy path settles a singular pose of an option it can use only (an option with a pose
+                    # out of the limits is unreachable whatever the others' manipulability)
+                    continue
                 for j in range(nv):
                     if revolute[j]:
                         cx = z[j, 1] * (pt[2] - o[j, 2]) - z[j, 2] * (pt[1] - o[j, 1])
