@@ -265,7 +265,7 @@ def _solve(ik_kind, g, Re, pe_tip, u, valid, edge, w):
         _planar2r(g, pe_tip, u, valid, edge)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined where it is called (once per solution): no call, no argument copies
 def _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, q, o, z, Rt, pt, w):
     """Forward kinematics of one configuration q (nv,): joint origins o (nv, 3), axes z (nv, 3), tip Rt, pt.
 
