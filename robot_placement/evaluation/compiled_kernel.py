@@ -20,7 +20,9 @@ rounding (1e-12 s, tested), and a flagged base gets exactly the numpy answer.
 Concurrency: the kernel writes only into the output arrays passed by its caller (one row per base) and
 reads shared inputs; numba's parallel loop runs on its own thread pool, and concurrent callers from
 several Python threads each pass their own outputs (numba's workqueue/omp/tbb layers serialize or nest
-launches safely). No module state is written.
+launches safely). No module state is written. The parallel unit is a block of bases (one :func:`_block`
+call each, a few per thread): it allocates its own scratch and copies the few inputs its per-solution calls
+take, so the threads neither write nor reference-count a shared array (the threading is unchanged by this).
 
 Compiled on first use and cached on disk (``cache=True``); :mod:`.compiled` calls them (and notes on stderr
 when compiling takes more than a second). ``import robot_placement`` does not import numba.
@@ -51,8 +53,20 @@ TWO_PI = 2.0 * np.pi
 
 @njit(cache=True, inline="always")
 def _wrap(a):
-    """``pi - mod(pi - a, 2 pi)``, then -pi -> pi: into (-pi, pi] (the numpy path's wrap of the IK's output)."""
-    w = np.pi - ((np.pi - a) % TWO_PI)
+    """``pi - mod(pi - a, 2 pi)``, then -pi -> pi: into (-pi, pi] (the numpy path's wrap of the IK's output).
+
+    The floored modulo is ``fmod`` (exact) plus 2 pi where that is negative (CPython's and numba's float
+    ``%``); for ``|pi - a| < 2 pi`` that is ``pi - a`` itself or ``pi - a + 2 pi``, the same bits without the
+    library call (the closed forms wrap 48 values per target).
+    """
+    x = np.pi - a
+    if 0.0 < x < TWO_PI:
+        m = x
+    elif -TWO_PI < x < 0.0:
+        m = x + TWO_PI
+    else:
+        m = x % TWO_PI
+    w = np.pi - m
     if w <= -np.pi:
         w += TWO_PI
     return w

@@ -132,3 +132,23 @@ def test_singular_test_reads_only_the_usable_options(branch):
     assert (keep & some_ok & ~usable).sum() >= 5
     assert not flag[keep & some_ok & ~usable].any()
     assert (keep & usable).sum() >= 5
+
+
+def test_wrap_is_the_floored_modulo_bit_for_bit():
+    """_wrap's shortcuts against Python's float % (CPython's float_divmod), bit for bit, edges included."""
+    import math
+
+    from robot_placement.evaluation.compiled_kernel import _wrap
+
+    def reference(a):
+        w = math.pi - ((math.pi - a) % (2.0 * math.pi))
+        return w + 2.0 * math.pi if w <= -math.pi else w
+
+    rng = np.random.default_rng(12)
+    tp = 2.0 * math.pi
+    edges = [0.0, -0.0, math.pi, -math.pi, tp, -tp, 3 * math.pi, -3 * math.pi, 1e-300, -1e-300, 50.0, -50.0]
+    edges += [np.nextafter(v, d) for v in (math.pi, -math.pi, 3 * math.pi, -math.pi + tp) for d in (-10, 10)]
+    values = np.concatenate([edges, rng.uniform(-4 * math.pi, 4 * math.pi, 2000), rng.normal(0, 1e3, 200)])
+    got = np.array([_wrap(float(a)) for a in values])
+    want = np.array([reference(float(a)) for a in values])
+    np.testing.assert_array_equal(got.view(np.int64), want.view(np.int64))
