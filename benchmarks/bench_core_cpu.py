@@ -34,7 +34,7 @@ def _cpu(f) -> float:
     return best
 
 
-def _core(ev, X, branch: str) -> str:
+def _core(ev, X, branch: str) -> tuple[float, str]:
     names = ev.task.robot.branch_names
     searched = tuple(names) if branch == "auto" else (branch,)
     ev.evaluate_many(X[:300], branch=branch, compiled=True)  # compile / load
@@ -42,7 +42,7 @@ def _core(ev, X, branch: str) -> str:
     t_kernel = _cpu(lambda: run_kernel(ev, X, searched))
     flagged = int(run_kernel(ev, X, searched)[-1].sum())
     M = len(X)
-    return (
+    return t_all, (
         f"core {t_all / M * 1e6:.2f} us per base (kernel {t_kernel / M * 1e6:.2f} us; {flagged} of {M} bases "
         f"handed back to the numpy path)"
     )
@@ -66,9 +66,9 @@ def main():
         args = (*args, inp["lane_k"], inp["lo_u"], inp["hi_u"], inp["lo_c"], inp["hi_c"], inp["C"], inp["accel"], out)
         bound_map(*args)  # compile / load
         t_bound = _cpu(lambda a=args: bound_map(*a))
-        t_core = _cpu(lambda b=branch: ev.evaluate_many(X, branch=b, compiled=True))
+        t_core, text = _core(ev, X, branch)
         print(
-            f"S-800 paper map, {label}: bound {t_bound / len(X) * 1e6:.2f} us per base, {_core(ev, X, branch)}; "
+            f"S-800 paper map, {label}: bound {t_bound / len(X) * 1e6:.2f} us per base, {text}; "
             f"core at {t_bound / t_core:.1%} of the bound; {load()}"
         )
     for name, n in (("planar2_paper", 201), ("ur5_cycle", 101)):
@@ -77,7 +77,7 @@ def main():
         X = _grid(task, n)
         if task.planar:
             X[:, 2] = 0.0
-        print(f"{name} (auto, {task.robot.ik.name}): {_core(ev, X, 'auto')}; {load()}")
+        print(f"{name} (auto, {task.robot.ik.name}): {_core(ev, X, 'auto')[1]}; {load()}")
     print(f"machine: {os.cpu_count()} cores")
 
 
