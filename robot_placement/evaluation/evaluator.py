@@ -31,6 +31,7 @@ from ..task import Task, check_planar_base
 from . import cell as cell_checks
 from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
 from .compiled import evaluate_compiled, use_compiled
+from .compiled_mixed import evaluate_mixed_compiled, use_compiled_mixed
 from .dp import select_wraps
 from .order import FreeOrder
 from .redundancy import select_redundant
@@ -515,6 +516,8 @@ class Evaluator:
             compiled = default_compiled(len(X))
         if compiled and use_compiled(self, branch):
             return evaluate_compiled(self, X, branch, progress, memory_budget)
+        if compiled and branch == MIXED and use_compiled_mixed(self):
+            return evaluate_mixed_compiled(self, X, progress, memory_budget)
         M, N = len(X), len(task.poses)
         nm = len(task.moves)
         names = robot.branch_names
