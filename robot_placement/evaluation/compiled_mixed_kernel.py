@@ -39,8 +39,10 @@ from .wraps import MAX_JOINT_LANES
 
 NEAR = 1e-9  # [-] the numpy path's tie window (dp.viterbi's ``first``: within 1e-9 of the least, by branch order)
 PRUNE = 1e-12  # [-] exact_mixed's pruning margin: a slot whose bound is below T (1 - PRUNE) is kept
-# [-] a value this close (relative) to one of the numpy path's thresholds: rounding could decide it either way
-BAND = 1e-11
+# [-] a value this close (relative) to one of the numpy path's thresholds: rounding could decide it either way (the
+# two paths' times agree to about 1e-15 relative; a slot's bound equal to the time, 1e-12 from the pruning cut, is
+# common: a winding lane that does not limit its moves)
+BAND = 1e-13
 MAX_BACK = 1 << 22  # back-pointers of one programme (16 MB of int32): above, the numpy path
 
 
