@@ -275,9 +275,7 @@ def _slot_dp(keep, group, V, Vok, Q, label_map, ctrl_lane, lane_ctrl, accel, cyc
     for li in range(nf):
         skip[lane_ctrl[gl[li]]] = True
     # each pose's states: (slot, the compact index of each group lane's valid shift), lexicographic
-    pmax = S
-    for li in range(nf):
-        pmax *= Kk
+    pmax = S * Kk**nf
     st_s = np.empty((N, pmax), dtype=np.int64)
     st_k = np.empty((N, pmax, max(nf, 1)), dtype=np.int64)
     n_st = np.zeros(N, dtype=np.int64)

@@ -160,8 +160,12 @@ def select_wraps(time_model, cycle: bool, candidates: list[np.ndarray]) -> tuple
     ``best[s, c]`` is the least time from candidate s of the first pose to
     candidate c of the current pose; a cycle closes with the move back to s.
     An open task needs no start state. A cycle with very many candidates
-    (more than ``MAX_DP_CELLS`` cells) is closed from the open chain's best
-    start only, which may miss a faster wrap of the first pose.
+    (more than ``MAX_DP_CELLS`` cells) takes its starts one at a time, in the
+    order of a lower bound (the least time from the start with the cycle
+    closed on any start, one backward pass), until no start left can be
+    faster: the least over every combination, and the same choice as the
+    programme over every start at once (the first least in (start, last)
+    order, as ``np.argmin``).
 
     Args:
         candidates: per pose, controller angles of its in-limit representations, shape (K_k, nv).
@@ -174,12 +178,12 @@ def select_wraps(time_model, cycle: bool, candidates: list[np.ndarray]) -> tuple
     def cost(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # (Ka, Kb) move times
         return tm.joint_times(b[None, :, :] - a[:, None, :]).max(axis=2)
 
-    def chain(starts: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    def chain(starts: np.ndarray, first: np.ndarray, costs=None) -> tuple[np.ndarray, list[np.ndarray]]:
         best = starts  # (S, K0)
         back = []
         prev = first
-        for c in candidates[1:]:
-            total = best[:, :, None] + cost(prev, c)[None, :, :]  # (s, prev, cur)
+        for i, c in enumerate(candidates[1:]):
+            total = best[:, :, None] + (cost(prev, c) if costs is None else costs[i])[None, :, :]  # (s, prev, cur)
             back.append(np.argmin(total, axis=1))
             best = total.min(axis=1)
             prev = c
@@ -187,21 +191,35 @@ def select_wraps(time_model, cycle: bool, candidates: list[np.ndarray]) -> tuple
 
     k0 = len(candidates[0])
     big = max(len(c) for c in candidates)
-    if not cycle or k0 * big * big > MAX_DP_CELLS:
-        best, back = chain(np.zeros((1, k0)), candidates[0])
-        if cycle:  # close from the open chain's best start
-            start = _trace(back, 0, int(np.argmin(best[0])))[0]
+    n_moves = len(candidates) - 1 + int(cycle)  # the constant per move does not change the choice
+    if cycle and k0 * big * big > MAX_DP_CELLS:
+        costs = [cost(a, b) for a, b in zip(candidates[:-1], candidates[1:], strict=True)]
+        close = cost(candidates[-1], candidates[0])  # (K_last, K0)
+        bound = close.min(axis=1)
+        for k in reversed(costs):
+            bound = (k + bound[None, :]).min(axis=1)  # (K0,): from each start, closed on any start
+        found_t, found_s, path = np.inf, k0, []
+        for s in np.argsort(bound, kind="stable"):
+            # the bound sums in another order: a margin of 1e-12 (relative) for its rounding
+            if bound[s] > found_t * (1 + 1e-12):
+                break
             starts = np.full((1, k0), np.inf)
-            starts[0, start] = 0.0
-            best, back = chain(starts, candidates[0])
-            best = best + cost(candidates[-1], candidates[0][start : start + 1]).T
+            starts[0, s] = 0.0
+            best, back = chain(starts, candidates[0], costs)
+            best = best[0] + close[:, s]
+            c_idx = int(np.argmin(best))
+            if best[c_idx] < found_t or (best[c_idx] == found_t and s < found_s):
+                found_t, found_s = float(best[c_idx]), int(s)
+                path = _trace(back, 0, c_idx)
+        return path, found_t + n_moves * tm.move_overhead_s
+    if not cycle:
+        best, back = chain(np.zeros((1, k0)), candidates[0])
     else:
         starts = np.full((k0, k0), np.inf)
         np.fill_diagonal(starts, 0.0)
         best, back = chain(starts, candidates[0])
         best = best + cost(candidates[-1], candidates[0]).T  # (s, last) + move last -> s
     s_idx, c_idx = np.unravel_index(int(np.argmin(best)), best.shape)
-    n_moves = len(candidates) - 1 + int(cycle)  # the constant per move does not change the choice
     return _trace(back, int(s_idx), int(c_idx)), float(best[s_idx, c_idx]) + n_moves * tm.move_overhead_s
 
 
