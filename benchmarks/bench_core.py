@@ -10,8 +10,9 @@ average beside each figure (a busy machine slows every side alike; the ratios ar
    its numpy path, for one branch and for ``auto`` (8 branches); the project / bound ratio, and the
    largest time difference of the bound against the project on the cells both reach.
 2. Planar (2R closed form) and UR5 cycle (UR family): cells/s of the core (``evaluate_many``'s default),
-   of the numpy path (``compiled=False``) and of ``time_map``; an M-20iA 3-pose cycle, ``mixed`` (the numpy
-   path: the core has one branch and ``auto`` only) and ``auto`` (the core).
+   of the numpy path (``compiled=False``) and of ``time_map``; an M-20iA 3-pose cycle, ``mixed`` (the mixed
+   core, :mod:`robot_placement.evaluation.compiled_mixed`, against the numpy path in wall and CPU time, and
+   ``time_map`` below and above the compiled threshold) and ``auto`` (the core).
 3. Per cell-pose cost of the compiled core from 2 to 1000 poses (S-800, ``auto``).
 4. Peak memory (tracemalloc: numpy's arrays) of ``evaluate_many`` at 1000 poses x 8 branches x M bases.
 """
@@ -186,6 +187,11 @@ def other_figures():
             f"{name} (auto, {task.robot.ik.name}): core {r_core:,.0f} cells/s, numpy path {r_numpy:,.0f} "
             f"(core / numpy {r_core / r_numpy:.1f}x), time_map {r_map:,.0f} cells/s; {load()}"
         )
+    mixed_figure()
+
+
+def mixed_figure():
+    """The M-20iA-like 3-pose cycle, ``mixed``: the mixed core against the numpy path (and ``auto`` on the core)."""
     path = os.path.join(os.path.dirname(__file__), "..", "tests", "data", "vendor", "fanuc_m20ia.urdf")
     robot = rp.load_robot(path)
     q = np.deg2rad([[0, 10, -10, 0, -60, 0], [40, 30, 0, 30, -40, 20], [-30, 20, 20, -40, -70, -30]])
@@ -198,9 +204,25 @@ def other_figures():
     X = _grid(task, 101)
     ev.evaluate_many(X[:50], branch="auto")
     r_auto = _best_rate(lambda: ev.evaluate_many(X, branch="auto"), len(X))
+    ev.evaluate_many(X[:50], branch="mixed", compiled=True)  # compiles the mixed kernel on a first run
+    t_cpu = time.process_time()
+    r_core = _best_rate(lambda: ev.evaluate_many(X, branch="mixed"), len(X))
+    cpu_core = (time.process_time() - t_cpu) / (REPEATS * len(X))
+    sub = X[:: max(1, len(X) // 2000)]
+    t_cpu = time.process_time()
+    r_numpy = _best_rate(lambda: ev.evaluate_many(sub, branch="mixed", compiled=False), len(sub))
+    cpu_numpy = (time.process_time() - t_cpu) / (REPEATS * len(sub))
+    r_map = _best_rate(lambda: rp.time_map(task, n=41, progress=False), 41 * 41)
+    fast = ev.evaluate_many(sub, branch="mixed", compiled=True)
+    ref = ev.evaluate_many(sub, branch="mixed", compiled=False)
+    both = fast.reachable & ref.reachable
     print(
-        f"M-20iA-like 3-pose cycle ({robot.ik.name}): mixed {r:,.0f} cells/s (numpy path: the core has no mixed "
-        f"option yet), auto {r_auto:,.0f} cells/s (core); {load()}"
+        f"M-20iA-like 3-pose cycle ({robot.ik.name}): mixed core {r_core:,.0f} cells/s, numpy path {r_numpy:,.0f} "
+        f"(core / numpy {r_core / r_numpy:.1f}x; CPU per cell {cpu_core * 1e6:.1f} vs {cpu_numpy * 1e6:.1f} us, "
+        f"{cpu_numpy / cpu_core:.1f}x), time_map mixed {r:,.0f} cells/s at 21 x 21 (below the compiled "
+        f"threshold: numpy) and {r_map:,.0f} at 41 x 41 (core); |core - numpy| <= "
+        f"{np.max(np.abs(fast.time[both] - ref.time[both]), initial=0):.1e} s; auto {r_auto:,.0f} cells/s (core); "
+        f"{load()}"
     )
 
 

@@ -539,7 +539,7 @@ def _winding_dp(slots, failed, nf, V, Vok, d, lane_ctrl, accel, cycle, shift):
 @njit(cache=True)
 def _along(
     slots, u, Q, V, Vok, ok, C, lane_joint, lane_ctrl, lane_k, ctrl_lane, accel, overhead, cycle,
-    d, caps, reachk, backk, shift, failed, q, qc, no_skip,
+    d, caps, reachk, backk, shift, failed, q, qc,
 ):  # fmt: skip
     """The task along given slots (N,): :func:`.wraps.along_path` for one base.
 
@@ -697,7 +697,7 @@ def _mixed_select(
         return np.inf, 1
     T, exact = _along(
         slots, u, Q, V, Vok, ok, C, lane_joint, lane_ctrl, lane_k, ctrl_lane, accel, overhead, cycle,
-        d, caps, reachk, backk, shift, failed, q, qc, no_skip,
+        d, caps, reachk, backk, shift, failed, q, qc,
     )  # fmt: skip
     if not exact:
         return np.inf, 1
@@ -738,7 +738,7 @@ def _mixed_select(
             return np.inf, 1
         T2, exact2 = _along(
             slots2, u, Q, V, Vok, ok, C, lane_joint, lane_ctrl, lane_k, ctrl_lane, accel, overhead, cycle,
-            d, caps, reachk, backk, shift, failed2, q2, qc, no_skip,
+            d, caps, reachk, backk, shift, failed2, q2, qc,
         )  # fmt: skip
         if not exact2:
             return np.inf, 1
