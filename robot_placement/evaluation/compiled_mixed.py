@@ -23,6 +23,7 @@ from contextlib import nullcontext
 import numpy as np
 
 from ..jit import compile_note
+from ..robot.model import MAX_WRAP_CANDIDATES, WRAP_TURNS
 from .compiled import BATCH, kernel_inputs, use_compiled
 from .results import MIXED
 
@@ -40,6 +41,24 @@ def use_compiled_mixed(evaluator) -> bool:
     N = len(task.poses)
     chain = [(i, i + 1) for i in range(N - 1)] + ([(N - 1, 0)] if task.cycle else [])
     return use_compiled(evaluator, "auto") and list(task.moves) == chain
+
+
+def full_programme_applies(evaluator) -> bool:
+    """True when the kernel's candidates of a pose are ``Robot.wrap_candidates``' (the same ones, in its order).
+
+    Then the kernel runs the numpy path's programme over every combination (:func:`.dp.select_wraps`) itself
+    where more than ``MAX_JOINT_LANES`` lanes wind. That holds when every lane's range holds (-pi, pi] (each
+    solution's principal value is inside, the centre of its window), its shifts are within ``WRAP_TURNS`` turns
+    of it and their product is at most ``MAX_WRAP_CANDIDATES`` (no window is cut).
+    """
+    robot, lanes = evaluator.task.robot, evaluator.lanes
+    j = lanes.joint
+    return bool(
+        np.all(robot.urdf_lower[j] <= -np.pi)
+        and np.all(robot.urdf_upper[j] >= np.pi)
+        and np.all(np.abs(lanes.k[lanes.k_ok]) <= WRAP_TURNS)
+        and np.prod(lanes.k_ok.sum(axis=1), dtype=float) <= MAX_WRAP_CANDIDATES
+    )
 
 
 def run_mixed_kernel(evaluator, X: np.ndarray):
@@ -74,6 +93,7 @@ def run_mixed_kernel(evaluator, X: np.ndarray):
             out_flag=flag,
             out_ik_reach=ik_reach,
             n_blocks=8 * numba.get_num_threads(),
+            full_ok=full_programme_applies(evaluator),
         )
     return time, move, lim, labels, flag.astype(bool), ik_reach.astype(bool)
 

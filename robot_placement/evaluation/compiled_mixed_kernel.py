@@ -10,15 +10,18 @@ the numpy path (:mod:`.selection`, :mod:`.wraps`, :mod:`.dp`), the same steps in
    the lanes that wind (:func:`.wraps.along_path`);
 3. where a lane winds, the pruning by the bound through every slot and the slot-and-lane programme over a lane
    set that only grows (:func:`.selection.exact_mixed`): the least task time over every solution of every pose
-   and every in-limit wrap.
+   and every in-limit wrap;
+4. where more than ``MAX_JOINT_LANES`` lanes wind, the programme over every combination of every pose's
+   solutions and wraps (:func:`.dp.select_wraps`, as :meth:`.Evaluator._fallback` runs it).
 
 Nothing of shape (bases x poses x slots x joints) is materialized: one base's scratch is (poses x slots x
 joints), plus the back-pointers of its programmes. The costs and sums are the numpy path's, term for term, so
 every decision is the same unless an input differs by rounding (the two paths' IK differ by an ulp) right at a
 threshold of the numpy path: a value within ``BAND`` (relative) of a tie window (1e-9), of the pruning margin
 (1e-12) or of the time it replaces flags its base, as does everything :mod:`.compiled_kernel` flags (limits,
-singularities, reach edges, FK checks), more than ``MAX_JOINT_LANES`` winding lanes (the numpy path's full
-programme) or a programme over ``MAX_BACK`` back-pointers; :mod:`.compiled_mixed` evaluates flagged bases again
+singularities, reach edges, FK checks), more than ``MAX_JOINT_LANES`` winding lanes where the kernel's
+candidates are not ``Robot.wrap_candidates``' (:func:`.compiled_mixed.full_programme_applies`) or a programme
+over ``MAX_BACK`` back-pointers; :mod:`.compiled_mixed` evaluates flagged bases again
 on the numpy path. So the answers are the numpy path's to rounding (1e-12 s), with the same per-pose branches and
 limiting joints (tests/evaluation/test_compiled_mixed.py).
 
@@ -672,11 +675,242 @@ def _through(ok, V, Vok, Q, ctrl_lane, accel, cycle, no_skip, out):
 
 
 @njit(cache=True)
+def _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q):
+    """The programme over every usable slot and every in-limit wrap of every pose (:func:`.dp.select_wraps`).
+
+    What :meth:`.Evaluator._fallback` runs where more than ``MAX_JOINT_LANES`` lanes wind: the candidates of a
+    pose in its order (the usable slots, then the lanes' shifts in C order: ``Robot.wrap_candidates``), the
+    chain's first least (``np.argmin``) at every step, a cycle from every start (in the order of a lower bound,
+    until none left can be faster) and the first least over (start, last). A near tie (within ``BAND``, not
+    equal) at the final pick or on the chosen path's steps could go either way by rounding: the numpy path
+    settles it.
+
+    Returns:
+        (time [s], status): status 0 with ``slots`` (N,) and ``q`` (N, nv) the choice, 1 for the numpy path.
+    """
+    N, S = ok.shape
+    nv = Q.shape[2]
+    L = lane_joint.shape[0]
+    Kk = V.shape[3]
+    nm = N if cycle else N - 1
+    # the candidates of each pose: slot, the shift index of each lane
+    kmax = 0
+    for n in range(N):
+        k = 0
+        for s in range(S):
+            if ok[n, s]:
+                total = 1
+                for ln in range(L):
+                    m = 0
+                    for kk in range(Kk):
+                        if Vok[n, s, ln, kk]:
+                            m += 1
+                    total *= m
+                k += total
+        kmax = max(kmax, k)
+    if kmax == 0 or N * kmax * nv > MAX_BACK or (cycle and N * kmax * kmax > MAX_BACK):
+        return np.inf, 1
+    n_c = np.zeros(N, dtype=np.int64)
+    c_slot = np.empty((N, kmax), dtype=np.int64)
+    c_k = np.empty((N, kmax, max(L, 1)), dtype=np.int64)
+    Xc = np.empty((N, kmax, nv))  # controller angles of each candidate [rad]
+    cnt = np.empty(max(L, 1), dtype=np.int64)
+    idx = np.empty((max(L, 1), Kk), dtype=np.int64)
+    digit = np.empty(max(L, 1), dtype=np.int64)
+    ctrl_of = np.full(nv, -1, dtype=np.int64)
+    for ln in range(L):
+        ctrl_of[lane_ctrl[ln]] = ln
+    for n in range(N):
+        j = 0
+        for s in range(S):
+            if not ok[n, s]:
+                continue
+            total = 1
+            for ln in range(L):
+                m = 0
+                for kk in range(Kk):
+                    if Vok[n, s, ln, kk]:
+                        idx[ln, m] = kk
+                        m += 1
+                cnt[ln] = m
+                total *= m
+            for a in range(total):
+                r = a
+                for ln in range(L - 1, -1, -1):
+                    digit[ln] = r % cnt[ln]
+                    r //= cnt[ln]
+                c_slot[n, j] = s
+                for ln in range(L):
+                    c_k[n, j, ln] = idx[ln, digit[ln]]
+                for i in range(nv):
+                    ln = ctrl_of[i]
+                    Xc[n, j, i] = V[n, s, ln, c_k[n, j, ln]] if ln >= 0 else Q[n, s, i]
+                j += 1
+        n_c[n] = j
+    # per move the candidate pairs' times: 2 sqrt(max_i |dq_i| / amax_i) = max_i 2 sqrt(|dq_i| / amax_i) exactly
+    # (sqrt is monotone and correctly rounded), in a cycle kept for every start
+    K0 = n_c[0]
+    best_all = np.empty((N, kmax))
+    back = np.zeros((N, kmax), dtype=np.int32)
+    costs = np.empty((nm if cycle else 1, kmax, kmax))
+    if cycle:
+        for mv in range(nm):
+            a = mv
+            b = mv + 1 if mv < N - 1 else 0
+            for pa in range(n_c[a]):
+                for pb in range(n_c[b]):
+                    r = 0.0
+                    for i in range(nv):
+                        r = max(r, abs(Xc[b, pb, i] - Xc[a, pa, i]) / accel[i])
+                    costs[mv, pa, pb] = 2.0 * math.sqrt(r)
+    flag = False
+    if not cycle:
+        for c in range(K0):
+            best_all[0, c] = 0.0
+        for n in range(1, N):
+            for pb in range(n_c[n]):
+                bv = np.inf
+                ba = 0
+                for pa in range(n_c[n - 1]):
+                    r = 0.0
+                    for i in range(nv):
+                        r = max(r, abs(Xc[n, pb, i] - Xc[n - 1, pa, i]) / accel[i])
+                    v = best_all[n - 1, pa] + 2.0 * math.sqrt(r)
+                    if v < bv:
+                        bv, ba = v, pa
+                best_all[n, pb] = bv
+                back[n, pb] = ba
+        cur = 0
+        bv = best_all[N - 1, 0]
+        for c in range(1, n_c[N - 1]):
+            if best_all[N - 1, c] < bv:
+                bv, cur = best_all[N - 1, c], c
+        for c in range(n_c[N - 1]):
+            v = best_all[N - 1, c]
+            if v != bv and abs(v - bv) <= BAND * bv:
+                flag = True
+        total = bv
+    else:
+        # the lower bound of each start: the cycle closed on any start (one backward pass)
+        to_end = np.empty(kmax)
+        nxt = np.empty(kmax)
+        for pa in range(n_c[N - 1]):
+            v = np.inf
+            for pb in range(K0):
+                v = min(v, costs[N - 1, pa, pb])
+            to_end[pa] = v
+        for mv in range(N - 2, -1, -1):
+            for pa in range(n_c[mv]):
+                v = np.inf
+                for pb in range(n_c[mv + 1]):
+                    v = min(v, costs[mv, pa, pb] + to_end[pb])
+                nxt[pa] = v
+            for pa in range(n_c[mv]):
+                to_end[pa] = nxt[pa]
+        order = np.argsort(to_end[:K0], kind="mergesort")
+        finals = np.full(K0, np.inf)  # each evaluated start's least over its last candidate
+        found_t, found_s, found_c = np.inf, K0, 0
+        row = np.empty(kmax)
+        for oi in range(K0):
+            s0 = order[oi]
+            if to_end[s0] > found_t * (1 + 1e-12):
+                break
+            for c in range(n_c[1] if N > 1 else 0):
+                row[c] = costs[0, s0, c]
+            for mv in range(1, N - 1):
+                for pb in range(n_c[mv + 1]):
+                    v = np.inf
+                    for pa in range(n_c[mv]):
+                        v = min(v, row[pa] + costs[mv, pa, pb])
+                    nxt[pb] = v
+                for pb in range(n_c[mv + 1]):
+                    row[pb] = nxt[pb]
+            bv, bc = np.inf, 0
+            for c in range(n_c[N - 1]):
+                v = row[c] + costs[N - 1, c, s0]
+                if v < bv:
+                    bv, bc = v, c
+            finals[s0] = bv
+            if bv < found_t or (bv == found_t and s0 < found_s):
+                found_t, found_s, found_c = bv, s0, bc
+        for s0 in range(K0):
+            v = finals[s0]
+            if v != found_t and v < np.inf and abs(v - found_t) <= BAND * found_t:
+                flag = True  # another start as fast to rounding: the two paths could order them differently
+        # the chosen start's chain again, with its back-pointers (the same sums as above)
+        s0 = found_s
+        for c in range(K0):
+            best_all[0, c] = 0.0 if c == s0 else np.inf
+        for n in range(1, N):
+            for pb in range(n_c[n]):
+                bv = np.inf
+                ba = 0
+                for pa in range(n_c[n - 1]):
+                    v = best_all[n - 1, pa] + costs[n - 1, pa, pb]
+                    if v < bv:
+                        bv, ba = v, pa
+                best_all[n, pb] = bv
+                back[n, pb] = ba
+        cur = found_c
+        for c in range(n_c[N - 1]):
+            v = best_all[N - 1, c] + costs[N - 1, c, s0]
+            if v != found_t and abs(v - found_t) <= BAND * found_t:
+                flag = True
+        total = found_t
+    # the chosen path: a near tie at any of its steps could change it
+    for n in range(N - 1, 0, -1):
+        pb = cur
+        ch = back[n, pb]
+        vch = np.inf
+        for pa in range(n_c[n - 1]):
+            if cycle:
+                t = costs[n - 1, pa, pb]
+            else:
+                r = 0.0
+                for i in range(nv):
+                    r = max(r, abs(Xc[n, pb, i] - Xc[n - 1, pa, i]) / accel[i])
+                t = 2.0 * math.sqrt(r)
+            v = best_all[n - 1, pa] + t
+            if pa == ch:
+                vch = v
+        for pa in range(n_c[n - 1]):
+            if pa == ch:
+                continue
+            if cycle:
+                t = costs[n - 1, pa, pb]
+            else:
+                r = 0.0
+                for i in range(nv):
+                    r = max(r, abs(Xc[n, pb, i] - Xc[n - 1, pa, i]) / accel[i])
+                t = 2.0 * math.sqrt(r)
+            v = best_all[n - 1, pa] + t
+            if v != vch and v < np.inf and abs(v - vch) <= BAND * vch:
+                flag = True  # equal ones go to the first, in both paths; a near tie could go either way
+        slots[n] = c_slot[n, pb]
+        for j in range(nv):
+            q[n, j] = u[n, c_slot[n, pb], j]
+        for ln in range(L):
+            q[n, lane_joint[ln]] += TWO_PI * lane_k[ln, c_k[n, pb, ln]]
+        cur = ch
+    slots[0] = c_slot[0, cur]
+    for j in range(nv):
+        q[0, j] = u[0, c_slot[0, cur], j]
+    for ln in range(L):
+        q[0, lane_joint[ln]] += TWO_PI * lane_k[ln, c_k[0, cur, ln]]
+    if flag:
+        return np.inf, 1
+    return total + nm * overhead, 0
+
+
+@njit(cache=True)
 def _mixed_select(
     ok, u, Q, V, Vok, C, label_map, lane_joint, lane_ctrl, lane_k, ctrl_lane, accel, overhead, cycle,
-    slots, slots2, keep, group, failed, failed2, d, caps, reachk, backk, shift, q, q2, qc, no_skip, thr,
+    slots, slots2, keep, group, failed, failed2, d, caps, reachk, backk, shift, q, q2, qc, no_skip, thr, full_ok,
 ):  # fmt: skip
     """The numpy path's mixed choice at one base (:meth:`.Evaluator._option` with ``label=None``).
+
+    Where the numpy path gives up on the lanes (more than ``MAX_JOINT_LANES`` wind) it runs its programme over
+    every combination (:func:`_full_dp`), here too when ``full_ok`` (the candidates are ``wrap_candidates``').
 
     Returns:
         (time [s], status): status 0 with ``slots`` and ``q`` the choice, 1 when the numpy path must settle it;
@@ -700,7 +934,11 @@ def _mixed_select(
         d, caps, reachk, backk, shift, failed, q, qc,
     )  # fmt: skip
     if not exact:
-        return np.inf, 1
+        return (
+            _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q)
+            if full_ok
+            else (np.inf, 1)
+        )
     nf = 0
     for ln in range(L):
         if failed[ln]:
@@ -732,7 +970,11 @@ def _mixed_select(
             if group[ln]:
                 nf += 1
         if nf > MAX_JOINT_LANES:
-            return np.inf, 1
+            return (
+                _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q)
+                if full_ok
+                else (np.inf, 1)
+            )
         st = _slot_dp(keep, group, V, Vok, Q, label_map, ctrl_lane, lane_ctrl, accel, cycle, slots2)
         if st != 0:
             return np.inf, 1
@@ -741,7 +983,11 @@ def _mixed_select(
             d, caps, reachk, backk, shift, failed2, q2, qc,
         )  # fmt: skip
         if not exact2:
-            return np.inf, 1
+            return (
+                _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q)
+                if full_ok
+                else (np.inf, 1)
+            )
         more = False
         for ln in range(L):
             if failed2[ln] and not group[ln]:
@@ -771,6 +1017,7 @@ def evaluate_mixed(
     tests, label_map, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
     lo_u, hi_u, lo_c, hi_c, accel, overhead, cycle, w_singular,
     out_time, out_move, out_lim, out_labels, out_flag, out_ik_reach, n_blocks, ik_kind=0, planar=False,
+    full_ok=False,
 ):  # fmt: skip
     """The ``mixed`` task time at every base, its moves and each pose's branch (see the module docstring).
 
@@ -782,6 +1029,8 @@ def evaluate_mixed(
         joint (-1 where unreachable); out_labels (M, N) each pose's branch (-1); out_flag (M,) 1 where the numpy
         path must redo; out_ik_reach (M,) 1 where every pose has a closed-form solution (limits aside).
         n_blocks: blocks of bases the parallel loop runs over.
+        full_ok: the lanes' shifts are the candidates of ``Robot.wrap_candidates`` (no window capped: see
+            :func:`.compiled_mixed.full_programme_applies`), so the programme over every combination runs here.
     """
     M = X.shape[0]
     N = Rw.shape[0]
@@ -843,6 +1092,7 @@ def evaluate_mixed(
             T, status = _mixed_select(
                 ok, u, Q, V, Vok, C, label_map, lane_joint, lane_ctrl, lane_k, ctrl_lane, accel, overhead, cycle,
                 slots, slots2, keep, group, failed, failed2, d, caps, reachk, backk, shift, q, q2, qc, no_skip, thr,
+                full_ok,
             )  # fmt: skip
             out_flag[mb] = 1 if flag or status != 0 else 0
             out_ik_reach[mb] = 1 if ikr else 0
