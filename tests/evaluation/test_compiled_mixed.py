@@ -25,6 +25,8 @@ from robot_placement.evaluation.wraps import TOL, along_path, candidates
 from robot_placement.paper import task_path
 from robot_placement.poses import pose_from_vector, targets_in_base, vector_from_pose
 
+from ..optimize.scale_tasks import scale_task
+
 FIELDS = ("reachable", "branch", "pose_branches", "limiting_joint", "singular", "status")
 GATED = ("abb_irb2400_floor", "planar2_paper", "s800_paper", "ur10_ceiling", "ur5_cycle")
 VENDOR = Path(__file__).resolve().parents[1] / "data" / "vendor"
@@ -182,6 +184,33 @@ def test_random_cycles_on_wide_arms_match_numpy_and_brute_force(source, n_poses,
         if np.isfinite(want):
             fast = Evaluator(task).evaluate_many(X[m : m + 1], branch="mixed", compiled=True)
             assert np.all(np.abs(fast.time - want) <= 1e-12 * max(want, 1.0)), (m, fast.time[0], want)
+
+
+def test_many_winding_lanes_take_the_full_programme_in_the_kernel(monkeypatch):
+    """A 12-pose UR10 cycle where more than three lanes wind at many bases: the programme over every combination.
+
+    The numpy path runs ``select_wraps`` there (counted); the kernel runs the same programme (it hands back no
+    more than a few bases), and both equal the brute force.
+    """
+    task = scale_task("ur10", 12, True, "mixed")
+    rng = np.random.default_rng(1)
+    X = np.tile(vector_from_pose(task.base), (8, 1))
+    X[:, :2] += rng.uniform(-0.1, 0.1, (8, 2))
+    calls = []
+    real = evaluator_module.select_wraps
+
+    def spy(*args):
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(evaluator_module, "select_wraps", spy)
+    ref, flagged = _compare(task, X)
+    assert len(calls) >= 2 + flagged.sum() and flagged.sum() <= 1  # the kernel ran the full programme
+    assert ref.reachable.all()
+    m = int(np.argmin(flagged))
+    want = _brute_force(task, X[m])
+    fast = Evaluator(task).evaluate_many(X[m : m + 1], branch="mixed", compiled=True)
+    assert abs(fast.time[0] - want) <= 1e-12 * want
 
 
 def test_the_gate_and_the_default(monkeypatch):
