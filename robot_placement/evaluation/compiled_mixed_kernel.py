@@ -27,6 +27,8 @@ limiting joints (tests/evaluation/test_compiled_mixed.py).
 
 Concurrency: as :mod:`.compiled_kernel`, each call writes only its caller's output rows and its own scratch.
 Compiled on first use and cached on disk (``cache=True``); ``import robot_placement`` does not import numba.
+The kernel calls :mod:`.compiled_kernel`'s closed forms and FK, and numba's disk cache does not see a change in
+another file: after editing those, touch this file (or clear its ``__pycache__``) so that it compiles again.
 """
 
 from __future__ import annotations
