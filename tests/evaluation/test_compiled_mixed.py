@@ -162,6 +162,7 @@ def _wide_task(source: str, n_poses: int, cycle: bool, seed: int):
         ("abb_irb2400_floor", 3, True),
         ("kuka_kr6r900sixx.urdf", 4, True),
         ("fanuc_m20ia.urdf", 3, False),
+        ("ur5.urdf", 3, True),  # the vendor description: handed back at every base (its FK errors, 1e-10 m)
     ],
 )
 def test_random_cycles_on_wide_arms_match_numpy_and_brute_force(source, n_poses, cycle):
@@ -171,7 +172,7 @@ def test_random_cycles_on_wide_arms_match_numpy_and_brute_force(source, n_poses,
     ref, flagged = _compare(task, X)
     assert ref.reachable.sum() >= 40
     winding = _winding(task, X)
-    if cycle and source.startswith("ur"):
+    if cycle and source in ("ur5_cycle", "ur10_ceiling"):
         assert winding.sum() >= 10  # exact_mixed's search is exercised, and decided in the kernel
         assert flagged[winding].mean() < 0.2
     # the brute force at a few bases: winding ones the kernel decided, ones it handed back (where the numpy
