@@ -50,7 +50,7 @@ N_ROUND_TRIP = 400
 FK_TOL = 1e-9  # relative to the reach (position) and in rad (rotation)
 
 
-def load(name: str, **kwargs) -> rp.robots.Robot:
+def load(name: str, **kwargs) -> rp.Robot:
     """A vendor copy loaded as a user loads a URDF; it has no meshes, so no warning at all."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")

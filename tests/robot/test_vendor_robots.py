@@ -22,6 +22,7 @@ import pytest
 from scipy.optimize import least_squares
 
 import robot_placement as rp
+from robot_placement import robots
 from robot_placement.cli import main
 from robot_placement.mounts import MOUNTS, apply_mount
 from robot_placement.poses import pose_from_mm_deg, pose_to_mm_deg, vector_from_mm_deg
@@ -494,7 +495,7 @@ def test_erd_robot_missing_accelerations():
 
 def test_j2_j3_option_equals_the_s800_matrix(tmp_path):
     """controller: {j2_j3_interaction: true} in the data file gives today's matrix: same C, same evaluation."""
-    data_dir = rp.robots.data_dir()
+    data_dir = robots.data_dir()
     text = (data_dir / "fanuc_s800.yaml").read_text()
     start, end = text.index("  matrix:"), text.index("  # Typical")
     (tmp_path / "s800opt.yaml").write_text(text[:start] + "  j2_j3_interaction: true\n" + text[end:])
