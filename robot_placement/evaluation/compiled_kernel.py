@@ -46,7 +46,11 @@ REACH_EDGE = 1e-6
 # axis 4 at sin(th5) ~ 0, axis 1 with the wrist centre on it); the two paths' angles would differ by 1e-16 / |(y, x)|
 CONDITION = 1e-4
 SINGULAR_MARGIN = 1.01  # manipulability below this times the singular threshold: the numpy path settles it
-CHECK_MARGIN = 1e-3  # FK errors must be below this fraction of the numpy path's tolerances
+# [-] FK errors above this fraction of the numpy path's tolerances (1e-9 m / 1e-9 rad: beyond, it polishes or drops
+# a solution) go to the numpy path. The two paths' errors differ by rounding (1e-16 m or rad: both take the angle
+# from the skew part), far inside the 1e-13 band this leaves; the official UR descriptions (pi/2 written with 9
+# decimals) miss by up to 9e-10 rad and stay on the core
+CHECK_MARGIN = 1.0 - 1e-4
 _EPS = float(np.finfo(float).eps)
 TWO_PI = 2.0 * np.pi
 

@@ -146,6 +146,29 @@ def test_vendor_arms_match_numpy(urdf):
                 assert ref.reachable[0]
 
 
+@pytest.mark.parametrize("urdf", ["ur3e.urdf", "ur5e.urdf", "ur10.urdf", "ur16e.urdf"])
+def test_official_ur_descriptions_stay_on_the_core(urdf):
+    """The official UR descriptions (pi/2 written as 1.570796327, 2e-11 m offsets): their closed-form solutions
+    miss the pose by about 1e-10 m, inside the numpy path's 1e-9 m, so the core keeps the bases (it handed every
+    one back while it required 1e-12 m) and still equals the numpy path."""
+    robot = rp.load_robot(str(VENDOR / urdf))
+    rng = np.random.default_rng(11)
+    lo, hi = np.maximum(robot.urdf_lower, -np.pi), np.minimum(robot.urdf_upper, np.pi)
+    qs = rng.uniform(lo + 0.2 * (hi - lo), hi - 0.2 * (hi - lo), (3, robot.nv))
+    task = rp.Task(robot, tuple(robot.tip_pose(q) for q in qs), rp.PaperTimeModel(np.full(robot.nv, 2.5)), cycle=True)
+    assert use_compiled(Evaluator(task), "auto")
+    reach = robot.chain.reach
+    X = np.zeros((80, 6))
+    X[:, :3] = rng.uniform(-0.08 * reach, 0.08 * reach, (80, 3))
+    X[:, 3:] = rng.uniform(-0.05, 0.05, (80, 3))
+    X[0] = 0.0
+    ref = _compare(task, X, "auto")
+    flagged = run_kernel(Evaluator(task), X, robot.branch_names)[-1]
+    assert ref.reachable.sum() >= 40
+    # singular or limit cells may go back; the rest must not
+    assert flagged[ref.reachable].mean() <= 0.1, flagged[ref.reachable].mean()
+
+
 def test_winding_lanes_are_chosen_in_the_kernel():
     """The IRB 2400 cycle: J4/J6 wind over the cycle at many cells (the true-cost programme), none handed back."""
     task = rp.load_task(task_path("abb_irb2400_floor"))
