@@ -11,9 +11,11 @@ pose's branch in advance. :func:`held_at` solves the closed form unchecked, keep
 reference does (FK within ``POSITION_TOL`` / ``ROTATION_TOL``, its branch test equal to the pose's label). Where
 that check passes, the reference path would have kept exactly this slot: its candidates are the checked slots
 labelled with the pose's branch, and a slot whose label map differs can carry the label only as a duplicate of
-ours, which the reference relabels by the map. Every base where some pose fails the check (out of reach, at a
+ours, which the reference relabels by the map. Every pose of a base that fails the check (out of reach, at a
 singularity, a label that differs from the map, a solution polished by the reference) is evaluated by the
-reference path instead. The result is therefore the reference's, value for value (tests/test_held.py).
+reference path instead, that pose alone (the reference treats each pose of each base on its own; a whole base
+evaluated again cost every slot's FK of every pose where one pose of a long program left its reach). The
+result is therefore the reference's, value for value (tests/test_held.py).
 
 SI inside (m, rad).
 """
@@ -105,18 +107,42 @@ def held_at(prog, X: np.ndarray, jacobians: bool, q_ref: np.ndarray | None) -> P
     solved = np.ones((M, N), bool)
     any_solution = np.ones((M, N), bool)
     bad = np.nonzero(~trusted)[0]
+    again = (k != 0).any(axis=-1)
     if bad.size:
-        # the reference path (every slot checked) where a pose's held slot did not pass
-        ref = prog.at(X[bad], jacobians=False, solved=prog.solve(X[bad]), q_ref=None if q_ref is None else q_ref[bad])
-        q[bad], solved[bad], any_solution[bad] = ref.q, ref.solved, ref.any_solution
+        # the reference path (every slot checked) for each pose whose held slot did not pass, alone: the
+        # reference treats every pose of every base on its own, so the other poses keep the held values
+        m, n = np.nonzero(~ok)
+        q[m, n], solved[m, n], any_solution[m, n] = _reference_pairs(prog, R[m, n], p[m, n], n, base_ref[m, n])
+        again[m, n] = True
     # the frames of q: those of the checked slot where no joint was shifted by 2 pi (q is u there, bit for bit),
     # computed again only where a wrap moved a joint or the reference path chose the configuration
-    again = (k != 0).any(axis=-1)
-    again[bad] = True
     frames = f if not again.any() else _frames_replaced(robot, f, q, again)
     w = np.where(solved, manipulability_of_frames(robot, frames), 0.0)
     S = prog._sensitivities(X, frames, p) if jacobians else None
     return ProgramAt(q, robot.to_controller(q), solved, any_solution, w, S)
+
+
+def _reference_pairs(prog, R: np.ndarray, p: np.ndarray, poses: np.ndarray, q_ref: np.ndarray):
+    """:meth:`robustness.Program.at`'s reference path for K (base, pose) pairs: every IK slot solved and checked.
+
+    Args:
+        R, p: the pairs' targets in the base frame, shapes (K, 3, 3) and (K, 3) [m].
+        poses: each pair's pose index (its branch label), shape (K,).
+        q_ref: each pair's taught configuration [rad], shape (K, nv).
+
+    Returns:
+        (q (K, nv) [rad]: the labelled slot whose 2 pi wrap is nearest the taught configuration, the taught one
+        where none; solved (K,): the pose has a solution on its branch; any_solution (K,): on some branch).
+    """
+    sols = prog.solver.solve_many(R, p)
+    on = sols.valid & (sols.branch == prog.labels[poses][:, None])
+    ref = q_ref[:, None, :]
+    k = np.round(np.divide(ref - sols.u, prog.turn, out=np.zeros_like(sols.u), where=prog.turn > 0))
+    near = sols.u + k * prog.turn
+    dist = np.where(on, np.max(np.abs(near - ref), axis=-1), np.inf)
+    q = near[np.arange(len(near)), np.argmin(dist, axis=-1)]
+    solved = on.any(axis=-1)
+    return np.where(solved[:, None], q, q_ref), solved, sols.valid.any(axis=-1)
 
 
 def _frames_replaced(robot, f, q: np.ndarray, rows: np.ndarray):
@@ -357,3 +383,37 @@ def _fastest_path(T: np.ndarray, allowed: np.ndarray, cycle: bool) -> tuple[np.n
     for n in range(N - 2, -1, -1):
         path[:, n] = back[n][rows, o0, path[:, n + 1]]
     return t, path
+
+
+class HeldMemo:
+    """:meth:`robustness.Program.at` (with Jacobians) of the bases already evaluated, by their exact coordinates.
+
+    Cached state of one certificate (:func:`robustness.certify_box`): halving a cell along a DOF gives children
+    whose samples repeat some of the parent's (the vertices on the parent's faces, its centre and face centres
+    along the split DOF) and each other's (the vertices of their common face). The program at a base depends on
+    that base alone (every pose of every base is solved and continued on its own), so a base whose six
+    coordinates are equal bit for bit to one evaluated before takes the stored rows, and only the others are
+    evaluated, in one batch.
+
+    Args:
+        prog: the program (:class:`robustness.Program`).
+    """
+
+    def __init__(self, prog):
+        self.prog = prog
+        self._rows: dict[bytes, tuple] = {}
+        self.hits = 0  # bases taken from the memo (for the record, benchmarks/bench_robustness_scale.py)
+
+    def at(self, X: np.ndarray) -> ProgramAt:
+        """The program at bases X (M, 6) [m, rad], with Jacobians, as ``prog.at(X)`` gives it."""
+        X = np.asarray(X, float)
+        keys = [x.tobytes() for x in X]
+        new = list(dict.fromkeys(k for k in keys if k not in self._rows))
+        self.hits += len(keys) - len(new)
+        if new:
+            first = {k: i for i, k in reversed(list(enumerate(keys)))}
+            P = self.prog.at(X[[first[k] for k in new]])
+            for r, k in enumerate(new):
+                self._rows[k] = (P.q[r], P.q_controller[r], P.solved[r], P.any_solution[r], P.manipulability[r], P.S[r])
+        rows = [self._rows[k] for k in keys]
+        return ProgramAt(*(np.stack([row[f] for row in rows]) for f in range(6)))

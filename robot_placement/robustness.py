@@ -60,7 +60,7 @@ import numpy as np
 from .evaluation import Evaluation, targets_in_base
 from .evaluation.evaluator import Evaluator
 from .exceptions import TaskError
-from .held import ProgramAt, held_at, held_slots, selection_switches
+from .held import HeldMemo, ProgramAt, held_at, held_slots, selection_switches
 from .ik import manipulability_of_frames, solver_named
 from .poses import BASE_DOFS, DEG, MM
 from .task import DEFAULT_TOLERANCE_MM_DEG, tolerance_vector  # the task file's base.tolerance
@@ -364,6 +364,7 @@ def cell_bounds(
     solved=None,
     q_ref=None,
     vertices: bool = False,
+    memo: HeldMemo | None = None,
 ) -> CellBounds:
     """The certificate of each cell (centres (C, 6), half-widths (C, 6) [m, rad]) over the DOFs ``dofs`` (module doc).
 
@@ -373,6 +374,8 @@ def cell_bounds(
         vertices: also sample the 2^k vertices (the validated certificate of :func:`certify_box`): the gradient's
             variation is measured there too, and the remainder bound is checked against the program's joint motion,
             limits and manipulability at every vertex (a cell where it fails is split, not certified).
+        memo: the bases evaluated before in this certificate (:class:`robot_placement.held.HeldMemo`), or None;
+            it serves only the program's own configurations (``q_ref`` None).
     """
     task, robot, tm = prog.task, prog.robot, prog.task.time_model
     C, k = len(centers), len(dofs)
@@ -385,7 +388,10 @@ def cell_bounds(
         X = np.concatenate([X, Xv], axis=1)
         solved = None  # the shared solve covers the face samples only
     s = X.shape[1]
-    P = prog.at(X.reshape(-1, 6), solved=solved, q_ref=None if q_ref is None else np.repeat(q_ref, s, axis=0))
+    if memo is not None and solved is None and q_ref is None:
+        P = memo.at(X.reshape(-1, 6))
+    else:
+        P = prog.at(X.reshape(-1, 6), solved=solved, q_ref=None if q_ref is None else np.repeat(q_ref, s, axis=0))
     code, pose, joint = base_status(prog, P)
     code, pose, joint = code.reshape(C, s), pose.reshape(C, s), joint.reshape(C, s)
     N, nv = len(task.poses), robot.nv
@@ -518,6 +524,7 @@ def prove_box(
     delta: np.ndarray,
     max_cells: int | None = None,
     gap: float = PROVEN_GAP,
+    memo: HeldMemo | None = None,
 ) -> ProvenBound:
     """A proven upper bound of the program's task time over the box ``center +- delta`` [m, rad] (branch and bound).
 
@@ -528,7 +535,8 @@ def prove_box(
     singular level), then the tangent bound of step 2. A cell that does not close, or whose bound exceeds the
     best time sampled by more than ``gap``, is split in two along its widest relative side; past ``max_cells``
     the refinement stops (the bound still holds if every cell closed); None: ``PROVEN_CELLS`` scaled by
-    :func:`cell_budget` to the program's poses.
+    :func:`cell_budget` to the program's poses. ``memo``: the certificate's bases evaluated before (the box's
+    centre is its first cell's), or None.
     """
     from .validated import jacobian_enclosure, regularity_excess
 
@@ -547,7 +555,7 @@ def prove_box(
     first = True
     while len(pend_c):
         cells += len(pend_c)
-        P = prog.at(pend_c)
+        P = prog.at(pend_c) if memo is None else memo.at(pend_c)
         code, _, _ = base_status(prog, P)
         if np.any(code != OK):
             return ProvenBound(np.inf, False, lower, cells)
@@ -653,7 +661,7 @@ def _halve(centers: np.ndarray, h: np.ndarray, delta: np.ndarray, ways: int = 1)
     return centers, h
 
 
-def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap):
+def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap, memo=None):
     """Branch and bound of the certified cells (C, H, bounds W): halve those above ``sampled (1 + gap)``.
 
     Returns (cells, half-widths, bounds, sampled, cells added); cells added is -1 when a sample of a refined cell is
@@ -668,7 +676,7 @@ def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap):
         if not n or not ways:
             break
         nc, nh = _halve(C[loose], H[loose], delta, ways)
-        cb = cell_bounds(prog, nc, nh, dofs, vertices=validate)
+        cb = cell_bounds(prog, nc, nh, dofs, vertices=validate, memo=memo)
         extra += len(nc)
         if np.any(cb.status == 1):
             return C, H, W, sampled, -1
@@ -717,8 +725,10 @@ def certify_box(
     pending_c, pending_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
     sampled, cells, evaluated = -np.inf, 1, 0
     done_c, done_h, done_w = [], [], []  # the certified cells and their bounds
+    # the children of a halved cell repeat some of its samples: those are evaluated once (exactly the same rows)
+    memo = HeldMemo(prog) if prog.batched else None
     while len(pending_c):
-        cb = cell_bounds(prog, pending_c, pending_h, dofs, vertices=validate)
+        cb = cell_bounds(prog, pending_c, pending_h, dofs, vertices=validate, memo=memo)
         evaluated += len(pending_c)
         bad = np.nonzero(cb.status == 1)[0]
         if bad.size:
@@ -741,7 +751,7 @@ def certify_box(
     C, H, W = np.vstack(done_c), np.vstack(done_h), np.concatenate(done_w)
     if refine_cells > 0:
         budget = cell_budget(refine_cells, len(prog.task.poses))
-        C, H, W, sampled, extra = _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, refine_gap)
+        C, H, W, sampled, extra = _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, refine_gap, memo)
         if extra < 0:  # a refined sample is not usable: the box is decided again from scratch, without refinement
             return certify_box(prog, center, delta, asked, validate, prove, 0, refine_gap, prove_cells)
         cells += extra
@@ -749,7 +759,7 @@ def certify_box(
     cert = BoxCertificate(worst, True, True, sampled, cells, None, OK, -1, -1)
     if prove:
         budget = None if prove_cells is None else cell_budget(prove_cells, len(prog.task.poses))
-        pb = prove_box(prog, center, delta, max_cells=budget)
+        pb = prove_box(prog, center, delta, max_cells=budget, memo=memo)
         if pb.proven:
             worst = max(pb.worst_time, sampled)
             cert = replace(cert, worst_time=worst, proven=True, proven_cells=pb.cells)
@@ -867,6 +877,42 @@ def _is_ok(code) -> bool:
     return not isinstance(code, str) and code == OK
 
 
+def _first_events(prog: Program, rivals, evaluator: Evaluator, center: np.ndarray, dirs: list, rows, T: np.ndarray):
+    """The first point that is not usable along each of the directions ``rows`` (indices into ``dirs``).
+
+    Args:
+        T: each direction's distances from ``center`` in increasing order [m or rad], shape (A, P).
+
+    Returns:
+        (first (A,): the index into T's row of the first point whose event code is not OK, -1 where every point is;
+        the :func:`_events_at` answer (kind, pose, joint) at that point, or None).
+
+    The answer is that of one batch of every point (each base's code depends on that base alone). A closed form's
+    program evaluates the first point of every direction first and the others only where the first is usable: an
+    event within the first step (a base on a joint limit or the guard, the rule for minimax's optima of long
+    programs) then costs one base per direction, not P.
+    """
+    A, n_pts = T.shape
+    first = np.full(A, -1)
+    info: list = [None] * A
+    stages = [np.arange(1), np.arange(1, n_pts)] if prog.batched and n_pts > 1 else [np.arange(n_pts)]
+    todo = np.arange(A)
+    for cols in stages:
+        if not todo.size:
+            break
+        X = np.repeat(np.asarray(center, float)[None], todo.size * cols.size, axis=0)
+        for b, a in enumerate(todo):
+            X[b * cols.size : (b + 1) * cols.size, dirs[rows[a]][1]] += dirs[rows[a]][2] * T[a, cols]
+        kinds, pose, joint = _events_at(prog, rivals, evaluator, X)
+        for b, a in enumerate(todo):
+            i = next((i for i in range(cols.size) if not _is_ok(kinds[b * cols.size + i])), None)
+            if i is not None:
+                m = b * cols.size + i
+                first[a], info[a] = int(cols[i]), (kinds[m], int(pose[m]), int(joint[m]))
+        todo = todo[first[todo] < 0]
+    return first, info
+
+
 def event_distances(prog: Program, evaluator: Evaluator, center: np.ndarray, delta: np.ndarray) -> tuple[Event, ...]:
     """Along each free DOF, both ways: the distance to the nearest event, by a scan then bisection (see the module)."""
     task = prog.task
@@ -880,18 +926,18 @@ def event_distances(prog: Program, evaluator: Evaluator, center: np.ndarray, del
         return ()
     rivals = rival_programs(prog, center)
     steps = np.arange(1, SCAN_STEPS + 1) / SCAN_STEPS
-    X = np.repeat(np.asarray(center, float)[None], len(dirs) * SCAN_STEPS, axis=0)
-    for a, (_, d, sgn, reach) in enumerate(dirs):
-        X[a * SCAN_STEPS : (a + 1) * SCAN_STEPS, d] += sgn * reach * steps
-    kinds, _, _ = _events_at(prog, rivals, evaluator, X)
+    every = np.arange(len(dirs))
+    first, info = _first_events(
+        prog, rivals, evaluator, center, dirs, every, np.array([reach * steps for _, _, _, reach in dirs])
+    )
     lo = np.zeros(len(dirs))
     hi = np.full(len(dirs), np.nan)
+    final = {}  # the event code, pose and joint at hi (the last point found not usable), per direction
     for a, (_, _, _, reach) in enumerate(dirs):
-        row = kinds[a * SCAN_STEPS : (a + 1) * SCAN_STEPS]
-        first = next((i for i, c in enumerate(row) if not _is_ok(c)), None)
-        if first is not None:
-            hi[a] = reach * steps[first]
-            lo[a] = reach * steps[first - 1] if first else 0.0
+        if first[a] >= 0:
+            hi[a] = reach * steps[first[a]]
+            lo[a] = reach * steps[first[a] - 1] if first[a] else 0.0
+            final[a] = info[a]
     active = np.nonzero(np.isfinite(hi))[0]
     # the bracket [lo, hi] refined REFINE_POINTS-fold per round, all directions in one batched call
     for _ in range(REFINE_ROUNDS):
@@ -899,25 +945,14 @@ def event_distances(prog: Program, evaluator: Evaluator, center: np.ndarray, del
             break
         f = np.arange(1, REFINE_POINTS + 1) / (REFINE_POINTS + 1)
         t = lo[active, None] + f[None] * (hi[active] - lo[active])[:, None]  # (A, P)
-        Xm = np.repeat(np.asarray(center, float)[None], t.size, axis=0)
+        fm, im = _first_events(prog, rivals, evaluator, center, dirs, active, t)
         for b, a in enumerate(active):
-            Xm[b * f.size : (b + 1) * f.size, dirs[a][1]] += dirs[a][2] * t[b]
-        km, _, _ = _events_at(prog, rivals, evaluator, Xm)
-        for b, a in enumerate(active):
-            row = km[b * f.size : (b + 1) * f.size]
-            first = next((i for i, c in enumerate(row) if not _is_ok(c)), None)
-            new_lo = t[b, first - 1] if first else lo[a]
-            hi[a] = t[b, first] if first is not None else hi[a]
-            lo[a] = new_lo if first is not None else t[b, -1]
+            if fm[b] >= 0:
+                hi[a], lo[a] = t[b, fm[b]], (t[b, fm[b] - 1] if fm[b] else lo[a])
+                final[int(a)] = im[b]
+            else:
+                lo[a] = t[b, -1]
     out = []
-    if active.size:
-        Xh = np.repeat(np.asarray(center, float)[None], active.size, axis=0)
-        for b, a in enumerate(active):
-            Xh[b, dirs[a][1]] += dirs[a][2] * hi[a]
-        kh, ph, jh = _events_at(prog, rivals, evaluator, Xh)
-        final = {int(a): (kh[b], int(ph[b]), int(jh[b])) for b, a in enumerate(active)}
-    else:
-        final = {}
     for a, (dof, d, sgn, reach) in enumerate(dirs):
         dist, kind, pose, joint, to = None, "", -1, -1, ""
         if a in final:
