@@ -310,7 +310,7 @@ def evaluate_times(
     futures, where = [], {}
     for piece in work:
         segments = [blocks[k][a:b] for k, a, b in piece]
-        flags = [default_compiled(len(blocks[k])) for k, _, _ in piece]
+        flags = [default_compiled(len(blocks[k]), len(task.poses)) for k, _, _ in piece]
         f = client.submit(_times, remote, segments, branch, ik, flags, pure=False)
         futures.append(f)
         where[f.key] = piece

@@ -26,7 +26,7 @@ def _undecided_run(monkeypatch, n_poses: int):
         return rb.CellBounds(np.full(c, np.inf), np.full(c, 2), -np.ones(c), nan, zero, zero, zero, np.ones(c))
 
     monkeypatch.setattr(rb, "cell_bounds", undecided)
-    prog = SimpleNamespace(task=SimpleNamespace(poses=[None] * n_poses))
+    prog = SimpleNamespace(task=SimpleNamespace(poses=[None] * n_poses), batched=False)
     cert = rb.certify_box(prog, np.zeros(6), np.full(6, 1e-3))
     return sum(evaluated), cert
 

@@ -44,6 +44,10 @@ COMPILED_ENV = "ROBOT_PLACEMENT_COMPILED"  # "0": evaluate_many takes the numpy 
 # compiles for tens of seconds (once, cached on disk), which a smaller batch (an optimizer's seeds, a
 # robustness box) would not repay; below it the numbers are the numpy path's, bit for bit with evaluate
 COMPILED_MIN_BASES = 1024
+# and a long program's smaller batches from this many base-poses (bases x poses): the 128 seeds of auto's global on a
+# 1000-pose program cost seconds on the numpy path and a tenth of that compiled once the core is cached (its load
+# from the disk cache: 0.7 s CPU); the shipped tasks (at most 4 poses, 256 seeds) stay below, bit for bit
+COMPILED_MIN_BASE_POSES = 1 << 16
 MIXED_NOTE_GAIN = 1e-3  # auto notes a mixed solution faster by more than this fraction
 CHUNK = 2048  # bases per batch, at least (bounds the memory of the mixed-branch Viterbi)
 # a small task (few poses, branches and joints) takes bigger batches, up to this many joint values
@@ -116,14 +120,16 @@ def check_bases(X) -> np.ndarray:
     return X
 
 
-def default_compiled(n_bases: int) -> bool:
-    """Whether ``evaluate_many`` takes the compiled core by default for a batch of ``n_bases`` bases.
+def default_compiled(n_bases: int, n_poses: int = 0) -> bool:
+    """Whether ``evaluate_many`` takes the compiled core by default for a batch of ``n_bases`` bases of ``n_poses``.
 
-    From ``COMPILED_MIN_BASES`` bases, unless the environment's switch ``ROBOT_PLACEMENT_COMPILED`` is ``0``
-    (the command line has no option of its own). Callers that cut a batch into pieces (Dask) decide once
-    for the whole batch, so that its numbers do not depend on the cutting.
+    From ``COMPILED_MIN_BASES`` bases, or ``COMPILED_MIN_BASE_POSES`` bases x poses (a long program), unless the
+    environment's switch ``ROBOT_PLACEMENT_COMPILED`` is ``0`` (the command line has no option of its own).
+    Callers that cut a batch into pieces (Dask) decide once for the whole batch, so that its numbers do not
+    depend on the cutting.
     """
-    return os.environ.get(COMPILED_ENV, "1") != "0" and n_bases >= COMPILED_MIN_BASES
+    many = n_bases >= COMPILED_MIN_BASES or n_bases * n_poses >= COMPILED_MIN_BASE_POSES
+    return os.environ.get(COMPILED_ENV, "1") != "0" and many
 
 
 class Evaluator:
@@ -501,8 +507,8 @@ class Evaluator:
             compiled: True for the compiled core where :func:`.compiled.use_compiled` says it applies (the
                 numpy path's answers to 1e-12 s, the same statuses; not always bit for bit), False to force
                 the numpy path (the reference); None (default): True for batches of at least
-                ``COMPILED_MIN_BASES`` bases unless the environment variable ``ROBOT_PLACEMENT_COMPILED``
-                is ``0``.
+                ``COMPILED_MIN_BASES`` bases or ``COMPILED_MIN_BASE_POSES`` bases x poses
+                (:func:`default_compiled`) unless the environment variable ``ROBOT_PLACEMENT_COMPILED`` is ``0``.
         """
         X = check_bases(X)
         task, robot, tm = self.task, self.task.robot, self.task.time_model
@@ -512,7 +518,7 @@ class Evaluator:
         if memory_budget is not None and int(memory_budget) <= 0:
             raise TaskError(f"memory_budget must be a positive number of bytes, got {memory_budget!r}")
         if compiled is None:
-            compiled = default_compiled(len(X))
+            compiled = default_compiled(len(X), len(task.poses))
         if compiled and use_compiled(self, branch):
             return evaluate_compiled(self, X, branch, progress, memory_budget)
         M, N = len(X), len(task.poses)

@@ -206,6 +206,12 @@ def test_the_gate_and_the_default():
         environ = {**os.environ, "ROBOT_PLACEMENT_COMPILED": env}
         out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=environ)
         assert out.stdout.split() == loaded
+    # a long program's smaller batch from COMPILED_MIN_BASE_POSES bases x poses; the shipped tasks stay below
+    from robot_placement.evaluation.evaluator import COMPILED_MIN_BASE_POSES, default_compiled
+
+    assert default_compiled(128, COMPILED_MIN_BASE_POSES // 128) and not default_compiled(128, 4)
+    assert not default_compiled(255, COMPILED_MIN_BASE_POSES // 256)
+    assert max(len(rp.load_task(task_path(name)).poses) for name in TASKS) * 256 < COMPILED_MIN_BASE_POSES
 
 
 def test_concurrent_callers_get_their_own_answers():
