@@ -699,6 +699,7 @@ def certify_box(
     refine_cells: int = 0,
     refine_gap: float = REFINE_GAP,
     prove_cells: int | None = None,
+    screen: bool = False,
 ) -> BoxCertificate:
     """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module).
 
@@ -715,6 +716,10 @@ def certify_box(
             the sampled maximum (0, the default: no refinement; ``--robust`` refines its answer with
             ``REFINE_CELLS``).
         prove_cells: the cell budget of :func:`prove_box` (scaled to the poses as its own); None: its default.
+        screen: first evaluate the box's centre and face centres without the Jacobians and return the first that
+            is not usable as the witness (the answer of the first cell, whose samples begin with these), else go
+            on as without it; :func:`robustness` asks for it where an event lies within the tolerance (a base on
+            a joint limit: the witness is then found without the 2^k vertices and the Jacobians of all 77).
     """
     # a long program's budget counts the cells evaluated (the work), a short one's the cells the box is split into
     long = max_cells is None and len(prog.task.poses) > BUDGET_POSES
@@ -727,6 +732,13 @@ def certify_box(
     done_c, done_h, done_w = [], [], []  # the certified cells and their bounds
     # the children of a halved cell repeat some of its samples: those are evaluated once (exactly the same rows)
     memo = HeldMemo(prog) if prog.batched else None
+    if screen and validate and dofs.size and memo is not None:
+        X = _samples(pending_c, pending_h, dofs)[0]
+        code, pose, joint = base_status(prog, prog.at(X, jacobians=False))
+        bad = np.nonzero(code != OK)[0]
+        if bad.size:  # the first cell's witness: its first sample not usable, in the order cell_bounds samples
+            i = bad[0]
+            return BoxCertificate(np.inf, False, True, np.inf, cells, X[i], int(code[i]), int(pose[i]), int(joint[i]))
     while len(pending_c):
         cb = cell_bounds(prog, pending_c, pending_h, dofs, vertices=validate, memo=memo)
         evaluated += len(pending_c)
@@ -1172,12 +1184,19 @@ def robustness(
     delta = task_tolerance(task) if delta is None else np.asarray(delta, float)
     prog = Program(task, ev)
     x = np.asarray(ev.base_vector, float)
-    cert = certify_box(prog, x, delta, prove_cells=prove_cells, refine_cells=refine_cells)
+    # the events first (the same answers in either order): one within the tolerance says the box is likely not
+    # usable, and the certificate then looks for its witness among the face centres first (screen)
+    evaluator = Evaluator(task)
+    events = event_distances(prog, evaluator, x, delta)
+    near = any(
+        e.distance is not None and e.distance <= delta[BASE_DOFS.index(e.dof)] and e.kind in KIND_KEY.values()
+        for e in events
+    )
+    cert = certify_box(prog, x, delta, prove_cells=prove_cells, refine_cells=refine_cells, screen=near)
     if getattr(prog.solver, "redundant", False):
         # a redundant arm's IK polishes its arm angle: eq. 12's minimum-norm Jacobian is not the motion it follows,
         # so the linear bounds are an estimate there, not a certificate
         cert = replace(cert, certified=False, proven=False)
-    events = event_distances(prog, Evaluator(task), x, delta)
     return Robustness(delta, x, float(ev.time), cert, events, prog.pose_branches, _time.perf_counter() - t_start)
 
 

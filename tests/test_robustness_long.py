@@ -138,3 +138,21 @@ def test_held_slot_fallback_pairs_is_the_reference_per_pose(ur10_program):
     assert np.array_equal(q, ref.q[m, n])
     assert np.array_equal(solved, ref.solved[m, n]) and np.array_equal(any_solution, ref.any_solution[m, n])
     assert not solved.all()  # the far bases leave some poses unsolved
+
+
+@pytest.mark.parametrize("scale", [1.0, 30.0])
+def test_screened_certificate_equals_the_unscreened(ur10_program, scale):
+    """certify_box with ``screen`` (the face centres first, without Jacobians) gives the answer without it, witness
+    and all: on the default box (no witness: the screen finds nothing, the cells go on) and on a box wide enough
+    that a face centre leaves a joint limit or the reach (the witness is the first cell's first unusable sample)."""
+    _, ev, prog = ur10_program
+    delta = TOL * np.array([scale, scale, scale, 1, 1, 1])
+    plain = rb.certify_box(prog, ev.base_vector, delta, prove=False)
+    screened = rb.certify_box(prog, ev.base_vector, delta, prove=False, screen=True)
+    assert (plain.witness is None) == (scale == 1.0)
+    for field in ("worst_time", "feasible", "certified", "sampled_worst", "cells", "witness_event", "witness_pose"):
+        assert getattr(screened, field) == getattr(plain, field), field
+    assert plain.witness_joint == screened.witness_joint
+    if plain.witness is not None:
+        assert np.array_equal(plain.witness, screened.witness)
+        assert np.count_nonzero(plain.witness != ev.base_vector) == 1  # a face centre: the screen's early answer
