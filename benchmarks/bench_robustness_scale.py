@@ -7,7 +7,9 @@ mixed, and the reverse), minimax's optimum (the method's own time, as bench_scal
 IK slot solved and checked, the held wraps' selection for a long mixed program's branch switches) and with the
 reference path (every slot FK-checked, the exact mixed selection at every scanned base; stopped after
 ``--budget`` s). The two must agree on the certificate (worst case, feasibility, cells, proven) and on every
-event that is not a mixed branch switch; the table says so (``same``). Load average beside every figure.
+event that is not a mixed branch switch; the table says so (``same``). Load average beside every figure; the CPU
+columns (time.process_time) are the method's and the held robustness's, in this process, with
+``--no-reference`` the cheap run (``--rows 0 1 --sizes 100 300 1000``).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -88,27 +91,38 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=120.0)
     ap.add_argument("--rows", type=int, nargs="*", default=None, help="indices of ROWS (default: all)")
     ap.add_argument("--shipped", action="store_true", help="only the shipped tasks")
+    ap.add_argument("--no-reference", action="store_true", help="skip the reference path (the held path's CPU only)")
     args = ap.parse_args()
     print(f"{os.cpu_count()} cores, {load()}")
     if args.shipped:
         shipped()
         return
-    print(f"{'task':<34} {'method':>7} {'held':>7} {'ref':>8} {'ref/held':>8} {'held/method':>11}  answer")
+    print(f"{'task':<34} {'method':>7} {'held':>7} {'ref':>8} {'ref/held':>8} {'held/method':>11}  answer", end="")
+    print(f"  {'CPU: method':>11} {'held':>6} {'held/method':>11}")
     for n in args.sizes:
         for r, (robot, cycle, kind) in enumerate(ROWS):
             if args.rows is not None and r not in args.rows:
                 continue
             task = scale_task(robot, n, cycle, kind)
+            c = time.process_time()
             res = method_only(task, "minimax")
+            c_method = time.process_time() - c
             ev = res.optimal
+            c = time.process_time()
             fast, t_fast = timed(lambda task=task, ev=ev: robustness(task, ev))
-            ref, t_ref = timed(lambda task=task, ev=ev: reference(lambda: robustness(task, ev)), args.budget)
+            c_fast = time.process_time() - c
+            ref, t_ref = (None, 0.0)
+            if not args.no_reference:
+                ref, t_ref = timed(lambda task=task, ev=ev: reference(lambda: robustness(task, ev)), args.budget)
             ref_s = f"{t_ref:8.2f}" if ref else f">{args.budget:7.0f}"
             ratio = f"{t_ref / t_fast:8.1f}" if ref else f">{args.budget / t_fast:7.1f}"
-            verdict = same(fast, ref) if ref else "(reference stopped)"
+            if args.no_reference:
+                ref_s = ratio = f"{'-':>8}"
+            verdict = same(fast, ref) if ref else "(reference not run)" if args.no_reference else "(reference stopped)"
             print(
                 f"{task.name:<34} {res.wall_time_s:7.2f} {t_fast:7.2f} {ref_s} {ratio} "
-                f"{t_fast / res.wall_time_s:11.2f}  {verdict}  {load()}",
+                f"{t_fast / res.wall_time_s:11.2f}  {verdict}  {c_method:11.2f} {c_fast:6.2f} {c_fast / c_method:11.2f}"
+                f"  {load()}",
                 flush=True,
             )
             if ref:
