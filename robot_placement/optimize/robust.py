@@ -5,17 +5,18 @@ The objective at a centre z (free coordinates) is the certificate of one cell, t
 joint times (exact to first order, with the remainder bound of the gradient's variation), for
 the program taught at the start (each pose's branch and wrap kept). A centre whose box is not
 certified usable scores ``PENALTY`` times the start's time plus its shortfall (the negative margin),
-so that the search climbs out of an unusable region first. Nelder-Mead (with the base bounds) in
-units of the tolerance is run from each start (the nominal optimum; for ``global`` every local
-optimum).
+so that the search climbs out of an unusable region first: Nelder-Mead (with the base bounds) in
+units of the tolerance, from each start (the nominal optimum; for ``global`` and ``auto`` every local
+optimum) whose own box is not certified usable; a start whose box is goes straight to the polish.
 
 The one-cell certificate is looser than the worst case by its remainder bound (0.2 % on the UR5 cycle), so its
 minimizer is not the worst case's. Two more stages follow: the **minimax polish**
-(:func:`_minimax_polish`: the largest time over the box's centre and 2^k corners minimized by an epigraph SLSQP,
-the program held, from the best ``POLISH_STARTS`` Nelder-Mead end points and the best ``SOBOL_STARTS`` Sobol
-centres of other basins, :func:`_sobol_starts`); then every end point is certified (validated estimate), the
-best ``REFINED_FINALISTS`` refined (:func:`robot_placement.robustness.certify_box` ``refine_cells``), and the
-lowest refined bound is the answer (its robustness with the refinement and a proof budget of ``PROVE_CELLS``).
+(:func:`_minimax_polish`: the largest time over the box's centre and 2^k corners minimized by the trust-region
+sequential LP of :mod:`.box_minimax`, the program held) from the best ``POLISH_STARTS`` starts and Nelder-Mead end
+points and the best ``SOBOL_STARTS`` Sobol centres of other basins (:func:`_sobol_starts`: screened by a short
+polish); then every end point is certified (validated estimate), the best ``REFINED_FINALISTS`` refined
+(:func:`robot_placement.robustness.certify_box` ``refine_cells``), and the lowest refined bound is the answer (its
+robustness refined further by :func:`final_refinement`, with a proof budget of ``PROVE_CELLS``).
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from ..robustness import (
     robustness,
     tolerance_text,
 )
+from .box_minimax import box_minimax
 from .problem import Problem
 
 PENALTY = 10.0  # an unusable box scores this many times the start's time, plus its shortfall
@@ -47,14 +49,17 @@ RESTARTS = 0  # Nelder-Mead restarted at its end point while that lowers the wor
 X_TOL = 5e-3  # Nelder-Mead's step tolerance, in tolerances (25 um of a 5 mm box)
 F_TOL = 1e-8  # its value tolerance, relative to the start's time
 PROVE_CELLS = 16384  # the proof's cell budget for the robust answer (4x the report's: --robust may take longer)
-POLISH_STARTS = 2  # the best Nelder-Mead end points polished by the minimax over the box points
-POLISH_ITERATIONS = 30  # SLSQP iterations of each polish
+POLISH_STARTS = 2  # the best starts (Nelder-Mead end points where it ran) polished by the minimax over the box points
+POLISH_ITERATIONS = 60  # LP iterations of each polish (box_minimax)
 SOBOL_CANDIDATES = 512  # Sobol centres in the bounds screened for other basins (seed 0)
-SOBOL_SCORED = 8  # the nominally fastest of the Sobol centres kept are scored over the box points
-SOBOL_STARTS = 2  # the best of them (by their largest time over the box points) polished too
-SOBOL_APART = 4.0  # a Sobol centre closer than this many tolerances to a start is in its basin (left out)
+SOBOL_SCREENED = 6  # the nominally fastest of the Sobol centres kept, polished for SCREEN_ITERATIONS LPs each
+SCREEN_ITERATIONS = 4
+SOBOL_STARTS = 2  # the lowest of their ends polished to the end
+SOBOL_APART = 8.0  # a Sobol centre closer than this many tolerances to a start is in its basin (left out)
 REFINED_FINALISTS = 2  # candidates whose validated estimate is refined before the lowest is chosen
-NOMINAL_WINDOW = 0.015  # a Sobol centre nominally slower than the fastest start by more than this is left out
+NOMINAL_WINDOW = 0.06  # a Sobol centre nominally slower than the fastest start by more than this is left out
+FINAL_REFINE_CELLS = 384  # the answer's refinement (six DOFs; final_refinement): the bound within 2e-5 of the max
+FINAL_REFINE_GAP = 2e-5
 
 
 def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
@@ -72,7 +77,7 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
     best = None  # (worst, z, start)
     tightest = None  # (margin, z, start) of the least unusable centre seen
     evaluations = 0
-    finals = []  # (z, start) of every Nelder-Mead end point that is certified usable
+    finals = []  # (z, start) of every start (or Nelder-Mead end point where it ran) that is certified usable
     for ev0 in starts:
         prog = Program(task, ev0)
         z0 = np.asarray(ev0.base_vector, float)[prob.free]
@@ -100,6 +105,12 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
 
         lo, hi = (prob.lo - z0) / scale, (prob.hi - z0) / scale  # the base bounds in y = (z - z0) / scale
         y = np.zeros(len(z0))
+        if objective(y) < t_ref * PENALTY and prog.batched:
+            # the start's box is certified usable: the minimax polish starts there (Nelder-Mead's descent of the
+            # one-cell bound ends in the same basin, at 80 certificates' cost)
+            best = (objective(y), z0, ev0) if best is None or objective(y) < best[0] else best
+            finals.append((z0, ev0))
+            continue
         for _ in range(RESTARTS + 1):
             # a fresh simplex of one tolerance at the point reached: Nelder-Mead stalls on the kinks of the max
             simplex = np.clip(y + np.vstack([np.zeros(len(z0)), np.eye(len(z0))]), lo, hi)
@@ -126,13 +137,19 @@ def robust_search(prob: Problem, starts: list[Evaluation], delta: np.ndarray):
             finals.append((z0 + res.x * scale, ev0))
     if best is None:
         _infeasible(prob, delta, tightest)
-    # the minimax polish: from the best Nelder-Mead end points and the best Sobol candidates, the largest time
-    # over the box's centre and corners minimized (epigraph SLSQP, the program held); every end point is then
-    # certified (refined) and the lowest certified worst case wins
+    # the minimax polish: from the best starts (Nelder-Mead end points) and the best Sobol candidates, the largest
+    # time over the box's centre and corners minimized (box_minimax's sequential LP, the program held); every end
+    # point is then certified (refined) and the lowest certified worst case wins
     finals.sort(key=lambda f: _score(prob, f[1], f[0], delta))
-    seeds = finals[:POLISH_STARTS] + _sobol_starts(prob, starts, delta, scale)
     polished = []
-    for z_s, ev_s in seeds:
+    for z_s, ev_s in finals[:POLISH_STARTS]:
+        z_p, n = _minimax_polish(prob, ev_s, z_s, delta, scale)
+        evaluations += n
+        if z_p is not None:
+            polished.append((z_p, ev_s))
+    sobol, n = _sobol_starts(prob, starts, delta, scale)
+    evaluations += n
+    for z_s, ev_s in sobol:
         z_p, n = _minimax_polish(prob, ev_s, z_s, delta, scale)
         evaluations += n
         if z_p is not None:
@@ -164,8 +181,7 @@ def _certified(prob: Problem, ev0: Evaluation, z: np.ndarray, delta: np.ndarray)
     task = prob.task
     branch = "mixed" if task.branch == "mixed" else ev0.branch
     ev = prob.evaluate(z, branch, gradient=True)
-    budget = refine_budget(delta)
-    rb = robustness(task, ev, delta, prove_cells=PROVE_CELLS, refine_cells=budget) if ev is not None else None
+    rb = robustness(task, ev, delta, prove_cells=PROVE_CELLS, **final_refinement(delta)) if ev is not None else None
     if rb is None or not rb.feasible:
         # the evaluator's own selection at z is another program than the one searched: certify that one
         rb = _robustness_of_program(task, ev0, prob.full(z), delta)
@@ -178,6 +194,14 @@ def refine_budget(delta: np.ndarray) -> int:
     """The refinement's cells: ``REFINE_CELLS`` for six DOFs, more where a cell samples fewer bases (1 + 2k + 2^k)."""
     k = int(np.count_nonzero(delta > 0))
     return REFINE_CELLS * (1 + 2 * 6 + 2**6) // (1 + 2 * k + 2**k)
+
+
+def final_refinement(delta: np.ndarray) -> dict:
+    """The refinement of the answer's certificate (keywords of ``certify_box``): ``FINAL_REFINE_CELLS`` for six
+    DOFs (scaled as :func:`refine_budget`), to ``FINAL_REFINE_GAP``, the cells halved along their largest shares
+    of the remainder."""
+    cells = FINAL_REFINE_CELLS * refine_budget(delta) // REFINE_CELLS
+    return {"refine_cells": cells, "refine_gap": FINAL_REFINE_GAP, "refine_spread": True}
 
 
 def box_points(delta: np.ndarray) -> np.ndarray:
@@ -201,11 +225,14 @@ def _sobol_starts(prob: Problem, starts: list[Evaluation], delta: np.ndarray, sc
     """Up to SOBOL_STARTS of SOBOL_CANDIDATES Sobol centres in the bounds, as (z, program) seeds of the polish.
 
     Kept: nominally within NOMINAL_WINDOW of the fastest start and farther than SOBOL_APART tolerances from every
-    start (another basin), then ranked by :func:`_score` (their program: the evaluator's choice at the centre).
+    start (another basin); the SOBOL_SCREENED nominally fastest of them (their program: the evaluator's choice at
+    the centre) are polished for SCREEN_ITERATIONS LPs, and the SOBOL_STARTS lowest ends returned (the largest time
+    over the box points at a Sobol centre says little of its basin: on the S-800 the seventh fastest, 5 % slower
+    nominally and among the worst over its box, descends to the lowest basin). Returns (seeds, evaluations).
     """
     task = prob.task
     if not np.all(np.isfinite(prob.lo) & np.isfinite(prob.hi)) or not Program(task, starts[0]).batched:
-        return []
+        return [], 0
     from scipy.stats import qmc
 
     Z = prob.lo + qmc.Sobol(d=len(prob.lo), scramble=True, seed=0).random(SOBOL_CANDIDATES) * (prob.hi - prob.lo)
@@ -216,104 +243,31 @@ def _sobol_starts(prob: Problem, starts: list[Evaluation], delta: np.ndarray, sc
     Z0 = np.array([np.asarray(e.base_vector, float)[prob.free] for e in starts])
     apart = np.min(np.max(np.abs(Z[:, None] - Z0[None]) / scale, axis=-1), axis=1) > SOBOL_APART
     keep = np.nonzero((nominal <= t_best * (1 + NOMINAL_WINDOW)) & apart)[0]
-    keep = keep[np.argsort(nominal[keep])[:SOBOL_SCORED]]  # the nominally fastest of them scored
-    out = []
+    keep = keep[np.argsort(nominal[keep])[:SOBOL_SCREENED]]
+    V = box_points(delta)
+    out, count = [], 0
     for i in keep:
         ev = prob.evaluate(Z[i], task.branch if task.branch != "auto" else "auto")
-        if ev is not None:
-            out.append((_score(prob, ev, Z[i], delta), Z[i], ev))
+        if ev is None:
+            continue
+        r = box_minimax(prob, ev, Z[i], V, scale, SCREEN_ITERATIONS)
+        count += r.evaluations
+        if r.z is not None:
+            out.append((r.value, r.z, ev))
     out.sort(key=lambda o: o[0])
-    return [(z, ev) for sc, z, ev in out[:SOBOL_STARTS] if np.isfinite(sc)]
+    return [(z, ev) for _, z, ev in out[:SOBOL_STARTS]], count
 
 
 def _minimax_polish(prob: Problem, ev0: Evaluation, z0: np.ndarray, delta: np.ndarray, scale: np.ndarray):
-    """Minimize the largest time over the box points around z (the program taught at ev0 held): epigraph SLSQP.
+    """Minimize the largest time over the box points around z (the program taught at ev0 held).
 
-    Variables y (the centre in tolerances), s_vj (the time of move j at point v) and s: minimize s subject to
-    s_vj >= t_i(|dq_ij(z + v)|) for every joint i (eq. 1, gradient from eq. 12) and s >= sum_j s_vj + overheads.
+    :func:`.box_minimax.box_minimax` over :func:`box_points` (a trust-region sequential LP of the epigraph).
     Returns (z or None when a box point is not usable at the start, evaluations).
     """
-    task = prob.task
-    tm = task.time_model
-    prog = Program(task, ev0)
-    if not prog.batched:  # one base at a time (damped or redundant IK): 65 points per step cost too much
+    if not Program(prob.task, ev0).batched:  # one base at a time (damped or redundant IK): too slow for 65 points
         return None, 0
-    V = box_points(delta)
-    starts_ = np.array([i for i, _ in task.moves])
-    ends = np.array([j for _, j in task.moves])
-    nV, nm, nv, nz = len(V), len(task.moves), task.robot.nv, len(z0)
-    overhead = tm.move_overhead_s * nm
-    cache: dict[bytes, tuple] = {}
-    count = 0
-    best = [np.inf, None]  # the lowest largest time seen at a usable centre, and its y
-
-    def pieces(y):
-        nonlocal count
-        key = y.tobytes()
-        if key not in cache:
-            count += 1
-            P = prog.at(prob.full(z0 + y * scale) + V)
-            code, _, _ = base_status(prog, P)
-            if np.any(code != OK):
-                raise _Unusable
-            dq = P.q_controller[:, ends] - P.q_controller[:, starts_]  # (nV, nm, nv)
-            G = (P.S[:, ends] - P.S[:, starts_])[..., prob.free] * scale  # (nV, nm, nv, nz)
-            t = tm.joint_times(np.abs(dq))
-            g = (tm.joint_time_slopes(np.abs(dq)) * np.sign(dq))[..., None] * G
-            worst = float((t.max(axis=-1).sum(axis=1) + overhead).max())
-            if worst < best[0]:
-                best[0], best[1] = worst, y.copy()
-            cache.clear()
-            cache[key] = (t, g)
-        return cache[key]
-
-    def cons(v):
-        t, _ = pieces(v[:nz])
-        sv = v[nz:-1].reshape(nV, nm)
-        return np.concatenate([(sv[..., None] - t).ravel(), v[-1] - sv.sum(axis=1) - overhead])
-
-    n1 = nV * nm * nv
-    jac0 = np.zeros((n1 + nV, nz + nV * nm + 1))
-    rows = np.arange(n1)
-    jac0[rows, nz + rows // nv] = 1.0
-    jac0[n1:, -1] = 1.0
-    for a in range(nV):
-        jac0[n1 + a, nz + a * nm : nz + (a + 1) * nm] = -1.0
-
-    def jac(v):
-        _, g = pieces(v[:nz])
-        J = jac0.copy()
-        J[:n1, :nz] = -g.reshape(n1, nz)
-        return J
-
-    y0 = np.zeros(nz)
-    try:
-        t, _ = pieces(y0)
-    except _Unusable:
-        return None, count
-    sv = t.max(axis=-1)
-    v0 = np.concatenate([y0, sv.ravel(), [(sv.sum(axis=1) + overhead).max()]])
-    lo, hi = (prob.lo - z0) / scale, (prob.hi - z0) / scale
-    finite = [(a if np.isfinite(a) else None, b if np.isfinite(b) else None) for a, b in zip(lo, hi, strict=True)]
-    bounds = finite + [(None, None)] * (len(v0) - nz)
-    e_last = np.eye(len(v0))[-1]
-    try:
-        minimize(
-            lambda v: v[-1],
-            v0,
-            jac=lambda v: e_last,
-            method="SLSQP",
-            bounds=bounds,
-            constraints=[{"type": "ineq", "fun": cons, "jac": jac}],
-            options={"maxiter": POLISH_ITERATIONS, "ftol": F_TOL * 1e-2},
-        )
-    except _Unusable:
-        pass  # an iterate left the usable region: keep the best usable centre seen
-    return z0 + best[1] * scale, count
-
-
-class _Unusable(Exception):
-    """A box point of the polish is not usable (the polish keeps its best usable centre)."""
+    out = box_minimax(prob, ev0, z0, box_points(delta), scale, POLISH_ITERATIONS)
+    return out.z, out.evaluations
 
 
 def _robustness_of_program(task, ev0: Evaluation, x: np.ndarray, delta: np.ndarray):
@@ -324,7 +278,7 @@ def _robustness_of_program(task, ev0: Evaluation, x: np.ndarray, delta: np.ndarr
     prog = Program(task, ev0)
     t = float(program_time(prog, prog.at(x[None], jacobians=False))[0])
     events = event_distances(prog, Evaluator(task), x, delta)
-    cert = certify_box(prog, x, delta, prove_cells=PROVE_CELLS, refine_cells=refine_budget(delta))
+    cert = certify_box(prog, x, delta, prove_cells=PROVE_CELLS, **final_refinement(delta))
     return Robustness(delta, x, t, cert, events, prog.pose_branches, 0.0)
 
 
