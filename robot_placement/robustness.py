@@ -60,7 +60,7 @@ import numpy as np
 from .evaluation import Evaluation, targets_in_base
 from .evaluation.evaluator import Evaluator
 from .exceptions import TaskError
-from .held import ProgramAt, held_at, held_slots, selection_switches
+from .held import HeldMemo, ProgramAt, held_at, held_slots, selection_switches
 from .ik import manipulability_of_frames, solver_named
 from .poses import BASE_DOFS, DEG, MM
 from .task import DEFAULT_TOLERANCE_MM_DEG, tolerance_vector  # the task file's base.tolerance
@@ -368,6 +368,7 @@ def cell_bounds(
     solved=None,
     q_ref=None,
     vertices: bool = False,
+    memo: HeldMemo | None = None,
     shared: bool = False,
 ) -> CellBounds:
     """The certificate of each cell (centres (C, 6), half-widths (C, 6) [m, rad]) over the DOFs ``dofs`` (module doc).
@@ -378,9 +379,12 @@ def cell_bounds(
         vertices: also sample the 2^k vertices (the validated certificate of :func:`certify_box`): the gradient's
             variation is measured there too, and the remainder bound is checked against the program's joint motion,
             limits and manipulability at every vertex (a cell where it fails is split, not certified).
+        memo: the bases evaluated before in this certificate (:class:`robot_placement.held.HeldMemo`), or None;
+            it serves only the program's own configurations (``q_ref`` None).
         shared: evaluate the program once per distinct sample (the refinement's children share faces and vertices:
             about half of their samples); samples within ``SHARED_ULP`` of each other (the same point, reached
-            by other float sums of the centres and half-widths) are evaluated at the first of them.
+            by other float sums of the centres and half-widths) are evaluated at the first of them; it takes
+            precedence over ``memo`` (``--robust``'s refinement by the remainder's shares keeps its own numbers).
     """
     task, robot, tm = prog.task, prog.robot, prog.task.time_model
     C, k = len(centers), len(dofs)
@@ -395,6 +399,8 @@ def cell_bounds(
     s = X.shape[1]
     if shared and solved is None and q_ref is None:
         P = _at_distinct(prog, X.reshape(-1, 6))
+    elif memo is not None and solved is None and q_ref is None:
+        P = memo.at(X.reshape(-1, 6))
     else:
         P = prog.at(X.reshape(-1, 6), solved=solved, q_ref=None if q_ref is None else np.repeat(q_ref, s, axis=0))
     code, pose, joint = base_status(prog, P)
@@ -555,6 +561,7 @@ def prove_box(
     delta: np.ndarray,
     max_cells: int | None = None,
     gap: float = PROVEN_GAP,
+    memo: HeldMemo | None = None,
 ) -> ProvenBound:
     """A proven upper bound of the program's task time over the box ``center +- delta`` [m, rad] (branch and bound).
 
@@ -565,7 +572,8 @@ def prove_box(
     singular level), then the tangent bound of step 2. A cell that does not close, or whose bound exceeds the
     best time sampled by more than ``gap``, is split in two along its widest relative side; past ``max_cells``
     the refinement stops (the bound still holds if every cell closed); None: ``PROVEN_CELLS`` scaled by
-    :func:`cell_budget` to the program's poses.
+    :func:`cell_budget` to the program's poses. ``memo``: the certificate's bases evaluated before (the box's
+    centre is its first cell's), or None.
     """
     from .validated import jacobian_enclosure, regularity_excess
 
@@ -584,7 +592,7 @@ def prove_box(
     first = True
     while len(pend_c):
         cells += len(pend_c)
-        P = prog.at(pend_c)
+        P = prog.at(pend_c) if memo is None else memo.at(pend_c)
         code, _, _ = base_status(prog, P)
         if np.any(code != OK):
             return ProvenBound(np.inf, False, lower, cells)
@@ -710,7 +718,7 @@ def _halve_by(centers: np.ndarray, h: np.ndarray, spread: np.ndarray, ways: int)
     return centers, h
 
 
-def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap, spread=None):
+def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap, spread=None, memo=None):
     """Branch and bound of the certified cells (C, H, bounds W): halve those above ``sampled (1 + gap)``.
 
     ``spread``: the cells' :attr:`CellBounds.spread`; a cell is then halved along the DOFs of its largest shares of
@@ -730,7 +738,7 @@ def _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, gap, spread=N
             nc, nh = _halve(C[loose], H[loose], delta, ways)
         else:
             nc, nh = _halve_by(C[loose], H[loose], spread[loose], ways)
-        cb = cell_bounds(prog, nc, nh, dofs, vertices=validate, shared=spread is not None)
+        cb = cell_bounds(prog, nc, nh, dofs, vertices=validate, shared=spread is not None, memo=memo)
         extra += len(nc)
         if np.any(cb.status == 1):
             return C, H, W, sampled, -1
@@ -756,6 +764,7 @@ def certify_box(
     refine_gap: float = REFINE_GAP,
     prove_cells: int | None = None,
     refine_spread: bool = False,
+    screen: bool = False,
 ) -> BoxCertificate:
     """The certified worst case and feasibility of the box ``center +- delta`` [m, rad] (see the module).
 
@@ -774,6 +783,10 @@ def certify_box(
         prove_cells: the cell budget of :func:`prove_box` (scaled to the poses as its own); None: its default.
         refine_spread: the refinement halves a cell along the DOFs of its largest shares of the remainder
             (:attr:`CellBounds.spread`; ``--robust``'s final answer) instead of its widest sides relative to delta.
+        screen: first evaluate the box's centre and face centres without the Jacobians and return the first that
+            is not usable as the witness (the answer of the first cell, whose samples begin with these), else go
+            on as without it; :func:`robustness` asks for it where an event lies within the tolerance (a base on
+            a joint limit: the witness is then found without the 2^k vertices and the Jacobians of all 77).
     """
     # a long program's budget counts the cells evaluated (the work), a short one's the cells the box is split into
     long = max_cells is None and len(prog.task.poses) > BUDGET_POSES
@@ -784,8 +797,17 @@ def certify_box(
     pending_c, pending_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
     sampled, cells, evaluated = -np.inf, 1, 0
     done_c, done_h, done_w, done_s = [], [], [], []  # the certified cells, their bounds and remainders' shares
+    # the children of a halved cell repeat some of its samples: those are evaluated once (exactly the same rows)
+    memo = HeldMemo(prog) if prog.batched else None
+    if screen and validate and dofs.size and memo is not None:
+        X = _samples(pending_c, pending_h, dofs)[0]
+        code, pose, joint = base_status(prog, prog.at(X, jacobians=False))
+        bad = np.nonzero(code != OK)[0]
+        if bad.size:  # the first cell's witness: its first sample not usable, in the order cell_bounds samples
+            i = bad[0]
+            return BoxCertificate(np.inf, False, True, np.inf, cells, X[i], int(code[i]), int(pose[i]), int(joint[i]))
     while len(pending_c):
-        cb = cell_bounds(prog, pending_c, pending_h, dofs, vertices=validate)
+        cb = cell_bounds(prog, pending_c, pending_h, dofs, vertices=validate, memo=memo)
         evaluated += len(pending_c)
         bad = np.nonzero(cb.status == 1)[0]
         if bad.size:
@@ -811,7 +833,9 @@ def certify_box(
     if refine_cells > 0:
         budget = cell_budget(refine_cells, len(prog.task.poses))
         spread = np.vstack(done_s) if refine_spread else None
-        C, H, W, sampled, extra = _refine(prog, C, H, W, sampled, delta, dofs, validate, budget, refine_gap, spread)
+        C, H, W, sampled, extra = _refine(
+            prog, C, H, W, sampled, delta, dofs, validate, budget, refine_gap, spread, memo
+        )
         if extra < 0:  # a refined sample is not usable: the box is decided again from scratch, without refinement
             return certify_box(prog, center, delta, asked, validate, prove, 0, refine_gap, prove_cells)
         cells += extra
@@ -819,7 +843,7 @@ def certify_box(
     cert = BoxCertificate(worst, True, True, sampled, cells, None, OK, -1, -1)
     if prove:
         budget = None if prove_cells is None else cell_budget(prove_cells, len(prog.task.poses))
-        pb = prove_box(prog, center, delta, max_cells=budget)
+        pb = prove_box(prog, center, delta, max_cells=budget, memo=memo)
         if pb.proven:
             worst = max(pb.worst_time, sampled)
             cert = replace(cert, worst_time=worst, proven=True, proven_cells=pb.cells)
@@ -937,6 +961,42 @@ def _is_ok(code) -> bool:
     return not isinstance(code, str) and code == OK
 
 
+def _first_events(prog: Program, rivals, evaluator: Evaluator, center: np.ndarray, dirs: list, rows, T: np.ndarray):
+    """The first point that is not usable along each of the directions ``rows`` (indices into ``dirs``).
+
+    Args:
+        T: each direction's distances from ``center`` in increasing order [m or rad], shape (A, P).
+
+    Returns:
+        (first (A,): the index into T's row of the first point whose event code is not OK, -1 where every point is;
+        the :func:`_events_at` answer (kind, pose, joint) at that point, or None).
+
+    The answer is that of one batch of every point (each base's code depends on that base alone). A closed form's
+    program evaluates the first point of every direction first and the others only where the first is usable: an
+    event within the first step (a base on a joint limit or the guard, the rule for minimax's optima of long
+    programs) then costs one base per direction, not P.
+    """
+    A, n_pts = T.shape
+    first = np.full(A, -1)
+    info: list = [None] * A
+    stages = [np.arange(1), np.arange(1, n_pts)] if prog.batched and n_pts > 1 else [np.arange(n_pts)]
+    todo = np.arange(A)
+    for cols in stages:
+        if not todo.size:
+            break
+        X = np.repeat(np.asarray(center, float)[None], todo.size * cols.size, axis=0)
+        for b, a in enumerate(todo):
+            X[b * cols.size : (b + 1) * cols.size, dirs[rows[a]][1]] += dirs[rows[a]][2] * T[a, cols]
+        kinds, pose, joint = _events_at(prog, rivals, evaluator, X)
+        for b, a in enumerate(todo):
+            i = next((i for i in range(cols.size) if not _is_ok(kinds[b * cols.size + i])), None)
+            if i is not None:
+                m = b * cols.size + i
+                first[a], info[a] = int(cols[i]), (kinds[m], int(pose[m]), int(joint[m]))
+        todo = todo[first[todo] < 0]
+    return first, info
+
+
 def event_distances(prog: Program, evaluator: Evaluator, center: np.ndarray, delta: np.ndarray) -> tuple[Event, ...]:
     """Along each free DOF, both ways: the distance to the nearest event, by a scan then bisection (see the module)."""
     task = prog.task
@@ -950,18 +1010,18 @@ def event_distances(prog: Program, evaluator: Evaluator, center: np.ndarray, del
         return ()
     rivals = rival_programs(prog, center)
     steps = np.arange(1, SCAN_STEPS + 1) / SCAN_STEPS
-    X = np.repeat(np.asarray(center, float)[None], len(dirs) * SCAN_STEPS, axis=0)
-    for a, (_, d, sgn, reach) in enumerate(dirs):
-        X[a * SCAN_STEPS : (a + 1) * SCAN_STEPS, d] += sgn * reach * steps
-    kinds, _, _ = _events_at(prog, rivals, evaluator, X)
+    every = np.arange(len(dirs))
+    first, info = _first_events(
+        prog, rivals, evaluator, center, dirs, every, np.array([reach * steps for _, _, _, reach in dirs])
+    )
     lo = np.zeros(len(dirs))
     hi = np.full(len(dirs), np.nan)
+    final = {}  # the event code, pose and joint at hi (the last point found not usable), per direction
     for a, (_, _, _, reach) in enumerate(dirs):
-        row = kinds[a * SCAN_STEPS : (a + 1) * SCAN_STEPS]
-        first = next((i for i, c in enumerate(row) if not _is_ok(c)), None)
-        if first is not None:
-            hi[a] = reach * steps[first]
-            lo[a] = reach * steps[first - 1] if first else 0.0
+        if first[a] >= 0:
+            hi[a] = reach * steps[first[a]]
+            lo[a] = reach * steps[first[a] - 1] if first[a] else 0.0
+            final[a] = info[a]
     active = np.nonzero(np.isfinite(hi))[0]
     # the bracket [lo, hi] refined REFINE_POINTS-fold per round, all directions in one batched call
     for _ in range(REFINE_ROUNDS):
@@ -969,25 +1029,14 @@ def event_distances(prog: Program, evaluator: Evaluator, center: np.ndarray, del
             break
         f = np.arange(1, REFINE_POINTS + 1) / (REFINE_POINTS + 1)
         t = lo[active, None] + f[None] * (hi[active] - lo[active])[:, None]  # (A, P)
-        Xm = np.repeat(np.asarray(center, float)[None], t.size, axis=0)
+        fm, im = _first_events(prog, rivals, evaluator, center, dirs, active, t)
         for b, a in enumerate(active):
-            Xm[b * f.size : (b + 1) * f.size, dirs[a][1]] += dirs[a][2] * t[b]
-        km, _, _ = _events_at(prog, rivals, evaluator, Xm)
-        for b, a in enumerate(active):
-            row = km[b * f.size : (b + 1) * f.size]
-            first = next((i for i, c in enumerate(row) if not _is_ok(c)), None)
-            new_lo = t[b, first - 1] if first else lo[a]
-            hi[a] = t[b, first] if first is not None else hi[a]
-            lo[a] = new_lo if first is not None else t[b, -1]
+            if fm[b] >= 0:
+                hi[a], lo[a] = t[b, fm[b]], (t[b, fm[b] - 1] if fm[b] else lo[a])
+                final[int(a)] = im[b]
+            else:
+                lo[a] = t[b, -1]
     out = []
-    if active.size:
-        Xh = np.repeat(np.asarray(center, float)[None], active.size, axis=0)
-        for b, a in enumerate(active):
-            Xh[b, dirs[a][1]] += dirs[a][2] * hi[a]
-        kh, ph, jh = _events_at(prog, rivals, evaluator, Xh)
-        final = {int(a): (kh[b], int(ph[b]), int(jh[b])) for b, a in enumerate(active)}
-    else:
-        final = {}
     for a, (dof, d, sgn, reach) in enumerate(dirs):
         dist, kind, pose, joint, to = None, "", -1, -1, ""
         if a in final:
@@ -1210,6 +1259,14 @@ def robustness(
     delta = task_tolerance(task) if delta is None else np.asarray(delta, float)
     prog = Program(task, ev)
     x = np.asarray(ev.base_vector, float)
+    # the events first (the same answers in either order): one within the tolerance says the box is likely not
+    # usable, and the certificate then looks for its witness among the face centres first (screen)
+    evaluator = Evaluator(task)
+    events = event_distances(prog, evaluator, x, delta)
+    near = any(
+        e.distance is not None and e.distance <= delta[BASE_DOFS.index(e.dof)] and e.kind in KIND_KEY.values()
+        for e in events
+    )
     cert = certify_box(
         prog,
         x,
@@ -1218,12 +1275,12 @@ def robustness(
         refine_cells=refine_cells,
         refine_gap=refine_gap,
         refine_spread=refine_spread,
+        screen=near,
     )
     if getattr(prog.solver, "redundant", False):
         # a redundant arm's IK polishes its arm angle: eq. 12's minimum-norm Jacobian is not the motion it follows,
         # so the linear bounds are an estimate there, not a certificate
         cert = replace(cert, certified=False, proven=False)
-    events = event_distances(prog, Evaluator(task), x, delta)
     return Robustness(delta, x, float(ev.time), cert, events, prog.pose_branches, _time.perf_counter() - t_start)
 
 
