@@ -1,6 +1,6 @@
 """Kernels of the cell's compiled path (numba): every option's configurations from the compiled core.
 
-:func:`option_configurations` runs the compiled core's per-base kernel (:func:`.compiled_kernel._one_base`: the
+:func:`option_configurations` runs the compiled core's kernel base by base (:func:`.compiled_kernel._block`: the
 closed-form IK of every pose, the checks, the wraps and each option's time, eq. 1-5) and keeps what the
 obstacle-free call throws away: each option's chosen configurations (the URDF values the robot is driven to),
 so that :mod:`.cell_compiled` can check them for collisions, best first. The arithmetic is the compiled core's
@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..ik import POSITION_TOL, ROTATION_TOL
-from .compiled_kernel import CHECK_MARGIN, _fk, _one_base
+from .compiled_kernel import CHECK_MARGIN, _block, _fk
 
 
 @njit(cache=True)
@@ -27,7 +27,7 @@ def _solved_poses(
 ):  # fmt: skip
     """Whether every pose of base mb has an IK solution (joint limits aside): 1, 0, or -1 when undecided.
 
-    After :func:`.compiled_kernel._one_base` (its scratch ``u``, ``valid``): the numpy path's ``ik_reach``
+    After :func:`.compiled_kernel._block` (its scratch ``u``, ``valid``): the numpy path's ``ik_reach``
     (:meth:`.Evaluator._options`). With ``checked`` (several options: the numpy path solves with the FK check) a
     solution counts when its FK check passes by the kernel's margin; one that does not is undecided (-1: the
     numpy path polishes or drops it). Without (one option: the numpy path's unchecked fast mode) every closed-form
@@ -150,8 +150,8 @@ def option_configurations(
         dl = np.empty((L, nm))
         failed = np.zeros(L, dtype=np.bool_)
         for mb in range(blk * M // nblk, (blk + 1) * M // nblk):
-            _one_base(
-                mb, X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
+            _block(
+                mb, mb + 1, X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
                 tests, label_map, option_slots, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
                 lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
                 out_times, out_move, out_lim, out_pick, out_flag,
