@@ -9,9 +9,10 @@ per joint) or :data:`CAPSULE_RADIUS_OF_REACH` of the chain's reach.
 
 One Pinocchio model holds a free-flyer joint (the base pose in the world) carrying the arm, and one geometry model
 holds the links and the obstacles (fixed in the world). A batch of (base, configuration) pairs is one call of
-Pinocchio's broad-phase pool (``computeCollisionsInParallel``): coal's AABB tree skips the pairs whose bounding
-boxes are apart (the cheap conservative pre-test), the narrow phase (GJK on convex shapes) decides the rest. The
-clearance is coal's ``security_margin``: a pair closer than it counts as a collision.
+Pinocchio's broad-phase pool (``computeCollisionsInParallel``, on the cores the process may use, each
+configuration on its own): coal's AABB tree skips the pairs whose bounding boxes are apart (the cheap
+conservative pre-test), the narrow phase (GJK on convex shapes) decides the rest. The clearance
+is coal's ``security_margin``: a pair closer than it counts as a collision.
 
 Pairs checked: every link against every obstacle, and with ``self: true`` every pair of links except adjacent ones
 (joint j and j+1, or the same joint), pairs in contact at the home configuration (q = 0 clipped to the limits; as
@@ -25,6 +26,7 @@ samples no joint moves more than the step. Between samples nothing is checked; s
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,6 +40,8 @@ from .poses import rotation_entries
 
 CAPSULE_RADIUS_OF_REACH = 0.05  # a capsule's default radius: 5 % of the chain's reach (60 mm for a 1.2 m arm)
 BATCH = 4096  # configurations per call of the broad-phase pool (bounds its (nq, batch) array)
+MAX_THREADS = 8  # the broad-phase pool's threads: the cores this process may use, at most this many
+PARALLEL_MIN = 256  # a batch smaller than this runs on one thread (the threads' start costs more than they save)
 PATH_STRIDES = (64, 16, 4)  # the rounds of path samples before the rest (paths_collide); each divides the one before
 
 
@@ -109,8 +113,17 @@ def base_configurations(X: np.ndarray, U: np.ndarray) -> np.ndarray:
         X: base vectors (x, y, z, w, p, r) [m, rad], shape (K, 6).
         U: URDF joint values [rad], shape (K, nv).
     """
+    return np.ascontiguousarray(np.hstack([base_parts(X), U]).T)
+
+
+def base_parts(X: np.ndarray) -> np.ndarray:
+    """The free flyer's part of the cell model's configurations (x, y, z, quaternion xyzw), shape (K, 7).
+
+    Args:
+        X: base vectors (x, y, z, w, p, r) [m, rad], shape (K, 6).
+    """
     X = np.asarray(X, dtype=float)
-    return np.ascontiguousarray(np.hstack([X[:, :3], quaternions(rotation_entries(X)), U]).T)
+    return np.hstack([X[:, :3], quaternions(rotation_entries(X))])
 
 
 def _resolved_urdf(robot) -> str | None:
@@ -235,6 +248,15 @@ def obstacle_shape(o: Obstacle) -> coal.CollisionGeometry:
     return bvh
 
 
+def _threads() -> int:
+    """The broad-phase pool's threads: the cores this process may run on, at most ``MAX_THREADS``."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        n = os.cpu_count() or 1
+    return max(1, min(n, MAX_THREADS))
+
+
 class Cell:
     """The robot and the cell as one Pinocchio model and geometry (cached state of a task's collision checks).
 
@@ -273,7 +295,8 @@ class Cell:
         self.gdata = pin.GeometryData(self.geom)
         for r in self.gdata.collisionRequests:
             r.security_margin = options.clearance
-        self.pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, self.geom, 1)
+        self.threads = _threads()
+        self.pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, self.geom, self.threads)
         for gd in self.pool.getGeometryDatas():
             for r in gd.collisionRequests:
                 r.security_margin = options.clearance
@@ -334,25 +357,33 @@ class Cell:
 
     # -- checks ---------------------------------------------------------------
 
-    def collides(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+    def collides(self, X: np.ndarray, U: np.ndarray, owner: np.ndarray | None = None) -> np.ndarray:
         """Which (base, configuration) pairs are in collision or closer than the clearance.
 
         Args:
-            X: base vectors [m, rad], shape (K, 6) (or (6,) for one base).
+            X: base vectors [m, rad], shape (K, 6) (or (6,) for one base); with ``owner``, each base once, (B, 6).
             U: URDF joint values [rad], shape (K, nv).
+            owner: the row of X of each configuration, shape (K,) (the base's part of the configuration is made
+                once per base), or None.
 
         Returns:
             bool, shape (K,).
         """
         U = np.asarray(U, dtype=float).reshape(-1, self.robot.nv)
-        X = np.broadcast_to(np.asarray(X, dtype=float), (len(U), 6))
         out = np.zeros(len(U), dtype=bool)
         if not self.pairs or not len(U):
             return out
+        X = np.asarray(X, dtype=float).reshape(-1, 6)
+        if owner is None:
+            owner = np.zeros(len(U), dtype=int) if len(X) == 1 else np.arange(len(U))
+            if len(X) != 1 and len(X) != len(U):
+                raise ValueError(f"{len(X)} bases for {len(U)} configurations")
+        parts = base_parts(X)
         self.configurations_checked += len(U)
         for a in range(0, len(U), BATCH):
-            q = base_configurations(X[a : a + BATCH], U[a : a + BATCH])
-            out[a : a + BATCH] = pin.computeCollisionsInParallel(1, self.pool, q, True)
+            q = np.ascontiguousarray(np.hstack([parts[owner[a : a + BATCH]], U[a : a + BATCH]]).T)
+            threads = self.threads if q.shape[1] >= PARALLEL_MIN else 1  # each configuration on its own: same answer
+            out[a : a + BATCH] = pin.computeCollisionsInParallel(threads, self.pool, q, True)
         return out
 
     def colliding_pair(self, x_b: np.ndarray, u: np.ndarray) -> tuple[str, str] | None:
@@ -435,7 +466,7 @@ class Cell:
             if not len(owner):
                 continue
             s = (stride * t / steps[owner])[:, None]
-            hit = self.collides(X[owner], ua[owner] + s * (ub - ua)[owner])
+            hit = self.collides(X, ua[owner] + s * (ub - ua)[owner], owner)
             out[owner[hit]] = True
         return out
 

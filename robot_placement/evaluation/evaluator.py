@@ -30,6 +30,7 @@ from ..sensitivity import SINGULAR_RATIO, joint_sensitivities
 from ..task import Task, check_planar_base
 from . import cell as cell_checks
 from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
+from .cell_compiled import evaluate_cell_compiled, use_cell_compiled
 from .compiled import evaluate_compiled, use_compiled
 from .compiled_mixed import evaluate_mixed_compiled, use_compiled_mixed
 from .dp import select_wraps
@@ -524,6 +525,8 @@ class Evaluator:
             return evaluate_compiled(self, X, branch, progress, memory_budget)
         if compiled and branch == MIXED and use_compiled_mixed(self):
             return evaluate_mixed_compiled(self, X, progress, memory_budget)
+        if compiled and not every_branch and use_cell_compiled(self, branch):  # a cell: the kernel's options, checked
+            return evaluate_cell_compiled(self, X, branch, progress, memory_budget)
         M, N = len(X), len(task.poses)
         nm = len(task.moves)
         names = robot.branch_names
