@@ -23,7 +23,6 @@ import pinocchio as pin
 
 from ..ik import POSITION_TOL, ROTATION_TOL
 
-NEAR_LIMIT = np.deg2rad(2.0)  # [rad] the finish runs where a joint is this near a limit (narrow case: 0.71 deg)
 GAIN = 1e-12  # [-] the finish is taken where it lowers F by more than this fraction
 LIMIT_MARGIN = 1e-11  # [rad] the limit rows hold the joints this far inside (SLSQP keeps rows to ~1e-12)
 MAX_ITERATIONS = 8  # SLSQP iterations of one finish (4 on the Panda's narrow window; its answer is taken if faster)
@@ -115,16 +114,6 @@ def sensitivities(solver, u: np.ndarray, p_tip: np.ndarray, M: np.ndarray | None
         B[:-1, :6] = -(A @ M)[robot.space.rows]
     sol = np.linalg.solve(K, B)
     return (sol[:, :6] if M is not None else None), sol[:, 6]
-
-
-def near_limit(robot, u: np.ndarray) -> bool:
-    """Whether a joint of configurations u (N, nv) [rad] is within ``NEAR_LIMIT`` of a URDF or controller limit
-    (where the compiled polish stops short of the limit: the finish runs there)."""
-    Q = u @ robot.C.T
-    room = min(
-        np.min(u - robot.urdf_lower), np.min(robot.urdf_upper - u), np.min(Q - robot.lower), np.min(robot.upper - Q)
-    )
-    return bool(room <= NEAR_LIMIT)
 
 
 def _sequence_time(tm, Q: np.ndarray, moves) -> float:

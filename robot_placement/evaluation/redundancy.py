@@ -579,8 +579,12 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
 
 def _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F, arrays) -> None:
     """Every base's fastest candidate finished exactly over its arm angles (:func:`.active_set.finish`, the joint
-    limits as active rows), in place where it is faster and keeps its option's branch."""
-    from .active_set import finish, near_limit
+    limits as active rows), in place where it is faster and keeps its option's branch.
+
+    At every base, not only near a limit: the pattern search also stops short on kinks of F away from the limits
+    (3-pose open Panda task, 16 random bases: up to 1.5 % above a brute force over q7 without the finish, 0.84 % with
+    it; about +10 % of the evaluation's CPU time, ``docs/method.md``)."""
+    from .active_set import finish
 
     robot = task.robot
     cycle = _is_cycle(task)
@@ -588,8 +592,6 @@ def _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F, ar
     flat = out_F.reshape(M, -1)
     for m in np.nonzero(np.isfinite(flat).any(axis=1))[0]:
         o, c = np.unravel_index(int(np.argmin(flat[m])), out_F.shape[1:])
-        if not near_limit(robot, out_u[m, o, c]):
-            continue
         got = finish(task, solver, R[m], p[m], out_psi[m, o, c], out_fam[m, o, c], out_u[m, o, c], cycle, arrays)
         if got is None:
             continue

@@ -141,3 +141,24 @@ def test_optimize_ends_at_the_brute_force_time_of_its_base(task):
     coarse = _time(u1[:, None], u2[None]).min()  # 1-degree grid of both poses' q7: an upper bound
     assert res.optimal.time <= coarse * (1.0 + 1e-6)
     assert res.optimal.time >= coarse * (1.0 - 2e-2)  # the grid's resolution: 1 degree of q7, ~1 %
+
+
+def _random_base(i: int) -> np.ndarray:
+    """Base i of 16 random ones (x, y in +-0.1 m, yaw in +-0.5 rad; seed 7)."""
+    rng = np.random.default_rng(7)
+    x, y, r = rng.uniform(-0.1, 0.1, 16), rng.uniform(-0.1, 0.1, 16), rng.uniform(-0.5, 0.5, 16)
+    return np.array([x[i], y[i], 0.0, 0.0, 0.0, r[i]])
+
+
+# bases 5 and 8: the pattern search alone ended 1.2 % above the brute force (the finish everywhere closes it);
+# bases 7 and 15: still 0.84 % and 0.16 % above with the finish (the best solution in a basin the candidates miss)
+STILL_ABOVE = pytest.mark.xfail(strict=True, reason="the evaluation misses the brute force's basin (issue 15)")
+
+
+@pytest.mark.parametrize("i", [5, 8, pytest.param(7, marks=STILL_ABOVE), pytest.param(15, marks=STILL_ABOVE)])
+def test_evaluate_is_not_above_the_brute_force_at_random_bases(task, i):
+    """Away from the fixture's bases too, the evaluated time is within 1e-3 of the brute force's grid optimum."""
+    x = _random_base(i)
+    R, p = targets_in_base(task, x[None])
+    ref = _brute_force(task.robot, R[0], p[0])
+    assert rp.Evaluator(task).evaluate(x, branch="mixed").time <= ref * (1.0 + 1e-3)
