@@ -33,6 +33,7 @@ from .arrays import all_short, any_short, argmax_short, at_slots, reduce_short
 from .compiled import evaluate_compiled, use_compiled
 from .compiled_mixed import evaluate_mixed_compiled, use_compiled_mixed
 from .dp import select_wraps
+from .long_mixed import LongMixed
 from .order import FreeOrder
 from .redundancy import select_redundant
 from .results import MIXED, OPTION_FIELDS, CollisionSummary, Evaluation, Evaluations, Move, Option
@@ -164,6 +165,7 @@ class Evaluator:
         # order: free: each evaluation also chooses the visiting order (.order)
         self.free_order = FreeOrder(self) if task.visit_order is not None else None
         self._single: SingleBase | None = None  # evaluate()'s fast one-base auto path (.single), built on first use
+        self._long: LongMixed | None = None  # evaluate()'s long mixed programs (.long_mixed), built on first use
 
     def slots(self) -> int:
         """Solution slots S per target of the solver (a closed form's family size, a branch each for the damped IK)."""
@@ -267,14 +269,20 @@ class Evaluator:
         # and the gradient there is not meaningful either
         return total, q, self._singular(q[None])[0] | flagged
 
-    def _option(self, c: Candidates, sols: IKSolutions, label, R, p) -> Option:
+    def _option(self, c: Candidates, sols: IKSolutions, label, R, p, kernel: bool = False) -> Option:
         """Stage 4 for one option: ``label`` a branch index, or None for mixed.
 
         ``label`` may also be one branch index per base, shape (M,) (:meth:`_stacked`: the single-branch
         options of one base as the rows of one batch; every stage is row by row, so the same floats).
+        ``kernel``: :meth:`evaluate`'s one base, whose mixed option a long program takes from the compiled
+        kernel's choice where it can (:mod:`.long_mixed`; the numpy path's answer).
         """
         task = self.task
         M, N, S = c.ok.shape
+        if kernel and label is None and M == 1 and self._long_mixed().applies:
+            opt = self._long_mixed().option(sols, R, p, c.ok)
+            if opt is not None:
+                return opt
         labels = sols.branch
         per_row = label is not None and np.ndim(label) == 1
         allowed = c.ok if label is None else c.ok & (labels == (label[:, None, None] if per_row else label))
@@ -341,8 +349,11 @@ class Evaluator:
             suspect |= any_short(robot.branch_index(q, f) != label, 1)
         return singular, suspect
 
-    def _options(self, X: np.ndarray, branch: str, compare_mixed: bool, allow_fast: bool = True, every: bool = False):
-        """Stages 1-4 for bases X (M, 6): the options by name, and the branches searched."""
+    def _options(
+        self, X: np.ndarray, branch: str, compare_mixed: bool, allow_fast: bool = True, every: bool = False,
+        kernel: bool = False,
+    ):  # fmt: skip
+        """Stages 1-4 for bases X (M, 6): the options by name, and the branches searched (``kernel``: _option)."""
         robot = self.task.robot
         names = robot.branch_names
         if branch in ("auto", MIXED):
@@ -377,7 +388,7 @@ class Evaluator:
         # stages 3-4 for the bases where every pose has a solution (in a map, often half of them)
         live = all_short(any_short(sols.valid, 2), 1)
         if live.all():
-            found = self._select(sols, labels, R, p)
+            found = self._select(sols, labels, R, p, kernel)
         else:
             at = np.nonzero(live)[0]
             w = None if sols.manipulability is None else sols.manipulability[at]
@@ -434,17 +445,19 @@ class Evaluator:
 
         return repair
 
-    def _select(self, sols: IKSolutions, labels: list[int | None], R, p) -> list[Option]:
-        """Stages 3-4: wrap candidates, then each option (a branch index, or None for mixed)."""
+    def _select(self, sols: IKSolutions, labels: list[int | None], R, p, kernel: bool = False) -> list[Option]:
+        """Stages 3-4: wrap candidates, then each option (a branch index, or None for mixed; ``kernel``: _option)."""
         if getattr(self.solver, "redundant", False):  # the arm angle of each pose is optimized too
             return select_redundant(self, sols, labels, R, p)
         c = candidates(self.task.robot, self.lanes, sols.u, sols.valid)
         singles = [label for label in labels if label is not None]
         if len(sols.u) == 1 and len(singles) > 1 and sols.checked:
-            return self._stacked(c, sols, labels, singles, R, p)
-        return [self._option(c, sols, label, R, p) for label in labels]
+            return self._stacked(c, sols, labels, singles, R, p, kernel)
+        return [self._option(c, sols, label, R, p, kernel) for label in labels]
 
-    def _stacked(self, c: Candidates, sols: IKSolutions, labels, singles: list[int], R, p) -> list[Option]:
+    def _stacked(
+        self, c: Candidates, sols: IKSolutions, labels, singles: list[int], R, p, kernel: bool = False
+    ) -> list[Option]:
         """One base's single-branch options as the B rows of one batch (B = len(singles)), then split.
 
         The numpy stages' cost at one base is their per-call overhead, paid once per option; every
@@ -461,7 +474,7 @@ class Evaluator:
         out = []
         for label in labels:
             if label is None:
-                out.append(self._option(c, sols, None, R, p))
+                out.append(self._option(c, sols, None, R, p, kernel))
                 continue
             b = next(rows)
             out.append(Option(*(getattr(both, name)[b : b + 1].copy() for name in OPTION_FIELDS)))
@@ -604,6 +617,12 @@ class Evaluator:
 
     single_fast = True  # evaluate() takes the fast one-base path (.single) where it applies; False: the reference
 
+    def _long_mixed(self) -> LongMixed:
+        """A long mixed program's one-base kernel choice (:class:`.long_mixed.LongMixed`; ``applies`` False: never)."""
+        if self._long is None:
+            self._long = LongMixed(self, COMPILED_ENV)
+        return self._long
+
     def _single_base(self) -> SingleBase:
         """The fast one-base path's cached arrays (:class:`.single.SingleBase`; ``applies`` False: never taken)."""
         if self._single is None:
@@ -629,7 +648,10 @@ class Evaluator:
             self.gradient_evaluations += int(gradient)
             return self.free_order.evaluate(x_b, gradient, branch)
         fast = self._single_base().options(x_b) if branch == "auto" and self.single_fast else None
-        options, sols = fast if fast is not None else self._options(x_b[None], branch, compare_mixed=branch == "auto")
+        if fast is None:
+            options, sols = self._options(x_b[None], branch, compare_mixed=branch == "auto", kernel=True)
+        else:
+            options, sols = fast
         branch_times = {b: float(o.time[0]) for b, o in options.items() if b != MIXED and np.isfinite(o.time[0])}
         if branch == MIXED:
             pick = MIXED if np.isfinite(options[MIXED].time[0]) else None

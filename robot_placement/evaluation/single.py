@@ -189,7 +189,7 @@ class SingleBase:
             # mixed may be noted: the reference's candidates and selection, as its _select runs them (its
             # fallback and settling read the candidates' folded values, which these unpruned ones do not fold)
             c = candidates(robot, ev.lanes, sols.u, sols.valid)
-            options[MIXED] = ev._option(c, sols, None, R, p)
+            options[MIXED] = ev._option(c, sols, None, R, p, kernel=True)
         return options, sols
 
     def _candidates(self, u: np.ndarray, valid: np.ndarray):
