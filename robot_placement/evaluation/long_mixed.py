@@ -26,7 +26,7 @@ choice, the time to 1e-12 s (tests/evaluation/test_long_mixed.py).
 Short programs (every shipped task) never take it, so they never import numba; ``ROBOT_PLACEMENT_COMPILED=0``
 switches it off with the compiled core. The decision reads the task alone, so a Dask worker makes the same.
 
-Cached state only (:class:`LongMixed`, one per evaluator: the kernel's constant inputs, read-only).
+Cached state only (:class:`LongMixed`, one per evaluator: the kernel's constant inputs, never written).
 Not thread safe beyond the evaluator's own rules: each call allocates its own arrays.
 """
 
@@ -67,11 +67,8 @@ class LongMixed:
         )
         self.inputs = None
         if self.applies:
-            inputs = {k: v for k, v in kernel_inputs(evaluator).items() if k not in _UNUSED}
-            for v in inputs.values():
-                if isinstance(v, np.ndarray):
-                    v.flags.writeable = False
-            self.inputs = inputs
+            # not marked read-only: some are the robot's own arrays (np.ascontiguousarray returns them)
+            self.inputs = {k: v for k, v in kernel_inputs(evaluator).items() if k not in _UNUSED}
             self.full_ok = full_programme_applies(evaluator)
             robot = task.robot
             self.starts = np.array([i for i, _ in task.moves], dtype=int)
