@@ -51,4 +51,13 @@ def main(names: list[str]) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:] or DEFAULT)
+    args = sys.argv[1:]
+    shipped = sorted(p.stem for p in (ROOT / "robot_placement" / "tasks").glob("*.yaml"))
+    unknown = [a for a in args if a not in shipped]
+    if unknown or "-h" in args or "--help" in args:
+        print("usage: python benchmarks/bench_auto.py [TASK ...]  (shipped task names; default: all of them)")
+        if unknown and not {"-h", "--help"} & set(args):
+            print(f"unknown task {', '.join(map(repr, unknown))}; shipped tasks: {', '.join(shipped)}")
+            sys.exit(2)
+        sys.exit(0)
+    main(args or DEFAULT)
