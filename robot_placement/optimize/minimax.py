@@ -126,25 +126,10 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
                 break
             n_before = len(round_points)  # this run's iterates follow
             wandered = False  # the run ended above its start
-            res = minimize(
-                lambda zz: float(np.sum(zz[k:])),
-                np.concatenate([z, scaled_times(start)]),
-                jac=lambda zz: np.concatenate([np.zeros(k), np.ones(nm)]),
-                method="SLSQP",
-                bounds=bounds,
-                constraints=[
-                    {
-                        "type": "ineq",
-                        "fun": lambda zz, f=constraints: f(zz)[0],
-                        "jac": lambda zz, f=constraints: f(zz)[1],
-                    }
-                ],
-                callback=callback,
-                options={"maxiter": max_iterations - used, "ftol": 1e-10},
-            )
-            message = str(res.message)
-            if "StopIteration" in message:
-                message = f"converged: {stall} iterations changed the time by less than 1e-7 of the initial {t0:.6g} s"
+            res, message = _epigraph_run(
+                np.concatenate([z, scaled_times(start)]), k, nm, bounds, constraints, callback,
+                max_iterations - used, stall, t0,
+            )  # fmt: skip
             z_end = np.clip(res.x[:k], prob.lo, prob.hi)
             if evaluate(z_end) is not None and _feasible(constraints, z_end, scaled_times(evaluate(z_end)), n_time):
                 # SLSQP restarted after a descent step (its quasi-Newton matrix reset) can wander and end above
@@ -189,6 +174,35 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
         return None
     z, ev = best
     return z, ev, used, history, times, message
+
+
+def _epigraph_run(x0, k: int, nm: int, bounds, constraints, callback, maxiter: int, stall: int, t0: float):
+    """One SLSQP run of the epigraph form from x0 = (the k free variables, the nm scaled move times).
+
+    minimize sum_m tau_m  s.t.  the rows ``constraints(x) -> (values, Jacobian) >= 0`` (each move's joints under
+    its tau_m, eq. 2) and ``bounds``; ``callback`` may stop the run (StopIteration) when ``stall`` iterations
+    changed the time by less than 1e-7 of the start's t0 [s]. Returns (scipy's result, its message in words).
+    """
+    res = minimize(
+        lambda xx: float(np.sum(xx[k:])),
+        x0,
+        jac=lambda xx: np.concatenate([np.zeros(k), np.ones(nm)]),
+        method="SLSQP",
+        bounds=bounds,
+        constraints=[
+            {
+                "type": "ineq",
+                "fun": lambda xx, f=constraints: f(xx)[0],
+                "jac": lambda xx, f=constraints: f(xx)[1],
+            }
+        ],
+        callback=callback,
+        options={"maxiter": maxiter, "ftol": 1e-10},
+    )
+    message = str(res.message)
+    if "StopIteration" in message:
+        message = f"converged: {stall} iterations changed the time by less than 1e-7 of the initial {t0:.6g} s"
+    return res, message
 
 
 def _best_visited(prob: Problem, z: np.ndarray, ev, history: list, times: list, on: list, lazy: bool):

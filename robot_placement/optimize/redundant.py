@@ -26,14 +26,13 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..evaluation import MIXED, targets_in_base
 from ..evaluation.active_set import kernel_solve, sensitivities
 from ..evaluation.redundancy import _compiled_arrays, can_continue
 from ..poses import base_twist_jacobian
 from .constraints import Layout, groups_of, stack
-from .minimax import _best_visited, _descent_step, _feasible
+from .minimax import _best_visited, _descent_step, _epigraph_run, _feasible
 from .pieces import MAX_ROUNDS, STALL_ITERATIONS, Continuation, Piece, epigraph_of
 from .problem import Problem
 from .progress import IterationProgress
@@ -181,25 +180,10 @@ def joint_minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: in
             if start is None:
                 break
             n_before = len(round_points)
-            res = minimize(
-                lambda vv: float(np.sum(vv[kk:])),
-                np.concatenate([v, ep.scaled_times(start)]),
-                jac=lambda vv: np.concatenate([np.zeros(kk), np.ones(nm)]),
-                method="SLSQP",
-                bounds=bounds,
-                constraints=[
-                    {
-                        "type": "ineq",
-                        "fun": lambda vv, f=constraints: f(vv)[0],
-                        "jac": lambda vv, f=constraints: f(vv)[1],
-                    }
-                ],
-                callback=callback,
-                options={"maxiter": max_iterations - used, "ftol": 1e-10},
-            )
-            message = str(res.message)
-            if "StopIteration" in message:
-                message = f"converged: {stall} iterations changed the time by less than 1e-7 of the initial {t0:.6g} s"
+            res, message = _epigraph_run(
+                np.concatenate([v, ep.scaled_times(start)]), kk, nm, bounds, constraints, callback,
+                max_iterations - used, stall, t0,
+            )  # fmt: skip
             v_end = np.clip(res.x[:kk], box.lo, box.hi)
             end = piece.evaluate(v_end)
             wandered = False
