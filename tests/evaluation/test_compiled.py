@@ -169,6 +169,20 @@ def test_official_ur_descriptions_stay_on_the_core(urdf):
     assert flagged[ref.reachable].mean() <= 0.1, flagged[ref.reachable].mean()
 
 
+@pytest.mark.xfail(strict=True, reason="the core does not report joint limit (Evaluations.limited is None)")
+def test_the_status_joint_limit_matches_numpy():
+    """The IRB 2400: bases where every pose has an IK solution but none within the joint limits are
+    ``joint limit`` on the numpy path; the core must say the same, not ``unreachable``."""
+    task = rp.load_task(task_path("abb_irb2400_floor"))
+    rng = np.random.default_rng(0)
+    X = np.tile(vector_from_pose(task.base), (1500, 1))
+    X[:, :2] += rng.uniform(-0.8, 0.8, (1500, 2))
+    ref = Evaluator(task).evaluate_many(X, compiled=False)
+    assert (ref.status == "joint limit").sum() >= 50
+    fast = Evaluator(task).evaluate_many(X, compiled=True)
+    np.testing.assert_array_equal(fast.status, ref.status)
+
+
 def test_winding_lanes_are_chosen_in_the_kernel():
     """The IRB 2400 cycle: J4/J6 wind over the cycle at many cells (the true-cost programme), none handed back."""
     task = rp.load_task(task_path("abb_irb2400_floor"))
