@@ -16,14 +16,18 @@ compiled core does (tests/cell/test_cell_compiled.py).
 
 from __future__ import annotations
 
+from contextlib import nullcontext
+
 import numpy as np
 
+from ..jit import compile_note
 from . import cell as cell_checks
 from .arrays import argmax_short, reduce_short
-from .compiled import Q_BYTES, run_cell_kernel, use_compiled
+from .compiled import kernel_inputs, use_compiled
 from .results import Evaluations, Option
 
 BATCH = 4096  # bases per kernel call, at most
+Q_BYTES = 64 * 2**20  # [bytes] bound on a call's (bases, options, poses, joints) configurations array
 
 
 def use_cell_compiled(evaluator, branch: str) -> bool:
@@ -34,6 +38,47 @@ def use_cell_compiled(evaluator, branch: str) -> bool:
         and not getattr(evaluator.solver, "redundant", False)
         and use_compiled(evaluator, branch, cell_ok=True)
     )
+
+
+def run_cell_kernel(evaluator, X: np.ndarray, searched: tuple[str, ...]):
+    """:func:`.cell_kernel.option_configurations` over bases X (M, 6) for the options ``searched``.
+
+    Returns:
+        times (M, B) [s] inf where unreachable, configurations (M, B, N, nv) URDF [rad], flagged (M,) bool,
+        and (M,) bool: at a base with no option, every pose has an IK solution (the status ``joint limit``).
+    """
+    names = evaluator.task.robot.branch_names
+    inputs = kernel_inputs(evaluator)
+    label_map = inputs["label_map"]
+    option_slots = np.array([int(np.nonzero(label_map == names.index(b))[0][0]) for b in searched], dtype=np.int64)
+    M, nm, N = len(X), len(inputs["starts"]), len(inputs["Rw"])
+    nv = len(inputs["C"])
+    B = len(searched)
+    times = np.empty((M, B))
+    q = np.empty((M, B, N, nv))
+    flag = np.empty(M, dtype=np.int64)
+    reach = np.empty(M, dtype=np.int64)
+    X = np.ascontiguousarray(X, dtype=float)
+    import numba
+
+    from .cell_kernel import option_configurations  # numba: imported and compiled on first use
+
+    first = getattr(option_configurations, "signatures", None) == []
+    with compile_note("the cell's evaluation core") if first else nullcontext():
+        option_configurations(
+            X=X,
+            option_slots=option_slots,
+            **inputs,
+            out_times=times,
+            out_move=np.empty((M, nm)),
+            out_lim=np.empty((M, nm), dtype=np.int64),
+            out_pick=np.empty(M, dtype=np.int64),
+            out_flag=flag,
+            out_q=q,
+            out_reach=reach,
+            n_blocks=8 * numba.get_num_threads(),
+        )
+    return times, q, flag.astype(bool), reach.astype(bool)
 
 
 def evaluate_cell_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memory_budget: int | None = None):

@@ -28,7 +28,6 @@ from .results import MIXED
 from .wraps import TOL
 
 BATCH = 16384  # bases per kernel call (progress granularity; the kernel itself needs no batches)
-Q_BYTES = 64 * 2**20  # [bytes] bound on the cell kernel's (bases, options, poses, joints) configurations array
 
 
 IK_KINDS = {"opw": 0, "ur": 1, "planar2r": 2}  # the closed forms the kernel has (compiled_kernel._solve)
@@ -174,47 +173,6 @@ def run_kernel(evaluator, X: np.ndarray, searched: tuple[str, ...]):
     return times, move, lim, pick, flag.astype(bool)
 
 
-def run_cell_kernel(evaluator, X: np.ndarray, searched: tuple[str, ...]):
-    """:func:`.cell_kernel.option_configurations` over bases X (M, 6) for the options ``searched``.
-
-    Returns:
-        times (M, B) [s] inf where unreachable, configurations (M, B, N, nv) URDF [rad], flagged (M,) bool,
-        and (M,) bool: at a base with no option, every pose has an IK solution (the status ``joint limit``).
-    """
-    names = evaluator.task.robot.branch_names
-    inputs = kernel_inputs(evaluator)
-    label_map = inputs["label_map"]
-    option_slots = np.array([int(np.nonzero(label_map == names.index(b))[0][0]) for b in searched], dtype=np.int64)
-    M, nm, N = len(X), len(inputs["starts"]), len(inputs["Rw"])
-    nv = len(inputs["C"])
-    B = len(searched)
-    times = np.empty((M, B))
-    q = np.empty((M, B, N, nv))
-    flag = np.empty(M, dtype=np.int64)
-    reach = np.empty(M, dtype=np.int64)
-    X = np.ascontiguousarray(X, dtype=float)
-    import numba
-
-    from .cell_kernel import option_configurations  # numba: imported and compiled on first use
-
-    first = getattr(option_configurations, "signatures", None) == []
-    with compile_note("the cell's evaluation core") if first else nullcontext():
-        option_configurations(
-            X=X,
-            option_slots=option_slots,
-            **inputs,
-            out_times=times,
-            out_move=np.empty((M, nm)),
-            out_lim=np.empty((M, nm), dtype=np.int64),
-            out_pick=np.empty(M, dtype=np.int64),
-            out_flag=flag,
-            out_q=q,
-            out_reach=reach,
-            n_blocks=8 * numba.get_num_threads(),
-        )
-    return times, q, flag.astype(bool), reach.astype(bool)
-
-
 def evaluate_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memory_budget: int | None = None):
     """:meth:`.Evaluator.evaluate_many` through the compiled core (same fields, same numbers to rounding).
 
@@ -238,16 +196,6 @@ def evaluate_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memo
         times[sl], move[sl], lim[sl], pick[sl], flag[sl] = run_kernel(evaluator, X[sl], searched)
         if progress is not None:
             progress(sl.stop)
-    # a base with no option is ``joint limit`` where every pose has an IK solution: the cell kernel (the same
-    # kernel plus that test) tells, for those bases only; a base it cannot decide goes to the numpy path
-    limited = np.zeros(M, dtype=bool)
-    none = np.nonzero((pick < 0) & ~flag)[0]
-    step = max(1, min(BATCH, Q_BYTES // (8 * len(searched) * N * robot.nv)))
-    for a in range(0, len(none), step):
-        at = none[a : a + step]
-        _, _, undecided, solved = run_cell_kernel(evaluator, X[at], searched)
-        limited[at] = solved & ~undecided
-        flag[at] |= undecided
     evaluator.evaluations += int(M - flag.sum())
     codes = np.array([names.index(b) for b in searched])
     chosen_code = np.where(pick >= 0, codes[np.maximum(pick, 0)], -1)
@@ -258,7 +206,7 @@ def evaluate_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memo
     singular = np.zeros(M, dtype=bool)  # a singular pose is flagged: the numpy path settles it
     out = Evaluations(
         X, time_, np.isfinite(time_), chosen, pose_branches, lim, move, singular, evaluator.solver.name, searched,
-        times, None, limited=limited,
+        times, None,
     )  # fmt: skip
     if flag.any():
         at = np.nonzero(flag)[0]
@@ -266,5 +214,4 @@ def evaluate_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memo
         for name in ("time", "reachable", "branch", "pose_branches", "limiting_joint", "move_times", "singular"):
             getattr(out, name)[at] = getattr(ref, name)
         out.branch_times[at] = ref.branch_times
-        out.limited[at] = ref.limited
     return out
