@@ -26,6 +26,10 @@ from ..ik import POSITION_TOL, ROTATION_TOL
 GAIN = 1e-12  # [-] the finish is taken where it lowers F by more than this fraction
 LIMIT_MARGIN = 1e-11  # [rad] the limit rows hold the joints this far inside (SLSQP keeps rows to ~1e-12)
 MAX_ITERATIONS = 8  # SLSQP iterations of one finish (4 on the Panda's narrow window; its answer is taken if faster)
+RESTARTS = 4  # finishes in a row from the last one's answer while each is faster (8 iterations once: +0.16 % on the
+# Panda; 30 at once end where a row fails more often than from a restart)
+SWITCH_GAIN = 1e-3  # [-] a family is tried at a pose where it gives F within this fraction of the current one
+SWITCH_ROUNDS = 3  # family switches tried after a finish, at most
 TIME_UNIT = 0.7  # the move-time variables in units of this times the start's time (minimax's scaling)
 
 
@@ -233,3 +237,63 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
     if not F < F0 * (1.0 - GAIN):
         return None
     return psi, u, F
+
+
+def switch_families(task, solver, R, p, psi, fam, u, F, cycle: bool, arrays=None):
+    """A finished candidate continued across the junctions of its families: where, at one pose's arm angle, another
+    family's solution gives F within ``SWITCH_GAIN`` of the current one (two families meet where they are one double
+    root, at the end of the interval of psi where they exist: the Panda's families 2 and 3 at joint 5 = pi/2, F
+    continuous across them), that family is finished (:func:`finish`, up to ``RESTARTS`` times) and taken where it is
+    faster; repeated up to ``SWITCH_ROUNDS`` times.
+
+    The finish keeps the families fixed, so without this a descent of F that goes on through such a fold (psi turning
+    back on the other family) stops on it (3-pose open Panda task, base 7 of
+    ``tests/evaluation/test_redundancy_panda.py``: 2.1780 s on family 2 at pose 2's fold, 2.1476 s on family 3).
+
+    Args:
+        psi (N,) [rad], fam (N,), u (N, 7) [rad], F [s]: the finished candidate; the rest as :func:`finish`.
+
+    Returns:
+        (psi, fam, u, F) of a faster candidate, or None.
+    """
+    robot, tm = task.robot, task.time_model
+    N = len(psi)
+    moves = [(k, k + 1) for k in range(N - 1)] + ([(N - 1, 0)] if cycle and N > 1 else [])
+    if not moves:
+        return None
+    n_fam = 8
+    best = None
+    for _ in range(SWITCH_ROUNDS):
+        tried = None
+        for k in range(N):
+            others = np.array([f for f in range(n_fam) if f != fam[k]])
+            uk, ok = solve_family(
+                solver,
+                np.repeat(R[k : k + 1], len(others), 0),
+                np.repeat(p[k : k + 1], len(others), 0),
+                np.full(len(others), psi[k]),
+                others,
+                arrays,
+            )
+            ok &= np.all((uk >= robot.urdf_lower) & (uk <= robot.urdf_upper), axis=1)
+            for j in np.nonzero(ok)[0]:
+                u1 = u.copy()
+                u1[k] = uk[j]
+                F1 = _sequence_time(tm, u1 @ robot.C.T, moves)
+                if F1 <= F * (1.0 + SWITCH_GAIN):
+                    fam1 = fam.copy()
+                    fam1[k] = others[j]
+                    got, start = None, (psi, u1)
+                    for _ in range(RESTARTS):
+                        step = finish(task, solver, R, p, start[0], fam1, start[1], cycle, arrays)
+                        if step is None:
+                            break
+                        got, start = step, (step[0], step[1])
+                    if got is not None and got[2] < F * (1.0 - GAIN):
+                        if tried is None or got[2] < tried[3]:
+                            tried = (got[0], fam1, got[1], got[2])
+        if tried is None:
+            break
+        psi, fam, u, F = tried
+        best = tried
+    return best

@@ -151,11 +151,12 @@ def _random_base(i: int) -> np.ndarray:
 
 
 # bases 5 and 8: the pattern search alone ended 1.2 % above the brute force (the finish everywhere closes it);
-# bases 7 and 15: still 0.84 % and 0.16 % above with the finish (the best solution in a basin the candidates miss)
-STILL_ABOVE = pytest.mark.xfail(strict=True, reason="the evaluation misses the brute force's basin (issue 15)")
+# base 15: 0.16 % above with one finish of 8 SLSQP iterations (active_set.RESTARTS); base 7: 0.84 % above, the finish
+# stopped where pose 2's families 2 and 3 meet at the end of their q7 interval (a double root, joint 5 at pi/2) and the
+# descent goes on back in q7 on family 3 (active_set.switch_families)
 
 
-@pytest.mark.parametrize("i", [5, 8, pytest.param(7, marks=STILL_ABOVE), pytest.param(15, marks=STILL_ABOVE)])
+@pytest.mark.parametrize("i", [5, 8, 7, 15])
 def test_evaluate_is_not_above_the_brute_force_at_random_bases(task, i):
     """Away from the fixture's bases too, the evaluated time is within 1e-3 of the brute force's grid optimum."""
     x = _random_base(i)
