@@ -26,9 +26,12 @@ from ..ik import POSITION_TOL, ROTATION_TOL
 GAIN = 1e-12  # [-] the finish is taken where it lowers F by more than this fraction
 LIMIT_MARGIN = 1e-11  # [rad] the limit rows hold the joints this far inside (SLSQP keeps rows to ~1e-12)
 MAX_ITERATIONS = 8  # SLSQP iterations of one finish (4 on the Panda's narrow window; its answer is taken if faster)
-RESTARTS = 4  # finishes in a row from the last one's answer while each is faster (8 iterations once: +0.16 % on the
-# Panda; 30 at once end where a row fails more often than from a restart)
+RESTARTS = 4  # finishes in a row, from the last one's answer while it stopped at MAX_ITERATIONS and lowered F by more
+# than RESTART_GAIN (8 iterations once: +0.16 % above a brute force on the Panda; 30 at once can end where a pose is
+# not solved)
+RESTART_GAIN = 1e-4  # [-]
 SWITCH_GAIN = 1e-3  # [-] a family is tried at a pose where it gives F within this fraction of the current one
+SAME_TOL = 1e-9  # [rad] two families' solutions closer than this in every joint are one configuration
 SWITCH_ROUNDS = 3  # family switches tried after a finish, at most
 TIME_UNIT = 0.7  # the move-time variables in units of this times the start's time (minimax's scaling)
 
@@ -126,6 +129,12 @@ def _sequence_time(tm, Q: np.ndarray, moves) -> float:
 
 
 def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray, cycle: bool, arrays=None):
+    """:func:`finish_run` without its iteration flag: (psi, u, F) or None."""
+    got, _ = finish_run(task, solver, R, p, psi0, fam, u0, cycle, arrays)
+    return got
+
+
+def finish_run(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray, cycle: bool, arrays=None):
     """The candidate's arm angles psi0 (N,) [rad] finished exactly (module docstring), or None where it does not
     lower F (the sequence time of its solutions u0 (N, 7), the kernel's) by more than ``GAIN``.
 
@@ -134,7 +143,8 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
         arrays: the compiled kernels' arrays (:func:`kernel_solve`), or None for the numpy closed forms.
 
     Returns:
-        (psi (N,), u (N, 7) in the limits, F [s]) or None.
+        (psi (N,), u (N, 7) in the limits, F [s]) or None, and whether SLSQP stopped at ``MAX_ITERATIONS`` (a restart
+        from its answer may go on).
     """
     from scipy.optimize import minimize  # imported where a finish runs (import robot_placement does not load it)
 
@@ -142,7 +152,7 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
     N = len(psi0)
     moves = [(k, k + 1) for k in range(N - 1)] + ([(N - 1, 0)] if cycle and N > 1 else [])
     if not moves:
-        return None
+        return None, False
     a = np.array([m[0] for m in moves])
     b = np.array([m[1] for m in moves])
     nm, nv = len(moves), robot.nv
@@ -151,7 +161,7 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
     theta = np.max(unit_model.joint_times(np.abs(u0[b] @ robot.C.T - u0[a] @ robot.C.T)), axis=1)
     theta_u = TIME_UNIT * float(np.sum(theta))
     if not theta_u > 0.0:
-        return None
+        return None, False
     lo_u, hi_u = robot.urdf_lower + LIMIT_MARGIN, robot.urdf_upper - LIMIT_MARGIN
     lo_c, hi_c = robot.lower + LIMIT_MARGIN, robot.upper - LIMIT_MARGIN
     rows_u = np.isfinite(robot.urdf_lower), np.isfinite(robot.urdf_upper)
@@ -210,7 +220,7 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
 
     got = at(np.asarray(psi0, float))
     if got is None:
-        return None
+        return None, False
     Q0 = got[0] @ robot.C.T
     F0 = _sequence_time(tm, Q0, moves)
     s0 = np.max(unit_model.joint_times(np.abs(Q0[b] - Q0[a])), axis=1) / theta_u * (1 + 1e-9) + 1e-9
@@ -223,20 +233,21 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
         constraints=[{"type": "ineq", "fun": lambda v: rows(v)[0], "jac": lambda v: rows(v)[1]}],
         options={"maxiter": MAX_ITERATIONS, "ftol": 1e-13},
     )
+    capped = res.status == 9  # SLSQP's "iteration limit reached"
     psi = np.array(res.x[:N])
     got = at(psi)
     if got is None:
-        return None
+        return None, False
     u = got[0]
     if not (np.all((u >= robot.urdf_lower) & (u <= robot.urdf_upper))):
-        return None
+        return None, False
     Q = u @ robot.C.T
     if not np.all((Q >= robot.lower) & (Q <= robot.upper)):
-        return None
+        return None, False
     F = _sequence_time(tm, Q, moves)
     if not F < F0 * (1.0 - GAIN):
-        return None
-    return psi, u, F
+        return None, False
+    return (psi, u, F), capped
 
 
 def switch_families(task, solver, R, p, psi, fam, u, F, cycle: bool, arrays=None):
@@ -276,19 +287,24 @@ def switch_families(task, solver, R, p, psi, fam, u, F, cycle: bool, arrays=None
                 arrays,
             )
             ok &= np.all((uk >= robot.urdf_lower) & (uk <= robot.urdf_upper), axis=1)
-            for j in np.nonzero(ok)[0]:
+            # a family whose solution is the current one (the Panda's families 3 and 7 can coincide) adds nothing
+            same = np.all(np.abs(uk - u[k]) <= SAME_TOL, axis=1)
+            for j in np.nonzero(ok & ~same)[0]:
                 u1 = u.copy()
                 u1[k] = uk[j]
                 F1 = _sequence_time(tm, u1 @ robot.C.T, moves)
                 if F1 <= F * (1.0 + SWITCH_GAIN):
                     fam1 = fam.copy()
                     fam1[k] = others[j]
-                    got, start = None, (psi, u1)
+                    got, start, F_start = None, (psi, u1), F1
                     for _ in range(RESTARTS):
-                        step = finish(task, solver, R, p, start[0], fam1, start[1], cycle, arrays)
+                        step, capped = finish_run(task, solver, R, p, start[0], fam1, start[1], cycle, arrays)
                         if step is None:
                             break
                         got, start = step, (step[0], step[1])
+                        if not (capped and step[2] < F_start * (1.0 - RESTART_GAIN)):
+                            break
+                        F_start = step[2]
                     if got is not None and got[2] < F * (1.0 - GAIN):
                         if tried is None or got[2] < tried[3]:
                             tried = (got[0], fam1, got[1], got[2])

@@ -584,7 +584,7 @@ def _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F, ar
     At every base, not only near a limit: the pattern search also stops short on kinks of F away from the limits
     (3-pose open Panda task, 16 random bases: up to 1.5 % above a brute force over q7 without the finish, 0.84 % with
     it; about +10 % of the evaluation's CPU time, ``docs/method.md``)."""
-    from .active_set import RESTARTS, finish, switch_families
+    from .active_set import RESTART_GAIN, RESTARTS, finish_run, switch_families
 
     robot = task.robot
     cycle = _is_cycle(task)
@@ -593,10 +593,15 @@ def _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F, ar
     for m in np.nonzero(np.isfinite(flat).any(axis=1))[0]:
         o, c = np.unravel_index(int(np.argmin(flat[m])), out_F.shape[1:])
         for _ in range(RESTARTS):
-            got = finish(task, solver, R[m], p[m], out_psi[m, o, c], out_fam[m, o, c], out_u[m, o, c], cycle, arrays)
+            got, capped = finish_run(
+                task, solver, R[m], p[m], out_psi[m, o, c], out_fam[m, o, c], out_u[m, o, c], cycle, arrays
+            )
             if got is None or (opts[o] >= 0 and not np.all(robot.branch_index(got[1]) == opts[o])):
                 break
+            moving = got[2] < out_F[m, o, c] * (1.0 - RESTART_GAIN)
             out_psi[m, o, c], out_u[m, o, c], out_F[m, o, c] = got
+            if not (capped and moving):
+                break
         # a family junction on the way: the finish keeps the families (active_set.switch_families)
         psi, fam, u, F = out_psi[m, o, c].copy(), out_fam[m, o, c].copy(), out_u[m, o, c].copy(), out_F[m, o, c]
         more = switch_families(task, solver, R[m], p[m], psi, fam, u, F, cycle, arrays)
