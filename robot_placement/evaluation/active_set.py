@@ -30,7 +30,8 @@ RESTARTS = 4  # finishes in a row, from the last one's answer while it stopped a
 # than RESTART_GAIN (8 iterations once: +0.16 % above a brute force on the Panda; 30 at once can end where a pose is
 # not solved)
 RESTART_GAIN = 1e-4  # [-]
-SWITCH_GAIN = 1e-3  # [-] a family is tried at a pose where it gives F within this fraction of the current one
+SWITCH_GAIN = 1e-3  # [-] a family is tried at a pose where it gives F within this fraction of the current one ...
+JUNCTION = 0.01  # [turns] ... and its solution is within this of the current one in every joint (near a fold)
 SAME_TOL = 1e-9  # [rad] two families' solutions closer than this in every joint are one configuration
 SWITCH_ROUNDS = 3  # family switches tried after a finish, at most
 TIME_UNIT = 0.7  # the move-time variables in units of this times the start's time (minimax's scaling)
@@ -252,10 +253,10 @@ def finish_run(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.nda
 
 def switch_families(task, solver, R, p, psi, fam, u, F, cycle: bool, arrays=None):
     """A finished candidate continued across the junctions of its families: where, at one pose's arm angle, another
-    family's solution gives F within ``SWITCH_GAIN`` of the current one (two families meet where they are one double
-    root, at the end of the interval of psi where they exist: the Panda's families 2 and 3 at joint 5 = pi/2, F
-    continuous across them), that family is finished (:func:`finish`, up to ``RESTARTS`` times) and taken where it is
-    faster; repeated up to ``SWITCH_ROUNDS`` times.
+    family's solution is within ``JUNCTION`` turns of the current one and gives F within ``SWITCH_GAIN`` of it (two
+    families meet where they are one double root, at the end of the interval of psi where they exist: the Panda's
+    families 2 and 3 at joint 5 = pi/2, F continuous across them), that family is finished (:func:`finish_run`, up
+    to ``RESTARTS`` times) and taken where it is faster; repeated up to ``SWITCH_ROUNDS`` times.
 
     The finish keeps the families fixed, so without this a descent of F that goes on through such a fold (psi turning
     back on the other family) stops on it (3-pose open Panda task, base 7 of
@@ -288,8 +289,8 @@ def switch_families(task, solver, R, p, psi, fam, u, F, cycle: bool, arrays=None
             )
             ok &= np.all((uk >= robot.urdf_lower) & (uk <= robot.urdf_upper), axis=1)
             # a family whose solution is the current one (the Panda's families 3 and 7 can coincide) adds nothing
-            same = np.all(np.abs(uk - u[k]) <= SAME_TOL, axis=1)
-            for j in np.nonzero(ok & ~same)[0]:
+            gap = np.max(np.abs(uk - u[k]), axis=1)
+            for j in np.nonzero(ok & (gap > SAME_TOL) & (gap <= JUNCTION * 2.0 * np.pi))[0]:
                 u1 = u.copy()
                 u1[k] = uk[j]
                 F1 = _sequence_time(tm, u1 @ robot.C.T, moves)
