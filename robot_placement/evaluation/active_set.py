@@ -26,9 +26,9 @@ from ..ik import POSITION_TOL, ROTATION_TOL
 GAIN = 1e-12  # [-] the finish is taken where it lowers F by more than this fraction
 LIMIT_MARGIN = 1e-11  # [rad] the limit rows hold the joints this far inside (SLSQP keeps rows to ~1e-12)
 MAX_ITERATIONS = 8  # SLSQP iterations of one finish (4 on the Panda's narrow window; its answer is taken if faster)
-RESTARTS = 4  # finishes in a row, from the last one's answer while it stopped at MAX_ITERATIONS and lowered F by more
+RESTARTS = 2  # finishes in a row, from the last one's answer while it stopped at MAX_ITERATIONS and lowered F by more
 # than RESTART_GAIN (8 iterations once: +0.16 % above a brute force on the Panda; 30 at once can end where a pose is
-# not solved)
+# not solved; 4 restarts: evaluate_many +43 % CPU on panda_floor, 2: +22 %)
 RESTART_GAIN = 1e-4  # [-]
 SWITCH_GAIN = 1e-3  # [-] a family is tried at a pose where it gives F within this fraction of the current one ...
 JUNCTION = 0.01  # [turns] ... and its solution is within this of the current one in every joint (near a fold)
