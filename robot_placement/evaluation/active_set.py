@@ -26,6 +26,14 @@ from ..ik import POSITION_TOL, ROTATION_TOL
 GAIN = 1e-12  # [-] the finish is taken where it lowers F by more than this fraction
 LIMIT_MARGIN = 1e-11  # [rad] the limit rows hold the joints this far inside (SLSQP keeps rows to ~1e-12)
 MAX_ITERATIONS = 8  # SLSQP iterations of one finish (4 on the Panda's narrow window; its answer is taken if faster)
+RESTARTS = 2  # finishes in a row, from the last one's answer while it stopped at MAX_ITERATIONS and lowered F by more
+# than RESTART_GAIN (8 iterations once: +0.16 % above a brute force on the Panda; 30 at once can end where a pose is
+# not solved; 4 restarts: evaluate_many +43 % CPU on panda_floor, 2: +22 %)
+RESTART_GAIN = 1e-4  # [-]
+SWITCH_GAIN = 1e-3  # [-] a family is tried at a pose where it gives F within this fraction of the current one ...
+JUNCTION = 0.01  # [turns] ... and its solution is within this of the current one in every joint (near a fold)
+SAME_TOL = 1e-9  # [rad] two families' solutions closer than this in every joint are one configuration
+SWITCH_ROUNDS = 3  # family switches tried after a finish, at most
 TIME_UNIT = 0.7  # the move-time variables in units of this times the start's time (minimax's scaling)
 
 
@@ -122,6 +130,12 @@ def _sequence_time(tm, Q: np.ndarray, moves) -> float:
 
 
 def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray, cycle: bool, arrays=None):
+    """:func:`finish_run` without its iteration flag: (psi, u, F) or None."""
+    got, _ = finish_run(task, solver, R, p, psi0, fam, u0, cycle, arrays)
+    return got
+
+
+def finish_run(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray, cycle: bool, arrays=None):
     """The candidate's arm angles psi0 (N,) [rad] finished exactly (module docstring), or None where it does not
     lower F (the sequence time of its solutions u0 (N, 7), the kernel's) by more than ``GAIN``.
 
@@ -130,7 +144,8 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
         arrays: the compiled kernels' arrays (:func:`kernel_solve`), or None for the numpy closed forms.
 
     Returns:
-        (psi (N,), u (N, 7) in the limits, F [s]) or None.
+        (psi (N,), u (N, 7) in the limits, F [s]) or None, and whether SLSQP stopped at ``MAX_ITERATIONS`` (a restart
+        from its answer may go on).
     """
     from scipy.optimize import minimize  # imported where a finish runs (import robot_placement does not load it)
 
@@ -138,7 +153,7 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
     N = len(psi0)
     moves = [(k, k + 1) for k in range(N - 1)] + ([(N - 1, 0)] if cycle and N > 1 else [])
     if not moves:
-        return None
+        return None, False
     a = np.array([m[0] for m in moves])
     b = np.array([m[1] for m in moves])
     nm, nv = len(moves), robot.nv
@@ -147,7 +162,7 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
     theta = np.max(unit_model.joint_times(np.abs(u0[b] @ robot.C.T - u0[a] @ robot.C.T)), axis=1)
     theta_u = TIME_UNIT * float(np.sum(theta))
     if not theta_u > 0.0:
-        return None
+        return None, False
     lo_u, hi_u = robot.urdf_lower + LIMIT_MARGIN, robot.urdf_upper - LIMIT_MARGIN
     lo_c, hi_c = robot.lower + LIMIT_MARGIN, robot.upper - LIMIT_MARGIN
     rows_u = np.isfinite(robot.urdf_lower), np.isfinite(robot.urdf_upper)
@@ -206,7 +221,7 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
 
     got = at(np.asarray(psi0, float))
     if got is None:
-        return None
+        return None, False
     Q0 = got[0] @ robot.C.T
     F0 = _sequence_time(tm, Q0, moves)
     s0 = np.max(unit_model.joint_times(np.abs(Q0[b] - Q0[a])), axis=1) / theta_u * (1 + 1e-9) + 1e-9
@@ -219,17 +234,83 @@ def finish(task, solver, R, p, psi0: np.ndarray, fam: np.ndarray, u0: np.ndarray
         constraints=[{"type": "ineq", "fun": lambda v: rows(v)[0], "jac": lambda v: rows(v)[1]}],
         options={"maxiter": MAX_ITERATIONS, "ftol": 1e-13},
     )
+    capped = res.status == 9  # SLSQP's "iteration limit reached"
     psi = np.array(res.x[:N])
     got = at(psi)
     if got is None:
-        return None
+        return None, False
     u = got[0]
     if not (np.all((u >= robot.urdf_lower) & (u <= robot.urdf_upper))):
-        return None
+        return None, False
     Q = u @ robot.C.T
     if not np.all((Q >= robot.lower) & (Q <= robot.upper)):
-        return None
+        return None, False
     F = _sequence_time(tm, Q, moves)
     if not F < F0 * (1.0 - GAIN):
+        return None, False
+    return (psi, u, F), capped
+
+
+def switch_families(task, solver, R, p, psi, fam, u, F, cycle: bool, arrays=None):
+    """A finished candidate continued across the junctions of its families: where, at one pose's arm angle, another
+    family's solution is within ``JUNCTION`` turns of the current one and gives F within ``SWITCH_GAIN`` of it (two
+    families meet where they are one double root, at the end of the interval of psi where they exist: the Panda's
+    families 2 and 3 at joint 5 = pi/2, F continuous across them), that family is finished (:func:`finish_run`, up
+    to ``RESTARTS`` times) and taken where it is faster; repeated up to ``SWITCH_ROUNDS`` times.
+
+    The finish keeps the families fixed, so without this a descent of F that goes on through such a fold (psi turning
+    back on the other family) stops on it (3-pose open Panda task, base 7 of
+    ``tests/evaluation/test_redundancy_panda.py``: 2.1780 s on family 2 at pose 2's fold, 2.1476 s on family 3).
+
+    Args:
+        psi (N,) [rad], fam (N,), u (N, 7) [rad], F [s]: the finished candidate; the rest as :func:`finish`.
+
+    Returns:
+        (psi, fam, u, F) of a faster candidate, or None.
+    """
+    robot, tm = task.robot, task.time_model
+    N = len(psi)
+    moves = [(k, k + 1) for k in range(N - 1)] + ([(N - 1, 0)] if cycle and N > 1 else [])
+    if not moves:
         return None
-    return psi, u, F
+    n_fam = 8
+    best = None
+    for _ in range(SWITCH_ROUNDS):
+        tried = None
+        for k in range(N):
+            others = np.array([f for f in range(n_fam) if f != fam[k]])
+            uk, ok = solve_family(
+                solver,
+                np.repeat(R[k : k + 1], len(others), 0),
+                np.repeat(p[k : k + 1], len(others), 0),
+                np.full(len(others), psi[k]),
+                others,
+                arrays,
+            )
+            ok &= np.all((uk >= robot.urdf_lower) & (uk <= robot.urdf_upper), axis=1)
+            # a family whose solution is the current one (the Panda's families 3 and 7 can coincide) adds nothing
+            gap = np.max(np.abs(uk - u[k]), axis=1)
+            for j in np.nonzero(ok & (gap > SAME_TOL) & (gap <= JUNCTION * 2.0 * np.pi))[0]:
+                u1 = u.copy()
+                u1[k] = uk[j]
+                F1 = _sequence_time(tm, u1 @ robot.C.T, moves)
+                if F1 <= F * (1.0 + SWITCH_GAIN):
+                    fam1 = fam.copy()
+                    fam1[k] = others[j]
+                    got, start, F_start = None, (psi, u1), F1
+                    for _ in range(RESTARTS):
+                        step, capped = finish_run(task, solver, R, p, start[0], fam1, start[1], cycle, arrays)
+                        if step is None:
+                            break
+                        got, start = step, (step[0], step[1])
+                        if not (capped and step[2] < F_start * (1.0 - RESTART_GAIN)):
+                            break
+                        F_start = step[2]
+                    if got is not None and got[2] < F * (1.0 - GAIN):
+                        if tried is None or got[2] < tried[3]:
+                            tried = (got[0], fam1, got[1], got[2])
+        if tried is None:
+            break
+        psi, fam, u, F = tried
+        best = tried
+    return best
