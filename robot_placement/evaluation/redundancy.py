@@ -582,8 +582,9 @@ def _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F, ar
     limits as active rows), in place where it is faster and keeps its option's branch.
 
     At every base, not only near a limit: the pattern search also stops short on kinks of F away from the limits
-    (3-pose open Panda task, 16 random bases: up to 1.5 % above a brute force over q7 without the finish, 0.84 % with
-    it; about +10 % of the evaluation's CPU time, ``docs/method.md``)."""
+    (3-pose open Panda task, 16 random bases: up to 1.5 % above a brute force over q7 without the finish). It runs
+    again while capped and faster, and tries a pose's other family at a fold (where one run left 0.84 % and
+    0.16 %); ``docs/method.md`` gives the cost (evaluate_many 1.22x on panda_floor)."""
     from .active_set import RESTART_GAIN, RESTARTS, finish_run, switch_families
 
     robot = task.robot
