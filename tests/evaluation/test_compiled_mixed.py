@@ -10,7 +10,6 @@ wrists), open and closed. The kernel compiles once per machine (numba's disk cac
 """
 
 import dataclasses
-import itertools
 from pathlib import Path
 
 import numpy as np
@@ -21,11 +20,12 @@ from robot_placement.evaluation import evaluator as evaluator_module
 from robot_placement.evaluation import selection
 from robot_placement.evaluation.compiled_mixed import run_mixed_kernel, use_compiled_mixed
 from robot_placement.evaluation.evaluator import COMPILED_MIN_BASES, Evaluator
-from robot_placement.evaluation.wraps import TOL, along_path, candidates
+from robot_placement.evaluation.wraps import along_path, candidates
 from robot_placement.paper import task_path
-from robot_placement.poses import pose_from_vector, targets_in_base, vector_from_pose
+from robot_placement.poses import targets_in_base, vector_from_pose
 
 from ..optimize.scale_tasks import scale_task
+from .mixed_reference import mixed_brute_force
 
 FIELDS = ("reachable", "branch", "pose_branches", "limiting_joint", "singular", "status")
 GATED = ("abb_irb2400_floor", "planar2_paper", "s800_paper", "ur10_ceiling", "ur5_cycle")
@@ -77,52 +77,6 @@ def _winding(task, X) -> np.ndarray:
     slots = selection.best_slots(costs, task.moves, c.ok, sols.branch)
     sel = along_path(c, task.time_model, task.moves, slots)
     return c.ok.any(axis=2).all(axis=1) & sel.failed.any(axis=1)
-
-
-def _brute_force(task, x: np.ndarray) -> float:
-    """Least task time [s] over every solution of every pose and every in-limit wrap of every joint (eq. 1-2)."""
-    robot = task.robot
-    solver = Evaluator(task).solver
-    T_b = pose_from_vector(x)
-    per_pose = []
-    for P in task.poses:
-        target = T_b.actInv(P)
-        s = solver.solve_many(target.rotation[None], target.translation[None])
-        rows = []
-        for u in s.u[0][s.valid[0]]:
-            reached = robot.tip_pose(u)
-            assert np.linalg.norm(reached.translation - target.translation) < 1e-9 * robot.chain.reach
-            # every representation u_j + 2 pi k inside the URDF limits, then the controller limits
-            choices = [
-                [u[j] + 2 * np.pi * k for k in range(-3, 4) if robot.urdf_lower[j] - TOL <= u[j] + 2 * np.pi * k]
-                for j in range(robot.nv)
-            ]
-            choices = [[v for v in c if v <= robot.urdf_upper[j] + TOL] for j, c in enumerate(choices)]
-            for q in itertools.product(*choices):
-                qc = robot.C @ np.array(q)
-                if np.all(qc >= robot.lower - TOL) and np.all(qc <= robot.upper + TOL):
-                    rows.append(qc)
-        if not rows:
-            return np.inf
-        per_pose.append(np.array(rows))
-    accel = task.time_model.accel * np.ones(robot.nv)
-
-    def times(a, b):  # (Ka, Kb): eq. 2, the slowest joint of each move between every pair of candidates
-        return (2.0 * np.sqrt(np.abs(b[None] - a[:, None]) / accel)).max(axis=2)
-
-    # least over every combination: min-plus products along the chain (from each start for a cycle)
-    best = np.zeros((len(per_pose[0]), len(per_pose[0])))
-    best[:] = np.inf
-    np.fill_diagonal(best, 0.0)  # (start, current)
-    for a, b in zip(per_pose[:-1], per_pose[1:], strict=True):
-        t = times(a, b)
-        nxt = np.full((best.shape[0], len(b)), np.inf)
-        for k in range(len(a)):
-            nxt = np.minimum(nxt, best[:, k, None] + t[None, k, :])
-        best = nxt
-    if task.cycle:
-        best = best + times(per_pose[-1], per_pose[0]).T
-    return float(best.min()) + len(task.moves) * task.time_model.move_overhead_s
 
 
 @pytest.mark.parametrize("name", GATED)
@@ -180,7 +134,7 @@ def test_random_cycles_on_wide_arms_match_numpy_and_brute_force(source, n_poses,
     picks = [np.nonzero(k)[0][:n] for k, n in ((winding & ~flagged, 4), (flagged & ref.reachable, 2))]
     picks += [np.nonzero(ref.reachable)[0][:1], np.nonzero(~ref.reachable)[0][:1]]
     for m in np.concatenate(picks):
-        want = _brute_force(task, X[m])
+        want = mixed_brute_force(task, X[m])
         assert np.isfinite(want) == ref.reachable[m]
         if np.isfinite(want):
             fast = Evaluator(task).evaluate_many(X[m : m + 1], branch="mixed", compiled=True)
@@ -209,7 +163,7 @@ def test_many_winding_lanes_take_the_full_programme_in_the_kernel(monkeypatch):
     assert len(calls) >= 2 + flagged.sum() and flagged.sum() <= 1  # the kernel ran the full programme
     assert ref.reachable.all()
     m = int(np.argmin(flagged))
-    want = _brute_force(task, X[m])
+    want = mixed_brute_force(task, X[m])
     fast = Evaluator(task).evaluate_many(X[m : m + 1], branch="mixed", compiled=True)
     assert abs(fast.time[0] - want) <= 1e-12 * want
 
