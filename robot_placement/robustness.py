@@ -562,6 +562,9 @@ def prove_box(
     max_cells: int | None = None,
     gap: float = PROVEN_GAP,
     memo: HeldMemo | None = None,
+    affine_gap: float = REFINE_GAP,
+    floor: float = -np.inf,
+    target: float = np.inf,
 ) -> ProvenBound:
     """A proven upper bound of the program's task time over the box ``center +- delta`` [m, rad] (branch and bound).
 
@@ -574,12 +577,22 @@ def prove_box(
     the refinement stops (the bound still holds if every cell closed); None: ``PROVEN_CELLS`` scaled by
     :func:`cell_budget` to the program's poses. ``memo``: the certificate's bases evaluated before (the box's
     centre is its first cell's), or None.
+
+    An OPW or UR closed form (:func:`robot_placement.affine_ik.applies`) is proven first by the Taylor models of
+    its closed form (:func:`robot_placement.affine_ik.prove_box_affine`, refined to ``affine_gap`` of the largest
+    time known, ``floor``, or to ``target``); the interval kinematics below is the fallback where that does not
+    close.
     """
+    from .affine_ik import applies, prove_box_affine
     from .validated import jacobian_enclosure, regularity_excess
 
     robot, task = prog.robot, prog.task
     if max_cells is None:
         max_cells = cell_budget(PROVEN_CELLS, len(task.poses))
+    if prog.batched and applies(prog):
+        pa = prove_box_affine(prog, center, delta, max_cells, affine_gap, floor, target)
+        if pa.proven:
+            return pa
     tm = task.time_model
     if not prog.batched:
         return ProvenBound(np.inf, False, -np.inf, 0)
@@ -843,7 +856,9 @@ def certify_box(
     cert = BoxCertificate(worst, True, True, sampled, cells, None, OK, -1, -1)
     if prove:
         budget = None if prove_cells is None else cell_budget(prove_cells, len(prog.task.poses))
-        pb = prove_box(prog, center, delta, max_cells=budget, memo=memo)
+        pb = prove_box(
+            prog, center, delta, max_cells=budget, memo=memo, affine_gap=refine_gap, floor=sampled, target=worst
+        )
         if pb.proven:
             worst = max(pb.worst_time, sampled)
             cert = replace(cert, worst_time=worst, proven=True, proven_cells=pb.cells)

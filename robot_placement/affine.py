@@ -1,0 +1,210 @@
+"""First-order Taylor models (affine arithmetic with a rigorous remainder), batched on numpy arrays.
+
+A quantity ``v`` over a cell of normalized parameters ``eps in [-1, 1]^K`` is an :class:`Affine`
+``(c, g, r)``: for every ``eps`` of the cell, ``|v(eps) - c - g . eps| <= r`` (elementwise over the batch
+shape of ``c``; ``g`` has one more axis, of length K). Its range is ``c +- w`` with ``w = |g|_1 + r``.
+
+Rules (each exact in real arithmetic; ``L = g . eps``, ``|L| <= n = |g|_1``):
+
+* sums, differences, products by constants: exact on ``c`` and ``g``, remainders added (times |constant|);
+* product: ``(ca + La + Ra)(cb + Lb + Rb) = ca cb + ca Lb + cb La + [ca Rb + cb Ra + (La + Ra)(Lb + Rb)]``, so
+  ``r = |ca| rb + |cb| ra + (na + ra)(nb + rb)``;
+* a smooth function ``f`` of one operand (Lagrange form about ``c``):
+  ``f(v) = f(c) + f'(c) L + f'(c) R + f''(xi) (v - c)^2 / 2``, so ``r = |f'(c)| r + M2 w^2 / 2`` with ``M2`` a bound
+  of ``|f''|`` over the operand's range ``c +- w``: sin, cos (``min(1, |f(c)| + w)``), sqrt (``x^-3/2 / 4`` at the
+  range's low end, which must be above 0), 1/x (``2 / min|x|^3``, the range must not contain 0), atan
+  (``min(2 (|c| + w), 0.65)``: ``|f''| = 2|t| / (1 + t^2)^2 <= 3 sqrt(3) / 8``), asin and acos
+  (``m / (1 - m^2)^3/2`` with ``m = |c| + w``, which must be below 1);
+* ``atan2(y, x)`` relative to the centre's angle ``a = atan2(y_c, x_c)``: with ``x' = cos a x + sin a y`` and
+  ``y' = -sin a x + cos a y``, ``atan2(y, x) = a + atan(y' / x')`` (modulo 2 pi) wherever ``x' > 0``, which the
+  range of ``x'`` must prove; the value is then continuous over the cell (no branch cut crossed) and equal
+  modulo 2 pi to what ``np.arctan2`` returns at every point of it.
+
+An operand outside a rule's domain (sqrt, asin, acos or 1/x whose range touches the domain's edge, atan2 whose
+``x'`` range reaches 0: near the origin) makes the result's remainder ``inf``: the enclosure fails there
+(:meth:`Affine.ok`), it never returns a wrong value.
+
+Floating point: the centres and coefficients are computed in double precision without directed rounding; every
+result's remainder is inflated by ``ROUND_REL`` (relative to ``|c| + |g|_1 + r``), about 45 ulps per operation,
+which covers the rounding of the operation itself (a few ulps, including numpy's sin, cos, sqrt, arctan).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+ROUND_REL = 1e-14  # the remainder of every operation grows by this relative amount (floating-point rounding)
+ATAN_M2 = 0.6496  # max |atan''| = 3 sqrt(3) / 8 = 0.64952, rounded up
+
+
+class Affine:
+    """A first-order Taylor model over the cell ``eps in [-1, 1]^K`` (value type, module doc).
+
+    Attributes:
+        c: the centres, any batch shape S.
+        g: the linear coefficients, shape S + (K,).
+        r: the remainders (>= 0; inf where the enclosure failed), shape S.
+    """
+
+    __slots__ = ("c", "g", "r")
+
+    def __init__(self, c, g, r):
+        self.c, self.g, self.r = c, g, r
+
+    @property
+    def norm(self) -> np.ndarray:
+        """``|g|_1``: the largest linear variation over the cell."""
+        return np.sum(np.abs(self.g), axis=-1)
+
+    @property
+    def width(self) -> np.ndarray:
+        """The radius of the range, ``|g|_1 + r``."""
+        return self.norm + self.r
+
+    def lo(self) -> np.ndarray:
+        return self.c - self.width
+
+    def hi(self) -> np.ndarray:
+        return self.c + self.width
+
+    def ok(self) -> np.ndarray:
+        """Where the enclosure holds (finite centre, coefficients and remainder)."""
+        return np.isfinite(self.c) & np.isfinite(self.r) & np.all(np.isfinite(self.g), axis=-1)
+
+    def __add__(self, o):
+        if isinstance(o, Affine):
+            return _made(self.c + o.c, self.g + o.g, self.r + o.r)
+        return _made(self.c + o, self.g + 0.0 * np.asarray(o)[..., None], self.r + 0.0 * np.asarray(o))
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return Affine(-self.c, -self.g, self.r)
+
+    def __sub__(self, o):
+        return self + (-o)
+
+    def __rsub__(self, o):
+        return (-self) + o
+
+    def __mul__(self, o):
+        if isinstance(o, Affine):
+            return mul(self, o)
+        o = np.asarray(o, float)
+        return _made(self.c * o, self.g * o[..., None], self.r * np.abs(o))
+
+    __rmul__ = __mul__
+
+    def __getitem__(self, idx):
+        idx = idx if isinstance(idx, tuple) else (idx,)
+        return Affine(self.c[idx], self.g[idx + (slice(None),)], self.r[idx])
+
+
+def _made(c, g, r) -> Affine:
+    """The result of an operation, its remainder inflated for the operation's rounding (module doc)."""
+    n = np.sum(np.abs(g), axis=-1)
+    return Affine(c, g, r + ROUND_REL * (np.abs(c) + n + r))
+
+
+def variables(K: int, shape=()) -> list[Affine]:
+    """The K normalized parameters ``eps_k`` themselves (centre 0, coefficient e_k), broadcast to ``shape``."""
+    out = []
+    for k in range(K):
+        g = np.zeros(tuple(shape) + (K,))
+        g[..., k] = 1.0
+        out.append(Affine(np.zeros(shape), g, np.zeros(shape)))
+    return out
+
+
+def mul(a: Affine, b: Affine) -> Affine:
+    """The product (module doc)."""
+    c = a.c * b.c
+    g = a.c[..., None] * b.g + b.c[..., None] * a.g
+    r = np.abs(a.c) * b.r + np.abs(b.c) * a.r + (a.norm + a.r) * (b.norm + b.r)
+    return _made(c, g, r)
+
+
+def _unary(a: Affine, f0, f1, M2) -> Affine:
+    """``f(a)`` from its value f0 and slope f1 at the centre and a bound M2 of |f''| over the range (module doc)."""
+    w = a.width
+    with np.errstate(invalid="ignore", over="ignore"):
+        r = np.abs(f1) * a.r + 0.5 * M2 * w * w
+    return _made(f0, f1[..., None] * a.g, r)
+
+
+def _failed(ok: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """x where ok, inf elsewhere (the remainder of an operand outside the rule's domain)."""
+    return np.where(ok, x, np.inf)
+
+
+def sin(a: Affine) -> Affine:
+    s = np.sin(a.c)
+    return _unary(a, s, np.cos(a.c), np.minimum(1.0, np.abs(s) + a.width))
+
+
+def cos(a: Affine) -> Affine:
+    c = np.cos(a.c)
+    return _unary(a, c, -np.sin(a.c), np.minimum(1.0, np.abs(c) + a.width))
+
+
+def sqrt(a: Affine) -> Affine:
+    """sqrt, where the operand's range lies above 0."""
+    lo = a.lo()
+    ok = lo > 0.0
+    safe = np.where(ok, lo, 1.0)
+    c = np.sqrt(np.where(ok, a.c, 1.0))
+    out = _unary(a, c, 0.5 / c, 0.25 * safe**-1.5)
+    return Affine(out.c, out.g, _failed(ok, out.r))
+
+
+def reciprocal(a: Affine) -> Affine:
+    """1/x, where the operand's range does not contain 0."""
+    low = np.abs(a.c) - a.width
+    ok = low > 0.0
+    safe = np.where(ok, low, 1.0)
+    c = 1.0 / np.where(ok, a.c, 1.0)
+    out = _unary(a, c, -c * c, 2.0 / safe**3)
+    return Affine(out.c, out.g, _failed(ok, out.r))
+
+
+def atan(a: Affine) -> Affine:
+    return _unary(a, np.arctan(a.c), 1.0 / (1.0 + a.c * a.c), np.minimum(2.0 * (np.abs(a.c) + a.width), ATAN_M2))
+
+
+def _arc(a: Affine, f0, sign: float) -> Affine:
+    m = np.abs(a.c) + a.width
+    ok = m < 1.0
+    safe = np.where(ok, m, 0.0)
+    d = 1.0 / np.sqrt(np.where(ok, 1.0 - a.c * a.c, 1.0))
+    out = _unary(a, f0, sign * d, safe / (1.0 - safe * safe) ** 1.5)
+    return Affine(out.c, out.g, _failed(ok, out.r))
+
+
+def asin(a: Affine) -> Affine:
+    """asin, where the operand's range lies inside (-1, 1)."""
+    return _arc(a, np.arcsin(np.clip(a.c, -1.0, 1.0)), 1.0)
+
+
+def acos(a: Affine) -> Affine:
+    """acos, where the operand's range lies inside (-1, 1)."""
+    return _arc(a, np.arccos(np.clip(a.c, -1.0, 1.0)), -1.0)
+
+
+def atan2(y: Affine, x: Affine) -> Affine:
+    """atan2 relative to the centre's angle (module doc): continuous over the cell, equal to it modulo 2 pi."""
+    a = np.arctan2(y.c, x.c)
+    ca, sa = np.cos(a), np.sin(a)
+    xr = x * ca + y * sa
+    yr = y * ca - x * sa
+    t = atan(yr * reciprocal(xr))  # reciprocal fails unless x' stays away from 0; x' > 0 at the centre
+    ok = xr.lo() > 0.0
+    return Affine(t.c + a, t.g, _failed(ok, t.r))
+
+
+def square(a: Affine) -> Affine:
+    return mul(a, a)
+
+
+def hypot(x: Affine, y: Affine) -> Affine:
+    """sqrt(x^2 + y^2), where the pair's range stays away from the origin."""
+    return sqrt(square(x) + square(y))
