@@ -127,10 +127,13 @@ def proof_figures(method: str = "minimax") -> None:
     the times are wall clocks [s] of ``certify_box`` alone (the validated estimate without, then with the proof),
     the load average beside each row.
     """
-    from robot_placement.robustness import certify_box, tolerance_vector
+    from robot_placement.robustness import certify_box, prove_box, tolerance_vector
 
-    print("| task, box | brute force | validated estimate | proven bound (cells) | certify with the proof | load |")
-    print("|---|---|---|---|---|---|")
+    print(
+        "| task, box | brute force | validated estimate | proven bound (cells) | certify with the proof "
+        "| the proof's share | interval kinematics alone | load |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     labels = dict(zip(TASKS, ("planar", "S-800", "UR5 cycle", "UR10 ceiling"), strict=True))
     for name in TASKS:
         task = rp.load_task(task_path(name))
@@ -146,17 +149,25 @@ def proof_figures(method: str = "minimax") -> None:
                 t0 = time.perf_counter()
                 c = certify_box(prog, x, delta)
                 t_all = time.perf_counter() - t0
+                t0 = time.perf_counter()
+                old = prove_box(prog, x, delta, affine=False)  # the interval kinematics, without the Taylor models
+                t_old = time.perf_counter() - t0
                 ref = dense_max(prog, x, delta)
             assert est.worst_time >= ref and c.worst_time >= ref
             bound = (
-                f"{c.worst_time:.5f} s (+{100 * (c.worst_time / ref - 1):.2f} %, {c.proven_cells} cells)"
+                f"{c.worst_time:.5f} s (+{100 * (c.worst_time / ref - 1):.3f} %, {c.proven_cells} cells)"
                 if c.proven
                 else f"not proven ({c.proven_cells} cell{'s' if c.proven_cells != 1 else ''})"
+            )
+            old_text = (
+                f"{max(old.worst_time, est.sampled_worst):.5f} s ({old.cells} cells, {t_old:.3f} s)"
+                if old.proven
+                else f"not proven ({old.cells} cell{'s' if old.cells != 1 else ''}, {t_old:.3f} s)"
             )
             print(
                 f"| {labels[name]}, +-{mm:g} mm / +-{deg:g} deg | {ref:.5f} s | {est.worst_time:.5f} s "
                 f"(+{100 * (est.worst_time / ref - 1):.3f} %, {t_est:.3f} s) | {bound} | {t_all:.3f} s | "
-                f"{os.getloadavg()[0]:.1f} |"
+                f"{t_all - t_est:.3f} s | {old_text} | {os.getloadavg()[0]:.1f} |"
             )
         sys.stdout.flush()
 
@@ -231,6 +242,8 @@ def check_claims() -> None:
 
 
 def main(method: str = "minimax", reference: bool = True) -> None:
+    from robot_placement.robustness import certify_box
+
     for name in TASKS:
         task = rp.load_task(task_path(name))
         delta = default_tolerance(task.planar)
@@ -245,6 +258,16 @@ def main(method: str = "minimax", reference: bool = True) -> None:
             f"{name} ({method}): optimize {t_nominal:.2f} s of which the robustness report "
             f"{rn.wall_time_s:.3f} s; --robust {t_robust:.2f} s = {t_robust / t_nominal:.2f}x nominal (wall), "
             f"{c_robust / c_nominal:.2f}x (CPU: {c_nominal:.2f} s, {c_robust:.2f} s) [{load()}]"
+        )
+        prog = Program(task, nominal.optimal)
+        c0 = time.process_time()
+        certify_box(prog, rn.base, rn.tolerance, prove=False)
+        c1 = time.process_time()
+        cp = certify_box(prog, rn.base, rn.tolerance)
+        c2 = time.process_time()
+        print(
+            f"  the proof in the report adds {(c2 - c1) - (c1 - c0):.3f} s CPU (certificate {c1 - c0:.3f} s without, "
+            f"{c2 - c1:.3f} s with; proven {cp.proven}, {cp.proven_cells} cells) [{load()}]"
         )
         print(
             f"  worst case (certified) nominal optimum {rn.worst_time:.5f} s -> robust optimum {rr.worst_time:.5f} s; "

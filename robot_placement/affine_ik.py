@@ -68,9 +68,9 @@ def targets(center: np.ndarray, h: np.ndarray, dofs: np.ndarray, Rw: np.ndarray,
     C, K = len(center), len(dofs)
     x = []
     for j in range(6):
-        g = np.zeros((C, 1, K))
+        g = np.zeros((K, C, 1))
         if j in dofs:
-            g[:, 0, list(dofs).index(j)] = h[:, j]
+            g[list(dofs).index(j), :, 0] = h[:, j]
         x.append(Affine(center[:, j, None], g, np.zeros((C, 1))))
     cw, sw = af.cos(x[3]), af.sin(x[3])
     cp, sp = af.cos(x[4]), af.sin(x[4])
@@ -158,7 +158,7 @@ def opw_joints(params, R, p, slot: np.ndarray):
     th = [th1, th2, th3, th4, th5, th6]
     u = [th[j] * float(P.signs[j]) + float(P.offsets[j]) for j in range(6)]
     w = m * root * 0.5 * af.hypot(Rce0[2], Rce1[2])
-    w = Affine(w.c, w.g, np.where(inside, w.r, np.inf))
+    w = Affine(w.c, w.g, np.where(inside, w.r, np.inf), w._norm)
     return u, w
 
 
@@ -207,7 +207,7 @@ def ur_joints(params, R, p, slot: np.ndarray):
     u = [(theta[j] - float(P.offsets[j])) * float(P.signs[j]) for j in range(6)]
     shoulder = af.sqrt(rr - P.d4 * P.d4)
     w = s3 * s5_abs * shoulder * abs(P.a2 * P.a3)
-    w = Affine(w.c, w.g, np.where(s5_abs.lo() > WRIST_TOL, w.r, np.inf))
+    w = Affine(w.c, w.g, np.where(s5_abs.lo() > WRIST_TOL, w.r, np.inf), w._norm)
     return u, w
 
 
@@ -259,7 +259,7 @@ def joint_enclosure(prog, centers: np.ndarray, h: np.ndarray, dofs: np.ndarray) 
         u, w = joints(prog.solver.params, R, p, slot)
     C, N, K = len(centers), len(task.poses), len(dofs)
     u_c = np.stack([np.broadcast_to(a.c, (C, N)) for a in u], axis=-1)
-    u_g = np.stack([np.broadcast_to(a.g, (C, N, K)) for a in u], axis=-2)
+    u_g = np.stack([np.moveaxis(np.broadcast_to(a.g, (K, C, N)), 0, -1) for a in u], axis=-2)
     u_rem = np.stack([np.broadcast_to(a.r, (C, N)) for a in u], axis=-1)
     ok = np.all(np.isfinite(u_c) & np.isfinite(u_rem), axis=-1) & np.all(np.isfinite(u_g), axis=(-1, -2)) & w.ok()
     # the wrap: the multiple of 2 pi the program adds at the centre, kept over the cell where the range stays
@@ -283,7 +283,7 @@ def joint_enclosure(prog, centers: np.ndarray, h: np.ndarray, dofs: np.ndarray) 
 
 
 AFFINE_GAP = 5e-4  # refine cells whose bound exceeds the largest time known (sampled or at a centre) by this fraction
-AFFINE_WAYS = 3  # a refined cell is halved along its 3 widest sides at once (8 children: fewer batched rounds)
+AFFINE_WAYS = 2  # a refined cell is halved along its 2 widest sides at once (4 children: fewer batched rounds)
 
 
 def prove_box_affine(

@@ -32,13 +32,15 @@ nearest the taught configuration), :class:`Program`. Three answers, all for that
   the remainder must contain the program's values there): a *validated estimate*, not a proof. With
   ``refine_cells`` (``--robust``'s answer), cells whose bound exceeds the sampled maximum by more than
   ``REFINE_GAP`` are halved further (the remainder shrinks with the square of the width).
-* **The proven bound** (:func:`prove_box`): where :mod:`robot_placement.validated`'s interval
-  kinematics encloses the joint Jacobians over every cell of a branch and bound (the IK continuation
-  proven to stay in a joint box where J is regular), the remainder, the joint ranges and the
-  manipulability are bounded over the whole cell, and the worst case is proven (``proven``); it
-  replaces the estimate wherever it closes within ``PROVEN_CELLS`` (docs/robustness.md says exactly
-  what is proven and what is assumed). It gives up at once when the whole box's ``beta^k`` (the cells a
-  closing subdivision needs, :func:`robot_placement.validated.regularity_excess`) exceeds that budget.
+* **The proven bound** (:func:`prove_box`): with an OPW or UR closed form, :mod:`robot_placement.affine_ik`
+  encloses the program's joints over each cell of a branch and bound directly through the closed form, in
+  first-order Taylor models (:mod:`robot_placement.affine`): reach, no singularity, the branch and the wrap,
+  the joint ranges and the joint motions' linear part and remainder are proven over the whole cell. Otherwise
+  (or where that does not close) :mod:`robot_placement.validated`'s interval kinematics encloses the joint
+  Jacobians (the IK continuation proven to stay in a joint box where J is regular). Either replaces the
+  estimate wherever it closes within ``PROVEN_CELLS`` (``proven``; docs/robustness.md says exactly what is
+  proven and what is assumed). The interval path gives up at once when the whole box's ``beta^k`` (the cells
+  a closing subdivision needs, :func:`robot_placement.validated.regularity_excess`) exceeds that budget.
 * **Distances to events** (:func:`event_distances`): along each free DOF, both ways, the first
   base (scanned in ``SCAN_STEPS`` steps up to ``SCAN_RANGE`` tolerances, then its bracket refined
   8-fold per round: a bisection in batches) where the program stops being feasible, where the
@@ -565,6 +567,7 @@ def prove_box(
     affine_gap: float = REFINE_GAP,
     floor: float = -np.inf,
     target: float = np.inf,
+    affine: bool = True,
 ) -> ProvenBound:
     """A proven upper bound of the program's task time over the box ``center +- delta`` [m, rad] (branch and bound).
 
@@ -581,7 +584,7 @@ def prove_box(
     An OPW or UR closed form (:func:`robot_placement.affine_ik.applies`) is proven first by the Taylor models of
     its closed form (:func:`robot_placement.affine_ik.prove_box_affine`, refined to ``affine_gap`` of the largest
     time known, ``floor``, or to ``target``); the interval kinematics below is the fallback where that does not
-    close.
+    close (``affine=False``: the fallback alone, for comparison).
     """
     from .affine_ik import applies, prove_box_affine
     from .validated import jacobian_enclosure, regularity_excess
@@ -589,7 +592,7 @@ def prove_box(
     robot, task = prog.robot, prog.task
     if max_cells is None:
         max_cells = cell_budget(PROVEN_CELLS, len(task.poses))
-    if prog.batched and applies(prog):
+    if affine and prog.batched and applies(prog):
         pa = prove_box_affine(prog, center, delta, max_cells, affine_gap, floor, target)
         if pa.proven:
             return pa
@@ -673,8 +676,9 @@ class BoxCertificate:
             for a redundant arm, whose bound is an estimate (:func:`robustness`).
         sampled_worst: the largest time of the program at the bases sampled [s] (a lower bound of the worst case).
         cells: cells the box was split into.
-        proven: ``worst_time`` is :func:`prove_box`'s proven bound (interval kinematics); False: the validated
-            estimate of :func:`cell_bounds` (the remainder measured, checked at every vertex, not proven).
+        proven: ``worst_time`` is :func:`prove_box`'s proven bound (Taylor models of the closed-form IK, or
+            interval kinematics); False: the validated estimate of :func:`cell_bounds` (the remainder measured,
+            checked at every vertex, not proven).
         proven_cells: cells :func:`prove_box` used (0 when not tried).
         witness: a base of the box that is not usable (x, y, z, w, p, r) [m, rad], or None.
         witness_event: its event code (REACH, SINGULAR, LIMIT), or OK; witness_pose, witness_joint: 0-based or -1.

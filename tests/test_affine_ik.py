@@ -80,12 +80,12 @@ def _paper_times(prog: Program, q: np.ndarray) -> np.ndarray:
 
 def _model(c, g, r=0.0):
     """A scalar model of 2 parameters as a batch of one."""
-    return af.Affine(np.array([c], float), np.array([g], float), np.array([r], float))
+    return af.Affine(np.array([c], float), np.array(g, float)[:, None], np.array([r], float))
 
 
 def _inside(model: af.Affine, eps: np.ndarray, values: np.ndarray) -> float:
     """The largest |value - model's linear part| / remainder over the samples (<= 1: enclosed)."""
-    lin = model.c[0] + eps @ model.g[0]
+    lin = model.c[0] + eps @ model.g[:, 0]
     return float(np.max(np.abs(values - lin)) / model.r[0])
 
 
