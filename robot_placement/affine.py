@@ -14,12 +14,12 @@ Rules (each exact in real arithmetic; ``L = g . eps``, ``|L| <= n = |g|_1``):
   (added to the centre) and radius ``sum_k |ga_k gb_k| / 2``;
 * a smooth function ``f`` of one operand (Lagrange form about ``c``):
   ``f(v) = f(c) + f'(c) L + f'(c) R + f''(xi) (v - c)^2 / 2``, so ``r = |f'(c)| r + M2 w^2 / 2`` with ``M2`` a bound
-  of ``|f''|`` over the operand's range ``c +- w``; where ``f''`` keeps one sign over the range (sqrt; 1/x; sin,
-  cos, asin, acos where the operand stays on one side of the zero of ``f''``) that term lies in
-  ``[0, M2 w^2 / 2]`` (or its negative) and is enclosed by its midpoint and half its width; sin, cos (``min(1, |f(c)| + w)``), sqrt (``x^-3/2 / 4`` at the
+  of ``|f''|`` over the operand's range ``c +- w``: sin, cos (``min(1, |f(c)| + w)``), sqrt (``x^-3/2 / 4`` at the
   range's low end, which must be above 0), 1/x (``2 / min|x|^3``, the range must not contain 0), atan
   (``min(2 (|c| + w), 0.65)``: ``|f''| = 2|t| / (1 + t^2)^2 <= 3 sqrt(3) / 8``), asin and acos
-  (``m / (1 - m^2)^3/2`` with ``m = |c| + w``, which must be below 1);
+  (``m / (1 - m^2)^3/2`` with ``m = |c| + w``, which must be below 1). Where ``f''`` keeps one sign over the range
+  (sqrt; 1/x; sin, cos, asin, acos where the operand stays on one side of the zero of ``f''``) the last term lies
+  in ``[0, M2 w^2 / 2]`` (or its negative) and is enclosed by its midpoint and half its width;
 * ``atan2(y, x)`` relative to the centre's angle ``a = atan2(y_c, x_c)``: with ``x' = cos a x + sin a y`` and
   ``y' = -sin a x + cos a y``, ``atan2(y, x) = a + atan(y' / x')`` (modulo 2 pi) wherever ``x' > 0``, which the
   range of ``x'`` must prove; the value is then continuous over the cell (no branch cut crossed) and equal
