@@ -84,24 +84,29 @@ def test_refined_estimate_is_tighter_and_never_below_a_dense_sample():
     assert plain.worst_time > t.max() * 1.001  # the unrefined bound is the looser (the refinement is needed)
 
 
-def test_proof_gives_up_at_once_on_a_wide_6_axis_box_and_says_estimate():
-    """UR5 at the default box: beta^6 exceeds the budget, so no cell is split and the text says estimate, not proven;
-    at +-0.2 mm / +-0.02 deg the same proof closes and is never below the 3^6 grid plus random points."""
+def test_interval_proof_gives_up_at_once_on_a_wide_6_axis_box_and_taylor_models_prove_it():
+    """UR5 at the default box: the interval kinematics alone (``affine=False``) gives up at once (beta^6 exceeds the
+    budget: no cell split), and at +-0.2 mm / +-0.02 deg it closes, never below the 3^6 grid plus random points;
+    the Taylor models of the closed form prove the default box, and the report says proven."""
     from robot_placement.robustness import robustness
 
     task, x, prog = _ur5_program()
     delta = default_tolerance(False)
-    pb = prove_box(prog, x, delta)
+    pb = prove_box(prog, x, delta, affine=False)
     assert not pb.proven and pb.cells == 1
-    ev = Evaluator(task).evaluate(x, branch="sn-en-wn")
-    rb = robustness(task, ev, delta)
-    assert not rb.certificate.proven and rb.to_dict()["proven"] is False
-    assert "validated estimate" in rb.text() and "proven" not in rb.text().split("\n")[0]
     small = tolerance_vector([0.2] * 3, [0.02] * 3, False)
-    pb = prove_box(prog, x, small)
+    pb = prove_box(prog, x, small, affine=False)
     assert pb.proven
     t = program_time(prog, prog.at(_dense(x, small, levels=3), jacobians=False))
     assert pb.worst_time >= t.max() and pb.worst_time <= t.max() * 1.005
+    t = program_time(prog, prog.at(_dense(x, delta, levels=3), jacobians=False))
+    pb = prove_box(prog, x, delta)
+    assert pb.proven and pb.worst_time >= t.max()
+    ev = Evaluator(task).evaluate(x, branch="sn-en-wn")
+    rb = robustness(task, ev, delta)
+    assert rb.certificate.proven and rb.to_dict()["proven"] is True
+    assert rb.worst_time >= t.max()
+    assert "proven" in rb.text().split("\n")[0] and "validated estimate" not in rb.text()
 
 
 def test_regularity_excess_bounds_the_sampled_jacobian_deviation():

@@ -336,7 +336,8 @@ def test_a_cell_reaching_a_singularity_is_not_proven(planar_task):
 
 
 def test_proven_worst_case_is_never_below_a_dense_sample(planar_task, s800_task):
-    """The proven bound against a grid plus random points: planar +-5 mm / +-0.5 deg, S-800 +-0.5 mm / 0.05 deg."""
+    """The proven bound against a grid plus random points: planar +-5 mm / +-0.5 deg, S-800 +-0.5 mm / 0.05 deg
+    (Taylor models of its closed form, and the interval kinematics alone)."""
     from robot_placement.robustness import certify_box, prove_box
 
     x = np.array([144.0 * MM, -65.0 * MM, 0, 0, 0, 0])  # near the planar robust optimum: every base reaches
@@ -354,4 +355,6 @@ def test_proven_worst_case_is_never_below_a_dense_sample(planar_task, s800_task)
         assert np.all(np.isfinite(t)) and c.worst_time >= t.max()
         assert c.worst_time <= t.max() * 1.005
         pb = prove_box(prog, x, h)
+        assert pb.proven and pb.worst_time >= t.max()
+        pb = prove_box(prog, x, h, affine=False)  # the interval kinematics alone (the S-800: not the proof used)
         assert pb.proven and pb.worst_time >= t.max()
