@@ -231,3 +231,51 @@ def square(a: Affine) -> Affine:
 def hypot(x: Affine, y: Affine) -> Affine:
     """sqrt(x^2 + y^2), where the pair's range stays away from the origin."""
     return sqrt(square(x) + square(y))
+
+
+def expand(a: Affine, n: int = 2) -> Affine:
+    """The model with ``n`` trailing axes of length 1 (to broadcast a scalar model against matrices)."""
+    idx = (Ellipsis,) + (None,) * n
+    return Affine(a.c[idx], a.g[idx], a.r[idx], None if a._norm is None else a._norm[idx])
+
+
+def constant(value, like: Affine) -> Affine:
+    """A constant (no linear part, no remainder) broadcast to ``like``'s batch shape plus its own shape."""
+    value = np.asarray(value, float)
+    c = np.broadcast_to(value, like.c.shape + value.shape).copy()
+    K = like.g.shape[0]
+    return Affine(c, np.zeros((K,) + c.shape), np.zeros(c.shape))
+
+
+def matmul_const(a: Affine, M: np.ndarray) -> Affine:
+    """``a @ M`` for a model of matrices or vectors (last axis contracted) and a constant M: exact, |M| on r."""
+    M = np.asarray(M, float)
+
+    def prod(X, A):  # the contraction written out: numpy's stacked 3x3 matmul (and BLAS on tiny rows) is slower
+        out = X[..., 0, None] * A[0] if A.ndim == 2 else X[..., 0] * A[0]
+        for i in range(1, A.shape[0]):
+            out = out + (X[..., i, None] * A[i] if A.ndim == 2 else X[..., i] * A[i])
+        return out
+
+    return _made(prod(a.c, M), prod(a.g, M), prod(a.r, np.abs(M)))
+
+
+def take(a: Affine, idx) -> Affine:
+    """Entries ``idx`` of the last axis."""
+    return Affine(a.c[..., idx], a.g[..., idx], a.r[..., idx])
+
+
+def total(a: Affine, axis: int = -1) -> Affine:
+    """The sum over one axis of the batch shape (a negative axis: counted from the end)."""
+    return _made(a.c.sum(axis=axis), a.g.sum(axis=axis), a.r.sum(axis=axis))
+
+
+def cross(a: Affine, b: Affine) -> Affine:
+    """The cross product of models of 3-vectors (last axis)."""
+    i, j = [1, 2, 0], [2, 0, 1]
+    return mul(take(a, i), take(b, j)) - mul(take(a, j), take(b, i))
+
+
+def dot(a: Affine, b: Affine) -> Affine:
+    """The dot product of models of vectors (last axis)."""
+    return total(mul(a, b))

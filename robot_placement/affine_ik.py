@@ -211,6 +211,52 @@ def ur_joints(params, R, p, slot: np.ndarray):
     return u, w
 
 
+def branch_tests_kept(robot, u, labels: np.ndarray) -> np.ndarray:
+    """Whether every base of the cell keeps each pose's branch label, proven, shape (C, N).
+
+    The robot's branch tests (:func:`robot_placement.robot.branches.branch_value`: ``sin(u_j)``, or the shoulder
+    and elbow tests' triple products of joint origins and axes) are evaluated on the enclosed joints ``u`` (six
+    :class:`Affine` of shape (C, N)) by the chain's forward kinematics in the same arithmetic (``R Rot(u) = R +
+    sin(u) R K + (1 - cos u) R K^2``, as ``Chain.frames``); a label is kept where each test's range stays on the
+    side of 0 its bit in ``labels`` (N,) says (``branch_index``: bit 1 for a negative value).
+    """
+    tests = robot.branch_tests
+    chain = robot.chain
+    ok = np.ones(np.broadcast_shapes(*(a.c.shape for a in u)), bool)
+    if not tests:
+        return ok
+    need = max([t.point or 0 for t in tests] + [max(t.joints) for t in tests])
+    ps, zs = [], []
+    if any(t.type != "joint_sign" for t in tests):
+        like = u[0] * 0.0
+        R = af.constant(np.eye(3), like)
+        p = af.constant(np.zeros(3), like)
+        for j in range(need):
+            p = p + af.matmul_const(R, chain.place_p[j])
+            R = af.matmul_const(R, chain.place_R[j])
+            z = af.matmul_const(R, chain.axes[j])
+            ps.append(p)
+            zs.append(z)
+            if j + 1 < need:
+                s_, v_ = af.expand(af.sin(u[j])), af.expand(-af.cos(u[j]) + 1.0)
+                R = R + af.mul(s_, af.matmul_const(R, chain._K[j])) + af.mul(v_, af.matmul_const(R, chain._K2[j]))
+    T = len(tests)
+    for i, t in enumerate(tests):
+        if t.type == "joint_sign":
+            value = af.sin(u[t.joints[0] - 1])
+        else:
+            a, b = t.joints[0] - 1, t.joints[1] - 1
+            c = ps[t.point - 1]
+            if t.type == "shoulder":
+                v1, v2, v3 = c - ps[a], zs[a], zs[b]
+            else:
+                v1, v2, v3 = ps[b] - ps[a], c - ps[b], zs[a]
+            value = af.dot(af.cross(v1, v2), v3)
+        negative = ((labels >> (T - 1 - i)) & 1) == 1
+        ok &= value.ok() & np.where(negative, value.hi() < 0.0, value.lo() > 0.0)
+    return ok
+
+
 @dataclass(frozen=True, eq=False)
 class JointEnclosure:
     """:func:`joint_enclosure` of C cells and N poses.
@@ -220,7 +266,9 @@ class JointEnclosure:
             shapes (C, N, nv), (C, N, nv, K), (C, N, nv) [rad].
         q_c, q_g, q_rem: the controller joints ``C u`` the same way.
         w_low: a lower bound of the manipulability |det J| over the cell, (C, N) (0 where not closed).
-        closed: every pose of the cell enclosed (reach, no singularity, continuous branch and wrap), (C,).
+        closed: every pose of the cell enclosed (reach, no singularity, continuous branch and wrap, the branch
+            label kept), (C,).
+        labels: the branch label of each pose proven kept over the cell (:func:`branch_tests_kept`), (C, N).
     """
 
     u_c: np.ndarray
@@ -231,6 +279,7 @@ class JointEnclosure:
     q_rem: np.ndarray
     w_low: np.ndarray
     closed: np.ndarray
+    labels: np.ndarray
 
 
 def applies(prog) -> bool:
@@ -242,10 +291,11 @@ def applies(prog) -> bool:
     return name in ("opw", "ur") and len(rows) == 6 and prog.robot.nv == 6 and held_slots(prog) is not None
 
 
-def joint_enclosure(prog, centers: np.ndarray, h: np.ndarray, dofs: np.ndarray) -> JointEnclosure:
+def joint_enclosure(prog, centers: np.ndarray, h: np.ndarray, dofs: np.ndarray, labels: bool = True) -> JointEnclosure:
     """The program's joints over cells ``centers +- h`` (C, 6) [m, rad], enclosed (module doc).
 
-    Needs :func:`applies`.
+    Needs :func:`applies`. ``labels``: prove that the branch labels are kept (:func:`branch_tests_kept`); False
+    where that is already proven over a larger cell containing these (``labels`` is then all True).
     """
     from .held import held_slots
 
@@ -262,6 +312,12 @@ def joint_enclosure(prog, centers: np.ndarray, h: np.ndarray, dofs: np.ndarray) 
     u_g = np.stack([np.moveaxis(np.broadcast_to(a.g, (K, C, N)), 0, -1) for a in u], axis=-2)
     u_rem = np.stack([np.broadcast_to(a.r, (C, N)) for a in u], axis=-1)
     ok = np.all(np.isfinite(u_c) & np.isfinite(u_rem), axis=-1) & np.all(np.isfinite(u_g), axis=(-1, -2)) & w.ok()
+    if labels:
+        with np.errstate(all="ignore"):
+            kept = np.broadcast_to(branch_tests_kept(robot, u, np.asarray(prog.labels)), (C, N))
+        ok &= kept
+    else:
+        kept = np.ones((C, N), bool)
     # the wrap: the multiple of 2 pi the program adds at the centre, kept over the cell where the range stays
     # within pi of the taught joint (the program takes the representative nearest it)
     turn = prog.turn
@@ -279,7 +335,7 @@ def joint_enclosure(prog, centers: np.ndarray, h: np.ndarray, dofs: np.ndarray) 
     w_low = np.where(ok, np.maximum(np.abs(w.c) - w.width, 0.0), 0.0)  # |det J|: the factors carry signs
     w_low = np.broadcast_to(w_low, (C, N))
     ok &= np.isfinite(w_low)
-    return JointEnclosure(u_c, u_g, u_rem, q_c, q_g, q_rem, w_low, ok.all(axis=1))
+    return JointEnclosure(u_c, u_g, u_rem, q_c, q_g, q_rem, w_low, ok.all(axis=1), kept)
 
 
 AFFINE_GAP = 5e-4  # refine cells whose bound exceeds the largest time known (sampled or at a centre) by this fraction
@@ -321,9 +377,11 @@ def prove_box_affine(
     ends = np.array([j for _, j in task.moves])
     pend_c, pend_h = np.asarray(center, float)[None], np.asarray(delta, float)[None]
     done_worst, lower, cells = -np.inf, float(floor), 0
+    labels = True  # once proven over the whole box, the branch labels hold in every cell of it
     while len(pend_c):
         cells += len(pend_c)
-        E = joint_enclosure(prog, pend_c, pend_h, dofs)
+        E = joint_enclosure(prog, pend_c, pend_h, dofs, labels)
+        labels = labels and not (cells == 1 and E.labels.all())
         span_q = np.sum(np.abs(E.q_g), axis=-1) + E.q_rem
         span_u = np.sum(np.abs(E.u_g), axis=-1) + E.u_rem
         room = np.minimum(

@@ -14,8 +14,17 @@ import pytest
 
 import robot_placement as rp
 from robot_placement import affine as af
-from robot_placement.affine_ik import applies, joint_enclosure, prove_box_affine
+from robot_placement.affine_ik import (
+    applies,
+    branch_tests_kept,
+    joint_enclosure,
+    opw_joints,
+    prove_box_affine,
+    targets,
+    ur_joints,
+)
 from robot_placement.evaluation.evaluator import Evaluator
+from robot_placement.held import held_slots
 from robot_placement.ik import manipulability_of_frames
 from robot_placement.paper import task_path
 from robot_placement.poses import targets_in_base
@@ -167,6 +176,27 @@ def test_manipulability_factors_equal_the_determinant(shipped, name):
     q, _ = _held_reference(prog, x[None])
     w = manipulability_of_frames(prog.robot, prog.robot.chain.frames(q))[0]
     np.testing.assert_allclose(E.w_low[0], w, rtol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["s800_paper", "ur5_cycle"])
+def test_branch_labels_are_proven_kept_and_a_wrong_label_is_not(shipped, name):
+    """The branch tests on the enclosed joints (forward kinematics in Taylor models) keep the program's labels over
+    the default box, and agree with the robot's own branch_index at its random bases; a flipped label (each test's
+    bit in turn) is never proven."""
+    task, prog, x = shipped[name]
+    labels = np.asarray(prog.labels)
+    E = joint_enclosure(prog, x[None], DELTA[None], DOFS)
+    assert E.labels.all() and E.closed[0]
+    q, _ = _held_reference(prog, x + _eps(300, 6, seed=13) * DELTA)
+    assert np.all(prog.robot.branch_index(q) == labels[None])
+    Rw = np.array([P.rotation for P in task.poses])
+    pw = np.array([P.translation for P in task.poses])
+    R, p = targets(x[None], DELTA[None], DOFS, Rw, pw)
+    joints = opw_joints if prog.solver.name == "opw" else ur_joints
+    u, _ = joints(prog.solver.params, R, p, held_slots(prog))
+    assert branch_tests_kept(prog.robot, u, labels).all()
+    for bit in range(len(prog.robot.branch_tests)):
+        assert not branch_tests_kept(prog.robot, u, labels ^ (1 << bit)).any()
 
 
 def _singular_program(robot_name: str, joint: int) -> Program:
