@@ -20,9 +20,10 @@ remainder over the whole cell. What the enclosure proves where it closes:
   2 pi to the slot's value; the program takes the 2 pi wrap nearest its taught configuration, which is this
   continuous value shifted by the one multiple of 2 pi fixed at the centre wherever the enclosed range stays
   within pi of the taught joint (checked). The slot's sign choices (shoulder ``+-sqrt``, elbow ``+-sin beta``,
-  wrist ``sigma``) are fixed by the formula; that the slot keeps the program's branch label over the cell is the
-  solver's ``label_map`` (learnt on random targets, each slot one label away from singularities, which the cell
-  excludes): assumed, as the held path assumes it.
+  wrist ``sigma``) are fixed by the formula, and the robot's branch tests, evaluated on the enclosed joints by
+  forward kinematics in the same arithmetic (:func:`branch_tests_kept`), keep the program's label's signs over
+  the cell: the held path's check (the slot's label equal to the pose's) passes at every base of it, so the
+  program is this slot there (up to the forward kinematics' 1e-9 check, which exact arithmetic passes).
 
 Floating point: the constants (arm parameters, task poses) are the doubles the evaluator uses; the arithmetic
 is not directed-rounded, every operation's remainder is inflated instead (:data:`robot_placement.affine.ROUND_REL`).
