@@ -270,3 +270,37 @@ def test_proven_worst_case_is_never_below_brute_force(shipped, name):
     t = _paper_times(prog, q)
     assert cert.worst_time >= t.max()
     assert cert.worst_time <= t.max() * (1 + 1e-3)  # and close to it (the report's refinement: 5e-4)
+
+
+@pytest.mark.parametrize("robot_name", ["s800", "ur5"])
+def test_enclosure_is_sound_at_random_programs_and_cells(robot_name):
+    """Random two-pose programs (each pose on its own configuration's branch: a mixed program) and random cells
+    (a random centre off the taught base, half-widths 5 % to 100 % of the default box): wherever the enclosure
+    closes, every base of 64 vertices and 300 random points of the cell reaches every pose and the program's joints
+    lie inside it. Random configurations are often near a singularity (the manipulability 1e-4 to 1e-1 of the arm's
+    usual), where a wide cell does not close: at least 3 of the 8 close on each arm."""
+    from robot_placement.kinematics import sample_configurations
+
+    robot = rp.load_robot(robot_name)
+    rng = np.random.default_rng(21)
+    closed = 0
+    trials = 8
+    for trial in range(trials):
+        q = sample_configurations(robot.urdf_lower * 0.8, robot.urdf_upper * 0.8, 2, 100 + trial)
+        poses = tuple(robot.tip_pose(c) for c in q)
+        task = rp.Task(robot=robot, poses=poses, time_model=rp.PaperTimeModel(np.full(6, 1.7)), cycle=False)
+        prog = Program.taught(task, q, "taught", 1.0)
+        h = DELTA * rng.uniform(0.05, 1.0)
+        x = rng.uniform(-1.0, 1.0, 6) * h * 0.5
+        E = joint_enclosure(prog, x[None], h[None], DOFS)
+        if not E.closed[0]:
+            continue
+        closed += 1
+        eps = _eps(300, 6, seed=trial)
+        qr, solved = _held_reference(prog, x + eps * h)
+        assert solved.all()
+        lin = E.u_c[0][None] + np.einsum("nak,mk->mna", E.u_g[0], eps)
+        assert np.all(np.abs(qr - lin) <= E.u_rem[0][None])
+        w = manipulability_of_frames(robot, robot.chain.frames(qr))
+        assert np.all(w >= E.w_low[0][None])
+    assert closed >= 3
