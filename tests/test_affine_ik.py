@@ -30,8 +30,6 @@ from robot_placement.paper import task_path
 from robot_placement.poses import targets_in_base
 from robot_placement.robustness import Program, certify_box, default_tolerance
 
-from .conftest import task_through
-
 DELTA = default_tolerance(False)  # +-5 mm, +-0.5 deg on all six DOFs
 DOFS = np.arange(6)
 
@@ -199,13 +197,18 @@ def test_branch_labels_are_proven_kept_and_a_wrong_label_is_not(shipped, name):
         assert not branch_tests_kept(prog.robot, u, labels ^ (1 << bit)).any()
 
 
-def _singular_program(robot_name: str, joint: int) -> Program:
+def _task(robot, q) -> rp.Task:
+    """The open task through the tip poses at configurations q (N, 6) [rad], base at the origin."""
+    poses = tuple(robot.tip_pose(c) for c in q)
+    return rp.Task(robot=robot, poses=poses, time_model=rp.PaperTimeModel(np.full(6, 1.7)), cycle=False)
+
+
+def _singular_program(robot, joint: int) -> Program:
     """The program through a regular pose and the same pose with ``joint`` (0-based) at 0: singular (base at 0)."""
-    robot = rp.load_robot(robot_name)
-    q = np.deg2rad([20.0, -40.0, 60.0, 30.0, 50.0, 10.0] if robot_name == "s800" else [10, -70, 80, -100, -90, 20])
+    q = np.deg2rad([20.0, -40.0, 60.0, 30.0, 50.0, 10.0] if robot.name == "s800" else [10, -70, 80, -100, -90, 20])
     q2 = q.copy()
     q2[joint] = 0.0
-    task = task_through(robot, [q, q2], cycle=False, accel=[100] * 6)
+    task = _task(robot, [q, q2])
     return Program.taught(task, np.array([q, q2]), robot.branch_names[int(robot.branch_index(q))], 1.0)
 
 
@@ -214,10 +217,10 @@ def _singular_program(robot_name: str, joint: int) -> Program:
     [("ur5", 2, "elbow stretched: the reach edge"), ("ur5", 4, "wrist singularity"), ("s800", 4, "wrist")],
 )
 @pytest.mark.parametrize("offset", [0.0, 0.3])
-def test_a_cell_around_a_singular_pose_does_not_close(robot_name, joint, why, offset):
+def test_a_cell_around_a_singular_pose_does_not_close(request, robot_name, joint, why, offset):
     """The second pose is singular inside the cell (at its centre, or 0.3 of its half-width off it along x): no
     enclosure of it, and no proof over the box."""
-    prog = _singular_program(robot_name, joint)
+    prog = _singular_program(request.getfixturevalue(robot_name), joint)
     h = DELTA * 0.01
     x = np.zeros(6)
     x[0] = offset * h[0]
@@ -228,23 +231,22 @@ def test_a_cell_around_a_singular_pose_does_not_close(robot_name, joint, why, of
     assert not pb.proven, why
 
 
-def test_the_branch_cut_is_not_crossed():
+def test_the_branch_cut_is_not_crossed(ur5):
     """A joint at +-pi at the centre (the wrap point of np.arctan2): enclosed continuously, the program's wrap kept."""
-    robot = rp.load_robot("ur5")
     q = np.deg2rad([10.0, -70.0, 80.0, -100.0, -90.0, 179.9])
-    task = task_through(robot, [q, np.deg2rad([60.0, -100.0, 100.0, -90.0, -80.0, 0.0])], cycle=False, accel=[100] * 6)
-    ev = rp.evaluate(task, task.base)
-    prog = Program(task, ev)
-    x = np.asarray(ev.base_vector, float)
+    qs = np.array([q, np.deg2rad([60.0, -100.0, 100.0, -90.0, -80.0, 0.0])])
+    prog = Program.taught(_task(ur5, qs), qs, "taught", 1.0)
+    x = np.zeros(6)
     E = joint_enclosure(prog, x[None], DELTA[None], DOFS)
     assert E.closed[0]
     eps = _eps(500, 6, seed=11)
     qr, solved = _held_reference(prog, x + eps * DELTA)
     assert solved.all()
-    crosses = np.ptp(np.mod(qr[:, 0, 5], 2 * np.pi)) > np.pi  # the raw closed form's joint 6 jumps by 2 pi
+    raw = np.angle(np.exp(1j * qr[:, 0, 5]))  # the closed form's own joint 6, in (-pi, pi]
+    assert raw.min() < -3.0 and raw.max() > 3.0  # it jumps by 2 pi inside the cell
     lin = E.u_c[0][None] + np.einsum("nak,mk->mna", E.u_g[0], eps)
     assert np.all(np.abs(qr - lin) <= E.u_rem[0][None])
-    assert crosses or np.ptp(qr[:, 0, 5]) < 0.1
+    assert np.ptp(qr[:, 0, 5]) < 0.1  # the program's does not, nor does the enclosure
 
 
 # -- the proven worst case ----------------------------------------------------------------------------------
@@ -273,7 +275,7 @@ def test_proven_worst_case_is_never_below_brute_force(shipped, name):
 
 
 @pytest.mark.parametrize("robot_name", ["s800", "ur5"])
-def test_enclosure_is_sound_at_random_programs_and_cells(robot_name):
+def test_enclosure_is_sound_at_random_programs_and_cells(request, robot_name):
     """Random two-pose programs (each pose on its own configuration's branch: a mixed program) and random cells
     (a random centre off the taught base, half-widths 5 % to 100 % of the default box): wherever the enclosure
     closes, every base of 64 vertices and 300 random points of the cell reaches every pose and the program's joints
@@ -281,15 +283,13 @@ def test_enclosure_is_sound_at_random_programs_and_cells(robot_name):
     usual), where a wide cell does not close: at least 3 of the 8 close on each arm."""
     from robot_placement.kinematics import sample_configurations
 
-    robot = rp.load_robot(robot_name)
+    robot = request.getfixturevalue(robot_name)
     rng = np.random.default_rng(21)
     closed = 0
     trials = 8
     for trial in range(trials):
         q = sample_configurations(robot.urdf_lower * 0.8, robot.urdf_upper * 0.8, 2, 100 + trial)
-        poses = tuple(robot.tip_pose(c) for c in q)
-        task = rp.Task(robot=robot, poses=poses, time_model=rp.PaperTimeModel(np.full(6, 1.7)), cycle=False)
-        prog = Program.taught(task, q, "taught", 1.0)
+        prog = Program.taught(_task(robot, q), q, "taught", 1.0)
         h = DELTA * rng.uniform(0.05, 1.0)
         x = rng.uniform(-1.0, 1.0, 6) * h * 0.5
         E = joint_enclosure(prog, x[None], h[None], DOFS)
