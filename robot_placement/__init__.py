@@ -5,9 +5,18 @@ Time Coordinated Motion" on Pinocchio models. One entry per job:
 :func:`evaluate` (one base), :func:`evaluate_many` (many bases at once),
 :func:`optimize` and :func:`time_map`. Visualization (meshcat) and plots
 (matplotlib) are imported only when used.
+
+The names below are loaded on first access (PEP 562, as scipy does): ``import
+robot_placement`` imports neither numpy nor Pinocchio, and ``rp.evaluate`` imports
+:mod:`robot_placement.evaluation` (and Pinocchio) the first time it is read. ``dir``
+and type checkers see every name (the ``TYPE_CHECKING`` imports).
 """
 
-from .evaluation import Evaluation, Evaluations, Evaluator, Move, evaluate, evaluate_many
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
 from .exceptions import (
     FrameNotFoundError,
     InfeasibleError,
@@ -16,14 +25,39 @@ from .exceptions import (
     TaskError,
     UnreachableError,
 )
-from .maps import TimeMap, time_map
-from .optimize import OptimizationResult, optimize
-from .poses import pose_from_mm_deg, pose_to_mm_deg
-from .robot import Robot, load_robot
-from .task import Task, load_task, task_from_dict
-from .timing import PaperTimeModel
+
+if TYPE_CHECKING:
+    from .evaluation import Evaluation, Evaluations, Evaluator, Move, evaluate, evaluate_many
+    from .maps import TimeMap, time_map
+    from .optimize import OptimizationResult, optimize
+    from .poses import pose_from_mm_deg, pose_to_mm_deg
+    from .robot import Robot, load_robot
+    from .task import Task, load_task, task_from_dict
+    from .timing import PaperTimeModel
 
 __version__ = "0.1.0"
+
+# public name -> the submodule that defines it (imported on the name's first access)
+_LAZY = {
+    "Evaluation": "evaluation",
+    "Evaluations": "evaluation",
+    "Evaluator": "evaluation",
+    "Move": "evaluation",
+    "evaluate": "evaluation",
+    "evaluate_many": "evaluation",
+    "TimeMap": "maps",
+    "time_map": "maps",
+    "OptimizationResult": "optimize",
+    "optimize": "optimize",
+    "pose_from_mm_deg": "poses",
+    "pose_to_mm_deg": "poses",
+    "Robot": "robot",
+    "load_robot": "robot",
+    "Task": "task",
+    "load_task": "task",
+    "task_from_dict": "task",
+    "PaperTimeModel": "timing",
+}
 
 __all__ = [
     "Evaluation",
@@ -51,3 +85,22 @@ __all__ = [
     "task_from_dict",
     "time_map",
 ]
+
+
+def __getattr__(name: str):
+    """A public name's object, or a subpackage (``rp.evaluation``), imported on its first access."""
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value  # later accesses skip this hook
+        return value
+    if not name.startswith("__"):
+        try:
+            return importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as err:
+            if err.name != f"{__name__}.{name}":
+                raise  # the submodule exists and failed to import something: that error, not a missing name
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
