@@ -40,6 +40,7 @@ from .redundancy import select_redundant
 from .results import MIXED, OPTION_FIELDS, CollisionSummary, Evaluation, Evaluations, Move, Option
 from .selection import best_slots, bound_costs, exact_mixed
 from .single import SingleBase
+from .single_compiled import compiled_single
 from .wraps import Candidates, along_path, candidates, lanes_of, to_controller
 
 COMPILED_ENV = "ROBOT_PLACEMENT_COMPILED"  # "0": evaluate_many takes the numpy path (the reference) by default
@@ -632,11 +633,15 @@ class Evaluator:
             self._single = SingleBase(self, MIXED_NOTE_GAIN)
         return self._single
 
-    def evaluate(self, x_b: np.ndarray, gradient: bool = False, branch: str | None = None) -> Evaluation:
+    def evaluate(
+        self, x_b: np.ndarray, gradient: bool = False, branch: str | None = None, compiled: bool = False
+    ) -> Evaluation:
         """The task at base pose x_b = (x, y, z, w, p, r) [m, rad].
 
         Args:
             branch: overrides the task's branch (``"auto"`` tries all).
+            compiled: True for the compiled one-base kernel where it applies (:mod:`.single_compiled`: the
+                numpy path's answer to 1e-12 s; numba loads on the first call); False (default): the numpy path.
 
         Raises:
             UnreachableError: no branch reaches every pose within the joint limits.
@@ -650,6 +655,11 @@ class Evaluator:
         if self.free_order is not None:
             self.gradient_evaluations += int(gradient)
             return self.free_order.evaluate(x_b, gradient, branch)
+        if compiled and branch != MIXED:
+            done = compiled_single(self, branch, MIXED_NOTE_GAIN).evaluate(x_b, gradient)
+            if done is not None:  # else handed back: the numpy path below answers
+                self.gradient_evaluations += int(gradient)
+                return done
         fast = self._single_base().options(x_b) if branch == "auto" and self.single_fast else None
         if fast is None:
             options, sols = self._options(x_b[None], branch, compare_mixed=branch == "auto", kernel=True)
@@ -819,7 +829,9 @@ class Evaluator:
         )
 
 
-def evaluate(task: Task, base: pin.SE3 | None = None, gradient: bool = False, ik: str | None = None) -> Evaluation:
+def evaluate(
+    task: Task, base: pin.SE3 | None = None, gradient: bool = False, ik: str | None = None, compiled: bool = False
+) -> Evaluation:
     """Move time of a task with the robot's base at ``base``.
 
     Long on purpose: one base through the same stages as :meth:`evaluate_many`, then its moves and gradient.
@@ -829,6 +841,10 @@ def evaluate(task: Task, base: pin.SE3 | None = None, gradient: bool = False, ik
         base: base pose in the world frame; None for the task's initial base.
         gradient: also compute d time / d (x, y, z, w, p, r) (eq. 9-14).
         ik: None for the robot's own IK solver, ``"damped"`` to force the generic one.
+        compiled: True for the compiled one-base kernel where it applies (OPW, UR and planar 2R closed forms,
+            paper time model, ``auto`` or one branch, no collisions; :mod:`.single_compiled`): tens of
+            microseconds per call after the first, which loads numba (0.3 s), the numpy path's answer to
+            1e-12 s; for a program that evaluates one task at many bases. False (default): the numpy path.
 
     Returns:
         An :class:`Evaluation` (SI units).
@@ -842,7 +858,7 @@ def evaluate(task: Task, base: pin.SE3 | None = None, gradient: bool = False, ik
         raise TaskError(f"base must be a pinocchio.SE3, got {type(base).__name__}")
     if task.planar:
         check_planar_base(base)
-    return Evaluator(task, ik=ik).evaluate(vector_from_pose(base), gradient=gradient)
+    return Evaluator(task, ik=ik).evaluate(vector_from_pose(base), gradient=gradient, compiled=compiled)
 
 
 def evaluate_many(
