@@ -83,6 +83,8 @@ class CompiledSingle:
 
     def evaluate(self, x_b: np.ndarray, gradient: bool) -> Evaluation | None:
         """The :class:`.Evaluation` at base x_b (x, y, z, w, p, r) [m, rad], or None: the numpy path's to answer."""
+        if not self.applies:
+            return None
         from .single_kernel import evaluate_one  # numba: imported (and compiled or loaded) on first use
 
         N, nv, nm, B = self.N, self.nv, self.nm, len(self.searched)
