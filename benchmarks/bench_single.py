@@ -14,6 +14,11 @@ task and the UR5 cycle it prints, with the load average:
   evaluation's ratio to it;
 - that the two checkouts' answers are equal bit for bit (time, configurations, gradient).
 
+- ``rp.evaluate(task, base, gradient=True, compiled=True)`` (the compiled one-base kernel,
+  evaluation/single_compiled.py) in the same loop: its median, its ratios to the floor and to the numpy path,
+  the wall time of its first call in the process (numba's import and the kernel's load from the disk cache, or
+  its compilation), and how far its answer is from the numpy path's (time, configurations, gradient).
+
 Without ``--before`` only this checkout and the floor are timed. ``--docs`` also writes the printed lines into
 docs/evaluation.md, between its ``bench_single`` markers.
 """
@@ -80,7 +85,15 @@ def measure(name: str, before) -> str:
     task = rp.load_task(task_path(name))
     x = vector_from_pose(task.base)
     ev = Evaluator(task)
-    fs = [lambda: rp.evaluate(task, task.base, gradient=True), lambda: floor(task, ev, x)]
+    t0 = time.perf_counter()
+    c = rp.evaluate(task, task.base, gradient=True, compiled=True)  # numba's import and load (or compile)
+    first = time.perf_counter() - t0
+    r = rp.evaluate(task, task.base, gradient=True)
+    fs = [
+        lambda: rp.evaluate(task, task.base, gradient=True),
+        lambda: floor(task, ev, x),
+        lambda: rp.evaluate(task, task.base, gradient=True, compiled=True),
+    ]
     same = ""
     if before is not None:
         old = before.load_task(str(task_path(name)))
@@ -92,7 +105,13 @@ def measure(name: str, before) -> str:
     t = in_turn(fs)
     line = f"{name}: rp.evaluate {t[0]:,.0f} us ({t[0] / t[1]:.2f}x the floor)"
     if before is not None:
-        line += f", before {t[2]:,.0f} us ({t[2] / t[1]:.2f}x the floor; before / now {t[2] / t[0]:.2f}x)"
+        line += f", before {t[3]:,.0f} us ({t[3] / t[1]:.2f}x the floor; before / now {t[3] / t[0]:.2f}x)"
+    grad = float(np.abs(c.gradient - r.gradient).max() / np.abs(r.gradient).max())
+    line += (
+        f"; compiled=True {t[2]:,.1f} us ({t[2] / t[1]:.2f}x the floor; numpy / compiled {t[0] / t[2]:.1f}x; "
+        f"first call {first:.2f} s wall; |time - numpy| {abs(c.time - r.time):.1e} s, "
+        f"|q - numpy| {float(np.abs(c.q - r.q).max()):.1e} rad, gradient {grad:.1e} relative)"
+    )
     return (
         f"{line}; floor (raw IK + eq. 1) {t[1]:,.0f} us{same}; thread CPU medians of {CALLS} calls; "
         f"{start} -> {load()}; {time.process_time() - cpu0:.1f} s CPU"

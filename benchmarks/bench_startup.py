@@ -5,6 +5,8 @@ between its ``bench_startup`` markers). Each command runs ``RUNS`` times in turn
 after one warm-up each); it prints the median CPU seconds (user + system, from the OS's accounting of the
 finished child) and wall seconds, with the load average, and the ratios to a floor run in the same loop:
 ``python -c "import numpy, pinocchio"`` (what any use of the package imports anyway; Pinocchio loads coal).
+``python -c pass`` (the interpreter's own start, with this environment's ``.pth`` files) is run in the loop too:
+``import robot_placement`` loads its public names on first access, so the import itself costs about that.
 
 Two cases of Python's bytecode cache: "bytecode" runs with every module's compiled bytecode present (what an
 installed package has after its first import); "sources compiled" runs a copy of the package without bytecode and
@@ -74,6 +76,7 @@ def main() -> None:
         compiled = {**cached, "PYTHONPATH": str(copy)}
         cases = {
             "floor": ([py, "-c", "import numpy, pinocchio"], cached),
+            "python -c pass": ([py, "-c", "pass"], cached),
             "import": ([py, "-c", "import robot_placement"], cached),
             "import, sources compiled": ([py, "-c", "import robot_placement"], compiled),
             "evaluate --json": ([py, "-m", "robot_placement.cli", "evaluate", TASK, "--json"], cached),

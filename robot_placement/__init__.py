@@ -15,6 +15,8 @@ and type checkers see every name (the ``TYPE_CHECKING`` imports).
 from __future__ import annotations
 
 import importlib
+import sys
+import types
 from typing import TYPE_CHECKING
 
 from .exceptions import (
@@ -104,3 +106,20 @@ def __getattr__(name: str):
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__))
+
+
+class _Package(types.ModuleType):
+    """This package's module type: a public name that is also a subpackage's stays the public object.
+
+    Importing ``robot_placement.optimize`` (the subpackage) binds it as the package's attribute ``optimize``,
+    over the function of that name; the eager imports of before rebound the function right after, so here the
+    binding keeps the subpackage's function instead (``rp.optimize`` is the function, as it always was).
+    """
+
+    def __setattr__(self, name: str, value) -> None:
+        if isinstance(value, types.ModuleType) and _LAZY.get(name) == name and hasattr(value, name):
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

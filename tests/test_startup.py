@@ -47,3 +47,25 @@ def test_halton_points_equal_scipy():
 
     for d in (1, 2, 6, 7):
         np.testing.assert_array_equal(halton_points(d, 2049), qmc.Halton(d=d, scramble=False).random(2049))
+
+
+def test_import_loads_neither_numpy_nor_pinocchio():
+    """The public names load their modules on first access (PEP 562): the import alone is the interpreter's."""
+    assert _loaded_after("import robot_placement", ("numpy", "pinocchio", "robot_placement.evaluation")) == []
+    assert _loaded_after("import robot_placement as rp\nrp.Task", ("numpy", "pinocchio")) == ["numpy", "pinocchio"]
+
+
+def test_public_names_resolve_as_before():
+    """Every name of ``__all__`` is in ``dir`` and is its module's object; ``rp.optimize`` stays the function."""
+    code = (
+        "import robot_placement as rp, robot_placement.optimize, inspect\n"
+        "import robot_placement.evaluation as ev\nfrom robot_placement.optimize import api\n"
+        "assert set(rp.__all__) <= set(dir(rp))\n"
+        "assert rp.evaluate is ev.evaluate and rp.optimize is api.optimize and inspect.isfunction(rp.optimize)\n"
+        "assert all(getattr(rp, n) is not None for n in rp.__all__)\n"
+        "assert rp.evaluation is ev\n"
+        "try:\n    rp.no_such_name\nexcept AttributeError as e:\n    print(e)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env)
+    assert out.stdout.strip() == "module 'robot_placement' has no attribute 'no_such_name'"
