@@ -179,3 +179,19 @@ def test_not_applied_outside_the_core():
     a = rp.evaluate(fanuc, fanuc.base, gradient=True, compiled=True)
     b = rp.evaluate(fanuc, fanuc.base, gradient=True)
     assert a.time == b.time and np.array_equal(a.gradient, b.gradient)
+
+
+UR5_TIE = [-0.018955929208, -0.125447259799, -0.177038266321, 0.198334991678, -0.16379564552, 0.46393151779]
+UR10_TIE = [0.081341268913, 0.044037241044, 1.851673058466, 3.109403523373, -0.104929837546, 0.44159677256]
+
+
+# a lane whose whole shift sequence turned by 2 pi has the same time, with a least motion under 3e-3 rad in a
+# move: once chosen by the kernel on the other side of the programme's 1e-12 cap (q 2 pi apart), now handed back
+TIES = [("ur5_cycle", "auto", UR5_TIE), ("ur10_ceiling", "sp-ep-wp", UR10_TIE)]
+
+
+@pytest.mark.parametrize(("name", "branch", "x"), TIES)
+def test_ties_of_a_turned_lane_answer_as_numpy(name, branch, x):
+    task = rp.load_task(task_path(name))
+    x = np.array(x)
+    _assert_same(_answer(task, x, branch, compiled=True), _answer(task, x, branch, compiled=False))
