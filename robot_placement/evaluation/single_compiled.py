@@ -10,12 +10,13 @@ libm differ by an ulp), not bit for bit. A caller that evaluates one task at man
 descent, a sweep of bases one at a time) passes ``compiled=True``.
 
 What it returns is the numpy path's answer to rounding: the same branch, branch times and limiting joints, the
-times to 1e-12 s, the configurations, joint Jacobians and gradient to 1e-12 relative
-(tests/evaluation/test_single_compiled.py). Where the kernel cannot vouch for that (see
-:mod:`.single_kernel`: a flagged base, an unreachable one, a near tie, a possible mixed note), or the task is
-outside the core (:func:`.compiled.use_compiled`: obstacles, a free order, another IK family or time model,
-``mixed``), :meth:`CompiledSingle.evaluate` returns None and the numpy path answers, bit for bit as without
-the option.
+times to 1e-12 s, the motions, joint Jacobians and gradient to 1e-12 relative, the configurations to 1e-12 rad
+but for a whole turn of a lane where the two shift sequences have the same motions in every move and rounding
+decides between them on either path (:func:`.single_kernel._wraps_unsure`;
+tests/evaluation/test_single_compiled.py). Where the kernel cannot vouch for that (see :mod:`.single_kernel`:
+a flagged base, an unreachable one, a near tie, a possible mixed note), or the task is outside the core
+(:func:`.compiled.use_compiled`: obstacles, a free order, another IK family or time model, ``mixed``),
+:meth:`CompiledSingle.evaluate` returns None and the numpy path answers, bit for bit as without the option.
 
 Cached state only (:class:`CompiledSingle`, one per task, branch option and solver: the kernel's constant
 inputs, read-only). Thread safe: each call allocates its own output arrays.

@@ -9,11 +9,14 @@ calls it and builds the :class:`.Evaluation`.
 
 Handed back to the numpy path (status -1) wherever that path's answer could differ by more than rounding:
 every base :func:`.compiled_kernel._block` flags (a decision within rounding of its boundary, a singular pose,
-a winding lane beyond its programme), the picked option's lane shifts where rounding could choose another
-sequence of the same time or where a lane winds (:func:`_wraps_unsure`), an unreachable base (the numpy path
-writes the error), a pick within rounding of the 1e-9 tie rule of :meth:`.Evaluator._pick`, and with ``auto``
-a base where the lower bound of the ``mixed`` time (:meth:`.single.SingleBase._mixed_bound`, the same
-expression) does not clear the note's threshold (the numpy path computes the mixed option there).
+a winding lane beyond its programme), the picked option's lanes where rounding could give a motion of another
+sign, or where a lane winds (:func:`_wraps_unsure`), an unreachable base (the numpy path writes the error), a
+pick within rounding of the 1e-9 tie rule of :meth:`.Evaluator._pick`, and with ``auto`` a base where the lower
+bound of the ``mixed`` time (:meth:`.single.SingleBase._mixed_bound`, the same expression) does not clear the
+note's threshold (the numpy path computes the mixed option there). Not handed back: two shift sequences of a
+lane with the same motions in every move (the lane turned by 2 pi at every pose) between which rounding
+decides, on either path; the configurations may then differ from the numpy path's by that whole turn, with the
+same motions, times and gradient (see :func:`_wraps_unsure`).
 
 Compiled on first use and cached on disk (``cache=True``). numba's disk cache does not see edits of the
 functions imported from :mod:`.compiled_kernel`: after editing that file, touch this one too.
@@ -68,22 +71,22 @@ def _solve_into(A, Bm, X):
 
 @njit(cache=True)
 def _wraps_unsure(s, V, Vok, lane_k, starts, ends, q_lane):
-    """Whether the lanes' shifts of slot s could be chosen otherwise by rounding, or wind (hand back: True).
+    """Whether the lanes' motions of slot s could come out otherwise by rounding, or a lane winds (hand back: True).
 
     The shifts come from a programme whose moves keep every lane within ``cap = least (1 + 1e-12) + 1e-300``
-    of its least motion, the first shift sequence in index order winning (:func:`.dp.lane_dp`, and
-    :func:`.compiled_kernel._block` alike). The two paths' angles differ by rounding, so a pair of shifts
-    whose motion is within rounding of the cap may be allowed on one path only, and another sequence of the
-    same time (a whole lane turned by 2 pi) chosen: the configurations would differ by 2 pi. Such a move is
-    one with two pairs of the least motion's net turn (the same motion but for the rounding of ``V + 2 pi k``,
-    at most eps |V| apart on either path) where ``1e-12`` of the least motion is not above twice that (a
-    least motion under about 3e-3 rad), or with another pair within ``1e-12 (1 + |V|)`` of the cap (a motion
-    near pi). A lane that winds (its chosen motion ``q_lane`` (N, L) [rad] above the least in some
-    move) was chosen by the kernel's own programme over the winding lanes: the numpy path runs another one,
-    whose ties may go elsewhere.
+    of its least motion (:func:`.dp.lane_dp`, and :func:`.compiled_kernel._block` alike). The two paths'
+    angles differ by rounding, so a pair of shifts whose motion is within rounding of the cap may be allowed on
+    one path only. Where that pair's net turn differs from the least motion's (a motion near pi, the two
+    motions ``pi - e`` and ``-(pi + e)``: another sign, another slope of eq. 9), the base is handed back: a pair
+    within ``1e-12 (1 + |V|)`` of the cap. A pair of the same net turn has the same motion (but for the
+    rounding of ``V + 2 pi k``): the sequences it allows differ from the other path's by a whole turn of the
+    lane at every pose, with the same motions, times and gradient, and the numpy path's own choice between
+    them is made by that rounding (a lane that does not move in a move, e.g. a taught program's joint kept
+    between two poses); those are not handed back. A lane that winds (its chosen motion ``q_lane`` (N, L)
+    [rad] above the least in some move) was chosen by the kernel's own programme over the winding lanes: the
+    numpy path runs another one, whose ties may go elsewhere.
     """
     N, _, L, Kk = V.shape
-    eps = np.finfo(np.float64).eps
     for ln in range(L):
         for mv in range(starts.shape[0]):
             a, e = starts[mv], ends[mv]
@@ -101,20 +104,13 @@ def _wraps_unsure(s, V, Vok, lane_k, starts, ends, q_lane):
                         if d < least:
                             least, net = d, lane_k[ln, kb] - lane_k[ln, ka]
             cap = least * (1.0 + 1e-12) + 1e-300
-            ties = 0
             for ka in range(Kk):
                 if not Vok[a, s, ln, ka]:
                     continue
                 for kb in range(Kk):
-                    if not Vok[e, s, ln, kb]:
-                        continue
-                    d = abs(V[e, s, ln, kb] - V[a, s, ln, ka])
-                    if lane_k[ln, kb] - lane_k[ln, ka] == net:
-                        ties += 1
-                    elif abs(d - cap) <= 1e-12 * (1.0 + top):
-                        return True
-            if ties > 1 and 1e-12 * least <= 2.0 * eps * top:
-                return True
+                    if Vok[e, s, ln, kb] and lane_k[ln, kb] - lane_k[ln, ka] != net:
+                        if abs(abs(V[e, s, ln, kb] - V[a, s, ln, ka]) - cap) <= 1e-12 * (1.0 + top):
+                            return True
             if abs(q_lane[e, ln] - q_lane[a, ln]) > least * (1.0 + 1e-9) + 1e-12 * top:
                 return True  # a winding lane
     return False

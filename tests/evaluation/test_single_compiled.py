@@ -3,8 +3,10 @@
 The reference is the same evaluator's numpy path (``compiled=False``, the default), computed in the test at
 random bases of the shipped S-800, UR5, UR10, IRB 2400 and planar tasks and of a vendor OPW arm (KUKA KR 16):
 the same status (error type and text where the numpy path raises), branch, branch times' keys, pose branches,
-limiting joints, singular poses and mixed note; the times to 1e-12 of the task time, the configurations to
-1e-12 rad, the joint Jacobians and the gradient to 1e-12 of their largest entry. The compiled gradient is
+limiting joints, singular poses and mixed note; the times to 1e-12 of the task time, the motions and the
+configurations to 1e-12 rad (the latter up to a whole turn of a lane where two shift sequences have the same
+motions and rounding decides between them), the joint Jacobians and the gradient to 1e-12 of their largest
+entry. The compiled gradient is
 also checked against central differences of the compiled time. The kernel compiles once per machine (numba's
 disk cache).
 """
@@ -20,6 +22,7 @@ import pytest
 import robot_placement as rp
 from robot_placement.evaluation.evaluator import MIXED_NOTE_GAIN, Evaluator
 from robot_placement.evaluation.single_compiled import compiled_single
+from robot_placement.evaluation.wraps import lanes_of
 from robot_placement.exceptions import RobotPlacementError
 from robot_placement.paper import task_path
 from robot_placement.poses import vector_from_pose
@@ -68,8 +71,20 @@ def _assert_close(a: np.ndarray, b: np.ndarray, scale: float, what: str) -> None
     assert err <= REL * scale, f"{what}: {err:.3g} > {REL:g} x {scale:.3g}"
 
 
-def _assert_same(c, r) -> None:
-    """The compiled answer c against the numpy path's r (an Evaluation or an error's type and text)."""
+def _turned(c: np.ndarray, r: np.ndarray, lane_columns: np.ndarray):
+    """c with each lane column moved by the whole turn that brings its first row nearest r's (one per column).
+
+    Where the numpy path chooses between two shift sequences of a lane with the same motions by rounding, the
+    compiled answer may be the other one: the lane turned by 2 pi at every pose (the motions the same).
+    """
+    c = np.array(c, dtype=float)
+    for j in lane_columns:
+        c[:, j] -= 2 * np.pi * np.round((c[0, j] - r[0, j]) / (2 * np.pi))
+    return c, r
+
+
+def _assert_same(c, r, task) -> None:
+    """The compiled answer c against the numpy path's r (an Evaluation or an error's type and text) for task."""
     if isinstance(r, tuple):
         assert c == r
         return
@@ -81,8 +96,9 @@ def _assert_same(c, r) -> None:
     _assert_close(c.time, r.time, r.time, "time")
     _assert_close(list(c.branch_times.values()), list(r.branch_times.values()), r.time, "branch times")
     np.testing.assert_array_equal(c.base_vector, r.base_vector)
-    _assert_close(c.q, r.q, 1.0, "q [rad]")
-    _assert_close(c.q_controller, r.q_controller, 1.0, "q_controller [rad]")
+    lanes = lanes_of(task.robot)
+    _assert_close(*_turned(c.q, r.q, lanes.joint), 1.0, "q [rad]")
+    _assert_close(*_turned(c.q_controller, r.q_controller, lanes.ctrl), 1.0, "q_controller [rad]")
     for mc, mr in zip(c.moves, r.moves, strict=True):
         assert (mc.start, mc.end, mc.limiting_joint) == (mr.start, mr.end, mr.limiting_joint)
         _assert_close(mc.dq, mr.dq, 1.0, "dq [rad]")
@@ -116,7 +132,7 @@ def test_compiled_matches_numpy_at_random_bases(name, cycle):
         assert single.applies
         for x in _bases(task, 40, 7):
             r = _answer(task, x, branch, compiled=False)
-            _assert_same(_answer(task, x, branch, compiled=True), r)
+            _assert_same(_answer(task, x, branch, compiled=True), r, task)
             reached += not isinstance(r, tuple)
             taken += single.evaluate(x, gradient=True) is not None
     assert reached >= 20  # the bases exercise reachable answers
@@ -126,7 +142,7 @@ def test_compiled_matches_numpy_at_random_bases(name, cycle):
 def test_rp_evaluate_takes_it_and_counts():
     task = rp.load_task(task_path("s800_paper"))
     a, b = rp.evaluate(task, task.base, gradient=True), rp.evaluate(task, task.base, gradient=True, compiled=True)
-    _assert_same(b, a)
+    _assert_same(b, a, task)
     assert compiled_single(Evaluator(task), "auto", MIXED_NOTE_GAIN).evaluate(vector_from_pose(task.base), True)
     ev = Evaluator(task)
     ev.evaluate(vector_from_pose(task.base), gradient=True, compiled=True)
@@ -185,13 +201,16 @@ UR5_TIE = [-0.018955929208, -0.125447259799, -0.177038266321, 0.198334991678, -0
 UR10_TIE = [0.081341268913, 0.044037241044, 1.851673058466, 3.109403523373, -0.104929837546, 0.44159677256]
 
 
-# a lane whose whole shift sequence turned by 2 pi has the same time, with a least motion under 3e-3 rad in a
-# move: once chosen by the kernel on the other side of the programme's 1e-12 cap (q 2 pi apart), now handed back
-TIES = [("ur5_cycle", "auto", UR5_TIE), ("ur10_ceiling", "sp-ep-wp", UR10_TIE)]
+# bases where a lane's whole shift sequence turned by 2 pi has the same motions, with a least motion under 3e-3
+# rad in a move (the UR5 task's own base: a joint kept between two taught poses): which of the two the
+# programme's 1e-12 cap admits first is decided by rounding, on the kernel's side of it here (q 2 pi apart)
+TIES = [("ur5_cycle", "auto", UR5_TIE), ("ur10_ceiling", "sp-ep-wp", UR10_TIE), ("ur5_cycle", "auto", None)]
 
 
 @pytest.mark.parametrize(("name", "branch", "x"), TIES)
 def test_ties_of_a_turned_lane_answer_as_numpy(name, branch, x):
+    """On the kernel (not handed back), the numpy path's answer but for that whole turn of the lane."""
     task = rp.load_task(task_path(name))
-    x = np.array(x)
-    _assert_same(_answer(task, x, branch, compiled=True), _answer(task, x, branch, compiled=False))
+    x = vector_from_pose(task.base) if x is None else np.array(x)
+    assert compiled_single(Evaluator(task), branch, MIXED_NOTE_GAIN).evaluate(x, gradient=True) is not None
+    _assert_same(_answer(task, x, branch, compiled=True), _answer(task, x, branch, compiled=False), task)
