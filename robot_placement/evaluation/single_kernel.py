@@ -7,16 +7,16 @@ move's joint motions and times (eq. 1-2), and with ``gradient`` the joint sensit
 base-aligned tip Jacobian and the gradient of eq. 9 along each move's limiting joint. :mod:`.single_compiled`
 calls it and builds the :class:`.Evaluation`.
 
-Handed back to the numpy path (status -1) wherever that path's answer could differ by more than rounding:
-every base :func:`.compiled_kernel._block` flags (a decision within rounding of its boundary, a singular pose,
-a winding lane beyond its programme), the picked option's lanes where rounding could give a motion of another
-sign, or where a lane winds (:func:`_wraps_unsure`), an unreachable base (the numpy path writes the error), a
-pick within rounding of the 1e-9 tie rule of :meth:`.Evaluator._pick`, and with ``auto`` a base where the lower
-bound of the ``mixed`` time (:meth:`.single.SingleBase._mixed_bound`, the same expression) does not clear the
-note's threshold (the numpy path computes the mixed option there). Not handed back: two shift sequences of a
-lane with the same motions in every move (the lane turned by 2 pi at every pose) between which rounding
-decides, on either path; the configurations may then differ from the numpy path's by that whole turn, with the
-same motions, times and gradient (see :func:`_wraps_unsure`).
+Handed back to the numpy path (status -1) wherever that path's answer could differ by more than rounding: every
+base :func:`.compiled_kernel._block` flags (a decision within rounding of its boundary, a singular pose, a
+winding lane beyond its programme), the picked option's lanes where rounding could give a motion of another sign,
+or where a lane winds (:func:`_wraps_unsure`), an unreachable base (the numpy path writes the error), a pick
+within rounding of the 1e-9 tie rule of :meth:`.Evaluator._pick`, and with ``auto`` a base where the lower bound
+of the ``mixed`` time (:meth:`.single.SingleBase._mixed_bound`, the same expression) does not clear the note's
+threshold is marked (``out_mixed``; the caller computes the mixed time there, as the numpy path does). Not handed
+back: two shift sequences of a lane with the same motions in every move (the lane turned by 2 pi at every pose)
+between which rounding decides, on either path; the configurations may then differ from the numpy path's by that
+whole turn, with the same motions, times and gradient (see :func:`_wraps_unsure`).
 
 Compiled on first use and cached on disk (``cache=True``). numba's disk cache does not see edits of the
 functions imported from :mod:`.compiled_kernel`: after editing that file, touch this one too.
@@ -178,7 +178,7 @@ def evaluate_one(
     tests, label_map, option_slots, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
     lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular, ik_kind, planar,
     rows, auto, note_gain, bound_margin, lane_slack, gradient,
-    out_times, out_q, out_qc, out_dq, out_T, out_lim, out_S, out_grad,
+    out_times, out_q, out_qc, out_dq, out_T, out_lim, out_S, out_grad, out_R, out_p, out_mixed,
 ):  # fmt: skip
     """One base: the picked option's index into ``option_slots`` (out_* written), or -1 (the numpy path's).
 
@@ -265,11 +265,27 @@ def evaluate_one(
     for bo in range(B):
         if np.isfinite(times[0, bo]) and abs(times[0, bo] - cut) <= PICK_EDGE * t_min:
             return -1
+    out_mixed[0] = 0
     if auto:
         bound = _mixed_bound(Q, ok, lane_ctrl, accel, overhead, starts, ends, cycle, lane_slack)
-        # the numpy path computes mixed when bound (1 - margin) < best (1 - gain); here with room for rounding
+        # the numpy path computes mixed when bound (1 - margin) < best (1 - gain); here with room for rounding:
+        # the caller computes the mixed time then (the targets below are its input)
         if bound * (1 - bound_margin) < times[0, b] * (1 - note_gain) * (1 + PICK_EDGE):
-            return -1
+            out_mixed[0] = 1
+    # the base rotation and the targets in the base frame (eq. 4-5), as compiled_kernel._block computes them
+    cw, sw = math.cos(x[3]), math.sin(x[3])
+    cp, sp = math.cos(x[4]), math.sin(x[4])
+    cr, sr = math.cos(x[5]), math.sin(x[5])
+    Rb[0, 0], Rb[0, 1], Rb[0, 2] = cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw
+    Rb[1, 0], Rb[1, 1], Rb[1, 2] = sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw
+    Rb[2, 0], Rb[2, 1], Rb[2, 2] = -sp, cp * sw, cp * cw
+    for n in range(N):
+        for i in range(3):
+            for j in range(3):
+                out_R[n, i, j] = Rb[0, i] * Rw[n, 0, j] + Rb[1, i] * Rw[n, 1, j] + Rb[2, i] * Rw[n, 2, j]
+        d0, d1, d2 = pw[n, 0] - x[0], pw[n, 1] - x[1], pw[n, 2] - x[2]
+        for i in range(3):
+            out_p[n, i] = (Rb[0, i] * d0 + Rb[1, i] * d1) + Rb[2, i] * d2
     for n in range(N):
         for j in range(nv):
             out_q[n, j] = qopt[b, n, j]
@@ -297,12 +313,6 @@ def evaluate_one(
     if not gradient:
         return b
     # eq. 12-14 in the base frame (robot_placement.sensitivity): du/dx_b = -(S J)^-1 S A B(x_b), dq_c = C du
-    cw, sw = math.cos(x[3]), math.sin(x[3])
-    cp, sp = math.cos(x[4]), math.sin(x[4])
-    cr, sr = math.cos(x[5]), math.sin(x[5])
-    Rb[0, 0], Rb[0, 1], Rb[0, 2] = cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw
-    Rb[1, 0], Rb[1, 1], Rb[1, 2] = sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw
-    Rb[2, 0], Rb[2, 1], Rb[2, 2] = -sp, cp * sw, cp * cw
     Jr = np.zeros((3, 3))  # Pinocchio's computeRpyJacobian(w, p, r), LOCAL: the body rate of the W, P, R angles
     Jr[0, 0], Jr[0, 2] = 1.0, -sp
     Jr[1, 1], Jr[1, 2] = cw, sw * cp
@@ -329,10 +339,8 @@ def evaluate_one(
             else:
                 J[0, j], J[1, j], J[2, j] = z[j, 0], z[j, 1], z[j, 2]
                 J[3, j], J[4, j], J[5, j] = 0.0, 0.0, 0.0
-        # the target in the base frame (eq. 4-5): p = Rb^T (p_w - t_b)
-        d0, d1, d2 = pw[n, 0] - x[0], pw[n, 1] - x[1], pw[n, 2] - x[2]
         for i in range(3):
-            p[i] = (Rb[0, i] * d0 + Rb[1, i] * d1) + Rb[2, i] * d2
+            p[i] = out_p[n, i]  # the target in the base frame (eq. 4-5)
         # A B(x_b): A = [[I, -[p]x], [0, I]], B = diag(Rb^T, Jr)
         for i in range(3):
             for k in range(3):

@@ -89,9 +89,11 @@ def _assert_same(c, r, task) -> None:
         assert c == r
         return
     assert not isinstance(c, tuple), c
-    assert (c.branch, c.pose_branches, c.singular_poses, c.mixed_time, c.ik) == (
-        r.branch, r.pose_branches, r.singular_poses, r.mixed_time, r.ik,
+    assert (c.branch, c.pose_branches, c.singular_poses, c.mixed_time is None, c.ik) == (
+        r.branch, r.pose_branches, r.singular_poses, r.mixed_time is None, r.ik,
     )  # fmt: skip
+    if r.mixed_time is not None:
+        _assert_close(c.mixed_time, r.mixed_time, r.time, "mixed time")
     assert list(c.branch_times) == list(r.branch_times)
     _assert_close(c.time, r.time, r.time, "time")
     _assert_close(list(c.branch_times.values()), list(r.branch_times.values()), r.time, "branch times")
@@ -168,13 +170,14 @@ def test_compiled_gradient_against_finite_differences(name):
     assert_jacobian(time_at, g[None], x, step=1e-7, rel=1e-5)
 
 
-def test_handed_back_where_mixed_is_noted():
-    """At the UR10 ceiling task's base mixed is faster than every branch: handed back, the note exact."""
+def test_mixed_note_from_the_mixed_kernel():
+    """At the UR10 ceiling task's base mixed is faster than every branch: the note, to 1e-12 of the time."""
     task = rp.load_task(task_path("ur10_ceiling"))
     x = vector_from_pose(task.base)
-    assert compiled_single(Evaluator(task), "auto", MIXED_NOTE_GAIN).evaluate(x, gradient=True) is None
+    assert compiled_single(Evaluator(task), "auto", MIXED_NOTE_GAIN).evaluate(x, gradient=True) is not None
     a, b = _answer(task, x, None, compiled=True), _answer(task, x, None, compiled=False)
-    assert a.mixed_time is not None and a.mixed_time == b.mixed_time and a.time == b.time
+    assert a.mixed_time is not None and a.mixed_time < a.time * (1 - MIXED_NOTE_GAIN)
+    _assert_same(a, b, task)
 
 
 def test_unreachable_base_same_error():
