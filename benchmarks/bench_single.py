@@ -16,6 +16,8 @@ task and the UR5 cycle it prints, with the load average:
 
 - ``rp.evaluate(task, base, gradient=True, compiled=True)`` (the compiled one-base kernel,
   evaluation/single_compiled.py) in the same loop: its median, its ratios to the floor and to the numpy path,
+  its median when repeated on its own (400 calls back to back: the kernel's code and data stay in the caches,
+  which the numpy call between two in turn evicts),
   the wall time of its first call in the process (numba's import and the kernel's load from the disk cache, or
   its compilation), and how far its answer is from the numpy path's (time, configurations, gradient).
 
@@ -103,12 +105,14 @@ def measure(name: str, before) -> str:
         same = "; the two answers are equal bit for bit" if equal else "; THE ANSWERS DIFFER"
     start, cpu0 = load(), time.process_time()
     t = in_turn(fs)
+    alone = in_turn(fs[2:3])[0]  # the compiled call repeated on its own: its code and data stay in the caches
     line = f"{name}: rp.evaluate {t[0]:,.0f} us ({t[0] / t[1]:.2f}x the floor)"
     if before is not None:
         line += f", before {t[3]:,.0f} us ({t[3] / t[1]:.2f}x the floor; before / now {t[3] / t[0]:.2f}x)"
     grad = float(np.abs(c.gradient - r.gradient).max() / np.abs(r.gradient).max())
     line += (
-        f"; compiled=True {t[2]:,.1f} us ({t[2] / t[1]:.2f}x the floor; numpy / compiled {t[0] / t[2]:.1f}x; "
+        f"; compiled=True {t[2]:,.1f} us in turn ({t[2] / t[1]:.2f}x the floor; numpy / compiled {t[0] / t[2]:.1f}x), "
+        f"{alone:,.1f} us repeated on its own (numpy / compiled {t[0] / alone:.1f}x; "
         f"first call {first:.2f} s wall; |time - numpy| {abs(c.time - r.time):.1e} s, "
         f"|q - numpy| {float(np.abs(c.q - r.q).max()):.1e} rad, gradient {grad:.1e} relative)"
     )

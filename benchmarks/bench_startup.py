@@ -72,6 +72,9 @@ def main() -> None:
         write = {**base, "PYTHONPYCACHEPREFIX": str(prefix), "PYTHONPATH": str(ROOT)}
         for code in ("import robot_placement.cli", "import numpy, pinocchio"):  # prime the bytecode
             subprocess.run([py, "-c", code], env=write, cwd=ROOT, check=True)
+        # and of the modules the CLI's evaluate imports on first use (the package's names load lazily)
+        subprocess.run([py, "-m", "robot_placement.cli", "evaluate", TASK, "--json"], env=write, cwd=ROOT, check=True,
+                       stdout=subprocess.DEVNULL)  # fmt: skip
         cached = {**write, "PYTHONDONTWRITEBYTECODE": "1"}
         compiled = {**cached, "PYTHONPATH": str(copy)}
         cases = {
@@ -86,6 +89,8 @@ def main() -> None:
             old = {**cached, "PYTHONPATH": str(other), "BENCH_CWD": str(other)}
             prime = {**write, "PYTHONPATH": str(other)}  # its bytecode, under the same prefix (by source path)
             subprocess.run([py, "-c", "import robot_placement.cli"], env=prime, cwd=other, check=True)
+            subprocess.run([py, "-m", "robot_placement.cli", "evaluate", TASK, "--json"], env=prime, cwd=other,
+                           check=True, stdout=subprocess.DEVNULL)  # fmt: skip
             cases["import, before"] = ([py, "-c", "import robot_placement"], old)
             cases["evaluate --json, before"] = ([py, "-m", "robot_placement.cli", "evaluate", TASK, "--json"], old)
         lines = [f"machine: {os.cpu_count()} cores; {RUNS} runs of each, medians; {load()}"]
