@@ -61,7 +61,8 @@ class CompiledSingle:
 
     def __init__(self, evaluator, branch: str, note_gain: float):
         task, robot = evaluator.task, evaluator.task.robot
-        self.applies = branch != "mixed" and use_compiled(evaluator, branch)
+        known = branch == "auto" or branch in robot.branch_names  # else the numpy path's error
+        self.applies = known and use_compiled(evaluator, branch)
         if not self.applies:
             return
         self.task, self.solver = task, evaluator.solver
