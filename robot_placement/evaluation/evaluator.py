@@ -843,7 +843,7 @@ def evaluate(
         ik: None for the robot's own IK solver, ``"damped"`` to force the generic one.
         compiled: True for the compiled one-base kernel where it applies (OPW, UR and planar 2R closed forms,
             paper time model, ``auto`` or one branch, no collisions; :mod:`.single_compiled`): tens of
-            microseconds per call after the first, which loads numba (0.3 s), the numpy path's answer to
+            microseconds per call after the first, which loads numba (0.6 s CPU), the numpy path's answer to
             1e-12 s; for a program that evaluates one task at many bases. False (default): the numpy path.
 
     Returns:

@@ -5,7 +5,7 @@ on arrays of a few entries); :func:`.single_kernel.evaluate_one` does the same w
 check, branches, wraps, selection, time, gradient of eq. 9-14) and this module builds the :class:`.Evaluation`
 from its arrays. Where ``auto`` may note a faster mixed solution, its time comes from the compiled mixed kernel
 (:func:`.long_mixed_kernel.mixed_choice`, the numpy path's exact mixed selection). It is never the default:
-numba's import and the kernel's load from the disk cache cost about 0.3 s (its first compilation tens of
+numba's import and the kernel's load from the disk cache cost about 0.6 s of CPU (its first compilation tens of
 seconds), which one evaluation (the command line's ``evaluate``, a report) would not repay, and its answers are
 the numpy path's to rounding (the two paths' libm differ by an ulp), not bit for bit. A caller that evaluates one
 task at many single bases (its own descent, a sweep of bases one at a time) passes ``compiled=True``.
