@@ -5,6 +5,8 @@ between its ``bench_startup`` markers). Each command runs ``RUNS`` times in turn
 after one warm-up each); it prints the median CPU seconds (user + system, from the OS's accounting of the
 finished child) and wall seconds, with the load average, and the ratios to a floor run in the same loop:
 ``python -c "import numpy, pinocchio"`` (what any use of the package imports anyway; Pinocchio loads coal).
+``python -c pass`` (the interpreter's own start, with this environment's ``.pth`` files) is run in the loop too:
+``import robot_placement`` loads its public names on first access, so the import itself costs about that.
 
 Two cases of Python's bytecode cache: "bytecode" runs with every module's compiled bytecode present (what an
 installed package has after its first import); "sources compiled" runs a copy of the package without bytecode and
@@ -70,10 +72,14 @@ def main() -> None:
         write = {**base, "PYTHONPYCACHEPREFIX": str(prefix), "PYTHONPATH": str(ROOT)}
         for code in ("import robot_placement.cli", "import numpy, pinocchio"):  # prime the bytecode
             subprocess.run([py, "-c", code], env=write, cwd=ROOT, check=True)
+        # and of the modules the CLI's evaluate imports on first use (the package's names load lazily)
+        subprocess.run([py, "-m", "robot_placement.cli", "evaluate", TASK, "--json"], env=write, cwd=ROOT, check=True,
+                       stdout=subprocess.DEVNULL)  # fmt: skip
         cached = {**write, "PYTHONDONTWRITEBYTECODE": "1"}
         compiled = {**cached, "PYTHONPATH": str(copy)}
         cases = {
             "floor": ([py, "-c", "import numpy, pinocchio"], cached),
+            "python -c pass": ([py, "-c", "pass"], cached),
             "import": ([py, "-c", "import robot_placement"], cached),
             "import, sources compiled": ([py, "-c", "import robot_placement"], compiled),
             "evaluate --json": ([py, "-m", "robot_placement.cli", "evaluate", TASK, "--json"], cached),
@@ -83,6 +89,8 @@ def main() -> None:
             old = {**cached, "PYTHONPATH": str(other), "BENCH_CWD": str(other)}
             prime = {**write, "PYTHONPATH": str(other)}  # its bytecode, under the same prefix (by source path)
             subprocess.run([py, "-c", "import robot_placement.cli"], env=prime, cwd=other, check=True)
+            subprocess.run([py, "-m", "robot_placement.cli", "evaluate", TASK, "--json"], env=prime, cwd=other,
+                           check=True, stdout=subprocess.DEVNULL)  # fmt: skip
             cases["import, before"] = ([py, "-c", "import robot_placement"], old)
             cases["evaluate --json, before"] = ([py, "-m", "robot_placement.cli", "evaluate", TASK, "--json"], old)
         lines = [f"machine: {os.cpu_count()} cores; {RUNS} runs of each, medians; {load()}"]
