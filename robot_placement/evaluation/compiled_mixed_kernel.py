@@ -49,6 +49,7 @@ PRUNE = 1e-12  # [-] exact_mixed's pruning margin: a slot whose bound is below T
 # common: a winding lane that does not limit its moves)
 BAND = 1e-13
 MAX_BACK = 1 << 22  # back-pointers of one programme (16 MB of int32): above, the numpy path
+START_BLOCK = 8  # a cycle's starts taken together by the programme over every combination (_full_dp)
 
 
 @njit(cache=True)
@@ -246,7 +247,7 @@ def _bound_time(V, Vok, Q, a, sa, b, sb, ctrl_lane, skip, accel):
 
 
 @njit(cache=True)
-def _slot_dp(keep, group, V, Vok, Q, label_map, ctrl_lane, lane_ctrl, accel, cycle, out_slots):
+def _slot_dp(keep, group, V, Vok, Q, label_map, ctrl_lane, lane_ctrl, accel, cycle, out_slots, band=BAND):
     """Slots of least time, the shifts of the lanes in ``group`` chosen exactly, the others at their bound.
 
     :func:`.selection._slot_lane_dp` (and, with an empty group, :func:`.selection.best_slots`) through
@@ -257,6 +258,8 @@ def _slot_dp(keep, group, V, Vok, Q, label_map, ctrl_lane, lane_ctrl, accel, cyc
 
     Args:
         keep: usable slots (N, S); group: which lanes are chosen exactly (L,).
+        band: the near-tie band (relative) that flags the base; negative: none (the inputs are the numpy path's
+            own, so that its sums and ties are these bit for bit: :func:`.long_mixed_kernel.choice_given`).
 
     Returns:
         0 with ``out_slots`` (N,) written, 1 when rounding could decide a tie here or the programme is too big
@@ -369,7 +372,7 @@ def _slot_dp(keep, group, V, Vok, Q, label_map, ctrl_lane, lane_ctrl, accel, cyc
                         k = label_map[st_s[a, ja]]
                         if k < key:
                             key, pick = k, ja
-                    if least < np.inf and v < np.inf and v != least and abs(v - thr) <= BAND * least:
+                    if least < np.inf and v < np.inf and v != least and abs(v - thr) <= band * least:
                         flag = True
                 nxt[i0, jb] = tot[pick]
                 back[mv, i0, jb] = pick
@@ -393,7 +396,7 @@ def _slot_dp(keep, group, V, Vok, Q, label_map, ctrl_lane, lane_ctrl, accel, cyc
                 k = label_map[st_s[0, i0]] * (S + 1) + label_map[st_s[N - 1, j]]
                 if k < key:
                     key, b0, bl = k, i0, j
-            if v < np.inf and v != least and abs(v - thr) <= BAND * least:
+            if v < np.inf and v != least and abs(v - thr) <= band * least:
                 flag = True
     if flag:
         return 1
@@ -677,7 +680,9 @@ def _through(ok, V, Vok, Q, ctrl_lane, accel, cycle, no_skip, out):
 
 
 @njit(cache=True)
-def _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q):
+def _full_dp(
+    ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q, band=BAND, max_costs=MAX_BACK
+):
     """The programme over every usable slot and every in-limit wrap of every pose (:func:`.dp.select_wraps`).
 
     What :meth:`.Evaluator._fallback` runs where more than ``MAX_JOINT_LANES`` lanes wind: the candidates of a
@@ -685,7 +690,9 @@ def _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, c
     chain's first least (``np.argmin``) at every step, a cycle from every start (in the order of a lower bound,
     until none left can be faster) and the first least over (start, last). A near tie (within ``BAND``, not
     equal) at the final pick or on the chosen path's steps could go either way by rounding: the numpy path
-    settles it.
+    settles it. ``band``: that band; negative where the candidates' controller angles are the numpy path's own
+    bit for bit (:func:`.long_mixed_kernel.choice_given`), so that its sums and ties are these. ``max_costs``: the
+    most move costs a cycle keeps (moves x candidates^2, 8 bytes each); above, the numpy path.
 
     Returns:
         (time [s], status): status 0 with ``slots`` (N,) and ``q`` (N, nv) the choice, 1 for the numpy path.
@@ -710,7 +717,7 @@ def _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, c
                     total *= m
                 k += total
         kmax = max(kmax, k)
-    if kmax == 0 or N * kmax * nv > MAX_BACK or (cycle and N * kmax * kmax > MAX_BACK):
+    if kmax == 0 or N * kmax * nv > MAX_BACK or (cycle and N * kmax * kmax > max_costs):
         return np.inf, 1
     n_c = np.zeros(N, dtype=np.int64)
     c_slot = np.empty((N, kmax), dtype=np.int64)
@@ -789,7 +796,7 @@ def _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, c
                 bv, cur = best_all[N - 1, c], c
         for c in range(n_c[N - 1]):
             v = best_all[N - 1, c]
-            if v != bv and abs(v - bv) <= BAND * bv:
+            if v != bv and abs(v - bv) <= band * bv:
                 flag = True
         total = bv
     else:
@@ -812,32 +819,50 @@ def _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, c
         order = np.argsort(to_end[:K0], kind="mergesort")
         finals = np.full(K0, np.inf)  # each evaluated start's least over its last candidate
         found_t, found_s, found_c = np.inf, K0, 0
-        row = np.empty(kmax)
-        for oi in range(K0):
-            s0 = order[oi]
-            if to_end[s0] > found_t * (1 + 1e-12):
+        # the starts a few at a time (each move's costs read once for all of them): a start taken here that the one
+        # at a time order would have skipped (its bound above found_t (1 + 1e-12)) ends above found_t and changes
+        # nothing (the bound's sums round within 1e-13 of the chain's)
+        rows = np.empty((START_BLOCK, kmax))
+        nxts = np.empty((START_BLOCK, kmax))
+        block = np.empty(START_BLOCK, dtype=np.int64)
+        oi = 0
+        while oi < K0:
+            nb = 0
+            while oi < K0 and nb < START_BLOCK and not to_end[order[oi]] > found_t * (1 + 1e-12):
+                block[nb] = order[oi]
+                nb += 1
+                oi += 1
+            if nb == 0:
                 break
-            for c in range(n_c[1] if N > 1 else 0):
-                row[c] = costs[0, s0, c]
+            for ib in range(nb):
+                for c in range(n_c[1] if N > 1 else 0):
+                    rows[ib, c] = costs[0, block[ib], c]
             for mv in range(1, N - 1):
-                for pb in range(n_c[mv + 1]):
-                    v = np.inf
-                    for pa in range(n_c[mv]):
-                        v = min(v, row[pa] + costs[mv, pa, pb])
-                    nxt[pb] = v
-                for pb in range(n_c[mv + 1]):
-                    row[pb] = nxt[pb]
-            bv, bc = np.inf, 0
-            for c in range(n_c[N - 1]):
-                v = row[c] + costs[N - 1, c, s0]
-                if v < bv:
-                    bv, bc = v, c
-            finals[s0] = bv
-            if bv < found_t or (bv == found_t and s0 < found_s):
-                found_t, found_s, found_c = bv, s0, bc
+                # the least of each column over pa, by rows (contiguous): a least does not depend on the order
+                for ib in range(nb):
+                    for pb in range(n_c[mv + 1]):
+                        nxts[ib, pb] = np.inf
+                for pa in range(n_c[mv]):
+                    for ib in range(nb):
+                        ra = rows[ib, pa]
+                        for pb in range(n_c[mv + 1]):
+                            nxts[ib, pb] = min(nxts[ib, pb], ra + costs[mv, pa, pb])
+                for ib in range(nb):
+                    for pb in range(n_c[mv + 1]):
+                        rows[ib, pb] = nxts[ib, pb]
+            for ib in range(nb):
+                s0 = block[ib]
+                bv, bc = np.inf, 0
+                for c in range(n_c[N - 1]):
+                    v = rows[ib, c] + costs[N - 1, c, s0]
+                    if v < bv:
+                        bv, bc = v, c
+                finals[s0] = bv
+                if bv < found_t or (bv == found_t and s0 < found_s):
+                    found_t, found_s, found_c = bv, s0, bc
         for s0 in range(K0):
             v = finals[s0]
-            if v != found_t and v < np.inf and abs(v - found_t) <= BAND * found_t:
+            if v != found_t and v < np.inf and abs(v - found_t) <= band * found_t:
                 flag = True  # another start as fast to rounding: the two paths could order them differently
         # the chosen start's chain again, with its back-pointers (the same sums as above)
         s0 = found_s
@@ -856,7 +881,7 @@ def _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, c
         cur = found_c
         for c in range(n_c[N - 1]):
             v = best_all[N - 1, c] + costs[N - 1, c, s0]
-            if v != found_t and abs(v - found_t) <= BAND * found_t:
+            if v != found_t and abs(v - found_t) <= band * found_t:
                 flag = True
         total = found_t
     # the chosen path: a near tie at any of its steps could change it
@@ -886,7 +911,7 @@ def _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, c
                     r = max(r, abs(Xc[n, pb, i] - Xc[n - 1, pa, i]) / accel[i])
                 t = 2.0 * math.sqrt(r)
             v = best_all[n - 1, pa] + t
-            if v != vch and v < np.inf and abs(v - vch) <= BAND * vch:
+            if v != vch and v < np.inf and abs(v - vch) <= band * vch:
                 flag = True  # equal ones go to the first, in both paths; a near tie could go either way
         slots[n] = c_slot[n, pb]
         for j in range(nv):
@@ -908,11 +933,16 @@ def _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, c
 def _mixed_select(
     ok, u, Q, V, Vok, C, label_map, lane_joint, lane_ctrl, lane_k, ctrl_lane, accel, overhead, cycle,
     slots, slots2, keep, group, failed, failed2, d, caps, reachk, backk, shift, q, q2, qc, no_skip, thr, full_ok,
+    slot_band=BAND, full_band=BAND, max_costs=MAX_BACK,
 ):  # fmt: skip
     """The numpy path's mixed choice at one base (:meth:`.Evaluator._option` with ``label=None``).
 
     Where the numpy path gives up on the lanes (more than ``MAX_JOINT_LANES`` wind) it runs its programme over
     every combination (:func:`_full_dp`), here too when ``full_ok`` (the candidates are ``wrap_candidates``').
+    ``slot_band``, ``full_band``, ``max_costs``: the near-tie bands of :func:`_slot_dp` and :func:`_full_dp` (negative:
+    none, for the numpy path's own inputs) and the costs a cycle's programme keeps (:func:`_full_dp`); the ties on
+    the time T of the chosen slots keep ``BAND``: the numpy path sums its moves pairwise (``np.sum``), this kernel
+    in order.
 
     Returns:
         (time [s], status): status 0 with ``slots`` and ``q`` the choice, 1 when the numpy path must settle it;
@@ -928,7 +958,7 @@ def _mixed_select(
             return np.inf, 0
     for ln in range(L):
         group[ln] = False
-    st = _slot_dp(ok, group, V, Vok, Q, label_map, ctrl_lane, lane_ctrl, accel, cycle, slots)
+    st = _slot_dp(ok, group, V, Vok, Q, label_map, ctrl_lane, lane_ctrl, accel, cycle, slots, slot_band)
     if st != 0:
         return np.inf, 1
     T, exact = _along(
@@ -936,11 +966,11 @@ def _mixed_select(
         d, caps, reachk, backk, shift, failed, q, qc,
     )  # fmt: skip
     if not exact:
-        return (
-            _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q)
-            if full_ok
-            else (np.inf, 1)
-        )
+        if not full_ok:
+            return np.inf, 1
+        return _full_dp(
+            ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q, full_band, max_costs
+        )  # fmt: skip
     nf = 0
     for ln in range(L):
         if failed[ln]:
@@ -972,12 +1002,12 @@ def _mixed_select(
             if group[ln]:
                 nf += 1
         if nf > MAX_JOINT_LANES:
-            return (
-                _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q)
-                if full_ok
-                else (np.inf, 1)
-            )
-        st = _slot_dp(keep, group, V, Vok, Q, label_map, ctrl_lane, lane_ctrl, accel, cycle, slots2)
+            if not full_ok:
+                return np.inf, 1
+            return _full_dp(
+                ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q, full_band, max_costs
+            )  # fmt: skip
+        st = _slot_dp(keep, group, V, Vok, Q, label_map, ctrl_lane, lane_ctrl, accel, cycle, slots2, slot_band)
         if st != 0:
             return np.inf, 1
         T2, exact2 = _along(
@@ -985,11 +1015,11 @@ def _mixed_select(
             d, caps, reachk, backk, shift, failed2, q2, qc,
         )  # fmt: skip
         if not exact2:
-            return (
-                _full_dp(ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q)
-                if full_ok
-                else (np.inf, 1)
-            )
+            if not full_ok:
+                return np.inf, 1
+            return _full_dp(
+                ok, u, Q, V, Vok, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, slots, q, full_band, max_costs
+            )  # fmt: skip
         more = False
         for ln in range(L):
             if failed2[ln] and not group[ln]:

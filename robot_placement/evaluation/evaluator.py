@@ -38,7 +38,7 @@ from .long_mixed import LongMixed
 from .order import FreeOrder
 from .redundancy import select_redundant
 from .results import MIXED, OPTION_FIELDS, CollisionSummary, Evaluation, Evaluations, Move, Option
-from .selection import best_slots, bound_costs, exact_mixed
+from .selection import _rows, best_slots, bound_costs, exact_mixed
 from .single import SingleBase
 from .wraps import Candidates, along_path, candidates, lanes_of, to_controller
 
@@ -275,15 +275,21 @@ class Evaluator:
 
         ``label`` may also be one branch index per base, shape (M,) (:meth:`_stacked`: the single-branch
         options of one base as the rows of one batch; every stage is row by row, so the same floats).
-        ``kernel``: :meth:`evaluate`'s one base, whose mixed option a long program takes from the compiled
-        kernel's choice where it can (:mod:`.long_mixed`; the numpy path's answer).
+        ``kernel``: the mixed option of a long program takes the compiled kernel's choice on these candidates where
+        it can (:mod:`.long_mixed`; the numpy path's answer, bit for bit in its configurations).
         """
         task = self.task
         M, N, S = c.ok.shape
-        if kernel and label is None and M == 1 and self._long_mixed().applies:
-            opt = self._long_mixed().option(sols, R, p, c.ok)
-            if opt is not None:
-                return opt
+        if kernel and label is None and self._long_mixed().applies:
+            opt, done = self._long_mixed().options(sols, c)
+            if not done.all():  # the numpy path's own selection for the other bases
+                rest = np.nonzero(~done)[0]
+                w = None if sols.manipulability is None else sols.manipulability[rest]
+                part = IKSolutions(sols.u[rest], sols.valid[rest], sols.branch[rest], w, sols.checked)
+                o = self._option(_rows(c, rest), part, None, R[rest], p[rest])
+                for name in OPTION_FIELDS:
+                    getattr(opt, name)[rest] = getattr(o, name)
+            return opt
         labels = sols.branch
         per_row = label is not None and np.ndim(label) == 1
         allowed = c.ok if label is None else c.ok & (labels == (label[:, None, None] if per_row else label))
@@ -394,7 +400,7 @@ class Evaluator:
             at = np.nonzero(live)[0]
             w = None if sols.manipulability is None else sols.manipulability[at]
             part = IKSolutions(sols.u[at], sols.valid[at], sols.branch[at], w, sols.checked)
-            found = self._select(part, labels, R[at], p[at]) if len(at) else [None] * len(labels)
+            found = self._select(part, labels, R[at], p[at], kernel) if len(at) else [None] * len(labels)
             found = [_scatter(o, at, sols.u.shape) for o in found]
         options = {MIXED if label is None else names[label]: o for label, o in zip(labels, found, strict=True)}
         redo = np.zeros(len(X), dtype=bool)
@@ -570,7 +576,7 @@ class Evaluator:
         for a in range(0, M, chunk):
             Xc = X[a : a + chunk]
             self.evaluations += len(Xc)
-            options, _ = self._options(Xc, branch, compare_mixed=False, every=every_branch)
+            options, _ = self._options(Xc, branch, compare_mixed=False, every=every_branch, kernel=True)
             if collides is not None:
                 collides[a : a + len(Xc)] = self.verdict.collides
             if branch == MIXED:

@@ -38,16 +38,13 @@ from contextlib import nullcontext
 import numpy as np
 
 from ..jit import compile_note
-from ..kinematics import wrap_angles
-from .arrays import at_slots, reduce_short
-from .compiled import kernel_inputs
+from .arrays import reduce_short
 from .compiled_mixed import full_programme_applies, use_compiled_mixed
 from .results import Option
-from .wraps import TOL, to_controller
+from .wraps import to_controller
 
 LONG_MIXED_POSES = 32  # a mixed program of at least this many poses takes its one-base choice from the kernel
 AGREE = 1e-12  # [-] relative: the kernel's time and the one computed here from q must agree this well
-_UNUSED = ("Rw", "pw", "starts", "ends")  # kernel_inputs' entries mixed_choice does not take
 
 
 class LongMixed:
@@ -65,86 +62,82 @@ class LongMixed:
         self.applies = bool(
             len(task.poses) >= LONG_MIXED_POSES and os.environ.get(env, "1") != "0" and use_compiled_mixed(evaluator)
         )
-        self.inputs = None
         if self.applies:
-            # not marked read-only: some are the robot's own arrays (np.ascontiguousarray returns them)
-            self.inputs = {k: v for k, v in kernel_inputs(evaluator).items() if k not in _UNUSED}
-            self.full_ok = full_programme_applies(evaluator)
             robot = task.robot
+            self.full_ok = full_programme_applies(evaluator)
+            # the programme over every combination sees the numpy path's controller angles bit for bit where the
+            # map is the identity (x @ I = x; otherwise wrap_candidates' product may round another way than Q's)
+            self.exact_full = bool(np.array_equal(robot.C, np.eye(robot.nv)))
+            self.label_map = np.ascontiguousarray(evaluator.solver.label_map, dtype=np.int64)
+            self.C = np.ascontiguousarray(robot.C, dtype=float)
+            self.accel = np.ascontiguousarray(task.time_model.accel, dtype=float) * np.ones(robot.nv)
+            self.overhead = float(task.time_model.move_overhead_s)
             self.starts = np.array([i for i, _ in task.moves], dtype=int)
             self.ends = np.array([j for _, j in task.moves], dtype=int)
-            self.lo_u, self.hi_u = robot.urdf_lower - TOL, robot.urdf_upper + TOL
-            self.lo_c, self.hi_c = robot.lower - TOL, robot.upper + TOL
 
-    def choice(self, R_b: np.ndarray, p_b: np.ndarray):
-        """The kernel's mixed choice at one base from its targets in the base frame, or None (the numpy path).
+    def options(self, sols, c) -> tuple[Option, np.ndarray]:
+        """The mixed :class:`.Option` of M bases from the kernel's choice on the numpy path's own candidates.
+
+        Per base, :func:`.long_mixed_kernel.choice_given` on the rows of ``c`` (the numpy path's IK, limits and
+        wraps: the kernel's inputs are the numpy path's bit for bit, so its choice is the numpy path's, ties
+        included); the configurations ``q = u[slot] + 2 pi k`` from ``c.u`` as :func:`.wraps.along_path` adds them,
+        the time from q as it sums it. A base the kernel cannot vouch for (a tie on the time of the chosen slots,
+        a singular pose, a label other than its slot's, no choice reaching every pose) is left to the numpy path.
 
         Args:
-            R_b, p_b: the targets in the base frame, shapes (N, 3, 3), (N, 3) [m] (eq. 4-5).
+            sols: the numpy path's IK solutions (checked), shapes (M, N, S, ...).
+            c: their candidates (:func:`.wraps.candidates`), shapes (M, N, S, ...).
 
         Returns:
-            (time [s], slots (N,), turns (N, nv) integers), or None where the kernel flags the base.
-        """
-        N, nv = len(p_b), self.evaluator.task.robot.nv
-        slots = np.empty(N, dtype=np.int64)
-        turns = np.empty((N, nv), dtype=np.int64)
-        from .long_mixed_kernel import mixed_choice  # numba: imported and compiled on first use
-
-        first = getattr(mixed_choice, "signatures", None) == []
-        with compile_note("the long mixed programme's kernel") if first else nullcontext():
-            T, status = mixed_choice(
-                np.ascontiguousarray(R_b, dtype=float),
-                np.ascontiguousarray(p_b, dtype=float),
-                **self.inputs,
-                out_slots=slots,
-                out_turns=turns,
-                full_ok=self.full_ok,
-            )
-        return None if status != 0 else (float(T), slots, turns)
-
-    def option(self, sols, R: np.ndarray, p: np.ndarray, ok: np.ndarray) -> Option | None:
-        """The mixed :class:`.Option` of one base (M = 1) from the kernel's choice, or None (the numpy path).
-
-        Args:
-            sols: the numpy path's IK solutions of the base (checked), shapes (1, N, S, ...).
-            R, p: its targets in the base frame, shapes (1, N, 3, 3), (1, N, 3) [m].
-            ok: the numpy path's usable slots (:attr:`.wraps.Candidates.ok`), shape (1, N, S).
+            (option, done): the option (M rows; meaningful where ``done``), done (M,) bool.
         """
         ev = self.evaluator
         task, robot = ev.task, ev.task.robot
+        M, N, S, nv = c.u.shape
+        done = np.zeros(M, dtype=bool)
+        opt = Option(
+            np.full(M, np.inf), np.zeros((M, N, nv)), np.full((M, N), -1), np.zeros((M, N), bool), np.zeros(M, bool)
+        )
         if not sols.checked or sols.manipulability is None:
-            return None
-        found = self.choice(R[0], p[0])
-        if found is None:
-            return None
-        T, slots, turns = found
-        N = len(slots)
-        n = np.arange(N)
-        lanes = ev.lanes
-        lane = np.zeros(robot.nv, dtype=bool)
-        lane[lanes.joint] = True
-        if not ok[0, n, slots].all() or turns[:, ~lane].any():
-            return None  # the numpy path cannot use this slot, or a turn of a joint that has one value: its own
-        # u as wraps.candidates counts the shifts from it: (-pi, pi], with the lanes' fixed turns
-        u = sols.u[0, n, slots]  # (N, nv), a copy
-        u = wrap_angles(u) if robot.revolute.all() else np.where(robot.revolute, wrap_angles(u), u)
-        if lanes.fixed_k.any():
-            u = u + 2 * np.pi * lanes.fixed_k
-        q = u
-        for j in lanes.joint:  # one addition per lane joint, the numpy path's sum (along_path, wrap_candidates)
-            q[:, j] += 2 * np.pi * turns[:, j]
-        qc = to_controller(q, robot.C)
-        inside = (q >= self.lo_u).all() and (q <= self.hi_u).all() and (qc >= self.lo_c).all()
-        if not (inside and (qc <= self.hi_c).all()):
-            return None
+            return opt, done
+        from .compiled_kernel import SINGULAR_MARGIN
+        from .long_mixed_kernel import choice_given  # numba: imported and compiled on first use
+
+        first = getattr(choice_given, "signatures", None) == []
+        lanes = c.lanes
+        lane_joint = np.ascontiguousarray(lanes.joint, dtype=np.int64)
+        lane_ctrl = np.ascontiguousarray(lanes.ctrl, dtype=np.int64)
+        lane_k = np.ascontiguousarray(lanes.k, dtype=np.int64).reshape(len(lanes.joint), -1)
+        # the slots' labels must be the slot map's (the kernel breaks ties by it, the numpy path by sols.branch)
+        same_labels = ((sols.branch == self.label_map) | ~c.ok).all(axis=(1, 2))
+        singular_slots = sols.manipulability < SINGULAR_MARGIN * ev._w_singular
         tm = task.time_model
-        # the task time from q, as wraps.along_path computes it
-        total = reduce_short(np.maximum, tm.joint_times(qc[None, self.ends] - qc[None, self.starts]), -1).sum(axis=-1)
-        total += len(task.moves) * tm.move_overhead_s
-        if not abs(float(total[0]) - T) <= AGREE * T:
-            return None
-        singular = at_slots(sols.manipulability, slots[None]) < ev._w_singular
-        if singular.any():
-            return None  # the numpy path settles a singular pose (the kernel flags them: defensive)
-        labels = at_slots(sols.branch, slots[None])
-        return Option(total, q[None], labels, singular, np.zeros(1, dtype=bool))
+        slots = np.empty(N, dtype=np.int64)
+        turns = np.empty((N, nv), dtype=np.int64)
+        n = np.arange(N)
+        with compile_note("the long mixed programme's kernel") if first else nullcontext():
+            for m in range(M):
+                if not same_labels[m]:
+                    continue
+                # C-contiguous copies (the candidates' V are cut by fancy indexing: a strided kernel is 3x slower)
+                V, V_ok = np.ascontiguousarray(c.V[m]), np.ascontiguousarray(c.V_ok[m])
+                T, status = choice_given(
+                    np.ascontiguousarray(c.ok[m]), np.ascontiguousarray(c.u[m]), np.ascontiguousarray(c.Q[m]), V, V_ok,
+                    self.label_map, self.C, lane_joint, lane_ctrl, lane_k, self.accel, self.overhead, bool(task.cycle),
+                    self.full_ok, self.exact_full, slots, turns,
+                )  # fmt: skip
+                if status != 0 or singular_slots[m, n, slots].any():
+                    continue  # the numpy path settles a singular pose (and a tie it cannot vouch for)
+                q = c.u[m, n, slots]  # (N, nv), a copy
+                for j in lane_joint:  # one addition per lane joint, the numpy path's sum (along_path)
+                    q[:, j] += 2 * np.pi * turns[:, j]
+                qc = to_controller(q, robot.C)
+                # the task time from q, as wraps.along_path computes it
+                total = reduce_short(np.maximum, tm.joint_times(qc[None, self.ends] - qc[None, self.starts]), -1)
+                total = total.sum(axis=-1) + len(task.moves) * tm.move_overhead_s
+                if not abs(float(total[0]) - T) <= AGREE * T:
+                    continue
+                opt.time[m], opt.q[m] = total[0], q
+                opt.labels[m] = sols.branch[m, n, slots]
+                done[m] = True
+        return opt, done

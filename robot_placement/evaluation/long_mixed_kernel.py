@@ -21,7 +21,11 @@ import numpy as np
 from numba import njit
 
 from .compiled_kernel import TWO_PI
-from .compiled_mixed_kernel import _candidates, _mixed_select
+from .compiled_mixed_kernel import BAND, _candidates, _mixed_select
+
+# move costs a cycle's programme over every combination keeps for one base (8 bytes each: 256 MiB), against the
+# compiled core's 32 MiB per thread: one base at a time here (a UR10 cycle of 100 poses, 256 candidates a pose: 52 MiB)
+MAX_COSTS = 1 << 25
 
 
 @njit(cache=True)
@@ -112,5 +116,70 @@ def mixed_choice(
         out_slots[n] = slots[n]
         for j in range(nv):
             # q is u + 2 pi k of the slot (k a lane's shift, 0 elsewhere): the nearest integer of the difference
+            out_turns[n, j] = round((q[n, j] - u[n, slots[n], j]) / TWO_PI)
+    return T, 0
+
+
+@njit(cache=True)
+def choice_given(
+    ok, u, Q, V, Vok, label_map, C, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, full_ok, exact_full,
+    out_slots, out_turns,
+):  # fmt: skip
+    """The numpy path's ``mixed`` choice at one base from the numpy path's own candidates (no IK here).
+
+    The same selection as :func:`mixed_choice` (:func:`.compiled_mixed_kernel._mixed_select`), on the arrays of
+    :class:`.wraps.Candidates` of one base: the same inputs bit for bit, so that the Viterbi's sums and ties are the
+    numpy path's (the same elementwise operations in the same order) and no near tie of it needs the numpy path:
+    its band is off. So is the band of the programme over every combination where ``exact_full`` (the candidates'
+    controller angles are the numpy path's own: an identity controller map, see :mod:`.long_mixed`). The ties on
+    the time of the chosen slots keep their band (the numpy path sums the moves pairwise).
+
+    Args:
+        ok (N, S), u (N, S, nv), Q (N, S, nv), V (N, S, L, K), Vok (N, S, L, K): the candidates of the base
+            (:class:`.wraps.Candidates`, its lanes ``lane_joint``, ``lane_ctrl``, ``lane_k`` (L, K)) [rad].
+        label_map: the branch of each slot (S,); the other inputs as :func:`mixed_choice`.
+        out_slots, out_turns: as :func:`mixed_choice` (the turns counted from ``u``).
+
+    Returns:
+        (time [s], status): status 0 with the outputs written, 1 for the numpy path (a tie on the time of the
+        chosen slots, a programme too big, no choice reaching every pose).
+    """
+    N, S = ok.shape
+    nv = C.shape[0]
+    L = lane_joint.shape[0]
+    Kk = lane_k.shape[1]
+    nm = N if cycle else N - 1
+    ctrl_lane = np.full(nv, -1, dtype=np.int64)
+    for ln in range(L):
+        ctrl_lane[lane_ctrl[ln]] = ln
+    slots = np.zeros(N, dtype=np.int64)
+    slots2 = np.zeros(N, dtype=np.int64)
+    keep = np.zeros((N, S), dtype=np.bool_)
+    group = np.zeros(L, dtype=np.bool_)
+    failed = np.zeros(L, dtype=np.bool_)
+    failed2 = np.zeros(L, dtype=np.bool_)
+    d = np.empty((max(nm, 1), nv))
+    caps = np.empty(max(nm, 1))
+    reachk = np.zeros((N, Kk), dtype=np.bool_)
+    backk = np.zeros((N, Kk), dtype=np.int64)
+    shift = np.zeros((N, L), dtype=np.int64)
+    q = np.empty((N, nv))
+    q2 = np.empty((N, nv))
+    qc = np.empty((N, nv))
+    no_skip = np.zeros(nv, dtype=np.bool_)
+    thr = np.empty((N, S))
+    full_band = BAND
+    if exact_full:
+        full_band = -1.0
+    T, status = _mixed_select(
+        ok, u, Q, V, Vok, C, label_map, lane_joint, lane_ctrl, lane_k, ctrl_lane, accel, overhead, cycle,
+        slots, slots2, keep, group, failed, failed2, d, caps, reachk, backk, shift, q, q2, qc, no_skip, thr,
+        full_ok, -1.0, full_band, MAX_COSTS,
+    )  # fmt: skip
+    if status != 0 or not T < np.inf:
+        return T, 1
+    for n in range(N):
+        out_slots[n] = slots[n]
+        for j in range(nv):
             out_turns[n, j] = round((q[n, j] - u[n, slots[n], j]) / TWO_PI)
     return T, 0

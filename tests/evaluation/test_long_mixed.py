@@ -1,7 +1,8 @@
 """One base's ``mixed`` evaluation of a long program, its choice from the compiled kernel (evaluation/long_mixed.py).
 
-References, built here: the numpy path (an evaluator with ``ROBOT_PLACEMENT_COMPILED=0``, and
-``evaluate_many(..., compiled=False)``), which must give the same configurations bit for bit, the same branches
+References, built here: the numpy path (an evaluator with ``ROBOT_PLACEMENT_COMPILED=0``; ``evaluate_many(...,
+compiled=False)`` takes the kernel's choice on its own candidates too), which must give the same configurations
+bit for bit, the same branches
 and times to 1e-12 s; and, independently, the least task time over every IK solution of every pose (each
 checked by Pinocchio's FK here) and every in-limit 2-pi wrap of every joint, eq. 1-2 summed over the moves,
 minimized over every combination by min-plus products along the chain. The task: 32 random poses of the UR5
@@ -93,18 +94,18 @@ def test_long_mixed_matches_numpy_and_brute_force(cycle, monkeypatch):
     assert ev._long_mixed().applies
     ref = _reference(task, monkeypatch)
     used, fallbacks = [], []
-    real_choice, real_wraps = LongMixed.choice, evaluator_module.select_wraps
+    real_options, real_wraps = LongMixed.options, evaluator_module.select_wraps
 
-    def choice(self, *args):
-        out = real_choice(self, *args)
-        used.append(out is not None)
-        return out
+    def options(self, *args):
+        out, done = real_options(self, *args)
+        used.append(bool(done.all()))
+        return out, done
 
     def wraps(*args):
         fallbacks.append(1)
         return real_wraps(*args)
 
-    monkeypatch.setattr(LongMixed, "choice", choice)
+    monkeypatch.setattr(LongMixed, "options", options)
     monkeypatch.setattr(evaluator_module, "select_wraps", wraps)
     X = _bases(task, 3, seed=int(cycle))
     reached = 0
@@ -135,14 +136,14 @@ def test_auto_notes_the_same_mixed_time(monkeypatch):
     task = dataclasses.replace(_long_task(N_POSES, True, seed=2, one_branch=True), branch="auto")
     ev, ref = Evaluator(task), _reference(task, monkeypatch)
     used = []
-    real_choice = LongMixed.choice
+    real_options = LongMixed.options
 
-    def choice(self, *args):
-        out = real_choice(self, *args)
-        used.append(out is not None)
-        return out
+    def options(self, *args):
+        out, done = real_options(self, *args)
+        used.append(bool(done.all()))
+        return out, done
 
-    monkeypatch.setattr(LongMixed, "choice", choice)
+    monkeypatch.setattr(LongMixed, "options", options)
     for x in _bases(task, 3, seed=5):
         try:
             want = ref.evaluate(x, gradient=True)
