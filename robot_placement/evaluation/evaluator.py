@@ -51,6 +51,10 @@ COMPILED_MIN_BASES = 1024
 # 1000-pose program cost seconds on the numpy path and a tenth of that compiled once the core is cached (its load
 # from the disk cache: 0.7 s CPU); the shipped tasks (at most 4 poses, 256 seeds) stay below, bit for bit
 COMPILED_MIN_BASE_POSES = 1 << 16
+# and a long mixed program's (.long_mixed: numba is loaded for its one-base choice anyway) from this many bases: the
+# 128 seeds of auto's global on a 100-pose S-800 program take 2.5 s CPU on the numpy path (the FK check of every
+# solution), 0.1 s on the core
+LONG_MIXED_MIN_BASES = 64
 MIXED_NOTE_GAIN = 1e-3  # auto notes a mixed solution faster by more than this fraction
 CHUNK = 2048  # bases per batch, at least (bounds the memory of the mixed-branch Viterbi)
 # a small task (few poses, branches and joints) takes bigger batches, up to this many joint values
@@ -529,7 +533,11 @@ class Evaluator:
                 numpy path's answers to 1e-12 s, the same statuses; not always bit for bit), False to force
                 the numpy path (the reference); None (default): True for batches of at least
                 ``COMPILED_MIN_BASES`` bases or ``COMPILED_MIN_BASE_POSES`` bases x poses
-                (:func:`default_compiled`) unless the environment variable ``ROBOT_PLACEMENT_COMPILED`` is ``0``.
+                (:func:`default_compiled`), or ``LONG_MIXED_MIN_BASES`` bases of a long ``mixed`` program
+                (:mod:`.long_mixed`), unless the environment variable ``ROBOT_PLACEMENT_COMPILED`` is ``0``. On the
+                numpy path a long ``mixed`` program takes the kernel's choice on the numpy path's own candidates
+                (:mod:`.long_mixed`: the same configurations); the pure numpy reference is
+                ``ROBOT_PLACEMENT_COMPILED=0``.
         """
         X = check_bases(X)
         task, robot, tm = self.task, self.task.robot, self.task.time_model
@@ -539,7 +547,9 @@ class Evaluator:
         if memory_budget is not None and int(memory_budget) <= 0:
             raise TaskError(f"memory_budget must be a positive number of bytes, got {memory_budget!r}")
         if compiled is None:
-            compiled = default_compiled(len(X), len(task.poses))
+            compiled = default_compiled(len(X), len(task.poses)) or (
+                branch == MIXED and len(X) >= LONG_MIXED_MIN_BASES and self._long_mixed().applies
+            )
         if compiled and use_compiled(self, branch):
             return evaluate_compiled(self, X, branch, progress, memory_budget)
         if compiled and branch == MIXED and use_compiled_mixed(self):
