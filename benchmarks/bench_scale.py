@@ -37,6 +37,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import robot_placement as rp  # noqa: E402
 from robot_placement.evaluation import Evaluator  # noqa: E402
 from robot_placement.evaluation.compiled import use_compiled  # noqa: E402
+from robot_placement.evaluation.compiled_mixed import use_compiled_mixed  # noqa: E402
 from robot_placement.optimize import local  # noqa: E402
 from robot_placement.optimize.api import _optimize  # noqa: E402
 from robot_placement.poses import BASE_DOFS, vector_from_pose  # noqa: E402
@@ -108,8 +109,8 @@ def threshold():
 def grid_best(task, n: int, budget: float):
     """The best cell of an n^k grid of the base over the bounds, or None when it would take over ``budget`` s.
 
-    The whole grid in one ``evaluate_many`` call on the compiled core where it applies (a single branch on the
-    OPW and UR closed forms: the core agrees with the numpy path to 1e-12 s), else on the numpy path in
+    The whole grid in one ``evaluate_many`` call on the compiled core where it applies (a single branch or
+    ``mixed`` on the OPW and UR closed forms: the core agrees with the numpy path to 1e-12 s), else on the numpy path in
     batches; its rate is measured on 16 bases first (numpy) and the grid skipped when it says more than
     ``budget`` s. Returns (best time [s] or None, wall time [s]).
     """
@@ -119,7 +120,7 @@ def grid_best(task, n: int, budget: float):
     X[:, free] = np.array(list(itertools.product(*[np.linspace(*task.bounds[d], n) for d in task.free])))
     ev = Evaluator(task)
     t = time.perf_counter()
-    if use_compiled(ev, task.branch):
+    if use_compiled(ev, task.branch) or (task.branch == "mixed" and use_compiled_mixed(ev)):
         T = ev.evaluate_many(X, compiled=True).time
         return float(np.min(T)), time.perf_counter() - t
     T = [ev.evaluate_many(X[:16]).time]

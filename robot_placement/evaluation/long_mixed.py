@@ -107,7 +107,7 @@ class LongMixed:
         lanes = c.lanes
         lane_joint = np.ascontiguousarray(lanes.joint, dtype=np.int64)
         lane_ctrl = np.ascontiguousarray(lanes.ctrl, dtype=np.int64)
-        lane_k = np.ascontiguousarray(lanes.k, dtype=np.int64).reshape(len(lanes.joint), -1)
+        lane_k = np.ascontiguousarray(lanes.k, dtype=np.int64)  # (L, K), (0, 1) when every lane is folded
         # the slots' labels must be the slot map's (the kernel breaks ties by it, the numpy path by sols.branch)
         same_labels = ((sols.branch == self.label_map) | ~c.ok).all(axis=(1, 2))
         singular_slots = sols.manipulability < SINGULAR_MARGIN * ev._w_singular
