@@ -1,30 +1,34 @@
-"""One base's ``mixed`` option of a long program, its choice taken from the compiled mixed kernel.
+"""A long program's ``mixed`` option, its choice made by the compiled mixed kernel on the numpy path's candidates.
 
-:meth:`.Evaluator.evaluate` at one base (minimax's iterations, ``auto``'s polishes) selects the mixed option
-on the numpy path (:meth:`.Evaluator._option` with ``label=None``). On a long program where several lanes
-wind, that is its programme over every combination (:func:`.dp.select_wraps` through ``_fallback``) at every
-call: about 0.9 s per base on a 100-pose UR10 task, against 60 ms for the same programme in the kernel of
-:mod:`.compiled_mixed_kernel`. For such programs (:class:`LongMixed`: at least ``LONG_MIXED_POSES`` poses,
-where :func:`.compiled_mixed.use_compiled_mixed` holds) the kernel makes the choice, each pose's solution
-slot and 2-pi turns (:func:`.long_mixed_kernel.mixed_choice`), and the option is built from it with the
-numpy path's own arrays and expressions:
+The numpy path selects the mixed option with :meth:`.Evaluator._option` (``label=None``); on a long program where
+several lanes wind that is its programme over every combination (:func:`.dp.select_wraps` through ``_fallback``)
+at every base: about 0.8-1.6 s per base on a 100-pose UR10 task, against 60-140 ms for the same programme in the
+kernel of :mod:`.compiled_mixed_kernel`. For such programs (:class:`LongMixed`: at least ``LONG_MIXED_POSES``
+poses, where :func:`.compiled_mixed.use_compiled_mixed` holds) the kernel makes the choice, each pose's solution
+slot and 2-pi turns (:func:`.long_mixed_kernel.choice_given`), from the numpy path's own candidates
+(:func:`.wraps.candidates`: its IK, limits and wraps), so its inputs are the numpy path's bit for bit and its
+Viterbi and programme over every combination (the same elementwise operations in the same order) break ties as
+the numpy path does: no near tie is handed back there (where the controller map is the identity, for the latter;
+see :class:`LongMixed`). The option is built from that choice with the numpy path's own arrays and expressions:
 
-- the configurations ``q = u[slot] + 2 pi k`` from the numpy path's solutions (wrapped into (-pi, pi] with
-  the lanes' fixed turns, as :func:`.wraps.candidates` does; its lane shifts are the same sums), so that q is
-  the numpy path's bit for bit where the choice is the same;
+- the configurations ``q = u[slot] + 2 pi k`` from the candidates' u (the lanes' shifts added as
+  :func:`.wraps.along_path` adds them), so that q is the numpy path's bit for bit;
 - the task time from q as :func:`.wraps.along_path` computes it (eq. 1-2 summed over the moves): the numpy
-  path's bit for bit where its choice ends there, to rounding (1e-15 s) where it ends in ``select_wraps``;
-- each pose's branch and singular flag from the numpy path's IK at the chosen slots.
+  path's bit for bit where its choice ends there, to rounding (1e-13 s) where it ends in ``select_wraps``, whose
+  sum runs in move order;
+- each pose's branch from the numpy path's IK at the chosen slots.
 
-:meth:`.Evaluator.evaluate` then computes the moves and the gradient (eq. 9-14) from q as for any option. A
-base the kernel flags (every flag of :mod:`.compiled_mixed_kernel`: a decision of the numpy path that
-rounding could turn, a singular pose, an FK check at its tolerance, an unreachable base), and one where the
-two paths' arrays disagree (the slot unusable on the numpy path, a joint outside its limits, times apart by
-more than ``AGREE`` relative), is evaluated on the numpy path. So the answers are the numpy path's: the same
-choice, the time to 1e-12 s (tests/evaluation/test_long_mixed.py).
+:meth:`.Evaluator.evaluate` then computes the moves and the gradient (eq. 9-14) from q as for any option, and
+:meth:`.Evaluator.evaluate_many` its fields. A base where the kernel cannot vouch for the numpy path's answer (a
+tie on the time of the chosen slots, which the two paths sum in different orders; a programme too big; a chosen
+slot near a singularity; no choice reaching every pose) or where the two times disagree by more than ``AGREE``
+relative is evaluated on the numpy path, alone (the other bases of a batch keep the kernel's choice). So the
+answers are the numpy path's: the same configurations, the time to 1e-12 s (tests/evaluation/test_long_mixed.py,
+test_mixed_choice.py).
 
 Short programs (every shipped task) never take it, so they never import numba; ``ROBOT_PLACEMENT_COMPILED=0``
-switches it off with the compiled core. The decision reads the task alone, so a Dask worker makes the same.
+switches it off with the compiled core (the pure numpy reference). The decision reads the task alone, so a Dask
+worker makes the same.
 
 Cached state only (:class:`LongMixed`, one per evaluator: the kernel's constant inputs, never written).
 Not thread safe beyond the evaluator's own rules: each call allocates its own arrays.
@@ -48,7 +52,7 @@ AGREE = 1e-12  # [-] relative: the kernel's time and the one computed here from 
 
 
 class LongMixed:
-    """Whether one evaluator's task takes the kernel's mixed choice at one base, and the kernel's inputs.
+    """Whether one evaluator's task takes the kernel's mixed choice, and the kernel's constant inputs.
 
     Args:
         evaluator: the :class:`.Evaluator` (its task, solver, lanes, collision cell and order).
