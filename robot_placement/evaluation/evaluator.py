@@ -38,7 +38,7 @@ from .long_mixed import LongMixed
 from .order import FreeOrder
 from .redundancy import select_redundant
 from .results import MIXED, OPTION_FIELDS, CollisionSummary, Evaluation, Evaluations, Move, Option
-from .selection import best_slots, bound_costs, exact_mixed
+from .selection import _rows, best_slots, bound_costs, exact_mixed
 from .single import SingleBase
 from .single_compiled import compiled_single
 from .wraps import Candidates, along_path, candidates, lanes_of, to_controller
@@ -52,6 +52,10 @@ COMPILED_MIN_BASES = 1024
 # 1000-pose program cost seconds on the numpy path and a tenth of that compiled once the core is cached (its load
 # from the disk cache: 0.7 s CPU); the shipped tasks (at most 4 poses, 256 seeds) stay below, bit for bit
 COMPILED_MIN_BASE_POSES = 1 << 16
+# and a long mixed program's (.long_mixed: numba is loaded for its one-base choice anyway) from this many bases: the
+# 128 seeds of auto's global on a 100-pose S-800 program take 2.5 s CPU on the numpy path (the FK check of every
+# solution), 0.1 s on the core
+LONG_MIXED_MIN_BASES = 64
 MIXED_NOTE_GAIN = 1e-3  # auto notes a mixed solution faster by more than this fraction
 CHUNK = 2048  # bases per batch, at least (bounds the memory of the mixed-branch Viterbi)
 # a small task (few poses, branches and joints) takes bigger batches, up to this many joint values
@@ -276,15 +280,21 @@ class Evaluator:
 
         ``label`` may also be one branch index per base, shape (M,) (:meth:`_stacked`: the single-branch
         options of one base as the rows of one batch; every stage is row by row, so the same floats).
-        ``kernel``: :meth:`evaluate`'s one base, whose mixed option a long program takes from the compiled
-        kernel's choice where it can (:mod:`.long_mixed`; the numpy path's answer).
+        ``kernel``: the mixed option of a long program takes the compiled kernel's choice on these candidates where
+        it can (:mod:`.long_mixed`; the numpy path's answer, bit for bit in its configurations).
         """
         task = self.task
         M, N, S = c.ok.shape
-        if kernel and label is None and M == 1 and self._long_mixed().applies:
-            opt = self._long_mixed().option(sols, R, p, c.ok)
-            if opt is not None:
-                return opt
+        if kernel and label is None and self._long_mixed().applies:
+            opt, done = self._long_mixed().options(sols, c)
+            if not done.all():  # the numpy path's own selection for the other bases
+                rest = np.nonzero(~done)[0]
+                w = None if sols.manipulability is None else sols.manipulability[rest]
+                part = IKSolutions(sols.u[rest], sols.valid[rest], sols.branch[rest], w, sols.checked)
+                o = self._option(_rows(c, rest), part, None, R[rest], p[rest])
+                for name in OPTION_FIELDS:
+                    getattr(opt, name)[rest] = getattr(o, name)
+            return opt
         labels = sols.branch
         per_row = label is not None and np.ndim(label) == 1
         allowed = c.ok if label is None else c.ok & (labels == (label[:, None, None] if per_row else label))
@@ -395,7 +405,7 @@ class Evaluator:
             at = np.nonzero(live)[0]
             w = None if sols.manipulability is None else sols.manipulability[at]
             part = IKSolutions(sols.u[at], sols.valid[at], sols.branch[at], w, sols.checked)
-            found = self._select(part, labels, R[at], p[at]) if len(at) else [None] * len(labels)
+            found = self._select(part, labels, R[at], p[at], kernel) if len(at) else [None] * len(labels)
             found = [_scatter(o, at, sols.u.shape) for o in found]
         options = {MIXED if label is None else names[label]: o for label, o in zip(labels, found, strict=True)}
         redo = np.zeros(len(X), dtype=bool)
@@ -524,7 +534,11 @@ class Evaluator:
                 numpy path's answers to 1e-12 s, the same statuses; not always bit for bit), False to force
                 the numpy path (the reference); None (default): True for batches of at least
                 ``COMPILED_MIN_BASES`` bases or ``COMPILED_MIN_BASE_POSES`` bases x poses
-                (:func:`default_compiled`) unless the environment variable ``ROBOT_PLACEMENT_COMPILED`` is ``0``.
+                (:func:`default_compiled`), or ``LONG_MIXED_MIN_BASES`` bases of a long ``mixed`` program
+                (:mod:`.long_mixed`), unless the environment variable ``ROBOT_PLACEMENT_COMPILED`` is ``0``. On the
+                numpy path a long ``mixed`` program takes the kernel's choice on the numpy path's own candidates
+                (:mod:`.long_mixed`: the same configurations); the pure numpy reference is
+                ``ROBOT_PLACEMENT_COMPILED=0``.
         """
         X = check_bases(X)
         task, robot, tm = self.task, self.task.robot, self.task.time_model
@@ -534,7 +548,9 @@ class Evaluator:
         if memory_budget is not None and int(memory_budget) <= 0:
             raise TaskError(f"memory_budget must be a positive number of bytes, got {memory_budget!r}")
         if compiled is None:
-            compiled = default_compiled(len(X), len(task.poses))
+            compiled = default_compiled(len(X), len(task.poses)) or (
+                branch == MIXED and len(X) >= LONG_MIXED_MIN_BASES and self._long_mixed().applies
+            )
         if compiled and use_compiled(self, branch):
             return evaluate_compiled(self, X, branch, progress, memory_budget)
         if compiled and branch == MIXED and use_compiled_mixed(self):
@@ -571,7 +587,7 @@ class Evaluator:
         for a in range(0, M, chunk):
             Xc = X[a : a + chunk]
             self.evaluations += len(Xc)
-            options, _ = self._options(Xc, branch, compare_mixed=False, every=every_branch)
+            options, _ = self._options(Xc, branch, compare_mixed=False, every=every_branch, kernel=True)
             if collides is not None:
                 collides[a : a + len(Xc)] = self.verdict.collides
             if branch == MIXED:
