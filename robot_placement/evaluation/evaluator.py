@@ -619,6 +619,9 @@ class Evaluator:
         )
 
     single_fast = True  # evaluate() takes the fast one-base path (.single) where it applies; False: the reference
+    # True: a redundant arm's arm angles polished in the coarse round only, without the exact finish (the times are
+    # upper bounds); set only while ``auto``'s global method ranks its seeds (optimize/global_.py, screen_seeds)
+    redundancy_screen = False
 
     def _long_mixed(self) -> LongMixed:
         """A long mixed program's one-base kernel choice (:class:`.long_mixed.LongMixed`; ``applies`` False: never)."""

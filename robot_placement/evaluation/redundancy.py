@@ -504,14 +504,16 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
     # mixed beside single branches: its grid optimum only (any single branch's sequence is a mixed one, taken below)
     singles = any(label is not None for label in labels)
     margin = grid_margin()
+    screen = evaluator.redundancy_screen  # a ranking of seeds only: the coarse round, no fine round, no finish
+    h_coarse = h0 / SHRINK**COARSE_SHRINKS
     tune = np.array(
         [
             margin,
             MIXED_BB_MARGIN if singles and solver.name not in FULL_MIXED else margin,
             GRID_GAIN,
             FINE_GAIN,
-            h0 / SHRINK**COARSE_SHRINKS,
-            PSI_TOL,
+            h_coarse,
+            h_coarse if screen else PSI_TOL,
             EXACT_SPAN,
             GAIN,
         ]
@@ -544,7 +546,8 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
         out_gcost,
         out_level,
     )
-    _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F, arrays)
+    if not screen:
+        _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F, arrays)
     evaluator.last_levels = out_level  # how far each option was refined (tests, diagnostics)
     evaluator.last_candidates = (out_gcost, out_F)  # each candidate's grid cost and final F [s] (diagnostics)
     # the final configurations: FK checked, on their option's branch, wraps chosen (along_path)

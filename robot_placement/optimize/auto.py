@@ -37,7 +37,7 @@ AUTO_GLOBAL = GlobalOptions(n_seeds=128, polish_per_branch=0, max_polishes=3, fu
 # a redundant arm: minimax over the base and the arm angles (.redundant) converges in a few iterations, but each
 # seed's evaluation searches every pose's arm angle and family (~16 ms for the Panda): fewer seeds, the same
 # polishes (panda_floor: 16, 32, 64 and 128 seeds reach the same optimum, 1.962850 s)
-AUTO_GLOBAL_REDUNDANT = replace(AUTO_GLOBAL, n_seeds=32)
+AUTO_GLOBAL_REDUNDANT = replace(AUTO_GLOBAL, n_seeds=32, screen_seeds=True, polish_initial_branches=False)
 FLAT_SAMPLES = 7  # values of a DOF across its bounds tried by the flatness test
 FLAT_RTOL = 1e-9  # flat: the time varies by less than this fraction of itself over the bounds
 BOUND_RTOL = 1e-6  # on a bound: within this fraction of the bounds' width

@@ -24,6 +24,10 @@ class GlobalOptions:
         short_polish_iterations: SLSQP iterations of each first, short polish.
         full_polishes: the best short polishes polished again to the end.
         stall_iterations_full_polish: the stall stop of those final polishes (patience costs little there).
+        screen_seeds: a redundant arm's seeds scored with the arm angles polished coarsely, without the exact finish
+            (``Evaluator.redundancy_screen``): the seeds only rank basins, each polish evaluates its start again.
+        polish_initial_branches: with known runs from the initial base (``auto``), the initial base also starts a
+            short polish on every other branch that reaches it, beyond the caps.
     """
 
     n_seeds: int = 256
@@ -33,6 +37,8 @@ class GlobalOptions:
     short_polish_iterations: int = 8
     full_polishes: int = 4
     stall_iterations_full_polish: int = 10
+    screen_seeds: bool = False
+    polish_initial_branches: bool = True
 
 
 def _polish_starts(prob: Problem, seeds: np.ndarray, branches, options: GlobalOptions, always=()):
@@ -51,13 +57,17 @@ def _polish_starts(prob: Problem, seeds: np.ndarray, branches, options: GlobalOp
     X = np.tile(prob.x0, (len(seeds), 1))
     X[:, prob.free] = seeds
     before = ev.evaluations
-    if branches == (MIXED,):
-        res = ev.evaluate_many(X, branch=MIXED)
-        T, names = res.time[:, None], (MIXED,)
-    else:
-        # every branch's time is read: with collisions checked, each must be collision-free
-        res = ev.evaluate_many(X, branch="auto" if len(branches) > 1 else branches[0], every_branch=True)
-        T, names = res.branch_times, res.branch_names
+    ev.redundancy_screen = options.screen_seeds
+    try:
+        if branches == (MIXED,):
+            res = ev.evaluate_many(X, branch=MIXED)
+            T, names = res.time[:, None], (MIXED,)
+        else:
+            # every branch's time is read: with collisions checked, each must be collision-free
+            res = ev.evaluate_many(X, branch="auto" if len(branches) > 1 else branches[0], every_branch=True)
+            T, names = res.branch_times, res.branch_names
+    finally:
+        ev.redundancy_screen = False
     ev.evaluations = before + len(seeds)  # one evaluation per seed, all its branches at once
     scale = np.where(prob.hi > prob.lo, prob.hi - prob.lo, 1.0)
     Z = (seeds - prob.lo) / scale
@@ -118,7 +128,8 @@ def global_search(prob: Problem, seed: int, options: GlobalOptions, max_iteratio
 
     pts = qmc.Sobol(d=k, scramble=True, seed=seed).random(options.n_seeds)
     seeds = np.vstack([prob.x0[prob.free], prob.lo + pts * (prob.hi - prob.lo)])
-    starts = _polish_starts(prob, seeds, branches, options, always=(0,) if known else ())
+    always = (0,) if known and options.polish_initial_branches else ()
+    starts = _polish_starts(prob, seeds, branches, options, always=always)
     if starts:
         prob.mark(starts[0][0])  # the best seed (the starts are sorted by time)
     if known:  # the initial base's polish on its branch is done already

@@ -221,7 +221,8 @@ def _best_visited(prob: Problem, z: np.ndarray, ev, history: list, times: list, 
     if lazy:  # a redundant arm: the LAZY_BEST iterates of least piece time, at their true time
         best = sorted(range(len(times)), key=lambda i: times[i])[:LAZY_BEST]
         for i in best:
-            e = prob.evaluate(history[i], on[i])
+            # with the gradient (the same time and configurations): the one returned is not evaluated again
+            e = prob.evaluate(history[i], on[i], gradient=True)
             if e is not None:
                 times[i] = e.time
     else:
