@@ -35,9 +35,18 @@ def minimax(*args, **kwargs):
 # evaluations (benchmarks/bench_auto.py); 64 seeds miss the S-800's best basin (0.9902 s for 0.9877 s)
 AUTO_GLOBAL = GlobalOptions(n_seeds=128, polish_per_branch=0, max_polishes=3, full_polishes=1)
 # a redundant arm: minimax over the base and the arm angles (.redundant) converges in a few iterations, but each
-# seed's evaluation searches every pose's arm angle and family (~16 ms for the Panda): fewer seeds, the same
-# polishes (panda_floor: 16, 32, 64 and 128 seeds reach the same optimum, 1.962850 s)
-AUTO_GLOBAL_REDUNDANT = replace(AUTO_GLOBAL, n_seeds=32, screen_seeds=True, polish_initial_branches=False)
+# evaluation searches every pose's arm angle and family (~10-40 ms for the Panda), and a polish costs ~6 of them
+# whatever its iterations (its start, the choice made again after each piece, its end, minimax.LAZY_BEST iterates):
+# fewer seeds (panda_floor: 16, 32, 64 and 128 seeds reach the same optimum, 1.962850 s; 16 miss on 2 of 3 random
+# Panda tasks), each scored coarsely (screen_seeds: the seeds only rank basins, every polish evaluates its start
+# again), the 2 best basins polished, and the initial base not again on its other branches (minimax from it on its
+# own branch runs first, and the seeds cover every branch). Against PREVIOUS_REDUNDANT, 12 Panda cases (panda_floor
+# from 5 initial bases, 7 random tasks of 3-5 poses, open and cycles) reach the same optimum, one 4e-5 lower, at
+# 0.4-0.9 of the CPU time (benchmarks/bench_auto_redundant.py)
+AUTO_GLOBAL_REDUNDANT = replace(
+    AUTO_GLOBAL, n_seeds=32, max_polishes=2, screen_seeds=True, polish_initial_branches=False
+)
+PREVIOUS_REDUNDANT = replace(AUTO_GLOBAL, n_seeds=32)  # the last stop's (exact seeds, 3 basins): the benchmark's
 FLAT_SAMPLES = 7  # values of a DOF across its bounds tried by the flatness test
 FLAT_RTOL = 1e-9  # flat: the time varies by less than this fraction of itself over the bounds
 BOUND_RTOL = 1e-6  # on a bound: within this fraction of the bounds' width
