@@ -42,7 +42,7 @@ AUTO_GLOBAL = GlobalOptions(n_seeds=128, polish_per_branch=0, max_polishes=3, fu
 # again), the 2 best basins polished, and the initial base not again on its other branches (minimax from it on its
 # own branch runs first, and the seeds cover every branch). Against PREVIOUS_REDUNDANT, 12 Panda cases (panda_floor
 # from 5 initial bases, 7 random tasks of 3-5 poses, open and cycles) reach the same optimum, one 4e-5 lower, at
-# 0.4-0.9 of the CPU time (benchmarks/bench_auto_redundant.py)
+# 0.36-0.79 of the CPU time, median 0.58 (benchmarks/bench_auto_redundant.py, load 9-13)
 AUTO_GLOBAL_REDUNDANT = replace(
     AUTO_GLOBAL, n_seeds=32, max_polishes=2, screen_seeds=True, polish_initial_branches=False
 )
