@@ -73,6 +73,10 @@ from .results import Option
 from .wraps import along_path, candidates
 
 CANDIDATES = 5  # polished sequences per option and base, at most (10: times within 1.9e-5 on random cycles)
+# Evaluator.redundancy_screen (auto's seeds on a redundant arm, which only rank basins): candidates per option, at
+# most, polished in the coarse round only, without the exact finish (benchmarks/bench_auto_redundant.py: the same
+# optima on 12 Panda cases with 2 as with 5, 0.4 of the seeds' CPU time against the exact evaluation)
+SCREEN_CANDIDATES = 2
 ROUND = 8  # starts solved exactly per round of the branch and bound
 OFFSETS = np.array([0.0, -1.0, 1.0, -0.5, 0.5])  # the polish lattice (centre first: ties keep it)
 SHRINK = 4.0
@@ -492,7 +496,8 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
     M, N, S, nv = sols.u.shape
     geo, chain, lim, tim = arrays
     opts = np.array([-1 if label is None else label for label in labels], dtype=np.int64)
-    n_opt, C = len(opts), CANDIDATES
+    screen = evaluator.redundancy_screen  # a ranking of seeds only: fewer candidates, the coarse round, no finish
+    n_opt, C = len(opts), SCREEN_CANDIDATES if screen else CANDIDATES
     out_psi = np.zeros((M, n_opt, C, N))
     out_fam = np.zeros((M, n_opt, C, N), dtype=np.int64)
     out_u = np.zeros((M, n_opt, C, N, nv))
@@ -504,7 +509,6 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
     # mixed beside single branches: its grid optimum only (any single branch's sequence is a mixed one, taken below)
     singles = any(label is not None for label in labels)
     margin = grid_margin()
-    screen = evaluator.redundancy_screen  # a ranking of seeds only: the coarse round, no fine round, no finish
     h_coarse = h0 / SHRINK**COARSE_SHRINKS
     tune = np.array(
         [
