@@ -75,7 +75,8 @@ from .wraps import along_path, candidates
 CANDIDATES = 5  # polished sequences per option and base, at most (10: times within 1.9e-5 on random cycles)
 # Evaluator.redundancy_screen (auto's seeds on a redundant arm, which only rank basins): candidates per option, at
 # most, polished in the coarse round only, without the exact finish (benchmarks/bench_auto_redundant.py: the same
-# optima on 12 Panda cases with 2 as with 5, 0.4 of the seeds' CPU time against the exact evaluation)
+# optima on 12 Panda cases with 2 as with 5; 32 seeds: 0.25-0.31 of the exact evaluation's CPU time, the times
+# 0.035-0.3 % above it on average, 5.5 % at most, never below)
 SCREEN_CANDIDATES = 2
 ROUND = 8  # starts solved exactly per round of the branch and bound
 OFFSETS = np.array([0.0, -1.0, 1.0, -0.5, 0.5])  # the polish lattice (centre first: ties keep it)
