@@ -73,6 +73,11 @@ from .results import Option
 from .wraps import along_path, candidates
 
 CANDIDATES = 5  # polished sequences per option and base, at most (10: times within 1.9e-5 on random cycles)
+# Evaluator.redundancy_screen (auto's seeds on a redundant arm, which only rank basins): candidates per option, at
+# most, polished in the coarse round only, without the exact finish (benchmarks/bench_auto_redundant.py: the same
+# optima on 12 Panda cases with 2 as with 5; 32 seeds: 0.25-0.31 of the exact evaluation's CPU time, the times
+# 0.035-0.3 % above it on average, 5.5 % at most, never below)
+SCREEN_CANDIDATES = 2
 ROUND = 8  # starts solved exactly per round of the branch and bound
 OFFSETS = np.array([0.0, -1.0, 1.0, -0.5, 0.5])  # the polish lattice (centre first: ties keep it)
 SHRINK = 4.0
@@ -492,7 +497,8 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
     M, N, S, nv = sols.u.shape
     geo, chain, lim, tim = arrays
     opts = np.array([-1 if label is None else label for label in labels], dtype=np.int64)
-    n_opt, C = len(opts), CANDIDATES
+    screen = evaluator.redundancy_screen  # a ranking of seeds only: fewer candidates, the coarse round, no finish
+    n_opt, C = len(opts), SCREEN_CANDIDATES if screen else CANDIDATES
     out_psi = np.zeros((M, n_opt, C, N))
     out_fam = np.zeros((M, n_opt, C, N), dtype=np.int64)
     out_u = np.zeros((M, n_opt, C, N, nv))
@@ -504,14 +510,15 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
     # mixed beside single branches: its grid optimum only (any single branch's sequence is a mixed one, taken below)
     singles = any(label is not None for label in labels)
     margin = grid_margin()
+    h_coarse = h0 / SHRINK**COARSE_SHRINKS
     tune = np.array(
         [
             margin,
             MIXED_BB_MARGIN if singles and solver.name not in FULL_MIXED else margin,
             GRID_GAIN,
             FINE_GAIN,
-            h0 / SHRINK**COARSE_SHRINKS,
-            PSI_TOL,
+            h_coarse,
+            h_coarse if screen else PSI_TOL,
             EXACT_SPAN,
             GAIN,
         ]
@@ -544,7 +551,8 @@ def _select_compiled(evaluator, sols, labels, R, p, arrays):
         out_gcost,
         out_level,
     )
-    _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F, arrays)
+    if not screen:
+        _finish_fastest(task, solver, R, p, opts, out_psi, out_fam, out_u, out_F, arrays)
     evaluator.last_levels = out_level  # how far each option was refined (tests, diagnostics)
     evaluator.last_candidates = (out_gcost, out_F)  # each candidate's grid cost and final F [s] (diagnostics)
     # the final configurations: FK checked, on their option's branch, wraps chosen (along_path)
