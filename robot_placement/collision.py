@@ -43,6 +43,7 @@ BATCH = 4096  # configurations per call of the broad-phase pool (bounds its (nq,
 MAX_THREADS = 8  # the broad-phase pool's threads: the cores this process may use, at most this many
 PARALLEL_MIN = 256  # a batch smaller than this runs on one thread (the threads' start costs more than they save)
 PATH_STRIDES = (64, 16, 4)  # the rounds of path samples before the rest (paths_collide); each divides the one before
+ADVANCE_AFTER = 1  # conservative advancement runs after this many rounds (a colliding move is mostly found by then)
 
 
 class CollisionError(UnreachableError):
@@ -452,23 +453,41 @@ class Cell:
             return out
         X = np.broadcast_to(X, (len(ua), 6))
         steps = np.maximum(np.ceil(np.abs(ub - ua).max(axis=1) / self.options.path_step), 1).astype(int)
+        lo, hi = np.zeros(len(ua), dtype=int), steps.copy()
         strides = (*PATH_STRIDES, 1)
         for level, stride in enumerate(strides):
-            live = np.nonzero(~out & (steps > stride))[0]
-            if not len(live):
-                break
+            if level == ADVANCE_AFTER and self.advancement.enabled:
+                # the stretches proven free by conservative advancement need no more samples
+                at = np.nonzero(~out & (steps > 1))[0]
+                if len(at):
+                    lo[at], hi[at] = self.advancement.prove(np.ascontiguousarray(X[at], dtype=float), ua[at], ub[at],
+                                                            steps[at])  # fmt: skip
+            live = np.nonzero(~out & (steps > stride) & (hi - lo > 1))[0]
+            if not len(live):  # (not break: a finer stride may still have samples of shorter moves)
+                continue
             counts = (steps[live] - 1) // stride  # j = stride * t, t = 1 .. counts, below the end
             owner = np.repeat(live, counts)
             t = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts) + 1
+            keep = (stride * t > lo[owner]) & (stride * t < hi[owner])
             if level:  # the multiples of the coarser stride were checked in the round before
-                keep = t % (strides[level - 1] // stride) != 0
-                owner, t = owner[keep], t[keep]
+                keep &= t % (strides[level - 1] // stride) != 0
+            owner, t = owner[keep], t[keep]
             if not len(owner):
                 continue
             s = (stride * t / steps[owner])[:, None]
             hit = self.collides(X, ua[owner] + s * (ub - ua)[owner], owner)
             out[owner[hit]] = True
         return out
+
+    @property
+    def advancement(self):
+        """The cell's conservative advancement along paths (:class:`.motion_bounds.Advancement`), built once."""
+        adv = self.__dict__.get("_advancement")
+        if adv is None:
+            from .motion_bounds import Advancement
+
+            adv = self._advancement = Advancement(self)
+        return adv
 
     def path_hit(self, x_b: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> tuple[tuple[str, str] | None, float]:
         """The first colliding sample of one move: its pair and where along the move (0..1), or (None, nan)."""
