@@ -68,40 +68,69 @@ def link_rates(robot, joint: int, centre: np.ndarray, radius: float) -> np.ndarr
     return r
 
 
-def pair_rates(cell) -> np.ndarray:
-    """``W``, shape (P, nv): pair p's distance changes by at most ``W[p] @ |du|`` along a path of step du.
+def geometry_rates(cell) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per arm geometry object g of the cell (in the cell's order after the obstacles): its rates, which joints
+    move it, and which of those are deeper than each.
 
-    A (link, obstacle) pair: the link's rates (the obstacle and the base are fixed). A (link, link) pair: the
-    joints that move both (their common ancestors) move them rigidly together, which keeps their distance, so
-    only the joints that move one and not the other count, each with that link's rate.
+    Returns:
+        R (G, nv): :func:`link_rates` of g's bounding sphere; moved (G, nv) bool: joint i moves g;
+        deeper (G, nv, nv) bool: joint k moves g and lies between joint i and g (k is a descendant of i).
     """
     robot = cell.robot
     n_obs = len(cell.obstacles)
-    rates, moved = {}, {}
-    for k in range(n_obs, len(cell.names)):
-        o = cell.geom.geometryObjects[k]
-        j = cell.joint_of[k]
+    G, nv = len(cell.names) - n_obs, robot.nv
+    R = np.zeros((G, nv))
+    moved = np.zeros((G, nv), dtype=bool)
+    deeper = np.zeros((G, nv, nv), dtype=bool)
+    for g in range(G):
+        o = cell.geom.geometryObjects[n_obs + g]
+        j = cell.joint_of[n_obs + g]
         c, rad = _sphere(o)
-        rates[k] = link_rates(robot, j, c, rad)
-        m = np.zeros(robot.nv, dtype=bool)
+        R[g] = link_rates(robot, j, c, rad)
+        path = []
         while j > 0:
-            m[j - 1] = True
+            path.append(j - 1)
             j = robot.model.parents[j]
-        moved[k] = m
-    W = np.zeros((len(cell.pairs), robot.nv))
-    for p, (a, b) in enumerate(cell.pairs):
+        moved[g, path] = True
+        for n, i in enumerate(path):
+            deeper[g, i, path[:n]] = True
+    return R, moved, deeper
+
+
+def pair_terms(cell, moved: np.ndarray) -> list[list[tuple[int, np.ndarray]]]:
+    """Per checked pair, the (arm geometry, joints) whose motion changes its distance.
+
+    A (link, obstacle) pair: the link and every joint that moves it (the obstacle and the base are fixed). A
+    (link, link) pair: the joints that move both (their common ancestors) move them rigidly together, which
+    keeps their distance, so each link with the joints that move it and not the other.
+    """
+    n_obs = len(cell.obstacles)
+    out = []
+    for a, b in cell.pairs:
         if a < n_obs:
-            W[p] = rates[b]
+            out.append([(b - n_obs, moved[b - n_obs])])
         else:
-            only_a, only_b = moved[a] & ~moved[b], moved[b] & ~moved[a]
-            W[p] = np.where(only_a, rates[a], 0.0) + np.where(only_b, rates[b], 0.0)
+            ga, gb = a - n_obs, b - n_obs
+            out.append([(ga, moved[ga] & ~moved[gb]), (gb, moved[gb] & ~moved[ga])])
+    return out
+
+
+def pair_rates(cell) -> np.ndarray:
+    """``W``, shape (P, nv): pair p's distance changes by at most ``W[p] @ |du|`` along a path of step du, in every
+    configuration (the rates of :func:`geometry_rates` over the joints of :func:`pair_terms`)."""
+    R, moved, _ = geometry_rates(cell)
+    W = np.zeros((len(cell.pairs), cell.robot.nv))
+    for p, terms in enumerate(pair_terms(cell, moved)):
+        for g, joints in terms:
+            W[p] += np.where(joints, R[g], 0.0)
     return W
 
 
-COST_RATIO = 5  # a distance query (every pair, one thread) costs about this many sample checks in the pool
+COST_RATIO = 8  # a distance query (every pair, one thread) costs about this many sample checks in the pool
 DISTANCE_TOL_OF_REACH = 1e-4  # a proof keeps this much of the reach besides the clearance (coal's GJK tolerance)
 PROBE_CONFIGURATIONS = 64  # random configurations of the gate's typical self-pair distances
 PROBE_SEED = 17
+SPHERES_ENOUGH = 2  # a query takes the spheres' bound of a pair that proves this many COST_RATIOs of samples
 TINY_RATE = 1e-300  # [m per sample] a pair that does not move along a move: proven along all of it
 
 
@@ -123,6 +152,8 @@ class Advancement:
     def __init__(self, cell):
         self.cell = cell
         self.W = pair_rates(cell)
+        self.R, moved, self.deeper = geometry_rates(cell)
+        self.terms = pair_terms(cell, moved)
         self.tol = DISTANCE_TOL_OF_REACH * cell.robot.chain.reach
         self.margin = cell.options.clearance + self.tol
         self.data = cell.model.createData()
@@ -178,9 +209,11 @@ class Advancement:
             boxes.append((o.placement, 0.5 * (lo + hi), 0.5 * (hi - lo)))
         return links, boxes
 
-    def lower_bounds(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+    def lower_bounds(self, X: np.ndarray, U: np.ndarray, lever_arms: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Lower bounds of every pair's distance [m] at K (base, configuration), shape (K, P), from bounding
-        spheres of the links and boxes around the obstacles (numpy, no coal call).
+        spheres of the links and boxes around the obstacles (numpy, no coal call), and each arm geometry's
+        lever arms there: ``rho[k, g, i]`` >= the distance of every point of g from joint i's axis [m] (1 for a
+        prismatic joint), shape (K, G, nv).
 
         A link's sphere (:func:`_sphere`) at its joint's frame from the chain's forward kinematics; an obstacle's
         box around its local AABB in its frame. (link, obstacle): the sphere centre's distance from the box minus
@@ -191,16 +224,26 @@ class Advancement:
         """
         from .poses import base_rotations
 
-        cell = self.cell
+        cell, robot = self.cell, self.cell.robot
         if self._geometry is None:
             self._geometry = self._spheres()
         links, boxes = self._geometry
         n_obs = len(cell.obstacles)
-        f = cell.robot.chain.frames(U)
+        f = robot.chain.frames(U)
         ps, Rs = f.p, f.R
+        z = f.z / np.linalg.norm(f.z, axis=-1, keepdims=True)
         centres = []  # in the base frame, (K, 3) per arm geometry
-        for j, c, _ in links:
-            centres.append(np.broadcast_to(c, (len(U), 3)) if j == 0 else ps[:, j - 1] + Rs[:, j - 1] @ c)
+        rho = np.empty((len(U), len(links), robot.nv)) if lever_arms else None
+        for g, (j, c, radius) in enumerate(links):
+            centre = np.broadcast_to(c, (len(U), 3)) if j == 0 else ps[:, j - 1] + Rs[:, j - 1] @ c
+            centres.append(centre)
+            if not lever_arms:
+                continue
+            rel = centre[:, None, :] - ps  # from each joint's origin (on its axis)
+            along = np.einsum("kia,kia->ki", rel, z)
+            rho[:, g] = np.linalg.norm(rel - along[..., None] * z, axis=-1) + radius
+        if lever_arms:
+            rho[:, :, ~np.asarray(robot.revolute, dtype=bool)] = 1.0
         out = np.empty((len(U), len(cell.pairs)))
         world = None
         if n_obs:
@@ -214,6 +257,26 @@ class Advancement:
             else:
                 gap = np.linalg.norm(centres[a - n_obs] - centres[b - n_obs], axis=1)
                 out[:, p] = gap - links[a - n_obs][2] - links[b - n_obs][2]
+        return out, rho
+
+    def move_rates(self, du: np.ndarray, rho0: np.ndarray, rho1: np.ndarray) -> np.ndarray:
+        """Per move and pair, a bound on the pair's distance change per unit of s [m], shape (K, P).
+
+        Along a move, the distance of g's points from axis i changes at most at ``V_i = sum_k R[g, k] |du_k|``
+        over the joints k between i and g (joint i's own rotation keeps it), so it stays below
+        ``min(R[g, i], (rho0 + rho1 + V_i) / 2)`` (the lower of the two cones from the ends, at their crossing):
+        the lever arms at the ends (:meth:`lower_bounds`) instead of the worst case over every configuration.
+
+        Args:
+            du: u_b - u_a [rad], shape (K, nv); rho0, rho1: lever arms at the ends, shape (K, G, nv).
+        """
+        a = np.abs(du)
+        V = np.einsum("gk,gik,nk->ngi", self.R, self.deeper, a)
+        rho = np.minimum(self.R[None], 0.5 * (rho0 + rho1 + V))
+        out = np.zeros((len(du), len(self.terms)))
+        for p, terms in enumerate(self.terms):
+            for g, joints in terms:
+                out[:, p] += (rho[:, g] * a * joints).sum(axis=1)
         return out
 
     def prove(self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray, steps: np.ndarray):
@@ -238,45 +301,57 @@ class Advancement:
         K = len(ua)
         lo, hi = np.zeros(K, dtype=int), steps.astype(int).copy()
         du = ub - ua
-        rate_all = np.abs(du) @ self.W.T / np.maximum(steps, 1)[:, None]  # (K, P) [m per sample]
         long = np.nonzero(steps > 1)[0]
         if not len(long):
             return lo, hi
         parts = base_parts(X)
         n_all = steps[long][:, None]
-        rate = np.maximum(rate_all[long], TINY_RATE)  # a pair that does not move: proven along the whole move
-        ahead_all = _span(self.lower_bounds(X[long], ua[long]) - self.margin, rate, n_all) - 1
-        behind_all = n_all - _span(self.lower_bounds(X[long], ub[long]) - self.margin, rate, n_all) + 1
-        for row, k in enumerate(long.tolist()):
-            n = int(steps[k])
-            r_k = rate[row]
-            ahead, behind = ahead_all[row], behind_all[row]  # per pair: samples j <= ahead[p], j >= behind[p]
-            a, b = int(ahead.min()), int(behind.max())  # proven for every pair: j <= a and j >= b
-            front = back = True
-            while a + 1 < b and (front or back):
-                if front:
-                    j = a + 1
-                    need = np.nonzero(ahead < j + COST_RATIO)[0]  # due here or soon: computed now
-                    u = ua[k] if j == 0 else ua[k] + (j / n) * du[k]
-                    slack = self._pair_distances(np.concatenate([parts[k], u]), need) - self.margin
-                    if slack.min() <= 0:  # a pair within the clearance (or nearly): the sample checks decide
-                        front = False
-                    else:
-                        span = _span(slack, r_k[need], n) - 1
-                        ahead[need] = j + span
-                        front, a = int(span.min()) >= COST_RATIO, max(a, int(ahead.min()))
-                if back and a + 1 < b:
-                    j = b - 1
-                    need = np.nonzero(behind > j - COST_RATIO)[0]
-                    u = ub[k] if j == n else ua[k] + (j / n) * du[k]
-                    slack = self._pair_distances(np.concatenate([parts[k], u]), need) - self.margin
-                    if slack.min() <= 0:
-                        back = False
-                    else:
-                        span = _span(slack, r_k[need], n) - 1
-                        behind[need] = j - span
-                        back, b = int(span.min()) >= COST_RATIO, min(b, int(behind.max()))
-            lo[k], hi[k] = max(a, 0), min(b, n)
+        lb0, rho0 = self.lower_bounds(X[long], ua[long])
+        lb1, rho1 = self.lower_bounds(X[long], ub[long])
+        # a pair that does not move: proven along the whole move
+        rate = np.maximum(self.move_rates(du[long], rho0, rho1) / n_all, TINY_RATE)  # [m per sample]
+        ahead_all = _span(lb0 - self.margin, rate, n_all) - 1
+        behind_all = n_all - _span(lb1 - self.margin, rate, n_all) + 1
+        ahead, behind = ahead_all, behind_all  # per move and pair: samples j <= ahead, j >= behind are proven
+        a, b = ahead.min(axis=1), behind.max(axis=1)  # proven for every pair of the move: j <= a, j >= b
+        going = np.ones((len(long), 2), dtype=bool)  # front, back: the direction still advances
+        rows = np.arange(len(long))
+        while True:
+            moved_any = False
+            for side in (0, 1):  # rounds over every move at once: its front query, then its back query
+                at = rows[going[:, side] & (a + 1 < b)]
+                if not len(at):
+                    continue
+                moved_any = True
+                n = n_all[at, 0]
+                j = a[at] + 1 if side == 0 else b[at] - 1
+                if side == 0:
+                    need = ahead[at] < (j + COST_RATIO)[:, None]  # due here or soon: computed now
+                else:
+                    need = behind[at] > (j - COST_RATIO)[:, None]
+                k = long[at]
+                U = ua[k] + (j / n)[:, None] * du[k]
+                U[j == 0] = ua[k][j == 0]
+                U[j == n] = ub[k][j == n]
+                # the spheres' bound first (numpy, every move of the round at once); coal only where it is short
+                slack = self.lower_bounds(X[k], U, lever_arms=False)[0] - self.margin
+                exact = need & (_span(slack, rate[at], n[:, None]) - 1 < SPHERES_ENOUGH * COST_RATIO)
+                for m in np.flatnonzero(exact.any(axis=1)).tolist():
+                    pairs = np.flatnonzero(exact[m])
+                    d = self._pair_distances(np.concatenate([parts[k[m]], U[m]]), pairs) - self.margin
+                    slack[m, pairs] = np.maximum(slack[m, pairs], d)
+                stop = (slack <= 0).any(axis=1)  # a pair within the clearance (or nearly): the samples decide
+                span = np.where(need, _span(slack, rate[at], n[:, None]) - 1, np.iinfo(np.int64).max)
+                if side == 0:
+                    ahead[at] = np.where(need, j[:, None] + span, ahead[at])
+                    a[at] = np.where(stop, a[at], np.maximum(a[at], ahead[at].min(axis=1)))
+                else:
+                    behind[at] = np.where(need, j[:, None] - span, behind[at])
+                    b[at] = np.where(stop, b[at], np.minimum(b[at], behind[at].max(axis=1)))
+                going[at, side] = ~stop & (span.min(axis=1) >= COST_RATIO)
+            if not moved_any:
+                break
+        lo[long], hi[long] = np.maximum(a, 0), np.minimum(b, n_all[:, 0])
         return lo, hi
 
 
