@@ -43,7 +43,7 @@ BATCH = 4096  # configurations per call of the broad-phase pool (bounds its (nq,
 MAX_THREADS = 8  # the broad-phase pool's threads: the cores this process may use, at most this many
 PARALLEL_MIN = 256  # a batch smaller than this runs on one thread (the threads' start costs more than they save)
 PATH_STRIDES = (64, 16, 4)  # the rounds of path samples before the rest (paths_collide); each divides the one before
-ADVANCE_AFTER = 2  # conservative advancement runs after this many rounds (a colliding move is mostly found by then)
+ADVANCE_AFTER = 1  # conservative advancement runs after this many rounds (a colliding move is mostly found by then)
 
 
 class CollisionError(UnreachableError):
