@@ -48,7 +48,8 @@ def main(argv=None) -> int:
     for name in args.tasks:
         spec = cobra_spec(COBRA / f"{name}.json", {"paths": True, "self": args.self_collision}, True)
         adv, every = task_from_dict(spec), task_from_dict(spec)
-        free = dataclasses.replace(adv, obstacles=(), collision=dataclasses.replace(adv.collision, self_collision=False))
+        bare = dataclasses.replace(adv.collision, self_collision=False)
+        free = dataclasses.replace(adv, obstacles=(), collision=bare)
         cell_of(every).advancement.enabled = False
         X = grid(adv, args.n)
         for branch in args.branches:

@@ -20,7 +20,8 @@ Timor and MoveIt's setup assistant do), an SRDF's ``<disable_collisions>`` and t
 
 Paths: a move from q_a to q_b (URDF values, the ones the robot is driven to) is sampled at
 ``q_a + s (q_b - q_a)`` with ``n = ceil(max_i |q_b,i - q_a,i| / path_step)`` steps (1 deg by default): between two
-samples no joint moves more than the step. Between samples nothing is checked; see docs/collisions.md.
+samples no joint moves more than the step. The stretches that conservative advancement proves free
+(:mod:`.motion_bounds`) need no samples and are free between samples too; see docs/collisions.md.
 """
 
 from __future__ import annotations
@@ -444,8 +445,10 @@ class Cell:
         The samples of :meth:`path_samples` (``s = j / n``, j = 1 .. n - 1) are checked coarse to fine and made
         only when checked: first every j divisible by ``PATH_STRIDES[0]`` (64), then those by the next stride
         not yet checked, ..., then the rest, each round only for the moves not found colliding yet. A colliding
-        move is usually found among its first few samples; a free move has every sample checked, so the answer
-        is that of checking every sample.
+        move is usually found among its first few samples. After the first round, conservative advancement
+        (:meth:`.motion_bounds.Advancement.prove`, where :attr:`advancement` is enabled) proves stretches from both
+        ends of each move free, and only the samples between them are checked; nothing is called colliding
+        without a sample, so the answer is that of checking every sample.
         """
         ua, ub = np.atleast_2d(ua), np.atleast_2d(ub)
         out = np.zeros(len(ua), dtype=bool)

@@ -126,7 +126,7 @@ def pair_rates(cell) -> np.ndarray:
     return W
 
 
-COST_RATIO = 8  # a distance query (every pair, one thread) costs about this many sample checks in the pool
+COST_RATIO = 8  # a query (placements, a few pairs, Python) costs about this many sample checks in the pool
 DISTANCE_TOL_OF_REACH = 1e-4  # a proof keeps this much of the reach besides the clearance (coal's GJK tolerance)
 PROBE_CONFIGURATIONS = 64  # random configurations of the gate's typical self-pair distances
 PROBE_SEED = 17
