@@ -359,7 +359,9 @@ class Cell:
 
     # -- checks ---------------------------------------------------------------
 
-    def collides(self, X: np.ndarray, U: np.ndarray, owner: np.ndarray | None = None) -> np.ndarray:
+    def collides(
+        self, X: np.ndarray, U: np.ndarray, owner: np.ndarray | None = None, parts: np.ndarray | None = None
+    ) -> np.ndarray:
         """Which (base, configuration) pairs are in collision or closer than the clearance.
 
         Args:
@@ -367,6 +369,8 @@ class Cell:
             U: URDF joint values [rad], shape (K, nv).
             owner: the row of X of each configuration, shape (K,) (the base's part of the configuration is made
                 once per base), or None.
+            parts: :func:`base_parts` of X when the caller has them (a caller that checks many batches of the
+                same bases makes them once), or None.
 
         Returns:
             bool, shape (K,).
@@ -380,7 +384,7 @@ class Cell:
             owner = np.zeros(len(U), dtype=int) if len(X) == 1 else np.arange(len(U))
             if len(X) != 1 and len(X) != len(U):
                 raise ValueError(f"{len(X)} bases for {len(U)} configurations")
-        parts = base_parts(X)
+        parts = base_parts(X) if parts is None else parts
         self.configurations_checked += len(U)
         for a in range(0, len(U), BATCH):
             q = np.ascontiguousarray(np.hstack([parts[owner[a : a + BATCH]], U[a : a + BATCH]]).T)
@@ -439,7 +443,9 @@ class Cell:
         s = (np.arange(len(owner)) - first + 1) / steps[owner]
         return ua[owner] + s[:, None] * (ub - ua)[owner], owner
 
-    def paths_collide(self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    def paths_collide(
+        self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray, parts: np.ndarray | None = None
+    ) -> np.ndarray:
         """Which moves ua -> ub (URDF [rad], shape (K, nv)) with bases X (K, 6) collide between their ends.
 
         The samples of :meth:`path_samples` (``s = j / n``, j = 1 .. n - 1) are checked coarse to fine and made
@@ -455,6 +461,7 @@ class Cell:
         if not self.pairs or not len(ua):
             return out
         X = np.broadcast_to(X, (len(ua), 6))
+        parts = base_parts(X) if parts is None else parts  # (:meth:`collides`' ``parts``), made once here
         steps = np.maximum(np.ceil(np.abs(ub - ua).max(axis=1) / self.options.path_step), 1).astype(int)
         lo, hi = np.zeros(len(ua), dtype=int), steps.copy()
         strides = (*PATH_STRIDES, 1)
@@ -463,8 +470,8 @@ class Cell:
                 # the stretches proven free by conservative advancement need no more samples
                 at = np.nonzero(~out & (steps > 1))[0]
                 if len(at):
-                    lo[at], hi[at] = self.advancement.prove(np.ascontiguousarray(X[at], dtype=float), ua[at], ub[at],
-                                                            steps[at])  # fmt: skip
+                    Xa = np.ascontiguousarray(X[at], dtype=float)
+                    lo[at], hi[at] = self.advancement.prove(Xa, ua[at], ub[at], steps[at], parts[at])
             live = np.nonzero(~out & (steps > stride) & (hi - lo > 1))[0]
             if not len(live):  # (not break: a finer stride may still have samples of shorter moves)
                 continue
@@ -478,7 +485,7 @@ class Cell:
             if not len(owner):
                 continue
             s = (stride * t / steps[owner])[:, None]
-            hit = self.collides(X, ua[owner] + s * (ub - ua)[owner], owner)
+            hit = self.collides(X, ua[owner] + s * (ub - ua)[owner], owner, parts)
             out[owner[hit]] = True
         return out
 

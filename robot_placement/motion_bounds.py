@@ -279,7 +279,7 @@ class Advancement:
                 out[:, p] += (rho[:, g] * a * joints).sum(axis=1)
         return out
 
-    def prove(self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray, steps: np.ndarray):
+    def prove(self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray, steps: np.ndarray, parts=None):
         """The samples proven free at the ends of moves ua -> ub (URDF [rad], (K, nv); ``steps`` (K,)).
 
         Each pair keeps its own proven stretch from each end: first from :meth:`lower_bounds` at the end
@@ -290,7 +290,8 @@ class Advancement:
         clearance (plus tol).
 
         Args:
-            X: the moves' bases [m, rad], shape (K, 6).
+            X: the moves' bases [m, rad], shape (K, 6); parts: their :func:`~robot_placement.collision.base_parts`
+                (K, 7), or None.
 
         Returns:
             (lo, hi), shape (K,) each: samples ``j <= lo`` and ``j >= hi`` (of ``j / n``, n = steps) are free; the
@@ -304,7 +305,7 @@ class Advancement:
         long = np.nonzero(steps > 1)[0]
         if not len(long):
             return lo, hi
-        parts = base_parts(X)
+        parts = base_parts(X) if parts is None else parts
         n_all = steps[long][:, None]
         lb0, rho0 = self.lower_bounds(X[long], ua[long])
         lb1, rho1 = self.lower_bounds(X[long], ub[long])

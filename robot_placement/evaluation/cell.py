@@ -66,12 +66,19 @@ def free_slots(cell, X: np.ndarray, sols: IKSolutions) -> tuple[IKSolutions, np.
     return IKSolutions(sols.u, valid, sols.branch, sols.manipulability, sols.checked), hit.sum(axis=2)
 
 
-def _option_collides(cell, task, X: np.ndarray, q: np.ndarray, poses: bool) -> np.ndarray:
-    """Which of K bases' chosen configurations q (K, N, nv) collide at a pose or (paths) along a move."""
+def _option_collides(cell, task, X: np.ndarray, q: np.ndarray, poses: bool, parts=None) -> np.ndarray:
+    """Which of K bases' chosen configurations q (K, N, nv) collide at a pose or (paths) along a move.
+
+    ``parts``: :func:`robot_placement.collision.base_parts` of X (made once by the caller), or None."""
     K, N, nv = q.shape
     out = np.zeros(K, dtype=bool)
+    if parts is None:
+        from ..collision import base_parts
+
+        parts = base_parts(X)
     if poses:
-        out |= cell.collides(X, q.reshape(-1, nv), np.repeat(np.arange(K), N)).reshape(K, N).any(axis=1)
+        at = np.repeat(np.arange(K), N)
+        out |= cell.collides(X, q.reshape(-1, nv), at, parts).reshape(K, N).any(axis=1)
     if cell.options.paths and task.moves:
         live = np.nonzero(~out)[0]
         if len(live):
@@ -80,7 +87,8 @@ def _option_collides(cell, task, X: np.ndarray, q: np.ndarray, poses: bool) -> n
             nm = len(starts)
             ua = q[live][:, starts].reshape(-1, nv)
             ub = q[live][:, ends].reshape(-1, nv)
-            hit = cell.paths_collide(np.repeat(X[live], nm, axis=0), ua, ub).reshape(len(live), nm)
+            rows = np.repeat(live, nm)
+            hit = cell.paths_collide(X[rows], ua, ub, parts[rows]).reshape(len(live), nm)
             out[live] |= hit.any(axis=1)
     return out
 
@@ -118,9 +126,13 @@ def check_options(
     if not pose_check and not cell.options.paths:
         checked = {b: np.ones(M, dtype=bool) for b in options}
 
+    from ..collision import base_parts
+
+    parts = base_parts(X)  # the free flyer's part of every base, once for every round of checks
+
     def check(b: str, rows: np.ndarray) -> None:
         o = options[b]
-        hit = _option_collides(cell, task, X[rows], o.q[rows], pose_check)
+        hit = _option_collides(cell, task, X[rows], o.q[rows], pose_check, parts[rows])
         if b == MIXED and repair is not None and masked and hit.any():  # only moves can collide here
             at = np.nonzero(hit)[0]
             hit[at[repair(rows[at])]] = False
