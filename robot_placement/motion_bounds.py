@@ -160,6 +160,13 @@ class Advancement:
         self.gdata = pin.GeometryData(cell.geom)
         self.queries = 0
         self._geometry = None
+        n_obs = len(cell.obstacles)
+        pairs = np.array(cell.pairs, dtype=int).reshape(-1, 2)
+        at_obstacle = pairs[:, 0] < n_obs
+        self._obstacle_pairs, self._self_pairs = np.nonzero(at_obstacle)[0], np.nonzero(~at_obstacle)[0]
+        ob, og = pairs[at_obstacle, 0], pairs[at_obstacle, 1] - n_obs  # obstacle, arm geometry
+        sa, sb = pairs[~at_obstacle, 0] - n_obs, pairs[~at_obstacle, 1] - n_obs
+        self._pair_index = (ob, og, sa, sb)
         self.enabled = bool(len(cell.pairs)) and np.all(np.isfinite(self.W)) and self._pays()
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
@@ -206,7 +213,7 @@ class Advancement:
             o.geometry.computeLocalAABB()
             box = o.geometry.aabb_local
             lo, hi = np.asarray(box.min_, dtype=float), np.asarray(box.max_, dtype=float)
-            boxes.append((o.placement, 0.5 * (lo + hi), 0.5 * (hi - lo)))
+            boxes.append((o.placement.rotation, o.placement.translation, 0.5 * (lo + hi), 0.5 * (hi - lo)))
         return links, boxes
 
     def lower_bounds(self, X: np.ndarray, U: np.ndarray, lever_arms: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -228,7 +235,6 @@ class Advancement:
         if self._geometry is None:
             self._geometry = self._spheres()
         links, boxes = self._geometry
-        n_obs = len(cell.obstacles)
         f = robot.chain.frames(U)
         ps, Rs = f.p, f.R
         z = f.z / np.linalg.norm(f.z, axis=-1, keepdims=True)
@@ -244,19 +250,19 @@ class Advancement:
             rho[:, g] = np.linalg.norm(rel - along[..., None] * z, axis=-1) + radius
         if lever_arms:
             rho[:, :, ~np.asarray(robot.revolute, dtype=bool)] = 1.0
+        C = np.stack(centres, axis=1)  # (K, G, 3)
         out = np.empty((len(U), len(cell.pairs)))
-        world = None
-        if n_obs:
-            Rb = base_rotations(X)
-            world = [X[:, :3] + np.einsum("kab,kb->ka", Rb, c) for c in centres]
-        for p, (a, b) in enumerate(cell.pairs):
-            if a < n_obs:
-                M, e, h = boxes[a]
-                local = (world[b - n_obs] - M.translation) @ M.rotation - e
-                out[:, p] = np.linalg.norm(np.maximum(np.abs(local) - h, 0.0), axis=1) - links[b - n_obs][2]
-            else:
-                gap = np.linalg.norm(centres[a - n_obs] - centres[b - n_obs], axis=1)
-                out[:, p] = gap - links[a - n_obs][2] - links[b - n_obs][2]
+        ob, og, sa, sb = self._pair_index
+        radius = np.array([r for _, _, r in links])
+        if len(ob):
+            Ro, to, e, h = (np.array([box[i] for box in boxes]) for i in range(4))
+            world = X[:, None, :3] + np.einsum("kab,kgb->kga", base_rotations(X), C)[:, og]  # (K, Po, 3)
+            local = np.einsum("kpa,pab->kpb", world - to[ob], Ro[ob]) - e[ob]  # in the obstacle's frame
+            gap = np.sqrt((np.maximum(np.abs(local) - h[ob], 0.0) ** 2).sum(axis=-1))
+            out[:, self._obstacle_pairs] = gap - radius[og]
+        if len(sa):
+            gap = np.sqrt(((C[:, sa] - C[:, sb]) ** 2).sum(axis=-1))
+            out[:, self._self_pairs] = gap - radius[sa] - radius[sb]
         return out, rho
 
     def move_rates(self, du: np.ndarray, rho0: np.ndarray, rho1: np.ndarray) -> np.ndarray:
