@@ -165,13 +165,16 @@ def test_advancement_forced_on_gives_the_answers_of_every_sample(name):
     rng = np.random.default_rng(5)
     X = _region(on, rng, 120)
     X[60:, 3:] = rng.uniform([-np.pi, -np.pi / 2, -np.pi], [np.pi, np.pi / 2, np.pi], (60, 3))
-    for branch, at in (("auto", X), ("mixed", X[::5])):  # (mixed with paths proves most of its moves collide)
+    at = X
+    for branch in ("auto", "mixed"):
         got = Evaluator(on).evaluate_many(at, branch=branch)
         ref = Evaluator(off).evaluate_many(at, branch=branch)
         np.testing.assert_array_equal(got.status, ref.status)
         np.testing.assert_array_equal(got.branch, ref.branch)
         np.testing.assert_array_equal(got.time, ref.time)
-        assert (ref.status != "unreachable").any()  # the test sees bases where the checks decide
+        decided = ref.status != "unreachable"
+        assert decided.any()  # the test sees bases where the checks decide
+        at = at[decided][:2]  # mixed (slow with paths: most of its moves are proven to collide) where they do
 
 
 def test_far_obstacles_need_no_coal_call_between_the_ends():
