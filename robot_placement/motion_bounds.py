@@ -137,16 +137,18 @@ TINY_RATE = 1e-300  # [m per sample] a pair that does not move along a move: pro
 class Advancement:
     """Conservative advancement along paths (cached state of one :class:`~robot_placement.collision.Cell`).
 
-    At a point of a move where coal gives every pair's distance D_p, pair p stays farther than the clearance c
-    for ``|s - s0| < (D_p - c - tol) / (W[p] @ |u_b - u_a|)`` (:func:`pair_rates`), so the samples there need
-    no check. :meth:`prove` advances from both ends of each move, one distance query at the first sample not
-    yet proven, while a query proves at least ``COST_RATIO`` samples; the rest is left to the exact sample
-    checks. A sample is never called colliding here: only free stretches are proven, so the answer of the
-    path check is that of checking every sample.
+    Where pair p is farther than the clearance c by a slack ``D_p - c - tol`` at s0, it stays farther on
+    ``|s - s0| < slack / M_p`` (``M_p``: :meth:`move_rates`, at most ``W[p] @ |u_b - u_a|`` of :func:`pair_rates`),
+    so the samples there need no check. D_p comes from the spheres' bound (:meth:`lower_bounds`, numpy) or, where
+    that proves too little, from coal for that pair. :meth:`prove` advances from both ends of each move while a
+    query proves at least ``COST_RATIO`` samples; the rest is left to the exact sample checks. A sample is never
+    called colliding here: only free stretches are proven, so the answer of the path check is that of checking
+    every sample, and every configuration on a proven stretch (not only the samples) keeps the clearance.
 
     ``enabled`` is False when the robot's own pairs make queries not pay: when for a move of one radian on every
     joint the closest self pair (by its median distance over random configurations) would let a query prove fewer
-    than ``COST_RATIO`` samples. (The UR10's wrist pairs are 9-19 mm apart in every configuration.)
+    than ``COST_RATIO`` samples. (The UR10's base_link/upper_arm, forearm/wrist_2 and wrist_1/wrist_3 pairs are
+    18-19 mm apart at the median, with rates of 1.6, 0.29 and 0.21 m/rad: 0.7, 3.6 and 5.2 samples per query.)
     """
 
     def __init__(self, cell):
@@ -167,7 +169,7 @@ class Advancement:
         ob, og = pairs[at_obstacle, 0], pairs[at_obstacle, 1] - n_obs  # obstacle, arm geometry
         sa, sb = pairs[~at_obstacle, 0] - n_obs, pairs[~at_obstacle, 1] - n_obs
         self._pair_index = (ob, og, sa, sb)
-        self.enabled = bool(len(cell.pairs)) and np.all(np.isfinite(self.W)) and self._pays()
+        self.enabled = bool(len(cell.pairs) and np.all(np.isfinite(self.W)) and self._pays())
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
         """Every pair's distance [m] at one configuration of the cell model, shape (P,)."""
