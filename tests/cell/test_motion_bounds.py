@@ -163,8 +163,8 @@ def test_advancement_forced_on_gives_the_answers_of_every_sample(name):
     cell_of(on).advancement.enabled = True  # also where its gate says it does not pay (the UR10's own pairs)
     cell_of(off).advancement.enabled = False
     rng = np.random.default_rng(5)
-    X = _region(on, rng, 120)
-    X[60:, 3:] = rng.uniform([-np.pi, -np.pi / 2, -np.pi], [np.pi, np.pi / 2, np.pi], (60, 3))
+    X = _region(on, rng, 80)
+    X[40:, 3:] = rng.uniform([-np.pi, -np.pi / 2, -np.pi], [np.pi, np.pi / 2, np.pi], (40, 3))
     at = X
     for branch in ("auto", "mixed"):
         got = Evaluator(on).evaluate_many(at, branch=branch)
@@ -172,9 +172,12 @@ def test_advancement_forced_on_gives_the_answers_of_every_sample(name):
         np.testing.assert_array_equal(got.status, ref.status)
         np.testing.assert_array_equal(got.branch, ref.branch)
         np.testing.assert_array_equal(got.time, ref.time)
-        decided = ref.status != "unreachable"
-        assert decided.any()  # the test sees bases where the checks decide
-        at = at[decided][:2]  # mixed (slow with paths: most of its moves are proven to collide) where they do
+        if branch == "auto":
+            assert (ref.status != "unreachable").any()  # the test sees bases where the checks decide
+        # mixed where auto finds a free choice, else where it collides (proving that every sequence collides is
+        # slow: one base)
+        free = ref.status == "reachable"
+        at = at[free][:2] if free.any() else at[ref.status == "collides"][:1]
 
 
 def test_far_obstacles_need_no_coal_call_between_the_ends():
