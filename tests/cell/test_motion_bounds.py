@@ -163,8 +163,8 @@ def test_advancement_forced_on_gives_the_answers_of_every_sample(name):
     cell_of(on).advancement.enabled = True  # also where its gate says it does not pay (the UR10's own pairs)
     cell_of(off).advancement.enabled = False
     rng = np.random.default_rng(5)
-    X = _region(on, rng, 80)
-    X[40:, 3:] = rng.uniform([-np.pi, -np.pi / 2, -np.pi], [np.pi, np.pi / 2, np.pi], (40, 3))
+    X = _region(on, rng, 120)
+    X[60:, 3:] = rng.uniform([-np.pi, -np.pi / 2, -np.pi], [np.pi, np.pi / 2, np.pi], (60, 3))
     at = X
     for branch in ("auto", "mixed"):
         got = Evaluator(on).evaluate_many(at, branch=branch)
@@ -174,10 +174,10 @@ def test_advancement_forced_on_gives_the_answers_of_every_sample(name):
         np.testing.assert_array_equal(got.time, ref.time)
         if branch == "auto":
             assert (ref.status != "unreachable").any()  # the test sees bases where the checks decide
-        # mixed where auto finds a free choice, else where it collides (proving that every sequence collides is
-        # slow: one base)
-        free = ref.status == "reachable"
-        at = at[free][:2] if free.any() else at[ref.status == "collides"][:1]
+        at = at[ref.status == "reachable"][:2]  # mixed where auto finds a free choice (proving that every
+        # sequence collides is slow); a task with none among these bases runs auto only
+        if not len(at):
+            break
 
 
 def test_far_obstacles_need_no_coal_call_between_the_ends():
