@@ -20,7 +20,8 @@ Timor and MoveIt's setup assistant do), an SRDF's ``<disable_collisions>`` and t
 
 Paths: a move from q_a to q_b (URDF values, the ones the robot is driven to) is sampled at
 ``q_a + s (q_b - q_a)`` with ``n = ceil(max_i |q_b,i - q_a,i| / path_step)`` steps (1 deg by default): between two
-samples no joint moves more than the step. Between samples nothing is checked; see docs/collisions.md.
+samples no joint moves more than the step. The stretches that conservative advancement proves free
+(:mod:`.motion_bounds`) need no samples and are free between samples too; see docs/collisions.md.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ BATCH = 4096  # configurations per call of the broad-phase pool (bounds its (nq,
 MAX_THREADS = 8  # the broad-phase pool's threads: the cores this process may use, at most this many
 PARALLEL_MIN = 256  # a batch smaller than this runs on one thread (the threads' start costs more than they save)
 PATH_STRIDES = (64, 16, 4)  # the rounds of path samples before the rest (paths_collide); each divides the one before
+ADVANCE_AFTER = 1  # conservative advancement runs after this many rounds (a colliding move is mostly found by then)
 
 
 class CollisionError(UnreachableError):
@@ -357,7 +359,9 @@ class Cell:
 
     # -- checks ---------------------------------------------------------------
 
-    def collides(self, X: np.ndarray, U: np.ndarray, owner: np.ndarray | None = None) -> np.ndarray:
+    def collides(
+        self, X: np.ndarray, U: np.ndarray, owner: np.ndarray | None = None, parts: np.ndarray | None = None
+    ) -> np.ndarray:
         """Which (base, configuration) pairs are in collision or closer than the clearance.
 
         Args:
@@ -365,6 +369,8 @@ class Cell:
             U: URDF joint values [rad], shape (K, nv).
             owner: the row of X of each configuration, shape (K,) (the base's part of the configuration is made
                 once per base), or None.
+            parts: :func:`base_parts` of X when the caller has them (a caller that checks many batches of the
+                same bases makes them once), or None.
 
         Returns:
             bool, shape (K,).
@@ -378,7 +384,7 @@ class Cell:
             owner = np.zeros(len(U), dtype=int) if len(X) == 1 else np.arange(len(U))
             if len(X) != 1 and len(X) != len(U):
                 raise ValueError(f"{len(X)} bases for {len(U)} configurations")
-        parts = base_parts(X)
+        parts = base_parts(X) if parts is None else parts
         self.configurations_checked += len(U)
         for a in range(0, len(U), BATCH):
             q = np.ascontiguousarray(np.hstack([parts[owner[a : a + BATCH]], U[a : a + BATCH]]).T)
@@ -437,38 +443,61 @@ class Cell:
         s = (np.arange(len(owner)) - first + 1) / steps[owner]
         return ua[owner] + s[:, None] * (ub - ua)[owner], owner
 
-    def paths_collide(self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    def paths_collide(
+        self, X: np.ndarray, ua: np.ndarray, ub: np.ndarray, parts: np.ndarray | None = None
+    ) -> np.ndarray:
         """Which moves ua -> ub (URDF [rad], shape (K, nv)) with bases X (K, 6) collide between their ends.
 
         The samples of :meth:`path_samples` (``s = j / n``, j = 1 .. n - 1) are checked coarse to fine and made
         only when checked: first every j divisible by ``PATH_STRIDES[0]`` (64), then those by the next stride
         not yet checked, ..., then the rest, each round only for the moves not found colliding yet. A colliding
-        move is usually found among its first few samples; a free move has every sample checked, so the answer
-        is that of checking every sample.
+        move is usually found among its first few samples. After the first round, conservative advancement
+        (:meth:`.motion_bounds.Advancement.prove`, where :attr:`advancement` is enabled) proves stretches from both
+        ends of each move free, and only the samples between them are checked; nothing is called colliding
+        without a sample, so the answer is that of checking every sample.
         """
         ua, ub = np.atleast_2d(ua), np.atleast_2d(ub)
         out = np.zeros(len(ua), dtype=bool)
         if not self.pairs or not len(ua):
             return out
         X = np.broadcast_to(X, (len(ua), 6))
+        parts = base_parts(X) if parts is None else parts  # (:meth:`collides`' ``parts``), made once here
         steps = np.maximum(np.ceil(np.abs(ub - ua).max(axis=1) / self.options.path_step), 1).astype(int)
+        lo, hi = np.zeros(len(ua), dtype=int), steps.copy()
         strides = (*PATH_STRIDES, 1)
         for level, stride in enumerate(strides):
-            live = np.nonzero(~out & (steps > stride))[0]
-            if not len(live):
-                break
+            if level == ADVANCE_AFTER and self.advancement.enabled:
+                # the stretches proven free by conservative advancement need no more samples
+                at = np.nonzero(~out & (steps > 1))[0]
+                if len(at):
+                    Xa = np.ascontiguousarray(X[at], dtype=float)
+                    lo[at], hi[at] = self.advancement.prove(Xa, ua[at], ub[at], steps[at], parts[at])
+            live = np.nonzero(~out & (steps > stride) & (hi - lo > 1))[0]
+            if not len(live):  # (not break: a finer stride may still have samples of shorter moves)
+                continue
             counts = (steps[live] - 1) // stride  # j = stride * t, t = 1 .. counts, below the end
             owner = np.repeat(live, counts)
             t = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts) + 1
+            keep = (stride * t > lo[owner]) & (stride * t < hi[owner])
             if level:  # the multiples of the coarser stride were checked in the round before
-                keep = t % (strides[level - 1] // stride) != 0
-                owner, t = owner[keep], t[keep]
+                keep &= t % (strides[level - 1] // stride) != 0
+            owner, t = owner[keep], t[keep]
             if not len(owner):
                 continue
             s = (stride * t / steps[owner])[:, None]
-            hit = self.collides(X, ua[owner] + s * (ub - ua)[owner], owner)
+            hit = self.collides(X, ua[owner] + s * (ub - ua)[owner], owner, parts)
             out[owner[hit]] = True
         return out
+
+    @property
+    def advancement(self):
+        """The cell's conservative advancement along paths (:class:`.motion_bounds.Advancement`), built once."""
+        adv = self.__dict__.get("_advancement")
+        if adv is None:
+            from .motion_bounds import Advancement
+
+            adv = self._advancement = Advancement(self)
+        return adv
 
     def path_hit(self, x_b: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> tuple[tuple[str, str] | None, float]:
         """The first colliding sample of one move: its pair and where along the move (0..1), or (None, nan)."""
