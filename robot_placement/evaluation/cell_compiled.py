@@ -2,8 +2,9 @@
 
 For a task with obstacles (or self-collision on) and one branch or ``auto`` on a closed form the compiled core
 has (:func:`.compiled.use_compiled` apart from the cell), :meth:`.Evaluator.evaluate_many` sends large batches
-here instead of the numpy path: :func:`.cell_kernel.option_configurations` gives every option's time and chosen
-configurations at every base (the obstacle-free compiled call's numbers), and :func:`.cell.check_options` checks
+here instead of the numpy path: the compiled core's kernel (:func:`.compiled_kernel.evaluate_bases`, keeping
+what the obstacle-free call throws away) gives every option's time and chosen configurations at every base (the
+obstacle-free compiled call's numbers, bit for bit: the same kernel), and :func:`.cell.check_options` checks
 them lazily, best first, as the numpy path does (a colliding option gets time inf, the next fastest is checked).
 
 The numpy path of :mod:`.evaluator` stays the reference: the bases the kernel flags (a decision that could go
@@ -16,14 +17,11 @@ compiled core does (tests/cell/test_cell_compiled.py).
 
 from __future__ import annotations
 
-from contextlib import nullcontext
-
 import numpy as np
 
-from ..jit import compile_note
 from . import cell as cell_checks
 from .arrays import argmax_short, reduce_short
-from .compiled import kernel_inputs, use_compiled
+from .compiled import run_kernel, use_compiled
 from .results import Evaluations, Option
 
 BATCH = 4096  # bases per kernel call, at most
@@ -41,44 +39,16 @@ def use_cell_compiled(evaluator, branch: str) -> bool:
 
 
 def run_cell_kernel(evaluator, X: np.ndarray, searched: tuple[str, ...]):
-    """:func:`.cell_kernel.option_configurations` over bases X (M, 6) for the options ``searched``.
+    """The compiled core's kernel over bases X (M, 6) for the options ``searched``, keeping the configurations.
 
     Returns:
         times (M, B) [s] inf where unreachable, configurations (M, B, N, nv) URDF [rad], flagged (M,) bool,
         and (M,) bool: at a base with no option, every pose has an IK solution (the status ``joint limit``).
     """
-    names = evaluator.task.robot.branch_names
-    inputs = kernel_inputs(evaluator)
-    label_map = inputs["label_map"]
-    option_slots = np.array([int(np.nonzero(label_map == names.index(b))[0][0]) for b in searched], dtype=np.int64)
-    M, nm, N = len(X), len(inputs["starts"]), len(inputs["Rw"])
-    nv = len(inputs["C"])
-    B = len(searched)
-    times = np.empty((M, B))
-    q = np.empty((M, B, N, nv))
-    flag = np.empty(M, dtype=np.int64)
-    reach = np.empty(M, dtype=np.int64)
-    X = np.ascontiguousarray(X, dtype=float)
-    import numba
-
-    from .cell_kernel import option_configurations  # numba: imported and compiled on first use
-
-    first = getattr(option_configurations, "signatures", None) == []
-    with compile_note("the cell's evaluation core") if first else nullcontext():
-        option_configurations(
-            X=X,
-            option_slots=option_slots,
-            **inputs,
-            out_times=times,
-            out_move=np.empty((M, nm)),
-            out_lim=np.empty((M, nm), dtype=np.int64),
-            out_pick=np.empty(M, dtype=np.int64),
-            out_flag=flag,
-            out_q=q,
-            out_reach=reach,
-            n_blocks=8 * numba.get_num_threads(),
-        )
-    return times, q, flag.astype(bool), reach.astype(bool)
+    N, nv = len(evaluator.task.poses), evaluator.task.robot.nv
+    q = np.empty((len(X), len(searched), N, nv))
+    times, _, _, _, reach, flag = run_kernel(evaluator, X, searched, out_q=q)
+    return times, q, flag, reach
 
 
 def evaluate_cell_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memory_budget: int | None = None):

@@ -136,12 +136,17 @@ def kernel_inputs(evaluator) -> dict:
     }
 
 
-def run_kernel(evaluator, X: np.ndarray, searched: tuple[str, ...]):
+def run_kernel(evaluator, X: np.ndarray, searched: tuple[str, ...], out_q: np.ndarray | None = None):
     """:func:`.compiled_kernel.evaluate_bases` over bases X (M, 6) for the options ``searched`` (branch names).
+
+    Args:
+        out_q: None, or (M, B, N, nv) float: written with each option's configurations, URDF [rad] (the rows
+            of options with a finite time only are meaningful).
 
     Returns:
         times (M, B) [s], move_times (M, moves) [s], limiting (M, moves), pick (M,) option index or -1,
-        flagged (M,) bool: the bases the numpy path must evaluate again.
+        ik_reach (M,) bool: at an unflagged base with no option, every pose has an IK solution (joint limits
+        aside: the status ``joint limit``), and flagged (M,) bool: the bases the numpy path must evaluate again.
     """
     names = evaluator.task.robot.branch_names
     inputs = kernel_inputs(evaluator)
@@ -153,6 +158,7 @@ def run_kernel(evaluator, X: np.ndarray, searched: tuple[str, ...]):
     lim = np.empty((M, nm), dtype=np.int64)
     pick = np.empty(M, dtype=np.int64)
     flag = np.empty(M, dtype=np.int64)
+    reach = np.empty(M, dtype=np.int64)
     X = np.ascontiguousarray(X, dtype=float)
     import numba
 
@@ -168,9 +174,11 @@ def run_kernel(evaluator, X: np.ndarray, searched: tuple[str, ...]):
             out_lim=lim,
             out_pick=pick,
             out_flag=flag,
+            out_reach=reach,
+            out_q=np.empty((0, 0, 0, 0)) if out_q is None else out_q,
             n_blocks=8 * numba.get_num_threads(),
         )
-    return times, move, lim, pick, flag.astype(bool)
+    return times, move, lim, pick, reach.astype(bool), flag.astype(bool)
 
 
 def evaluate_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memory_budget: int | None = None):
@@ -191,9 +199,10 @@ def evaluate_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memo
     lim = np.empty((M, nm), dtype=np.int64)
     pick = np.empty(M, dtype=np.int64)
     flag = np.empty(M, dtype=bool)
+    limited = np.empty(M, dtype=bool)  # no option, every pose solved: ``joint limit``
     for a in range(0, M, BATCH):
         sl = slice(a, min(a + BATCH, M))
-        times[sl], move[sl], lim[sl], pick[sl], flag[sl] = run_kernel(evaluator, X[sl], searched)
+        times[sl], move[sl], lim[sl], pick[sl], limited[sl], flag[sl] = run_kernel(evaluator, X[sl], searched)
         if progress is not None:
             progress(sl.stop)
     evaluator.evaluations += int(M - flag.sum())
@@ -206,7 +215,7 @@ def evaluate_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memo
     singular = np.zeros(M, dtype=bool)  # a singular pose is flagged: the numpy path settles it
     out = Evaluations(
         X, time_, np.isfinite(time_), chosen, pose_branches, lim, move, singular, evaluator.solver.name, searched,
-        times, None,
+        times, None, limited=limited & (pick < 0) & ~flag,
     )  # fmt: skip
     if flag.any():
         at = np.nonzero(flag)[0]
@@ -214,4 +223,5 @@ def evaluate_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memo
         for name in ("time", "reachable", "branch", "pose_branches", "limiting_joint", "move_times", "singular"):
             getattr(out, name)[at] = getattr(ref, name)
         out.branch_times[at] = ref.branch_times
+        out.limited[at] = ref.limited
     return out

@@ -169,7 +169,6 @@ def test_official_ur_descriptions_stay_on_the_core(urdf):
     assert flagged[ref.reachable].mean() <= 0.1, flagged[ref.reachable].mean()
 
 
-@pytest.mark.xfail(strict=True, reason="the core does not report joint limit (Evaluations.limited is None)")
 def test_the_status_joint_limit_matches_numpy():
     """The IRB 2400: bases where every pose has an IK solution but none within the joint limits are
     ``joint limit`` on the numpy path; the core must say the same, not ``unreachable``."""
