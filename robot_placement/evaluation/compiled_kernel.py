@@ -358,177 +358,6 @@ def _det(A):
     return det
 
 
-@njit(cache=True, inline="always")
-def _base_rotation(X, mb, Rb):
-    """eq. 4-5: the rotation Rb (3, 3) of base mb, ``Rz(r) Ry(p) Rx(w)`` of X[mb] = (x, y, z, w, p, r) [m, rad]."""
-    cw, sw = math.cos(X[mb, 3]), math.sin(X[mb, 3])
-    cp, sp = math.cos(X[mb, 4]), math.sin(X[mb, 4])
-    cr, sr = math.cos(X[mb, 5]), math.sin(X[mb, 5])
-    Rb[0, 0], Rb[0, 1], Rb[0, 2] = cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw
-    Rb[1, 0], Rb[1, 1], Rb[1, 2] = sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw
-    Rb[2, 0], Rb[2, 1], Rb[2, 2] = -sp, cp * sw, cp * cw
-
-
-@njit(cache=True, inline="always")
-def _target(Rb, Rw, pw, X, mb, n, R, p):
-    """Pose n's tip target in the frame of base mb (eq. 4-5): ``R = Rb^T Rw[n]``, ``p = Rb^T (pw[n] - t)`` [m]."""
-    for i in range(3):
-        for j in range(3):
-            R[i, j] = Rb[0, i] * Rw[n, 0, j] + Rb[1, i] * Rw[n, 1, j] + Rb[2, i] * Rw[n, 2, j]
-    d0, d1, d2 = pw[n, 0] - X[mb, 0], pw[n, 1] - X[mb, 1], pw[n, 2] - X[mb, 2]
-    for i in range(3):
-        p[i] = (Rb[0, i] * d0 + Rb[1, i] * d1) + Rb[2, i] * d2
-
-
-@njit(cache=True, inline="always")
-def _wraps(
-    n, s, u, Q, V, Vok, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok, lo_u, hi_u, lo_c, hi_c,
-    is_lane_joint, is_lane_ctrl,
-):  # fmt: skip
-    """The in-limit 2-pi wraps of solution s of pose n (:mod:`.wraps`), in place.
-
-    Shifts u[n, s] (URDF [rad]) by the non-lane joints' fixed turns, writes Q[n, s] (controller angles
-    ``C u`` [rad]) and each lane's angle under each shift V[n, s] with its limits Vok[n, s].
-
-    Returns:
-        (good, near): good when the solution is within every limit (each lane by one shift at least); near
-        when a value is within ``EDGE`` of +-pi or of a limit (rounding could decide it either way).
-    """
-    nv = C.shape[0]
-    L = lane_joint.shape[0]
-    Kk = lane_k.shape[1]
-    good = True
-    near = False
-    for j in range(nv):
-        w = u[n, s, j]
-        if abs(abs(w) - np.pi) <= EDGE:
-            near = True
-        u[n, s, j] = w + TWO_PI * fixed_k[j]
-    for i in range(nv):
-        acc = 0.0
-        for j in range(nv):
-            acc += C[i, j] * u[n, s, j]
-        Q[n, s, i] = acc
-    for j in range(nv):
-        if not is_lane_joint[j]:
-            w = u[n, s, j]
-            if abs(w - lo_u[j]) <= EDGE or abs(w - hi_u[j]) <= EDGE:
-                near = True
-            if w < lo_u[j] or w > hi_u[j]:
-                good = False
-    for i in range(nv):
-        if not is_lane_ctrl[i]:
-            w = Q[n, s, i]
-            if abs(w - lo_c[i]) <= EDGE or abs(w - hi_c[i]) <= EDGE:
-                near = True
-            if w < lo_c[i] or w > hi_c[i]:
-                good = False
-    for ln in range(L):
-        j, i = lane_joint[ln], lane_ctrl[ln]
-        anyk = False
-        for kk in range(Kk):
-            sh = TWO_PI * lane_k[ln, kk]
-            x = u[n, s, j] + sh
-            v = Q[n, s, i] + lane_sign[ln] * sh
-            V[n, s, ln, kk] = v
-            if (
-                abs(x - lo_u[j]) <= EDGE
-                or abs(x - hi_u[j]) <= EDGE
-                or abs(v - lo_c[i]) <= EDGE
-                or abs(v - hi_c[i]) <= EDGE
-            ):
-                near = True
-            okk = lane_k_ok[ln, kk] and lo_u[j] <= x <= hi_u[j] and lo_c[i] <= v <= hi_c[i]
-            Vok[n, s, ln, kk] = okk
-            anyk = anyk or okk
-        if not anyk:
-            good = False
-    return good, near
-
-
-@njit(cache=True, inline="always")
-def _on_target(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, q, R, p, planar, o, z, Rt, pt, w_fk):
-    """The FK check of configuration q (nv,) against the target R, p [m]: FK (:func:`_fk`, writes o, z, Rt, pt).
-
-    Returns True when the tip is within ``CHECK_MARGIN`` of the numpy path's tolerances (1e-9 m, 1e-9 rad; the
-    angle of ``Rt^T R`` from its skew part and trace, accurate near 0, as ``pose_errors``); False: the numpy
-    path polishes or drops the solution.
-    """
-    _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, q, o, z, Rt, pt, w_fk)
-    if planar:
-        dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2)
-        angle = 0.0
-    else:
-        dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2 + (pt[2] - p[2]) ** 2)
-        tr = 0.0
-        for i in range(3):
-            for j in range(3):
-                tr += Rt[i, j] * R[i, j]
-        e21 = Rt[0, 2] * R[0, 1] + Rt[1, 2] * R[1, 1] + Rt[2, 2] * R[2, 1]
-        e12 = Rt[0, 1] * R[0, 2] + Rt[1, 1] * R[1, 2] + Rt[2, 1] * R[2, 2]
-        e02 = Rt[0, 0] * R[0, 2] + Rt[1, 0] * R[1, 2] + Rt[2, 0] * R[2, 2]
-        e20 = Rt[0, 2] * R[0, 0] + Rt[1, 2] * R[1, 0] + Rt[2, 2] * R[2, 0]
-        e10 = Rt[0, 1] * R[0, 0] + Rt[1, 1] * R[1, 0] + Rt[2, 1] * R[2, 0]
-        e01 = Rt[0, 0] * R[0, 1] + Rt[1, 0] * R[1, 1] + Rt[2, 0] * R[2, 1]
-        sa = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2) / 2.0
-        angle = math.atan2(sa, min(max((tr - 1.0) / 2.0, -1.0), 1.0))
-    return dp <= CHECK_MARGIN * POSITION_TOL and angle <= CHECK_MARGIN * ROTATION_TOL
-
-
-@njit(cache=True, inline="always")
-def _label_off(tests, q, o, z, reach, label):
-    """True when the branch label of q (the robot's sign tests on the FK's origins o and axes z) is not
-    ``label``, or a test is within 1e-9 (of 1, or of the reach squared) of 0. The 2-pi wraps change neither
-    sin(q) nor the frames, so q may be the solver's values or their wraps."""
-    lab = 0
-    off = False
-    for t in range(tests.shape[0]):
-        a, bj, c = tests[t, 1], tests[t, 2], tests[t, 3]
-        if tests[t, 0] == 0:
-            v = math.sin(q[a])
-            scale = 1.0
-        else:
-            if tests[t, 0] == 1:
-                v1x, v1y, v1z = o[c, 0] - o[a, 0], o[c, 1] - o[a, 1], o[c, 2] - o[a, 2]
-                v2x, v2y, v2z = z[a, 0], z[a, 1], z[a, 2]
-                v3x, v3y, v3z = z[bj, 0], z[bj, 1], z[bj, 2]
-            else:
-                v1x, v1y, v1z = o[bj, 0] - o[a, 0], o[bj, 1] - o[a, 1], o[bj, 2] - o[a, 2]
-                v2x, v2y, v2z = o[c, 0] - o[bj, 0], o[c, 1] - o[bj, 1], o[c, 2] - o[bj, 2]
-                v3x, v3y, v3z = z[a, 0], z[a, 1], z[a, 2]
-            v = (v1y * v2z - v1z * v2y) * v3x + (v1z * v2x - v1x * v2z) * v3y + (v1x * v2y - v1y * v2x) * v3z
-            scale = reach * reach
-        if abs(v) <= 1e-9 * scale:
-            off = True
-        lab = 2 * lab + (1 if v < 0 else 0)
-    return off or lab != label
-
-
-@njit(cache=True, inline="always")
-def _near_singular(revolute, tip_joint, planar, o, z, pt, J, w_singular):
-    """True when the manipulability (Yoshikawa, |det J| of the geometric Jacobian from the FK's o, z, pt) is
-    below ``SINGULAR_MARGIN`` times the singular threshold: the numpy path settles singular poses. J: scratch."""
-    nv = o.shape[0]
-    for j in range(nv):
-        if revolute[j]:
-            cx = z[j, 1] * (pt[2] - o[j, 2]) - z[j, 2] * (pt[1] - o[j, 1])
-            cy = z[j, 2] * (pt[0] - o[j, 0]) - z[j, 0] * (pt[2] - o[j, 2])
-            cz = z[j, 0] * (pt[1] - o[j, 1]) - z[j, 1] * (pt[0] - o[j, 0])
-            J[0, j], J[1, j], J[2, j] = cx, cy, cz
-            J[3, j], J[4, j], J[5, j] = z[j, 0], z[j, 1], z[j, 2]
-        else:
-            J[0, j], J[1, j], J[2, j] = z[j, 0], z[j, 1], z[j, 2]
-            J[3, j], J[4, j], J[5, j] = 0.0, 0.0, 0.0
-        if j >= tip_joint:
-            for i in range(6):
-                J[i, j] = 0.0
-    if planar:
-        wm = abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0])
-    else:
-        wm = abs(_det(J))
-    return wm < SINGULAR_MARGIN * w_singular
-
-
 @njit(cache=True, parallel=True)
 def evaluate_bases(
     X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
@@ -550,7 +379,7 @@ def evaluate_bases(
         out_times (M, B) [s] inf where unreachable; out_move (M, moves) [s]; out_lim (M, moves) limiting
         controller joint; out_pick (M,) option index or -1; out_flag (M,) 1 where the numpy path must redo.
         out_reach (M,): at an unflagged base with no option, 1 where every pose has an IK solution on the options'
-            branches, joint limits aside (:func:`_ik_reach`: the status ``joint limit``), else 0.
+            branches, joint limits aside (the status ``joint limit``), else 0.
         out_q: (M, B, N, nv) URDF [rad], each option's configurations at each base (only the rows of options
             with a finite ``out_times`` are meaningful, the others hold whatever the scratch held); or an
             array of no rows (shape (0, 0, 0, 0)): not kept.
@@ -608,9 +437,10 @@ def evaluate_bases(
             X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
             tests, label_map, option_slots, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
             lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
-            out_times, out_move, out_lim, out_pick, out_flag, out_reach, out_q,
+            out_times, out_move, out_lim, out_pick, out_flag,
             u, valid, ok, V, Vok, Q, us, vs, edge, o, z, Rt, pt, J, Rb_, R, p, w_fk, w_ik, need,
             qb, qopt, shift, reachk, back, dmin, is_lane_joint, is_lane_ctrl, ik_kind, planar, dl, failed,
+            out_reach, out_q,
         )  # fmt: skip
 
 
@@ -719,66 +549,19 @@ def _failed_lanes_dp(s, nf, failed, V, Vok, Q, dl, lane_ctrl, is_lane_ctrl, acce
             cur = back[n - 1, b0, cur]
 
 
-@njit(cache=True, inline="always")
-def _ik_reach(
-    valid, ok, u, checked, Rn, pn, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, planar,
-    qs, R, p, o, z, Rt, pt, w_fk,
-):  # fmt: skip
-    """Whether every pose has an IK solution on the options' branches, joint limits aside: 1, 0, or -1 undecided.
-
-    The numpy path's ``ik_reach`` (:meth:`.Evaluator._options`), at an unflagged base of :func:`_block` (its
-    scratch: valid, ok, u, each pose's target Rn, pn [m]). A pose without a closed-form solution decides 0.
-    With ``checked`` (several options: the numpy path solves with the FK check) a solution counts when its FK
-    check passes by the kernel's margin: a usable one (ok) has passed it already (its base is not flagged),
-    the others are checked here, until one passes; a pose whose every solution misses is undecided (-1: the
-    numpy path polishes or drops them). Without (one option: its unchecked fast mode) every solution counts.
-    """
-    N = valid.shape[0]
-    S = valid.shape[1]
-    nv = u.shape[2]
-    for n in range(N):
-        solved = False
-        for s in range(S):
-            solved = solved or valid[n, s]
-        if not solved:
-            return 0
-    if not checked:
-        return 1
-    for n in range(N):
-        solved = False
-        for s in range(S):
-            solved = solved or ok[n, s]
-        if solved:
-            continue
-        for i in range(3):
-            p[i] = pn[n, i]
-            for j in range(3):
-                R[i, j] = Rn[n, i, j]
-        for s in range(S):
-            if not valid[n, s]:
-                continue
-            for j in range(nv):
-                qs[j] = u[n, s, j]
-            if _on_target(
-                chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, qs, R, p, planar, o, z, Rt, pt, w_fk
-            ):  # fmt: skip
-                solved = True
-                break
-        if not solved:
-            return -1
-    return 1
-
-
 @njit(cache=True)
 def _block(
     lo, hi, X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
     tests, label_map, option_slots, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
     lo_u, hi_u, lo_c, hi_c, accel, overhead, starts, ends, cycle, w_singular,
-    out_times, out_move, out_lim, out_pick, out_flag, out_reach, out_q,
+    out_times, out_move, out_lim, out_pick, out_flag,
     u, valid, ok, V, Vok, Q, us, vs, edge, o, z, Rt, pt, J, Rb_, R, p, w_fk, w_ik, need,
     qb, qopt, shift, reachk, back, dmin, is_lane_joint, is_lane_ctrl, ik_kind, planar, dl, failed,
+    out_reach=None, out_q=None,
 ):  # fmt: skip
     """Bases lo to hi - 1 of :func:`evaluate_bases`, one after the other, in the caller's scratch arrays (see there).
+
+    ``out_reach`` and ``out_q`` as there; None (or left out): not computed.
 
     One call per block of bases, not per base: a call passes each array by value and counts the references
     of every array argument (an atomic add on its header, at entry and exit), which for these sixty arrays
@@ -793,18 +576,30 @@ def _block(
     L = lane_joint.shape[0]
     Kk = lane_k.shape[1]
     nm = starts.shape[0]
+    nt = tests.shape[0]
     geo = geo.copy()
     chain_R, chain_p, axes, K, K2 = chain_R.copy(), chain_p.copy(), axes.copy(), K.copy(), K2.copy()
     revolute, tip_R, tip_p = revolute.copy(), tip_R.copy(), tip_p.copy()
     qs = np.empty(nv)  # the configuration _fk checks (a copy: a view of u would cost a reference count)
     Rn, pn = np.empty((N, 3, 3)), np.empty((N, 3))  # each pose's target in the base frame [m]
     usable_slot = np.zeros(S, dtype=np.bool_)  # the options whose poses are all within the limits
+    solved = np.zeros(N, dtype=np.bool_)  # per pose: a solution whose FK check passes (the status joint limit)
     for mb in range(lo, hi):
         flag = False
-        _base_rotation(X, mb, Rb_)
+        # eq. 4-5: base rotation R = Rz(r) Ry(p) Rx(w)
+        cw, sw = math.cos(X[mb, 3]), math.sin(X[mb, 3])
+        cp, sp = math.cos(X[mb, 4]), math.sin(X[mb, 4])
+        cr, sr = math.cos(X[mb, 5]), math.sin(X[mb, 5])
+        Rb_[0, 0], Rb_[0, 1], Rb_[0, 2] = cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw
+        Rb_[1, 0], Rb_[1, 1], Rb_[1, 2] = sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw
+        Rb_[2, 0], Rb_[2, 1], Rb_[2, 2] = -sp, cp * sw, cp * cw
         for n in range(N):
-            _target(Rb_, Rw, pw, X, mb, n, R, p)
             for i in range(3):
+                for j in range(3):
+                    R[i, j] = Rb_[0, i] * Rw[n, 0, j] + Rb_[1, i] * Rw[n, 1, j] + Rb_[2, i] * Rw[n, 2, j]
+            d0, d1, d2 = pw[n, 0] - X[mb, 0], pw[n, 1] - X[mb, 1], pw[n, 2] - X[mb, 2]
+            for i in range(3):
+                p[i] = (Rb_[0, i] * d0 + Rb_[1, i] * d1) + Rb_[2, i] * d2
                 pn[n, i] = p[i]
                 for j in range(3):
                     Rn[n, i, j] = R[i, j]
@@ -820,46 +615,157 @@ def _block(
                 if not valid[n, s]:
                     continue
                 # wraps first (cheap): non-lane joints shifted by their fixed turn, limits, lanes' shifts
-                good, near = _wraps(
-                    n, s, u, Q, V, Vok, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
-                    lo_u, hi_u, lo_c, hi_c, is_lane_joint, is_lane_ctrl,
-                )  # fmt: skip
-                if near:
-                    flag = True
+                good = True
+                for j in range(nv):
+                    w = u[n, s, j]
+                    if abs(abs(w) - np.pi) <= EDGE:
+                        flag = True
+                    u[n, s, j] = w + TWO_PI * fixed_k[j]
+                for i in range(nv):
+                    acc = 0.0
+                    for j in range(nv):
+                        acc += C[i, j] * u[n, s, j]
+                    Q[n, s, i] = acc
+                for j in range(nv):
+                    if not is_lane_joint[j]:
+                        w = u[n, s, j]
+                        if abs(w - lo_u[j]) <= EDGE or abs(w - hi_u[j]) <= EDGE:
+                            flag = True
+                        if w < lo_u[j] or w > hi_u[j]:
+                            good = False
+                for i in range(nv):
+                    if not is_lane_ctrl[i]:
+                        w = Q[n, s, i]
+                        if abs(w - lo_c[i]) <= EDGE or abs(w - hi_c[i]) <= EDGE:
+                            flag = True
+                        if w < lo_c[i] or w > hi_c[i]:
+                            good = False
+                for ln in range(L):
+                    j, i = lane_joint[ln], lane_ctrl[ln]
+                    anyk = False
+                    for kk in range(Kk):
+                        sh = TWO_PI * lane_k[ln, kk]
+                        x = u[n, s, j] + sh
+                        v = Q[n, s, i] + lane_sign[ln] * sh
+                        V[n, s, ln, kk] = v
+                        if (
+                            abs(x - lo_u[j]) <= EDGE
+                            or abs(x - hi_u[j]) <= EDGE
+                            or abs(v - lo_c[i]) <= EDGE
+                            or abs(v - hi_c[i]) <= EDGE
+                        ):
+                            flag = True
+                        okk = lane_k_ok[ln, kk] and lo_u[j] <= x <= hi_u[j] and lo_c[i] <= v <= hi_c[i]
+                        Vok[n, s, ln, kk] = okk
+                        anyk = anyk or okk
+                    if not anyk:
+                        good = False
                 ok[n, s] = good
         # the options the numpy path can use: every pose's solution in its slot within the limits
         for s in range(S):
             usable_slot[s] = need[s]
             for n in range(N):
                 usable_slot[s] = usable_slot[s] and ok[n, s]
+        # no option left: ``joint limit`` (not ``unreachable``) where every pose has an IK solution, limits aside;
+        # with several options the numpy path solves with the FK check, so a pose counts when one of its
+        # solutions passes it: a usable one is checked below anyway, an unusable one is checked then, until one
+        # passes (one option: its unchecked fast mode, every solution counts)
+        reach_fk = False
+        if out_reach is not None and B > 1:
+            reach_fk = True
+            for bo in range(B):
+                reach_fk = reach_fk and not usable_slot[option_slots[bo]]
         for n in range(N):
             for i in range(3):
                 p[i] = pn[n, i]
                 for j in range(3):
                     R[i, j] = Rn[n, i, j]
+            solved[n] = False
+            if reach_fk:
+                for s in range(S):
+                    solved[n] = solved[n] or ok[n, s]  # its FK check below flags the base if it misses
             for s in range(S):
-                if not ok[n, s]:
+                if not ok[n, s] and not (reach_fk and valid[n, s] and not solved[n]):
                     # outside the limits by more than EDGE (else flagged above): whatever the FK check, label and
                     # manipulability of this solution, the numpy path cannot use it either (its closed form's
                     # solution is this one to rounding, away from the flagged edges), so they are not computed
-                    # here (the status ``joint limit`` checks such solutions below, where no option is left)
                     continue
                 # FK check, branch label, manipulability of this usable solution
                 for j in range(nv):
                     qs[j] = u[n, s, j]
-                if not _on_target(
-                    chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, qs, R, p, planar, o, z, Rt, pt,
-                    w_fk,
-                ):  # fmt: skip
+                _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, qs, o, z, Rt, pt, w_fk)
+                if planar:
+                    dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2)
+                    angle = 0.0
+                else:
+                    dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2 + (pt[2] - p[2]) ** 2)
+                    # the angle of Rt^T R from its skew part and trace (accurate near 0, as pose_errors)
+                    tr = 0.0
+                    for i in range(3):
+                        for j in range(3):
+                            tr += Rt[i, j] * R[i, j]
+                    e21 = Rt[0, 2] * R[0, 1] + Rt[1, 2] * R[1, 1] + Rt[2, 2] * R[2, 1]
+                    e12 = Rt[0, 1] * R[0, 2] + Rt[1, 1] * R[1, 2] + Rt[2, 1] * R[2, 2]
+                    e02 = Rt[0, 0] * R[0, 2] + Rt[1, 0] * R[1, 2] + Rt[2, 0] * R[2, 2]
+                    e20 = Rt[0, 2] * R[0, 0] + Rt[1, 2] * R[1, 0] + Rt[2, 2] * R[2, 0]
+                    e10 = Rt[0, 1] * R[0, 0] + Rt[1, 1] * R[1, 0] + Rt[2, 1] * R[2, 0]
+                    e01 = Rt[0, 0] * R[0, 1] + Rt[1, 0] * R[1, 1] + Rt[2, 0] * R[2, 1]
+                    sa = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2) / 2.0
+                    angle = math.atan2(sa, min(max((tr - 1.0) / 2.0, -1.0), 1.0))
+                if not ok[n, s]:  # an unusable solution, for the status only
+                    solved[n] = dp <= CHECK_MARGIN * POSITION_TOL and angle <= CHECK_MARGIN * ROTATION_TOL
+                    continue
+                if dp > CHECK_MARGIN * POSITION_TOL or angle > CHECK_MARGIN * ROTATION_TOL:
                     flag = True  # the numpy path polishes or drops it
                 # the label (its wraps do not change sin or the frames: read from the solver's values)
-                if _label_off(tests, qs, o, z, reach, label_map[s]):
+                lab = 0
+                for t in range(nt):
+                    a, bj, c = tests[t, 1], tests[t, 2], tests[t, 3]
+                    if tests[t, 0] == 0:
+                        v = math.sin(u[n, s, a])
+                        scale = 1.0
+                    else:
+                        if tests[t, 0] == 1:
+                            v1x, v1y, v1z = o[c, 0] - o[a, 0], o[c, 1] - o[a, 1], o[c, 2] - o[a, 2]
+                            v2x, v2y, v2z = z[a, 0], z[a, 1], z[a, 2]
+                            v3x, v3y, v3z = z[bj, 0], z[bj, 1], z[bj, 2]
+                        else:
+                            v1x, v1y, v1z = o[bj, 0] - o[a, 0], o[bj, 1] - o[a, 1], o[bj, 2] - o[a, 2]
+                            v2x, v2y, v2z = o[c, 0] - o[bj, 0], o[c, 1] - o[bj, 1], o[c, 2] - o[bj, 2]
+                            v3x, v3y, v3z = z[a, 0], z[a, 1], z[a, 2]
+                        v = (
+                            (v1y * v2z - v1z * v2y) * v3x
+                            + (v1z * v2x - v1x * v2z) * v3y
+                            + (v1x * v2y - v1y * v2x) * v3z
+                        )
+                        scale = reach * reach
+                    if abs(v) <= 1e-9 * scale:
+                        flag = True
+                    lab = 2 * lab + (1 if v < 0 else 0)
+                if lab != label_map[s]:
                     flag = True
                 if not usable_slot[s]:
                     # the numpy path settles a singular pose of an option it can use only (an option with a pose
                     # out of the limits is unreachable whatever the others' manipulability)
                     continue
-                if _near_singular(revolute, tip_joint, planar, o, z, pt, J, w_singular):
+                for j in range(nv):
+                    if revolute[j]:
+                        cx = z[j, 1] * (pt[2] - o[j, 2]) - z[j, 2] * (pt[1] - o[j, 1])
+                        cy = z[j, 2] * (pt[0] - o[j, 0]) - z[j, 0] * (pt[2] - o[j, 2])
+                        cz = z[j, 0] * (pt[1] - o[j, 1]) - z[j, 1] * (pt[0] - o[j, 0])
+                        J[0, j], J[1, j], J[2, j] = cx, cy, cz
+                        J[3, j], J[4, j], J[5, j] = z[j, 0], z[j, 1], z[j, 2]
+                    else:
+                        J[0, j], J[1, j], J[2, j] = z[j, 0], z[j, 1], z[j, 2]
+                        J[3, j], J[4, j], J[5, j] = 0.0, 0.0, 0.0
+                    if j >= tip_joint:
+                        for i in range(6):
+                            J[i, j] = 0.0
+                if planar:
+                    wm = abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0])
+                else:
+                    wm = abs(_det(J))
+                if wm < SINGULAR_MARGIN * w_singular:
                     flag = True  # the numpy path settles singular poses
         # per option: one slot per pose; per lane the least motions, reached by one shift sequence?
         best = np.inf
@@ -973,20 +879,30 @@ def _block(
                         li = i
                 out_move[mb, mv] = tm + overhead
                 out_lim[mb, mv] = li
-        if out_q.shape[0] > 0:  # each option's configurations, kept (the cell's collision checks)
+        if out_q is not None and out_q.shape[0] > 0:  # each option's configurations (the cell's collision checks)
             for bo in range(B):
                 for n in range(N):
                     for j in range(nv):
                         out_q[mb, bo, n, j] = qopt[bo, n, j]
-        out_reach[mb] = 0
-        if pick < 0 and not flag:
-            # no option: the status is ``joint limit`` where every pose has an IK solution (limits aside)
-            r = _ik_reach(
-                valid, ok, u, B > 1, Rn, pn, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p,
-                planar, qs, R, p, o, z, Rt, pt, w_fk,
-            )  # fmt: skip
-            if r < 0:
-                flag = True
-            else:
-                out_reach[mb] = r
+        if out_reach is not None:
+            # the numpy path's ``ik_reach`` (Evaluator._options) at a base with no option: 1 where every pose has
+            # a closed-form solution (with several options, one passing its FK check), 0 where a pose has none;
+            # a pose whose every solution misses its target is undecided (the numpy path polishes or drops them)
+            out_reach[mb] = 0
+            if pick < 0 and not flag:
+                r = 1
+                for n in range(N):
+                    any_valid = False
+                    for s in range(S):
+                        any_valid = any_valid or valid[n, s]
+                    if not any_valid:
+                        r = 0
+                if r == 1 and reach_fk:
+                    for n in range(N):
+                        if not solved[n]:
+                            r = -1
+                if r < 0:
+                    flag = True
+                else:
+                    out_reach[mb] = r
         out_flag[mb] = 1 if flag else 0

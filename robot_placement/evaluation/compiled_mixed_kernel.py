@@ -38,16 +38,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .compiled_kernel import (
-    TWO_PI,
-    _base_rotation,
-    _label_off,
-    _near_singular,
-    _on_target,
-    _solve,
-    _target,
-    _wraps,
-)
+from ..ik import POSITION_TOL, ROTATION_TOL
+from .compiled_kernel import CHECK_MARGIN, EDGE, SINGULAR_MARGIN, TWO_PI, _det, _fk, _solve
 from .wraps import MAX_JOINT_LANES
 
 NEAR = 1e-9  # [-] the numpy path's tie window (dp.viterbi's ``first``: within 1e-9 of the least, by branch order)
@@ -66,7 +58,7 @@ def _candidates(
     lo_u, hi_u, lo_c, hi_c, w_singular, ik_kind, planar, is_lane_joint, is_lane_ctrl,
     u, ok, V, Vok, Q, us, vs, edge, o, z, Rt, pt, J, Rb_, R, p, w_fk, w_ik,
 ):  # fmt: skip
-    """Every pose's solutions at base mb with their wraps, FK checks and labels (as :func:`.compiled_kernel._block`).
+    """Every pose's solutions at base mb with their wraps (:func:`.compiled_kernel._one_base`'s first part).
 
     Writes u (N, S, nv) URDF values with the non-lane turns [rad], Q (N, S, nv) their controller angles,
     V, Vok (N, S, L, K) each lane's angle under each shift and its limits, ok (N, S) usable slots.
@@ -78,11 +70,25 @@ def _candidates(
     N = Rw.shape[0]
     nv = C.shape[0]
     S = label_map.shape[0]
+    L = lane_joint.shape[0]
+    Kk = lane_k.shape[1]
+    nt = tests.shape[0]
     flag = False
     ik_reach = True
-    _base_rotation(X, mb, Rb_)
+    # eq. 4-5: base rotation R = Rz(r) Ry(p) Rx(w)
+    cw, sw = math.cos(X[mb, 3]), math.sin(X[mb, 3])
+    cp, sp = math.cos(X[mb, 4]), math.sin(X[mb, 4])
+    cr, sr = math.cos(X[mb, 5]), math.sin(X[mb, 5])
+    Rb_[0, 0], Rb_[0, 1], Rb_[0, 2] = cr * cp, cr * sp * sw - sr * cw, cr * sp * cw + sr * sw
+    Rb_[1, 0], Rb_[1, 1], Rb_[1, 2] = sr * cp, sr * sp * sw + cr * cw, sr * sp * cw - cr * sw
+    Rb_[2, 0], Rb_[2, 1], Rb_[2, 2] = -sp, cp * sw, cp * cw
     for n in range(N):
-        _target(Rb_, Rw, pw, X, mb, n, R, p)
+        for i in range(3):
+            for j in range(3):
+                R[i, j] = Rb_[0, i] * Rw[n, 0, j] + Rb_[1, i] * Rw[n, 1, j] + Rb_[2, i] * Rw[n, 2, j]
+        d0, d1, d2 = pw[n, 0] - X[mb, 0], pw[n, 1] - X[mb, 1], pw[n, 2] - X[mb, 2]
+        for i in range(3):
+            p[i] = (Rb_[0, i] * d0 + Rb_[1, i] * d1) + Rb_[2, i] * d2
         edge[0] = 0
         _solve(ik_kind, geo, R, p, us, vs, edge, w_ik)
         if edge[0]:
@@ -95,23 +101,114 @@ def _candidates(
                 u[n, s, j] = us[s, j] if vs[s] else 0.0
             if not vs[s]:
                 continue
-            good, near = _wraps(
-                n, s, u, Q, V, Vok, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
-                lo_u, hi_u, lo_c, hi_c, is_lane_joint, is_lane_ctrl,
-            )  # fmt: skip
-            if near:
-                flag = True
+            good = True
+            for j in range(nv):
+                w = u[n, s, j]
+                if abs(abs(w) - np.pi) <= EDGE:
+                    flag = True
+                u[n, s, j] = w + TWO_PI * fixed_k[j]
+            for i in range(nv):
+                acc = 0.0
+                for j in range(nv):
+                    acc += C[i, j] * u[n, s, j]
+                Q[n, s, i] = acc
+            for j in range(nv):
+                if not is_lane_joint[j]:
+                    w = u[n, s, j]
+                    if abs(w - lo_u[j]) <= EDGE or abs(w - hi_u[j]) <= EDGE:
+                        flag = True
+                    if w < lo_u[j] or w > hi_u[j]:
+                        good = False
+            for i in range(nv):
+                if not is_lane_ctrl[i]:
+                    w = Q[n, s, i]
+                    if abs(w - lo_c[i]) <= EDGE or abs(w - hi_c[i]) <= EDGE:
+                        flag = True
+                    if w < lo_c[i] or w > hi_c[i]:
+                        good = False
+            for ln in range(L):
+                j, i = lane_joint[ln], lane_ctrl[ln]
+                anyk = False
+                for kk in range(Kk):
+                    sh = TWO_PI * lane_k[ln, kk]
+                    x = u[n, s, j] + sh
+                    v = Q[n, s, i] + lane_sign[ln] * sh
+                    V[n, s, ln, kk] = v
+                    if (
+                        abs(x - lo_u[j]) <= EDGE
+                        or abs(x - hi_u[j]) <= EDGE
+                        or abs(v - lo_c[i]) <= EDGE
+                        or abs(v - hi_c[i]) <= EDGE
+                    ):
+                        flag = True
+                    okk = lane_k_ok[ln, kk] and lo_u[j] <= x <= hi_u[j] and lo_c[i] <= v <= hi_c[i]
+                    Vok[n, s, ln, kk] = okk
+                    anyk = anyk or okk
+                if not anyk:
+                    good = False
             ok[n, s] = good
             if not good:
                 continue  # outside the limits by more than EDGE: the numpy path cannot use it either
-            q = u[n, s]
-            if not _on_target(
-                chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, q, R, p, planar, o, z, Rt, pt, w_fk
-            ):  # fmt: skip
+            _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, u[n, s], o, z, Rt, pt, w_fk)
+            if planar:
+                dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2)
+                angle = 0.0
+            else:
+                dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2 + (pt[2] - p[2]) ** 2)
+                tr = 0.0
+                for i in range(3):
+                    for j in range(3):
+                        tr += Rt[i, j] * R[i, j]
+                e21 = Rt[0, 2] * R[0, 1] + Rt[1, 2] * R[1, 1] + Rt[2, 2] * R[2, 1]
+                e12 = Rt[0, 1] * R[0, 2] + Rt[1, 1] * R[1, 2] + Rt[2, 1] * R[2, 2]
+                e02 = Rt[0, 0] * R[0, 2] + Rt[1, 0] * R[1, 2] + Rt[2, 0] * R[2, 2]
+                e20 = Rt[0, 2] * R[0, 0] + Rt[1, 2] * R[1, 0] + Rt[2, 2] * R[2, 0]
+                e10 = Rt[0, 1] * R[0, 0] + Rt[1, 1] * R[1, 0] + Rt[2, 1] * R[2, 0]
+                e01 = Rt[0, 0] * R[0, 1] + Rt[1, 0] * R[1, 1] + Rt[2, 0] * R[2, 1]
+                sa = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2) / 2.0
+                angle = math.atan2(sa, min(max((tr - 1.0) / 2.0, -1.0), 1.0))
+            if dp > CHECK_MARGIN * POSITION_TOL or angle > CHECK_MARGIN * ROTATION_TOL:
                 flag = True
-            if _label_off(tests, q, o, z, reach, label_map[s]):
+            lab = 0
+            for t in range(nt):
+                a, bj, c = tests[t, 1], tests[t, 2], tests[t, 3]
+                if tests[t, 0] == 0:
+                    v = math.sin(u[n, s, a])
+                    scale = 1.0
+                else:
+                    if tests[t, 0] == 1:
+                        v1x, v1y, v1z = o[c, 0] - o[a, 0], o[c, 1] - o[a, 1], o[c, 2] - o[a, 2]
+                        v2x, v2y, v2z = z[a, 0], z[a, 1], z[a, 2]
+                        v3x, v3y, v3z = z[bj, 0], z[bj, 1], z[bj, 2]
+                    else:
+                        v1x, v1y, v1z = o[bj, 0] - o[a, 0], o[bj, 1] - o[a, 1], o[bj, 2] - o[a, 2]
+                        v2x, v2y, v2z = o[c, 0] - o[bj, 0], o[c, 1] - o[bj, 1], o[c, 2] - o[bj, 2]
+                        v3x, v3y, v3z = z[a, 0], z[a, 1], z[a, 2]
+                    v = (v1y * v2z - v1z * v2y) * v3x + (v1z * v2x - v1x * v2z) * v3y + (v1x * v2y - v1y * v2x) * v3z
+                    scale = reach * reach
+                if abs(v) <= 1e-9 * scale:
+                    flag = True
+                lab = 2 * lab + (1 if v < 0 else 0)
+            if lab != label_map[s]:
                 flag = True
-            if _near_singular(revolute, tip_joint, planar, o, z, pt, J, w_singular):
+            for j in range(nv):
+                if revolute[j]:
+                    cx = z[j, 1] * (pt[2] - o[j, 2]) - z[j, 2] * (pt[1] - o[j, 1])
+                    cy = z[j, 2] * (pt[0] - o[j, 0]) - z[j, 0] * (pt[2] - o[j, 2])
+                    cz = z[j, 0] * (pt[1] - o[j, 1]) - z[j, 1] * (pt[0] - o[j, 0])
+                    J[0, j], J[1, j], J[2, j] = cx, cy, cz
+                    J[3, j], J[4, j], J[5, j] = z[j, 0], z[j, 1], z[j, 2]
+                else:
+                    J[0, j], J[1, j], J[2, j] = z[j, 0], z[j, 1], z[j, 2]
+                    J[3, j], J[4, j], J[5, j] = 0.0, 0.0, 0.0
+                if j >= tip_joint:
+                    for i in range(6):
+                        J[i, j] = 0.0
+            if planar:
+                wm = abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0])
+            else:
+                wm = abs(_det(J))
+            if wm < SINGULAR_MARGIN * w_singular:
                 flag = True  # the numpy path settles singular poses
         ik_reach = ik_reach and any_valid
     return flag, ik_reach

@@ -25,7 +25,7 @@ from robot_placement.evaluation.wraps import along_path, candidates
 from robot_placement.paper import task_path
 from robot_placement.poses import targets_in_base, vector_from_pose
 
-FIELDS = ("reachable", "branch", "pose_branches", "limiting_joint", "singular")
+FIELDS = ("reachable", "status", "branch", "pose_branches", "limiting_joint", "singular")
 TASKS = sorted(p.stem for p in (Path(rp.__file__).parent / "tasks").glob("*.yaml"))
 # the shipped tasks the core evaluates (the others: the FANUC filter time model, a 7-axis arm)
 GATED = {"abb_irb2400_floor", "planar2_paper", "s800_paper", "ur10_ceiling", "ur5_cycle"}
@@ -179,6 +179,21 @@ def test_the_status_joint_limit_matches_numpy():
     ref = Evaluator(task).evaluate_many(X, compiled=False)
     assert (ref.status == "joint limit").sum() >= 50
     fast = Evaluator(task).evaluate_many(X, compiled=True)
+    np.testing.assert_array_equal(fast.status, ref.status)
+
+
+@pytest.mark.parametrize(("name", "branch"), [("s800_paper", "back-up-noflip"), ("abb_irb2400_floor", "sp-ep-wp")])
+def test_the_status_joint_limit_of_one_branch_matches_numpy(name, branch):
+    """One named branch (the numpy path's unchecked fast mode: every closed-form solution on the branch counts):
+    the same ``joint limit`` and ``unreachable`` bases as the numpy path, on two robots."""
+    task = rp.load_task(task_path(name))
+    rng = np.random.default_rng(0)
+    X = np.tile(vector_from_pose(task.base), (1500, 1))
+    X[:, :2] += rng.uniform(-0.8, 0.8, (1500, 2))
+    ref = Evaluator(task).evaluate_many(X, branch=branch, compiled=False)
+    assert (ref.status == "joint limit").sum() >= 100
+    assert (ref.status == "unreachable").sum() >= 100
+    fast = Evaluator(task).evaluate_many(X, branch=branch, compiled=True)
     np.testing.assert_array_equal(fast.status, ref.status)
 
 
