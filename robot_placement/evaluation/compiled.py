@@ -215,7 +215,7 @@ def evaluate_compiled(evaluator, X: np.ndarray, branch: str, progress=None, memo
     singular = np.zeros(M, dtype=bool)  # a singular pose is flagged: the numpy path settles it
     out = Evaluations(
         X, time_, np.isfinite(time_), chosen, pose_branches, lim, move, singular, evaluator.solver.name, searched,
-        times, None, limited=limited & (pick < 0) & ~flag,
+        times, None, limited=limited,
     )  # fmt: skip
     if flag.any():
         at = np.nonzero(flag)[0]

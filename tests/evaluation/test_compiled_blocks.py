@@ -36,7 +36,8 @@ def _bases(task, M: int, seed: int, span: float) -> np.ndarray:
 
 
 def _kernel(ev, X, searched, n_blocks: int, **override):
-    """evaluate_bases over X for the options ``searched`` with ``n_blocks`` blocks: (times, move, lim, pick, flag)."""
+    """evaluate_bases over X for the options ``searched`` with ``n_blocks`` blocks: (times, move, lim, pick, flag,
+    reach)."""
     from robot_placement.evaluation.compiled_kernel import evaluate_bases
 
     inputs = {**kernel_inputs(ev), **override}
@@ -49,10 +50,12 @@ def _kernel(ev, X, searched, n_blocks: int, **override):
         np.empty((M, nm), dtype=np.int64),
         np.empty(M, dtype=np.int64),
         np.empty(M, dtype=np.int64),
+        np.empty(M, dtype=np.int64),
     )
     evaluate_bases(
         X=np.ascontiguousarray(X, dtype=float), option_slots=slots, **inputs,
-        out_times=out[0], out_move=out[1], out_lim=out[2], out_pick=out[3], out_flag=out[4], n_blocks=n_blocks,
+        out_times=out[0], out_move=out[1], out_lim=out[2], out_pick=out[3], out_flag=out[4], out_reach=out[5],
+        out_q=np.empty((0, 0, 0, 0)), n_blocks=n_blocks,
     )  # fmt: skip
     return out
 
@@ -69,12 +72,13 @@ def test_the_blocks_do_not_change_a_number(name):
         for other in runs[1:]:
             for a, b in zip(runs[0], other, strict=True):
                 np.testing.assert_array_equal(a, b)
-        times, _, _, pick, flag = runs[0]
+        times, _, _, pick, flag, reach = runs[0]
         branch = "auto" if len(searched) > 1 else searched[0]
         ref = ev.evaluate_many(X, branch=branch, compiled=False)
         keep = flag == 0
         assert keep.sum() >= 20  # most bases are the kernel's own
         np.testing.assert_array_equal(pick[keep] >= 0, ref.reachable[keep])
+        np.testing.assert_array_equal(reach[keep] == 1, ref.status[keep] == "joint limit")
         fin = np.isfinite(ref.branch_times[keep])
         np.testing.assert_array_equal(np.isfinite(times[keep]), fin)
         scale = max(float(np.max(ref.time[ref.reachable], initial=1.0)), 1.0)
