@@ -563,6 +563,11 @@ def _block(
 
     ``out_reach`` and ``out_q`` as there; None (or left out): not computed.
 
+    The per-solution steps (wraps, FK check, label, manipulability) are written out here and again in
+    :func:`.compiled_mixed_kernel._candidates`: shared as ``inline="always"`` functions (tried, 2026-12-20), their
+    array arguments' reference counts were not pruned in functions this large, and the core ran 1.4-1.75x slower
+    per base (bench_core_cpu: S-800 auto, planar, UR5 cycle), the mixed kernel about 1.2x.
+
     One call per block of bases, not per base: a call passes each array by value and counts the references
     of every array argument (an atomic add on its header, at entry and exit), which for these sixty arrays
     cost more than a planar base's own arithmetic. The inputs that the per-solution calls (:func:`_solve`,
