@@ -358,6 +358,35 @@ def _det(A):
     return det
 
 
+@njit(cache=True, inline="always")
+def _on_target(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, q, R, p, planar, o, z, Rt, pt, w_fk):
+    """The FK check of configuration q (nv,) against the target R, p [m]: FK (:func:`_fk`, writes o, z, Rt, pt).
+
+    Returns True when the tip is within ``CHECK_MARGIN`` of the numpy path's tolerances (1e-9 m, 1e-9 rad; the
+    angle of ``Rt^T R`` from its skew part and trace, accurate near 0, as ``pose_errors``); False: the numpy
+    path polishes or drops the solution.
+    """
+    _fk(chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, q, o, z, Rt, pt, w_fk)
+    if planar:
+        dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2)
+        angle = 0.0
+    else:
+        dp = math.sqrt((pt[0] - p[0]) ** 2 + (pt[1] - p[1]) ** 2 + (pt[2] - p[2]) ** 2)
+        tr = 0.0
+        for i in range(3):
+            for j in range(3):
+                tr += Rt[i, j] * R[i, j]
+        e21 = Rt[0, 2] * R[0, 1] + Rt[1, 2] * R[1, 1] + Rt[2, 2] * R[2, 1]
+        e12 = Rt[0, 1] * R[0, 2] + Rt[1, 1] * R[1, 2] + Rt[2, 1] * R[2, 2]
+        e02 = Rt[0, 0] * R[0, 2] + Rt[1, 0] * R[1, 2] + Rt[2, 0] * R[2, 2]
+        e20 = Rt[0, 2] * R[0, 0] + Rt[1, 2] * R[1, 0] + Rt[2, 2] * R[2, 0]
+        e10 = Rt[0, 1] * R[0, 0] + Rt[1, 1] * R[1, 0] + Rt[2, 1] * R[2, 0]
+        e01 = Rt[0, 0] * R[0, 1] + Rt[1, 0] * R[1, 1] + Rt[2, 0] * R[2, 1]
+        sa = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2) / 2.0
+        angle = math.atan2(sa, min(max((tr - 1.0) / 2.0, -1.0), 1.0))
+    return dp <= CHECK_MARGIN * POSITION_TOL and angle <= CHECK_MARGIN * ROTATION_TOL
+
+
 @njit(cache=True, parallel=True)
 def evaluate_bases(
     X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
@@ -379,7 +408,7 @@ def evaluate_bases(
         out_times (M, B) [s] inf where unreachable; out_move (M, moves) [s]; out_lim (M, moves) limiting
         controller joint; out_pick (M,) option index or -1; out_flag (M,) 1 where the numpy path must redo.
         out_reach (M,): at an unflagged base with no option, 1 where every pose has an IK solution on the options'
-            branches, joint limits aside (the status ``joint limit``), else 0.
+            branches, joint limits aside (:func:`_ik_reach`: the status ``joint limit``), else 0.
         out_q: (M, B, N, nv) URDF [rad], each option's configurations at each base (only the rows of options
             with a finite ``out_times`` are meaningful, the others hold whatever the scratch held); or an
             array of no rows (shape (0, 0, 0, 0)): not kept.
@@ -549,6 +578,56 @@ def _failed_lanes_dp(s, nf, failed, V, Vok, Q, dl, lane_ctrl, is_lane_ctrl, acce
             cur = back[n - 1, b0, cur]
 
 
+@njit(cache=True, inline="always")
+def _ik_reach(
+    valid, ok, u, checked, Rn, pn, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, planar,
+    qs, R, p, o, z, Rt, pt, w_fk,
+):  # fmt: skip
+    """Whether every pose has an IK solution on the options' branches, joint limits aside: 1, 0, or -1 undecided.
+
+    The numpy path's ``ik_reach`` (:meth:`.Evaluator._options`), at an unflagged base of :func:`_block` (its
+    scratch: valid, ok, u, each pose's target Rn, pn [m]). A pose without a closed-form solution decides 0.
+    With ``checked`` (several options: the numpy path solves with the FK check) a solution counts when its FK
+    check passes by the kernel's margin: a usable one (ok) has passed it already (its base is not flagged),
+    the others are checked here, until one passes; a pose whose every solution misses is undecided (-1: the
+    numpy path polishes or drops them). Without (one option: its unchecked fast mode) every solution counts.
+    """
+    N = valid.shape[0]
+    S = valid.shape[1]
+    nv = u.shape[2]
+    for n in range(N):
+        solved = False
+        for s in range(S):
+            solved = solved or valid[n, s]
+        if not solved:
+            return 0
+    if not checked:
+        return 1
+    for n in range(N):
+        solved = False
+        for s in range(S):
+            solved = solved or ok[n, s]
+        if solved:
+            continue
+        for i in range(3):
+            p[i] = pn[n, i]
+            for j in range(3):
+                R[i, j] = Rn[n, i, j]
+        for s in range(S):
+            if not valid[n, s]:
+                continue
+            for j in range(nv):
+                qs[j] = u[n, s, j]
+            if _on_target(
+                chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, qs, R, p, planar, o, z, Rt, pt, w_fk
+            ):  # fmt: skip
+                solved = True
+                break
+        if not solved:
+            return -1
+    return 1
+
+
 @njit(cache=True)
 def _block(
     lo, hi, X, Rw, pw, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
@@ -566,7 +645,9 @@ def _block(
     The per-solution steps (wraps, FK check, label, manipulability) are written out here and again in
     :func:`.compiled_mixed_kernel._candidates`: shared as ``inline="always"`` functions (tried, 2026-12-20), their
     array arguments' reference counts were not pruned in functions this large, and the core ran 1.4-1.75x slower
-    per base (bench_core_cpu: S-800 auto, planar, UR5 cycle), the mixed kernel about 1.2x.
+    per base (bench_core_cpu: S-800 auto, planar, UR5 cycle), the mixed kernel about 1.2x. The status test
+    (:func:`_ik_reach`) runs after the options, at a base with none only: folded into the FK loop instead, it cost
+    +10 % (S-800) to +40 % (planar) per base.
 
     One call per block of bases, not per base: a call passes each array by value and counts the references
     of every array argument (an atomic add on its header, at entry and exit), which for these sixty arrays
@@ -588,7 +669,6 @@ def _block(
     qs = np.empty(nv)  # the configuration _fk checks (a copy: a view of u would cost a reference count)
     Rn, pn = np.empty((N, 3, 3)), np.empty((N, 3))  # each pose's target in the base frame [m]
     usable_slot = np.zeros(S, dtype=np.bool_)  # the options whose poses are all within the limits
-    solved = np.zeros(N, dtype=np.bool_)  # per pose: a solution whose FK check passes (the status joint limit)
     for mb in range(lo, hi):
         flag = False
         # eq. 4-5: base rotation R = Rz(r) Ry(p) Rx(w)
@@ -671,26 +751,13 @@ def _block(
             usable_slot[s] = need[s]
             for n in range(N):
                 usable_slot[s] = usable_slot[s] and ok[n, s]
-        # no option left: ``joint limit`` (not ``unreachable``) where every pose has an IK solution, limits aside;
-        # with several options the numpy path solves with the FK check, so a pose counts when one of its
-        # solutions passes it: a usable one is checked below anyway, an unusable one is checked then, until one
-        # passes (one option: its unchecked fast mode, every solution counts)
-        reach_fk = False
-        if out_reach is not None and B > 1:
-            reach_fk = True
-            for bo in range(B):
-                reach_fk = reach_fk and not usable_slot[option_slots[bo]]
         for n in range(N):
             for i in range(3):
                 p[i] = pn[n, i]
                 for j in range(3):
                     R[i, j] = Rn[n, i, j]
-            solved[n] = False
-            if reach_fk:
-                for s in range(S):
-                    solved[n] = solved[n] or ok[n, s]  # its FK check below flags the base if it misses
             for s in range(S):
-                if not ok[n, s] and not (reach_fk and valid[n, s] and not solved[n]):
+                if not ok[n, s]:
                     # outside the limits by more than EDGE (else flagged above): whatever the FK check, label and
                     # manipulability of this solution, the numpy path cannot use it either (its closed form's
                     # solution is this one to rounding, away from the flagged edges), so they are not computed
@@ -717,9 +784,6 @@ def _block(
                     e01 = Rt[0, 0] * R[0, 1] + Rt[1, 0] * R[1, 1] + Rt[2, 0] * R[2, 1]
                     sa = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2) / 2.0
                     angle = math.atan2(sa, min(max((tr - 1.0) / 2.0, -1.0), 1.0))
-                if not ok[n, s]:  # an unusable solution, for the status only
-                    solved[n] = dp <= CHECK_MARGIN * POSITION_TOL and angle <= CHECK_MARGIN * ROTATION_TOL
-                    continue
                 if dp > CHECK_MARGIN * POSITION_TOL or angle > CHECK_MARGIN * ROTATION_TOL:
                     flag = True  # the numpy path polishes or drops it
                 # the label (its wraps do not change sin or the frames: read from the solver's values)
@@ -890,11 +954,10 @@ def _block(
                     for j in range(nv):
                         out_q[mb, bo, n, j] = qopt[bo, n, j]
         if out_reach is not None:
-            # the numpy path's ``ik_reach`` (Evaluator._options) at a base with no option: 1 where every pose has
-            # a closed-form solution (with several options, one passing its FK check), 0 where a pose has none;
-            # a pose whose every solution misses its target is undecided (the numpy path polishes or drops them)
             out_reach[mb] = 0
             if pick < 0 and not flag:
+                # no option: the status is ``joint limit`` where every pose has an IK solution (limits aside); a
+                # pose without any (most unreachable cells of a map) decides it here, without the call's cost
                 r = 1
                 for n in range(N):
                     any_valid = False
@@ -902,10 +965,11 @@ def _block(
                         any_valid = any_valid or valid[n, s]
                     if not any_valid:
                         r = 0
-                if r == 1 and reach_fk:
-                    for n in range(N):
-                        if not solved[n]:
-                            r = -1
+                if r == 1 and B > 1:
+                    r = _ik_reach(
+                        valid, ok, u, True, Rn, pn, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p,
+                        planar, qs, R, p, o, z, Rt, pt, w_fk,
+                    )  # fmt: skip
                 if r < 0:
                     flag = True
                 else:
