@@ -39,6 +39,7 @@ import numpy as np
 
 from . import affine as af
 from .affine import Affine
+from .box_cells import ProvenBound, _halve, _tangent_bound
 
 WRIST_TOL = 1e-12  # as ik.ur.WRIST_TOL: below this |sin t5| the UR closed form takes theta6 as free
 
@@ -356,7 +357,7 @@ def prove_box_affine(
 
     Each cell's joints come from :func:`joint_enclosure`: the joint motion of move j, joint i is
     ``dq_ij = a_ij + G_ij . eps`` within ``r_ij`` over the cell (the difference of the two poses' enclosures),
-    so the tangent bound of ``robustness._tangent_bound`` (step 2 of docs/robustness.md, with the enclosure's
+    so the tangent bound of ``box_cells._tangent_bound`` (step 2 of docs/robustness.md, with the enclosure's
     own linear part and remainder) bounds the task time over the cell; the joint ranges ``q_c +- (|q_g|_1 +
     q_rem)`` must lie strictly inside the controller and URDF limits and ``|det J|`` above the singular level.
     A cell that does not close, or whose bound exceeds both ``target`` (the validated estimate, when known) and
@@ -366,9 +367,8 @@ def prove_box_affine(
     decide where to refine: the bound is the largest cell bound whatever they are.
 
     Returns:
-        :class:`robot_placement.robustness.ProvenBound`.
+        :class:`robot_placement.box_cells.ProvenBound`.
     """
-    from .robustness import ProvenBound, _halve, _tangent_bound
 
     robot, task = prog.robot, prog.task
     tm = task.time_model

@@ -37,7 +37,7 @@ import pinocchio as pin
 
 from .exceptions import TaskError, UnreachableError
 from .obstacles import CollisionOptions, Obstacle, srdf_disabled_pairs
-from .poses import rotation_entries
+from .poses import base_configurations, base_parts
 
 CAPSULE_RADIUS_OF_REACH = 0.05  # a capsule's default radius: 5 % of the chain's reach (60 mm for a 1.2 m arm)
 BATCH = 4096  # configurations per call of the broad-phase pool (bounds its (nq, batch) array)
@@ -75,57 +75,6 @@ class Clearance:
     distance: float
     pair: tuple[str, str]
     index: int
-
-
-def quaternions(E) -> np.ndarray:
-    """Unit quaternions (x, y, z, w) of rotation matrices given by their entries ``E[i][j]`` (each shape (K,)).
-
-    Shepperd's method, vectorized: each row takes the branch of its largest of ``trace, R00, R11, R22`` (no
-    division by a small number). Scipy's ``Rotation.from_matrix`` does the same at ~30x the cost per call here.
-    """
-    r00, r11, r22 = E[0][0], E[1][1], E[2][2]
-    tr = r00 + r11 + r22
-    K = len(tr)
-    q = np.empty((K, 4))
-    case = np.argmax(np.stack([tr, r00, r11, r22]), axis=0)
-    for c in range(4):
-        m = case == c
-        if not m.any():
-            continue
-        e = [[E[i][j][m] for j in range(3)] for i in range(3)]
-        if c == 0:
-            s = 2.0 * np.sqrt(1.0 + tr[m])
-            q[m] = np.stack([(e[2][1] - e[1][2]) / s, (e[0][2] - e[2][0]) / s, (e[1][0] - e[0][1]) / s, s / 4], 1)
-        elif c == 1:
-            s = 2.0 * np.sqrt(1.0 + e[0][0] - e[1][1] - e[2][2])
-            q[m] = np.stack([s / 4, (e[0][1] + e[1][0]) / s, (e[0][2] + e[2][0]) / s, (e[2][1] - e[1][2]) / s], 1)
-        elif c == 2:
-            s = 2.0 * np.sqrt(1.0 + e[1][1] - e[0][0] - e[2][2])
-            q[m] = np.stack([(e[0][1] + e[1][0]) / s, s / 4, (e[1][2] + e[2][1]) / s, (e[0][2] - e[2][0]) / s], 1)
-        else:
-            s = 2.0 * np.sqrt(1.0 + e[2][2] - e[0][0] - e[1][1])
-            q[m] = np.stack([(e[0][2] + e[2][0]) / s, (e[1][2] + e[2][1]) / s, s / 4, (e[1][0] - e[0][1]) / s], 1)
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
-
-
-def base_configurations(X: np.ndarray, U: np.ndarray) -> np.ndarray:
-    """The cell model's configurations, shape (7 + nv, K): free flyer (x, y, z, quaternion xyzw), then the arm.
-
-    Args:
-        X: base vectors (x, y, z, w, p, r) [m, rad], shape (K, 6).
-        U: URDF joint values [rad], shape (K, nv).
-    """
-    return np.ascontiguousarray(np.hstack([base_parts(X), U]).T)
-
-
-def base_parts(X: np.ndarray) -> np.ndarray:
-    """The free flyer's part of the cell model's configurations (x, y, z, quaternion xyzw), shape (K, 7).
-
-    Args:
-        X: base vectors (x, y, z, w, p, r) [m, rad], shape (K, 6).
-    """
-    X = np.asarray(X, dtype=float)
-    return np.hstack([X[:, :3], quaternions(rotation_entries(X))])
 
 
 def _resolved_urdf(robot) -> str | None:

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .poses import base_configurations, base_parts
+
 
 def _sphere(geometry_object) -> tuple[np.ndarray, float]:
     """A sphere around a geometry object, in its parent joint's frame: (centre [m], radius [m])."""
@@ -178,7 +180,6 @@ class Advancement:
         return np.fromiter((r.min_distance for r in self.gdata.distanceResults), float, len(self.cell.pairs))
 
     def _pays(self) -> bool:
-        from .collision import base_configurations
         from .kinematics import sample_configurations
 
         cell = self.cell
@@ -305,7 +306,6 @@ class Advancement:
             (lo, hi), shape (K,) each: samples ``j <= lo`` and ``j >= hi`` (of ``j / n``, n = steps) are free; the
             end points (j = 0, n) are taken as checked (they are the poses).
         """
-        from .collision import base_parts
 
         K = len(ua)
         lo, hi = np.zeros(K, dtype=int), steps.astype(int).copy()

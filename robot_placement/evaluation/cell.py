@@ -73,7 +73,7 @@ def _option_collides(cell, task, X: np.ndarray, q: np.ndarray, poses: bool, part
     K, N, nv = q.shape
     out = np.zeros(K, dtype=bool)
     if parts is None:
-        from ..collision import base_parts
+        from ..poses import base_parts
 
         parts = base_parts(X)
     if poses:
@@ -126,7 +126,7 @@ def check_options(
     if not pose_check and not cell.options.paths:
         checked = {b: np.ones(M, dtype=bool) for b in options}
 
-    from ..collision import base_parts
+    from ..poses import base_parts
 
     parts = base_parts(X)  # the free flyer's part of every base, once for every round of checks
 

@@ -147,8 +147,7 @@ def test_clearance_gradient_equals_central_differences(k):
 
 
 def test_quaternions_equal_pinocchios():
-    from robot_placement.collision import quaternions
-    from robot_placement.poses import rotation_entries
+    from robot_placement.poses import quaternions, rotation_entries
 
     rng = np.random.default_rng(5)
     X = np.zeros((400, 6))
