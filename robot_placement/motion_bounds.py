@@ -299,7 +299,7 @@ class Advancement:
         clearance (plus tol).
 
         Args:
-            X: the moves' bases [m, rad], shape (K, 6); parts: their :func:`~robot_placement.collision.base_parts`
+            X: the moves' bases [m, rad], shape (K, 6); parts: their :func:`~robot_placement.poses.base_parts`
                 (K, 7), or None.
 
         Returns:

@@ -69,7 +69,7 @@ def free_slots(cell, X: np.ndarray, sols: IKSolutions) -> tuple[IKSolutions, np.
 def _option_collides(cell, task, X: np.ndarray, q: np.ndarray, poses: bool, parts=None) -> np.ndarray:
     """Which of K bases' chosen configurations q (K, N, nv) collide at a pose or (paths) along a move.
 
-    ``parts``: :func:`robot_placement.collision.base_parts` of X (made once by the caller), or None."""
+    ``parts``: :func:`robot_placement.poses.base_parts` of X (made once by the caller), or None."""
     K, N, nv = q.shape
     out = np.zeros(K, dtype=bool)
     if parts is None:
