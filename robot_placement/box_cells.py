@@ -65,17 +65,9 @@ def _halve(centers: np.ndarray, h: np.ndarray, delta: np.ndarray, ways: int = 1)
 
     Returns the 2^ways C children (centres, half-widths).
     """
-    for _ in range(ways):
-        rel = np.where(delta > 0, h / np.where(delta > 0, delta, 1.0), 0.0)
-        d = np.argmax(rel, axis=1)
-        idx = np.arange(len(centers))
-        h = h.copy()
-        h[idx, d] /= 2.0
-        lo, hi = centers.copy(), centers.copy()
-        lo[idx, d] -= h[idx, d]
-        hi[idx, d] += h[idx, d]
-        centers, h = np.vstack([lo, hi]), np.vstack([h, h])
-    return centers, h
+    # the relative widths halve with their sides (exactly: a division by 2), so this is _halve_by over them
+    rel = np.where(delta > 0, h / np.where(delta > 0, delta, 1.0), 0.0)
+    return _halve_by(centers, h, np.broadcast_to(rel, np.shape(h)), ways)
 
 
 def _halve_by(centers: np.ndarray, h: np.ndarray, spread: np.ndarray, ways: int) -> tuple[np.ndarray, np.ndarray]:
