@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from .compiled_kernel import TWO_PI
-from .compiled_mixed_kernel import BAND, _candidates, _mixed_select
+from .compiled_mixed_kernel import BAND, MAX_BACK, _candidates, _mixed_select
 
 # move costs a cycle's programme over every combination keeps for one base (8 bytes each: 256 MiB), against the
 # compiled core's 32 MiB per thread: one base at a time here (a UR10 cycle of 100 poses, 256 candidates a pose: 52 MiB)
@@ -55,6 +55,22 @@ def choice_given(
         (time [s], status): status 0 with the outputs written, 1 for the numpy path (a tie on the time of the
         chosen slots, a programme too big, no choice reaching every pose).
     """
+    full_band = BAND
+    if exact_full:
+        full_band = -1.0
+    return _choose(
+        ok, u, Q, V, Vok, label_map, C, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, full_ok,
+        -1.0, full_band, MAX_COSTS, out_slots, out_turns,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _choose(
+    ok, u, Q, V, Vok, label_map, C, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, full_ok,
+    slot_band, full_band, max_costs, out_slots, out_turns,
+):  # fmt: skip
+    """:func:`.compiled_mixed_kernel._mixed_select` on one base's candidates with the given near-tie bands and cost
+    limit, its choice written as slots and turns (:func:`choice_given`, :func:`mixed_choice`)."""
     N, S = ok.shape
     nv = C.shape[0]
     L = lane_joint.shape[0]
@@ -79,13 +95,10 @@ def choice_given(
     qc = np.empty((N, nv))
     no_skip = np.zeros(nv, dtype=np.bool_)
     thr = np.empty((N, S))
-    full_band = BAND
-    if exact_full:
-        full_band = -1.0
     T, status = _mixed_select(
         ok, u, Q, V, Vok, C, label_map, lane_joint, lane_ctrl, lane_k, ctrl_lane, accel, overhead, cycle,
         slots, slots2, keep, group, failed, failed2, d, caps, reachk, backk, shift, q, q2, qc, no_skip, thr,
-        full_ok, -1.0, full_band, MAX_COSTS,
+        full_ok, slot_band, full_band, max_costs,
     )  # fmt: skip
     if status != 0 or not T < np.inf:
         return T, 1
@@ -122,7 +135,6 @@ def mixed_choice(
     S = label_map.shape[0]
     L = lane_joint.shape[0]
     Kk = lane_k.shape[1]
-    nm = N if cycle else N - 1
     X = np.zeros((1, 6))  # the base at the identity: the targets are R_b, p_b exactly
     u = np.empty((N, S, nv))
     ok = np.zeros((N, S), dtype=np.bool_)
@@ -133,11 +145,9 @@ def mixed_choice(
     vs = np.zeros(S, dtype=np.bool_)
     is_lane_joint = np.zeros(nv, dtype=np.bool_)
     is_lane_ctrl = np.zeros(nv, dtype=np.bool_)
-    ctrl_lane = np.full(nv, -1, dtype=np.int64)
     for ln in range(L):
         is_lane_joint[lane_joint[ln]] = True
         is_lane_ctrl[lane_ctrl[ln]] = True
-        ctrl_lane[lane_ctrl[ln]] = ln
     edge = np.zeros(1, dtype=np.int64)
     o = np.empty((nv, 3))
     z = np.empty((nv, 3))
@@ -149,22 +159,6 @@ def mixed_choice(
     p = np.empty(3)
     w_fk = np.empty(33)
     w_ik = np.empty(36)
-    slots = np.zeros(N, dtype=np.int64)
-    slots2 = np.zeros(N, dtype=np.int64)
-    keep = np.zeros((N, S), dtype=np.bool_)
-    group = np.zeros(L, dtype=np.bool_)
-    failed = np.zeros(L, dtype=np.bool_)
-    failed2 = np.zeros(L, dtype=np.bool_)
-    d = np.empty((max(nm, 1), nv))
-    caps = np.empty(max(nm, 1))
-    reachk = np.zeros((N, Kk), dtype=np.bool_)
-    backk = np.zeros((N, Kk), dtype=np.int64)
-    shift = np.zeros((N, L), dtype=np.int64)
-    q = np.empty((N, nv))
-    q2 = np.empty((N, nv))
-    qc = np.empty((N, nv))
-    no_skip = np.zeros(nv, dtype=np.bool_)
-    thr = np.empty((N, S))
     flag, _ = _candidates(
         0, X, R_b, p_b, geo, chain_R, chain_p, axes, K, K2, revolute, tip_joint, tip_R, tip_p, reach,
         tests, label_map, C, fixed_k, lane_joint, lane_ctrl, lane_sign, lane_k, lane_k_ok,
@@ -173,16 +167,7 @@ def mixed_choice(
     )  # fmt: skip
     if flag:
         return np.inf, 1
-    T, status = _mixed_select(
-        ok, u, Q, V, Vok, C, label_map, lane_joint, lane_ctrl, lane_k, ctrl_lane, accel, overhead, cycle,
-        slots, slots2, keep, group, failed, failed2, d, caps, reachk, backk, shift, q, q2, qc, no_skip, thr,
-        full_ok,
+    return _choose(
+        ok, u, Q, V, Vok, label_map, C, lane_joint, lane_ctrl, lane_k, accel, overhead, cycle, full_ok,
+        BAND, BAND, MAX_BACK, out_slots, out_turns,
     )  # fmt: skip
-    if status != 0 or not T < np.inf:
-        return T, 1
-    for n in range(N):
-        out_slots[n] = slots[n]
-        for j in range(nv):
-            # q is u + 2 pi k of the slot (k a lane's shift, 0 elsewhere): the nearest integer of the difference
-            out_turns[n, j] = round((q[n, j] - u[n, slots[n], j]) / TWO_PI)
-    return T, 0
