@@ -59,3 +59,13 @@ def mixed_brute_force(task, x: np.ndarray) -> float:
     if task.cycle:
         best = best + times(per_pose[-1], per_pose[0]).T
     return float(best.min()) + len(task.moves) * task.time_model.move_overhead_s
+
+
+def numpy_evaluator(task, monkeypatch) -> Evaluator:
+    """An evaluator on the pure numpy path: the compiled core's switch off (``ROBOT_PLACEMENT_COMPILED=0``) when it
+    decides, so long mixed programs do not take the kernel's choice either."""
+    with monkeypatch.context() as m:
+        m.setenv("ROBOT_PLACEMENT_COMPILED", "0")
+        ref = Evaluator(task)
+        assert not ref._long_mixed().applies
+    return ref

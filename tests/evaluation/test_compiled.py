@@ -25,24 +25,13 @@ from robot_placement.evaluation.wraps import along_path, candidates
 from robot_placement.paper import task_path
 from robot_placement.poses import targets_in_base, vector_from_pose
 
+from .bases import random_bases
+
 FIELDS = ("reachable", "status", "branch", "pose_branches", "limiting_joint", "singular")
 TASKS = sorted(p.stem for p in (Path(rp.__file__).parent / "tasks").glob("*.yaml"))
 # the shipped tasks the core evaluates (the others: the FANUC filter time model, a 7-axis arm)
 GATED = {"abb_irb2400_floor", "planar2_paper", "s800_paper", "ur10_ceiling", "ur5_cycle"}
 VENDOR = Path(__file__).resolve().parents[1] / "data" / "vendor"
-
-
-def _bases(task, M: int, seed: int, span: float = 0.4) -> np.ndarray:
-    """M random base vectors about the task's base (x, y, z within +-span [m], a small rotation; planar: x, y, r)."""
-    rng = np.random.default_rng(seed)
-    X = np.tile(vector_from_pose(task.base), (M, 1))
-    if task.planar:
-        X[:, :2] += rng.uniform(-span, span, (M, 2))
-        X[:, 5] += rng.uniform(-0.5, 0.5, M)
-    else:
-        X[:, :3] += rng.uniform(-span, span, (M, 3))
-        X[:, 3:] += rng.uniform(-0.2, 0.2, (M, 3))
-    return X
 
 
 def _assert_same(fast, ref):
@@ -73,7 +62,7 @@ def test_every_shipped_task_matches_numpy(name):
     reached = unreached = 0
     for cycle in (task.cycle, not task.cycle):
         t = dataclasses.replace(task, cycle=cycle)
-        X = _bases(t, 120, 3 + cycle, span=0.15 if task.planar else 0.4)
+        X = random_bases(t, 120, 3 + cycle, span=0.15 if task.planar else 0.4)
         for branch in ("auto", names[0], names[-1], "mixed"):
             assert use_compiled(Evaluator(t), branch) == (branch != "mixed")
             ref = _compare(t, X, branch)
@@ -201,7 +190,7 @@ def test_winding_lanes_are_chosen_in_the_kernel():
     """The IRB 2400 cycle: J4/J6 wind over the cycle at many cells (the true-cost programme), none handed back."""
     task = rp.load_task(task_path("abb_irb2400_floor"))
     ev = Evaluator(task)
-    X = _bases(task, 300, 7)
+    X = random_bases(task, 300, 7, 0.4)
     # the numpy path's own count of cells with a winding lane (wraps.along_path's ``failed``)
     R, p = targets_in_base(task, X)
     sols = ev._solve(R, p, None)
@@ -229,7 +218,7 @@ def _many_poses(task, n: int, cycle: bool, seed: int = 5):
 def test_many_pose_task_matches_numpy(cycle):
     """Eight poses (open and cyclic): the lanes' wraps chosen over several moves."""
     task = _many_poses(rp.load_task(task_path("s800_paper")), 8, cycle)
-    X = _bases(task, 200, 2, span=0.05)
+    X = random_bases(task, 200, 2, span=0.05)
     ref = _compare(task, X, "auto")
     assert ref.reachable.sum() > 50
 
@@ -267,7 +256,7 @@ def test_the_gate_and_the_default():
 
 def test_concurrent_callers_get_their_own_answers():
     task = rp.load_task(task_path("s800_paper"))
-    Xs = [_bases(task, 400, s) for s in (11, 12, 13)]
+    Xs = [random_bases(task, 400, s, 0.4) for s in (11, 12, 13)]
     serial = [Evaluator(task).evaluate_many(X).time for X in Xs]
     got = [None] * len(Xs)
 

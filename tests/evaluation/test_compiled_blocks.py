@@ -20,19 +20,9 @@ from robot_placement.evaluation.compiled import kernel_inputs, use_compiled
 from robot_placement.evaluation.evaluator import Evaluator
 from robot_placement.evaluation.wraps import candidates
 from robot_placement.paper import task_path
-from robot_placement.poses import targets_in_base, vector_from_pose
+from robot_placement.poses import targets_in_base
 
-
-def _bases(task, M: int, seed: int, span: float) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    X = np.tile(vector_from_pose(task.base), (M, 1))
-    if task.planar:
-        X[:, :2] += rng.uniform(-span, span, (M, 2))
-        X[:, 5] += rng.uniform(-0.5, 0.5, M)
-    else:
-        X[:, :3] += rng.uniform(-span, span, (M, 3))
-        X[:, 3:] += rng.uniform(-0.2, 0.2, (M, 3))
-    return X
+from .bases import random_bases
 
 
 def _kernel(ev, X, searched, n_blocks: int, **override):
@@ -65,7 +55,7 @@ def test_the_blocks_do_not_change_a_number(name):
     """1, 4, 7 blocks and one block per base (37 bases: uneven blocks): bit for bit; the numpy path's to 1e-12 s."""
     task = rp.load_task(task_path(name))
     ev = Evaluator(task)
-    X = _bases(task, 37, 1, 0.15 if task.planar else 0.4)
+    X = random_bases(task, 37, 1, 0.15 if task.planar else 0.4)
     names = task.robot.branch_names
     for searched in (names, names[:1]):
         runs = [_kernel(ev, X, searched, n) for n in (1, 4, 7, len(X))]
@@ -116,7 +106,7 @@ def test_singular_test_reads_only_the_usable_options(branch):
     task = dataclasses.replace(task, cycle=False)
     ev = Evaluator(task)
     assert use_compiled(ev, branch)
-    X = _bases(task, 150, 8, 0.6)
+    X = random_bases(task, 150, 8, 0.6)
     names = task.robot.branch_names
     searched = names if branch == "auto" else (branch,)
     base_flag = _kernel(ev, X, searched, 4, w_singular=0.0)[4].astype(bool)  # no solution singular

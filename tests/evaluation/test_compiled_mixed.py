@@ -25,24 +25,12 @@ from robot_placement.paper import task_path
 from robot_placement.poses import targets_in_base, vector_from_pose
 
 from ..optimize.scale_tasks import scale_task
+from .bases import random_bases
 from .mixed_reference import mixed_brute_force
 
 FIELDS = ("reachable", "branch", "pose_branches", "limiting_joint", "singular", "status")
 GATED = ("abb_irb2400_floor", "planar2_paper", "s800_paper", "ur10_ceiling", "ur5_cycle")
 VENDOR = Path(__file__).resolve().parents[1] / "data" / "vendor"
-
-
-def _bases(task, M: int, seed: int, span: float = 0.3) -> np.ndarray:
-    """M random base vectors about the task's base (x, y, z within +-span [m], a small rotation; planar: x, y, r)."""
-    rng = np.random.default_rng(seed)
-    X = np.tile(vector_from_pose(task.base), (M, 1))
-    if task.planar:
-        X[:, :2] += rng.uniform(-span, span, (M, 2))
-        X[:, 5] += rng.uniform(-0.5, 0.5, M)
-    else:
-        X[:, :3] += rng.uniform(-span, span, (M, 3))
-        X[:, 3:] += rng.uniform(-0.2, 0.2, (M, 3))
-    return X
 
 
 def _assert_same(fast, ref):
@@ -86,7 +74,7 @@ def test_shipped_tasks_match_numpy(name):
     reached = 0
     for cycle in (task.cycle, not task.cycle):
         t = dataclasses.replace(task, cycle=cycle)
-        X = _bases(t, 150, 3 + cycle, span=0.15 if task.planar else 0.4)
+        X = random_bases(t, 150, 3 + cycle, span=0.15 if task.planar else 0.4)
         ref, flagged = _compare(t, X)
         reached += int(ref.reachable.sum())
         assert flagged.sum() <= 0.1 * len(X)  # the kernel decides (the comparison is not the numpy path twice)
@@ -122,7 +110,7 @@ def _wide_task(source: str, n_poses: int, cycle: bool, seed: int):
 def test_random_cycles_on_wide_arms_match_numpy_and_brute_force(source, n_poses, cycle):
     """Random cycles where lanes wind: the numpy path's answers, and the least over every combination."""
     task = _wide_task(source, n_poses, cycle, seed=n_poses)
-    X = _bases(task, 200, 0)
+    X = random_bases(task, 200, 0, 0.3)
     ref, flagged = _compare(task, X)
     assert ref.reachable.sum() >= 40
     winding = _winding(task, X)
@@ -181,7 +169,7 @@ def test_the_gate_and_the_default(monkeypatch):
         return real(ev, X, *args)
 
     monkeypatch.setattr(evaluator_module, "evaluate_mixed_compiled", spy)
-    X = _bases(s800, COMPILED_MIN_BASES, 1)
+    X = random_bases(s800, COMPILED_MIN_BASES, 1, 0.3)
     few = Evaluator(s800).evaluate_many(X[:-1], branch="mixed")
     assert calls == []
     many = Evaluator(s800).evaluate_many(X, branch="mixed")

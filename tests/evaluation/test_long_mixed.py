@@ -25,7 +25,7 @@ from robot_placement.evaluation.long_mixed import LONG_MIXED_POSES, LongMixed
 from robot_placement.paper import task_path
 from robot_placement.poses import vector_from_pose
 
-from .mixed_reference import mixed_brute_force
+from .mixed_reference import mixed_brute_force, numpy_evaluator
 
 N_POSES = LONG_MIXED_POSES
 
@@ -64,15 +64,6 @@ def _bases(task, M: int, seed: int) -> np.ndarray:
     return X
 
 
-def _reference(task, monkeypatch) -> Evaluator:
-    """An evaluator on the numpy path (the compiled core's switch off when it decides)."""
-    with monkeypatch.context() as m:
-        m.setenv("ROBOT_PLACEMENT_COMPILED", "0")
-        ref = Evaluator(task)
-        assert not ref._long_mixed().applies
-    return ref
-
-
 def _assert_same(a, b, scale: float):
     """Two evaluations of one base: the same choice (q bit for bit), times to 1e-12 s, the same gradient."""
     np.testing.assert_array_equal(a.q, b.q)
@@ -92,7 +83,7 @@ def test_long_mixed_matches_numpy_and_brute_force(cycle, monkeypatch):
     task = _long_task(N_POSES, cycle)
     ev = Evaluator(task)
     assert ev._long_mixed().applies
-    ref = _reference(task, monkeypatch)
+    ref = numpy_evaluator(task, monkeypatch)
     used, fallbacks = [], []
     real_options, real_wraps = LongMixed.options, evaluator_module.select_wraps
 
@@ -134,7 +125,7 @@ def test_long_mixed_matches_numpy_and_brute_force(cycle, monkeypatch):
 def test_auto_notes_the_same_mixed_time(monkeypatch):
     """``auto`` at one base of a long program: the same branch, time and mixed note as the numpy path."""
     task = dataclasses.replace(_long_task(N_POSES, True, seed=2, one_branch=True), branch="auto")
-    ev, ref = Evaluator(task), _reference(task, monkeypatch)
+    ev, ref = Evaluator(task), numpy_evaluator(task, monkeypatch)
     used = []
     real_options = LongMixed.options
 

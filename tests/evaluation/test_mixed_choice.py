@@ -16,17 +16,9 @@ from robot_placement.evaluation.long_mixed import LongMixed
 from robot_placement.poses import BASE_DOFS, vector_from_pose
 
 from ..optimize.scale_tasks import scale_task
-from .mixed_reference import mixed_brute_force
+from .mixed_reference import mixed_brute_force, numpy_evaluator
 
 N_POSES = 32
-
-
-def _reference(task, monkeypatch) -> Evaluator:
-    with monkeypatch.context() as m:
-        m.setenv("ROBOT_PLACEMENT_COMPILED", "0")
-        ref = Evaluator(task)
-        assert not ref._long_mixed().applies
-    return ref
 
 
 def _bases(task, M: int, seed: int) -> np.ndarray:
@@ -66,7 +58,7 @@ def _assert_same_many(a, b):
 def test_winding_ur10_lanes_are_decided_by_the_kernel(cycle, monkeypatch):
     """One base at a time: the numpy path's configurations bit for bit, its gradient; the least over every choice."""
     task = scale_task("ur10", N_POSES, cycle, "mixed", seed=4)
-    ev, ref = Evaluator(task), _reference(task, monkeypatch)
+    ev, ref = Evaluator(task), numpy_evaluator(task, monkeypatch)
     done = _spy(monkeypatch)
     for m, x in enumerate(_bases(task, 3, seed=int(cycle))):
         got, want = ev.evaluate(x, gradient=True), ref.evaluate(x, gradient=True)
@@ -89,7 +81,7 @@ def test_batches_and_unreachable_rows_match_numpy(monkeypatch):
     X = _bases(task, 6, seed=7)
     X[4, :2] += 3.0  # out of reach
     X[5, 2] += 1.5
-    ref = _reference(task, monkeypatch).evaluate_many(X, branch="mixed", compiled=False)
+    ref = numpy_evaluator(task, monkeypatch).evaluate_many(X, branch="mixed", compiled=False)
     assert ref.reachable[:4].all() and not ref.reachable[4:].any()
     done = _spy(monkeypatch)
     ev = Evaluator(task)
