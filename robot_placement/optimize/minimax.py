@@ -168,8 +168,7 @@ def minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: int, sta
         if used >= max_iterations:
             break
     bar.close()
-    ev = prob.evaluate(z, branch, gradient=True)
-    best = _best_visited(prob, z, ev, history, times, on, lazy)
+    best = _best_visited(prob, z, branch, history, times, on, lazy)
     if best is None:
         return None
     z, ev = best
@@ -205,8 +204,9 @@ def _epigraph_run(x0, k: int, nm: int, bounds, constraints, callback, maxiter: i
     return res, message
 
 
-def _best_visited(prob: Problem, z: np.ndarray, ev, history: list, times: list, on: list, lazy: bool):
-    """The end point, or the best feasible point visited when it is faster or the end is infeasible.
+def _best_visited(prob: Problem, z: np.ndarray, branch: str, history: list, times: list, on: list, lazy: bool):
+    """The end point z (evaluated on ``branch``), or the best feasible point visited when it is faster or the end is
+    infeasible.
 
     SLSQP's iterates are not monotone in the task time (its merit function also weighs the
     constraints), and it may end on an infeasible point. Feasible is the problem solved here (the
@@ -217,6 +217,7 @@ def _best_visited(prob: Problem, z: np.ndarray, ev, history: list, times: list, 
     Returns:
         (z, evaluation with its gradient), or None when no visited point is feasible.
     """
+    ev = prob.evaluate(z, branch, gradient=True)
     level = prob.guard
     if lazy:  # a redundant arm: the LAZY_BEST iterates of least piece time, at their true time
         best = sorted(range(len(times)), key=lambda i: times[i])[:LAZY_BEST]

@@ -224,10 +224,9 @@ def joint_minimax(prob: Problem, z0: np.ndarray, branch: str, max_iterations: in
         if used >= max_iterations:
             break
     bar.close()
-    ev = prob.evaluate(z, branch, gradient=True)
     # the end, or one of the LAZY_BEST iterates of least piece time where it is faster at its evaluator's time: near
     # a fold of a family (where its window of psi ends) the evaluator's search can miss the piece's solution
-    best = _best_visited(prob, z, ev, history, times, on, True)
+    best = _best_visited(prob, z, branch, history, times, on, True)
     if best is None:
         return None
     z, ev = best
