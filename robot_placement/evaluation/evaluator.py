@@ -37,7 +37,7 @@ from .dp import select_wraps
 from .long_mixed import LongMixed
 from .order import FreeOrder
 from .redundancy import select_redundant
-from .results import MIXED, OPTION_FIELDS, CollisionSummary, Evaluation, Evaluations, Move, Option
+from .results import MIXED, OPTION_FIELDS, CollisionSummary, Evaluation, Evaluations, Option, moves_of
 from .selection import _rows, best_slots, bound_costs, exact_mixed
 from .single import SingleBase
 from .single_compiled import compiled_single
@@ -708,11 +708,7 @@ class Evaluator:
         dQ = q_c[ends] - q_c[starts]
         T = tm.joint_times(dQ)
         limits = np.argmax(T, axis=1).tolist()
-        overhead = tm.move_overhead_s
-        moves = tuple(
-            Move(i, j, dQ[m], T[m], lim, float(T[m, lim]) + overhead)
-            for m, ((i, j), lim) in enumerate(zip(pairs, limits, strict=True))
-        )
+        moves = moves_of(pairs, dQ, T, limits, tm.move_overhead_s)
         grad = S = None
         if gradient:
             self.gradient_evaluations += 1

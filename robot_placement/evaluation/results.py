@@ -30,6 +30,20 @@ class Move:
     time: float
 
 
+def moves_of(pairs, dq: np.ndarray, joint_times: np.ndarray, limits: list[int], overhead: float) -> tuple[Move, ...]:
+    """The task's moves ``pairs`` ((start, end) per move) as :class:`Move` values.
+
+    Args:
+        dq: the moves' controller joint motions [rad], shape (nm, nv); joint_times: their t_i [s], shape (nm, nv);
+        limits: each move's limiting joint; overhead: the time model's ``move_overhead_s`` [s] (eq. 2: a move's
+        time is its limiting joint's time plus it).
+    """
+    return tuple(
+        Move(i, j, dq[m], joint_times[m], li, float(joint_times[m, li]) + overhead)
+        for m, ((i, j), li) in enumerate(zip(pairs, limits, strict=True))
+    )
+
+
 @dataclass(frozen=True)
 class CollisionSummary:
     """The collision checks of one evaluation (a task with obstacles or self-collision on).

@@ -33,7 +33,7 @@ from ..jit import compile_note
 from ..poses import pose_from_vector
 from .compiled import kernel_inputs, use_compiled
 from .compiled_mixed import full_programme_applies, use_compiled_mixed
-from .results import Evaluation, Move
+from .results import Evaluation, moves_of
 from .single import BOUND_MARGIN, LANE_SLACK
 
 PICK_EDGE = 1e-12  # [-] relative: a mixed time this close to the note's threshold is handed back
@@ -115,12 +115,7 @@ class CompiledSingle:
             if not found:
                 return None
         task = self.task
-        overhead = task.time_model.move_overhead_s
-        limits = lim.tolist()
-        moves = tuple(
-            Move(i, j, dq[m], T[m], li, float(T[m, li]) + overhead)
-            for m, ((i, j), li) in enumerate(zip(task.moves, limits, strict=True))
-        )
+        moves = moves_of(task.moves, dq, T, lim.tolist(), task.time_model.move_overhead_s)
         pick = self.searched[b]
         return Evaluation(
             time=float(times[b]),
